@@ -129,7 +129,7 @@ class Coordinator:
             self.table.join(robot_id)
         subs = [
             bus.subscribe(keys.family_pattern(swarm, "quantum"), self._on_report,
-                          kinds=(StateReport,)),
+                          kinds=(StateReport,), batched=True),  # every robot's report
             bus.subscribe(keys.family_pattern(swarm, "task"), self._on_task,
                           kinds=(TaskClaim, TaskComplete)),
         ]

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from types import MappingProxyType
 
+from protocol.enums import Family
 from protocol.errors import ProtocolError
 from protocol.messages import (
     ConsensusValue,
@@ -52,6 +53,11 @@ MESSAGE_CLASSES: Mapping[int, type[Message]] = MappingProxyType(
     {cls.KIND: cls for cls in Message.__args__}  # type: ignore[attr-defined]
 )
 """Kind code -> message class, in kind order."""
+
+FAMILY_OF_KIND: Mapping[int, Family] = MappingProxyType(
+    {cls.KIND: cls.FAMILY for cls in Message.__args__}  # type: ignore[attr-defined]
+)
+"""Kind code -> the family its class declares (fixed: derived from the classes once)."""
 
 if len(MESSAGE_CLASSES) != len(Message.__args__):  # type: ignore[attr-defined]
     raise RuntimeError("two message classes share a kind code")

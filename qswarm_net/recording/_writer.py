@@ -85,7 +85,7 @@ class Recorder:
         self.rejected = 0
         self.fragments = 0
         self.incomplete = 0
-        session.add_receiver(keyexpr, self)
+        session.add_receiver(keyexpr, self, batched=True)  # a recorder takes every sample
         self._timer = self._loop.call_later(flush_interval, self._tick)
 
     # -- intake (event loop) -----------------------------------------------------------------

@@ -12,8 +12,9 @@ from typing import Any
 class ThreadBridge:
     """A bounded hand-off from Zenoh callback threads into one event loop.
 
-    `push` runs on a Zenoh thread: it copies nothing of asyncio, never blocks, and when the
-    loop has fallen `capacity` items behind it drops the item and counts it. Items reach
+    `push` and `push_many` run on Zenoh's or an intake thread: they touch nothing of asyncio
+    but `call_soon_threadsafe`, never block, and when the loop has fallen `capacity` items
+    behind they drop the items and count them. Items reach
     `dispatch` on the loop thread, in arrival order, in batches: one `call_soon_threadsafe`
     wakes the loop for everything that arrived meanwhile.
     """
@@ -37,12 +38,21 @@ class ThreadBridge:
 
     def push(self, item: Any) -> None:
         """Hand one item to the loop (any thread). Drops and counts when full or closed."""
+        self.push_many([item])
+
+    def push_many(self, items: list[Any]) -> None:
+        """Hand several items to the loop at once (any thread): one lock, at most one wake.
+        What does not fit below `capacity` is dropped and counted."""
         with self._lock:
-            if self._closed or len(self._items) >= self._capacity:
-                self.dropped += 1
+            if self._closed:
+                self.dropped += len(items)
                 return
-            self._items.append(item)
-            if self._scheduled:
+            room = self._capacity - len(self._items)
+            if room < len(items):
+                self.dropped += len(items) - max(room, 0)
+                items = items[: max(room, 0)]
+            self._items.extend(items)
+            if self._scheduled or not self._items:
                 return
             self._scheduled = True
         try:
@@ -55,8 +65,8 @@ class ThreadBridge:
 
     def _drain(self) -> None:
         with self._lock:
-            items = list(self._items)
-            self._items.clear()
+            items = self._items
+            self._items = deque()
             self._scheduled = False
         self.passed += len(items)
         dispatch = self._dispatch

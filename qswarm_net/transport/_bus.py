@@ -4,23 +4,29 @@ from __future__ import annotations
 
 import asyncio
 import inspect
+import itertools
 import logging
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from typing import TYPE_CHECKING, Any
 
 from protocol import Envelope, ProtocolError, encode, keys
+from protocol.registry import FAMILY_OF_KIND
 from qswarm_net.errors import TransportError
 from qswarm_net.transport._membership import MembershipEvent
+from qswarm_net.transport._shared import BusHost, BusShared
 from qswarm_net.transport._stats import BusStats
 
 if TYPE_CHECKING:
-    from qswarm_net.links import LinkProfile, Medium
-    from qswarm_net.transport._session import SwarmSession
+    from qswarm_net.links import LinkProfile, Medium, RxShaper
 
 log = logging.getLogger("qswarm_net.transport")
 
 Handler = Callable[[Envelope, str], Any]
+
+_FAMILY_NAME: dict[int, str] = {kind: family.value for kind, family in FAMILY_OF_KIND.items()}
+"""Kind code -> the family name the counters are kept under."""
 
 
 class Subscription:
@@ -31,67 +37,112 @@ class Subscription:
     means not newer, by (stamp_ns, seq), than the last frame of the same kind from the same
     sender on the same key: a replay, or a frame overtaken by a newer one of its kind
     (link jitter may reorder frames; one kind never vetoes another).
+
+    `off_loop` subscriptions (thread-safe handlers on the `ideal` link) are run by the
+    session's intake on Zenoh's thread; the others on the event loop. The bus gives a
+    subscription everything it uses when it makes it.
     """
 
-    __slots__ = ("_bus", "_handler", "_last", "_rx", "keyexpr", "kinds")
+    __slots__ = ("_handler", "_last", "_lock", "_ms_per_ns", "_release", "_rx", "_shared",
+                 "_spawn", "_stats", "active", "keyexpr", "kinds", "off_loop")
 
-    def __init__(self, bus: Bus, keyexpr: str, handler: Handler, kinds: frozenset[int] | None):
-        self._bus = bus
+    def __init__(
+        self,
+        keyexpr: str,
+        handler: Handler,
+        kinds: frozenset[int] | None,
+        *,
+        stats: BusStats,
+        lock: threading.Lock,
+        shared: BusShared,
+        ms_per_ns: float,
+        rx: RxShaper | None,
+        spawn: Callable[[Awaitable[Any]], None],
+        release: Callable[[Subscription], None],
+        off_loop: bool,
+    ) -> None:
         self.keyexpr = keyexpr
-        self._handler = handler
         self.kinds = kinds
+        self.off_loop = off_loop and rx is None  # a shaped link needs the loop's timers
+        self.active = True
+        self._handler = handler
+        self._stats = stats
+        self._lock = lock
+        self._shared = shared
+        self._ms_per_ns = ms_per_ns
+        self._rx = rx
+        self._spawn = spawn
+        self._release = release
         self._last: dict[tuple[str, int, int], tuple[int, int]] = {}
-        self._rx = bus._new_rx()
 
     def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
-        """A sample reached this receiver over Zenoh (on the loop thread)."""
-        if self._rx is None:
+        """A sample reached this receiver over Zenoh (on the loop, or on the intake thread
+        when `off_loop`)."""
+        rx = self._rx
+        if rx is None:
             self._on_frame(key, payload)
             return
         try:
-            self._rx.receive(key, payload, attachment, lambda frame: self._on_frame(key, frame))
+            rx.receive(key, payload, attachment, lambda frame: self._on_frame(key, frame))
         except ProtocolError as err:  # a fragment header that is not one
-            self._bus.stats.rejected["malformed"] += 1
-            self._bus._session.note_malformed(key, err)
+            self._reject_malformed(key, err)
+
+    def _reject_malformed(self, key: str, err: ProtocolError) -> None:
+        with self._lock:
+            self._stats.rejected["malformed"] += 1
+        self._shared.note_malformed(key, err)
 
     def _on_frame(self, key: str, frame: bytes) -> None:
-        bus = self._bus
-        if bus._closed:
+        if not self.active:
             return
-        stats = bus.stats
         try:
-            env = bus._session.decode_frame(frame)
+            env = self._shared.decode(frame)
         except ProtocolError as err:
-            stats.rejected["malformed"] += 1
-            bus._session.note_malformed(key, err)
+            self._reject_malformed(key, err)
             return
-        if self.kinds is not None and env.kind not in self.kinds:
+        kind = env.kind
+        if self.kinds is not None and kind not in self.kinds:
             return
         order = (env.stamp_ns, env.seq)
-        source = (key, env.sender, env.kind)
-        last = self._last.get(source)
-        if last is not None and order <= last:
-            stats.rejected["stale"] += 1
-            return
-        self._last[source] = order
-        families = bus._session.family_of_kind
-        family = families.get(env.kind)
-        if family is None:
-            family = families[env.kind] = env.message.FAMILY.value
-        stats.delivered[family] += 1
-        stats.record_latency(family, (time.time_ns() - env.stamp_ns) * bus._ms_per_ns)
+        source = (key, env.sender, kind)
+        stats = self._stats
+        with self._lock:
+            last = self._last.get(source)
+            if last is not None and order <= last:
+                stats.rejected["stale"] += 1
+                return
+            self._last[source] = order
+            family = _FAMILY_NAME[kind]
+            stats.delivered[family] += 1
+            stats.record_latency(family, (time.time_ns() - env.stamp_ns) * self._ms_per_ns)
         try:
             result = self._handler(env, key)
         except Exception:
-            stats.rejected["handler_error"] += 1
-            log.exception("handler for %s failed on a %s", self.keyexpr, type(env.message).__name__)
+            self._handler_failed(env)
             return
         if result is not None and inspect.isawaitable(result):
-            bus._track(result)
+            if not self.off_loop:
+                self._spawn(result)
+                return
+            if inspect.iscoroutine(result):
+                result.close()
+            self._handler_failed(env, "returned an awaitable off the event loop")
+
+    def _handler_failed(self, env: Envelope, what: str = "failed") -> None:
+        with self._lock:
+            self._stats.rejected["handler_error"] += 1
+        log.error("handler for %s %s on a %s", self.keyexpr, what, type(env.message).__name__,
+                  exc_info=what == "failed")
 
     def close(self) -> None:
         """Stop delivering to this handler."""
-        self._bus._remove(self)
+        self._release(self)
+
+    def detach(self) -> None:
+        """Stop at once and release the receive shaper (called by the bus that owns it)."""
+        self.active = False
+        if self._rx is not None:
+            self._rx.close()
 
 
 class Listener:
@@ -101,16 +152,16 @@ class Listener:
     counts `dropped["listener_full"]`.
     """
 
-    def __init__(self, bus: Bus, keyexpr: str, maxsize: int, kinds: frozenset[int] | None):
+    def __init__(self, bus: Bus, keyexpr: str, maxsize: int, kinds: tuple[type, ...] | None):
         self._queue: asyncio.Queue[tuple[Envelope, str]] = asyncio.Queue(maxsize)
-        self._bus = bus
+        self._count_drop = bus.count_drop
         self._sub = bus.subscribe(keyexpr, self._put, kinds=kinds)
 
     def _put(self, env: Envelope, key: str) -> None:
         try:
             self._queue.put_nowait((env, key))
         except asyncio.QueueFull:
-            self._bus.stats.dropped["listener_full"] += 1
+            self._count_drop("listener_full")
 
     def __aiter__(self) -> Listener:
         return self
@@ -143,7 +194,7 @@ class Bus:
 
     def __init__(
         self,
-        session: SwarmSession,
+        session: BusHost,
         node_id: int,
         *,
         link: LinkProfile | None,
@@ -159,27 +210,26 @@ class Bus:
         if role not in ("robot", "coordinator", None):
             raise TransportError(f"role {role!r} is not 'robot', 'coordinator' or None")
         self._session = session
+        self._shared = session.shared
         self.node_id = node_id
         self.swarm = session.swarm
         self.role = role
         self.link = link if link is not None else profile("ideal")
         self.stats = BusStats()
+        self._lock = threading.Lock()  # every change to `stats` (off-loop receivers count too)
         self.link_stats = LinkStats(keep_samples=keep_link_samples)
         self._ms_per_ns = 1e-6 * self.link.time_scale
-        self._seq = 0
+        self._seq = itertools.count()  # next() is atomic: off-loop handlers may send
+        self._routes: dict[tuple[type, int | None], tuple[Any, str]] = {}  # -> publisher, family
         self._subs: list[Subscription] = []
         self._tasks: set[asyncio.Task] = set()
         self._closed = False
         self._shaped = not self.link.is_ideal
         self._tx = None
         if self._shaped:
-            from qswarm_net.links import TimerSlack
-
-            if session.timer_slack is None:
-                session.timer_slack = TimerSlack()
-            self.medium = medium if medium is not None else session.medium_for(self.link)
+            self.medium = medium if medium is not None else self._shared.medium_for(self.link)
             self._tx = TxShaper(self.link, self.medium, node_id=node_id, stats=self.link_stats,
-                                slack=session.timer_slack)
+                                slack=self._shared.timer_slack())
         else:
             self.medium = medium
         self._token = None
@@ -189,7 +239,8 @@ class Bus:
     # -- state ----------------------------------------------------------------------------
 
     @property
-    def session(self) -> SwarmSession:
+    def session(self) -> Any:
+        """The `SwarmSession` this node is on."""
         return self._session
 
     @property
@@ -219,13 +270,18 @@ class Bus:
     def announced(self) -> bool:
         return self._token is not None
 
-    def _new_rx(self) -> Any:
+    def count_drop(self, cause: str) -> None:
+        """Count one message lost on its way to this node's code, by cause."""
+        with self._lock:
+            self.stats.dropped[cause] += 1
+
+    def _new_rx(self) -> RxShaper | None:
         if not self._shaped:
             return None
         from qswarm_net.links import RxShaper
 
         return RxShaper(self.link, node_id=self.node_id, stats=self.link_stats,
-                        slack=self._session.timer_slack)
+                        slack=self._shared.timer_slack())
 
     def _track(self, awaitable: Any) -> None:
         task = asyncio.ensure_future(awaitable)
@@ -235,7 +291,8 @@ class Bus:
     def _task_done(self, task: asyncio.Task) -> None:
         self._tasks.discard(task)
         if not task.cancelled() and task.exception() is not None:
-            self.stats.rejected["handler_error"] += 1
+            with self._lock:
+                self.stats.rejected["handler_error"] += 1
             log.error("async handler failed", exc_info=task.exception())
 
     # -- publish --------------------------------------------------------------------------
@@ -244,13 +301,17 @@ class Bus:
         """Encode `message` for this node: its Zenoh publisher and the frame."""
         if self._closed:
             raise TransportError(f"the bus of node {self.node_id} is closed")
-        key = keys.key_for(message, self.swarm, self.node_id, to)
-        seq = self._seq
-        self._seq = (seq + 1) & 0xFFFFFFFF  # the wire carries seq as uint32
+        route = self._routes.get((type(message), to))
+        if route is None:
+            family = message.FAMILY
+            key = keys.key_for(message, self.swarm, self.node_id, to)
+            route = self._routes[(type(message), to)] = (
+                self._session.publisher(key, family), family.value)
+        seq = next(self._seq) & 0xFFFFFFFF  # the wire carries seq as uint32
         frame = encode(message, self.node_id, seq, time.time_ns())
-        family = message.FAMILY
-        self.stats.sent[family.value] += 1
-        return self._session.publisher(key, family), frame
+        with self._lock:
+            self.stats.sent[route[1]] += 1
+        return route[0], frame
 
     async def publish(self, message: Any, *, to: int | None = None) -> bool:
         """Send `message` on its family's key (`to`: the robot of a coordinator update,
@@ -270,6 +331,9 @@ class Bus:
         frame is on Zenoh when this returns; on a shaped link it joins the node's radio
         queue (a task owned by the bus).
 
+        Safe to call from an off-loop handler on the `ideal` link (nothing else there
+        touches the loop).
+
         Raises TransportError if the bus is closed, ProtocolError if the message is invalid.
         """
         pub, frame = self._frame(message, to)
@@ -286,30 +350,50 @@ class Bus:
     # -- subscribe ------------------------------------------------------------------------
 
     def subscribe(
-        self, keyexpr: str, handler: Handler, *, kinds: tuple[type, ...] | None = None
+        self,
+        keyexpr: str,
+        handler: Handler,
+        *,
+        kinds: tuple[type, ...] | None = None,
+        batched: bool = False,
+        threadsafe: bool = False,
     ) -> Subscription:
-        """Call `handler(envelope, key)` on the loop for every valid, fresh message on
-        `keyexpr` (optionally only of the message classes `kinds`). An async handler's
-        coroutine is run as a task owned by the bus."""
+        """Call `handler(envelope, key)` for every valid, fresh message on `keyexpr`
+        (optionally only of the message classes `kinds`).
+
+        By default the handler runs on the event loop, and an async handler's coroutine is
+        run as a task owned by the bus. `batched` takes this key expression's samples from
+        Zenoh in batches, on an intake thread of its own (for the few subscriptions that
+        carry most of the traffic; see docs/transport.md). `threadsafe` declares a plain,
+        thread-safe handler that needs no event loop: on the `ideal` link it then runs on
+        the intake thread, which saves the hop into the loop; on a shaped link it runs on
+        the loop like any other (the link's timers live there).
+        """
         self._check_open()
+        if threadsafe and inspect.iscoroutinefunction(handler):
+            raise TransportError("a threadsafe handler runs off the event loop: it cannot be "
+                                 "async")
         codes = None if kinds is None else frozenset(cls.KIND for cls in kinds)
-        sub = Subscription(self, keyexpr, handler, codes)
+        sub = Subscription(
+            keyexpr, handler, codes, stats=self.stats, lock=self._lock, shared=self._shared,
+            ms_per_ns=self._ms_per_ns, rx=self._new_rx(), spawn=self._track,
+            release=self._remove, off_loop=threadsafe,
+        )
         self._subs.append(sub)
-        self._session.add_receiver(keyexpr, sub)
+        self._session.add_receiver(keyexpr, sub, batched=batched)
         return sub
 
     def listen(
         self, keyexpr: str, *, maxsize: int = 4096, kinds: tuple[type, ...] | None = None
     ) -> Listener:
         """An async iterator over the messages on `keyexpr` (see `Listener`)."""
-        return Listener(self, keyexpr, maxsize, None if kinds is None else kinds)
+        return Listener(self, keyexpr, maxsize, kinds)
 
     def _remove(self, sub: Subscription) -> None:
         if sub in self._subs:
             self._subs.remove(sub)
             self._session.remove_receiver(sub.keyexpr, sub)
-            if sub._rx is not None:
-                sub._rx.close()
+            sub.detach()
 
     # -- presence and queries --------------------------------------------------------------
 

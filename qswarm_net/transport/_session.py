@@ -8,29 +8,20 @@ from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 from typing import TYPE_CHECKING, Any
 
-from protocol import Family, ProtocolError, decode, keys
+from protocol import Family, ProtocolError, keys
 from qswarm_net.errors import TransportError
 from qswarm_net.transport._bridge import ThreadBridge
+from qswarm_net.transport._bus import Bus
 from qswarm_net.transport._config import SessionConfig
+from qswarm_net.transport._intake import Fanout
 from qswarm_net.transport._membership import Membership
 from qswarm_net.transport._qos import FAMILY_QOS, RAW_QOS, FamilyQos
+from qswarm_net.transport._shared import BusShared
 
 if TYPE_CHECKING:
     from qswarm_net.links import LinkProfile, Medium
-    from qswarm_net.transport._bus import Bus
 
 log = logging.getLogger("qswarm_net.transport")
-
-
-class _Fanout:
-    """One Zenoh subscriber and the local receivers it feeds."""
-
-    __slots__ = ("keyexpr", "receivers", "subscriber")
-
-    def __init__(self, keyexpr: str) -> None:
-        self.keyexpr = keyexpr
-        self.receivers: list[Any] = []  # objects with .on_payload(key, payload, attachment)
-        self.subscriber: Any = None
 
 
 class SwarmSession:
@@ -47,16 +38,11 @@ class SwarmSession:
         self._z = zsession
         self._loop = loop
         self._bridge = ThreadBridge(loop, self._dispatch, capacity=config.queue_capacity)
-        self._fanouts: dict[str, _Fanout] = {}
+        self._fanouts: dict[str, Fanout] = {}
         self._publishers: dict[str, Any] = {}
-        self._mediums: dict[Any, Medium] = {}
         self._buses: set[Bus] = set()
         self._queryables: list[Any] = []
-        self._memo_frame: bytes | None = None
-        self._memo_env: Any = None
-        self._malformed_logged: set[str] = set()
-        self.family_of_kind: dict[int, str] = {}  # kind code -> family, filled as frames come
-        self.timer_slack: Any = None  # one links.TimerSlack for every shaper on this loop
+        self._shared = BusShared()
         self._membership: Membership | None = None
         self._closed = False
         self._liveliness_sub: Any = None
@@ -91,6 +77,11 @@ class SwarmSession:
         return self._bridge.dropped
 
     @property
+    def shared(self) -> BusShared:
+        """What the buses of this session share (decoder memo, timer slack, media)."""
+        return self._shared
+
+    @property
     def zenoh(self) -> Any:
         """The underlying `zenoh.Session` (for users' own Zenoh entities)."""
         return self._z
@@ -115,14 +106,11 @@ class SwarmSession:
 
     def _dispatch(self, item: tuple) -> None:
         """Runs on the loop thread for every sample that crossed the bridge."""
-        tag = item[0]
         try:
-            if tag == "alive":
+            if item[0] == "alive":
                 self._on_alive(item[1], item[2])
-                return
-            fanout, key, payload, attachment = item
-            for receiver in tuple(fanout.receivers):
-                receiver.on_payload(key, payload, attachment)
+            else:
+                item[0].deliver(item)
         except Exception:
             log.exception("a receiver failed on a sample of %s", item[1])  # the key, either way
 
@@ -139,55 +127,31 @@ class SwarmSession:
         role = "coordinator" if key.endswith("/coordinator") else "robot"
         self.membership.update(role, parsed.node, joined)
 
-    def decode_frame(self, frame: bytes) -> Any:
-        """`protocol.decode`, remembering the last frame so a fan-out decodes once."""
-        if frame is self._memo_frame:
-            return self._memo_env
-        env = decode(frame)
-        self._memo_frame, self._memo_env = frame, env
-        return env
-
-    def note_malformed(self, key: str, err: ProtocolError) -> None:
-        """Log a malformed frame once per sender key."""
-        if key not in self._malformed_logged and len(self._malformed_logged) < 10_000:
-            self._malformed_logged.add(key)
-            log.warning("malformed frame on %s dropped (%s); further ones are only counted",
-                        key, err)
-
     # -- entities used by buses ------------------------------------------------------------
 
-    def add_receiver(self, keyexpr: str, receiver: Any) -> None:
-        """Feed `receiver.on_payload(key, payload, attachment)` with samples on `keyexpr`."""
+    def add_receiver(self, keyexpr: str, receiver: Any, *, batched: bool = False) -> None:
+        """Feed `receiver.on_payload(key, payload, attachment)` with samples on `keyexpr`:
+        on the event loop, or on the intake thread if `receiver.off_loop` is true.
+
+        `batched` asks for the batched intake (see `_intake`) when this is the first
+        receiver of `keyexpr`; later receivers share the intake the first one chose.
+        """
         self._check_open()
         fanout = self._fanouts.get(keyexpr)
         if fanout is None:
-            fanout = _Fanout(keyexpr)
-
-            def convert(sample: Any, fanout: _Fanout = fanout) -> tuple:
-                attachment = sample.attachment
-                return (
-                    fanout,
-                    str(sample.key_expr),
-                    sample.payload.to_bytes(),
-                    None if attachment is None else attachment.to_bytes(),
-                )
-
-            fanout.subscriber = self._z.declare_subscriber(keyexpr, self._zenoh_callback(convert))
+            fanout = Fanout(keyexpr, self._bridge.push_many, batched=batched)
+            fanout.declare(self._z)
             self._fanouts[keyexpr] = fanout
-        fanout.receivers.append(receiver)
+        fanout.add(receiver)
 
     def remove_receiver(self, keyexpr: str, receiver: Any) -> None:
         fanout = self._fanouts.get(keyexpr)
-        if fanout is None:
-            return
-        try:
-            fanout.receivers.remove(receiver)
-        except ValueError:
+        if fanout is None or not fanout.remove(receiver):
             return
         if not fanout.receivers:
             del self._fanouts[keyexpr]
             if not self._closed:
-                fanout.subscriber.undeclare()
+                fanout.undeclare()
 
     def publisher(self, key: str, family: Family | None) -> Any:
         """The (cached) Zenoh publisher for `key`, with its family's QoS."""
@@ -201,12 +165,7 @@ class SwarmSession:
 
     def medium_for(self, profile: LinkProfile) -> Medium:
         """The radio medium every node on `profile` in this session shares."""
-        from qswarm_net.links import Medium
-
-        medium = self._mediums.get(profile)
-        if medium is None:
-            medium = self._mediums[profile] = Medium(profile, seed=profile.seed)
-        return medium
+        return self._shared.medium_for(profile)
 
     def put_raw(self, key: str, payload: bytes, *, attachment: bytes | None = None) -> None:
         """Put raw bytes on `key`, bypassing codec and link (injection, replay)."""
@@ -278,8 +237,6 @@ class SwarmSession:
         that many raw applied delays in `bus.link_stats` (for tests and experiments).
         `announce` False leaves the token to `bus.announce()`, once the node is ready.
         """
-        from qswarm_net.transport._bus import Bus
-
         self._check_open()
         bus = Bus(
             self, node_id, link=link, medium=medium, role=role, keep_link_samples=keep_link_samples,
@@ -300,7 +257,7 @@ class SwarmSession:
         self._closed = True
         self._bridge.close()
         for fanout in self._fanouts.values():
-            fanout.subscriber.undeclare()
+            fanout.undeclare()
         self._fanouts.clear()
         for pub in self._publishers.values():
             pub.undeclare()

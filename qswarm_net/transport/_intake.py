@@ -1,0 +1,164 @@
+"""Where samples leave Zenoh: one subscriber per key expression, and its local receivers.
+
+Two intakes, chosen per key expression when its first receiver arrives:
+- callback (the default): Zenoh calls Python on its receiving thread for every sample.
+  Lowest latency; but every sample takes the GIL on Zenoh's thread, which a busy stream
+  pays for in contention with the event loop.
+- batched: Zenoh puts samples into its own bounded FIFO channel without touching Python;
+  one intake thread of ours waits on it and takes everything that has arrived in one go.
+  A stream then costs the GIL once per batch, not once per sample (several times the
+  throughput, one more thread hop of latency). One thread per batched key expression, so
+  it is meant for the few subscriptions that carry most of the traffic (report intake,
+  recorders), not for every key.
+
+Either way a receiver marked `off_loop` is called right there, on the intake thread (it
+must be thread-safe); the others get the sample on the event loop, through the session's
+`ThreadBridge`, in batches.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+from typing import Any
+
+log = logging.getLogger("qswarm_net.transport")
+
+CHANNEL_CAPACITY = 65_536
+"""Samples Zenoh's FIFO channel of a batched intake holds (Zenoh's thread waits when full,
+which is congestion control BLOCK end to end)."""
+BATCH_LIMIT = 4096
+"""Most samples one wake of a batched intake takes from its channel."""
+
+Item = tuple  # (fanout, key, payload, attachment)
+
+
+def sample_item(fanout: Fanout, sample: Any) -> Item:
+    """What a receiver needs of a Zenoh sample, copied out (the sample is Zenoh's). On a
+    key expression without wildcards the sample's key is the key expression itself, so it
+    is not read again."""
+    attachment = sample.attachment
+    return (
+        fanout,
+        fanout.exact_key or str(sample.key_expr),
+        sample.payload.to_bytes(),
+        None if attachment is None else attachment.to_bytes(),
+    )
+
+
+class Fanout:
+    """One Zenoh subscriber and the local receivers it feeds.
+
+    A receiver has `on_payload(key, payload, attachment)`; with a true `off_loop`
+    attribute it is called on the intake thread, otherwise on the event loop.
+    """
+
+    __slots__ = ("_off_loop", "_on_loop", "_push_many", "_thread", "batched", "exact_key",
+                 "keyexpr", "subscriber")
+
+    def __init__(self, keyexpr: str, push_many: Callable[[list[Item]], None], *,
+                 batched: bool) -> None:
+        self.keyexpr = keyexpr
+        self.exact_key: str | None = None  # the canonical key, when keyexpr has no wildcard
+        self.batched = batched
+        self._push_many = push_many
+        self._on_loop: tuple[Any, ...] = ()
+        self._off_loop: tuple[Any, ...] = ()
+        self._thread: threading.Thread | None = None
+        self.subscriber: Any = None
+
+    # -- receivers (event loop) --------------------------------------------------------------
+
+    @property
+    def receivers(self) -> tuple[Any, ...]:
+        return self._on_loop + self._off_loop
+
+    def add(self, receiver: Any) -> None:
+        # Tuples, replaced whole: the intake thread reads them without a lock.
+        if getattr(receiver, "off_loop", False):
+            self._off_loop = (*self._off_loop, receiver)
+        else:
+            self._on_loop = (*self._on_loop, receiver)
+
+    def remove(self, receiver: Any) -> bool:
+        """Forget `receiver`; False if it was not one of ours."""
+        for name in ("_on_loop", "_off_loop"):
+            current = getattr(self, name)
+            if receiver in current:
+                setattr(self, name, tuple(r for r in current if r is not receiver))
+                return True
+        return False
+
+    def deliver(self, item: Item) -> None:
+        """Hand one sample to the loop-side receivers (on the event loop)."""
+        _, key, payload, attachment = item
+        for receiver in self._on_loop:
+            receiver.on_payload(key, payload, attachment)
+
+    # -- Zenoh side --------------------------------------------------------------------------
+
+    def declare(self, zsession: Any) -> None:
+        """Declare the Zenoh subscriber (and the intake thread of a batched fanout)."""
+        import zenoh
+
+        canonical = str(zenoh.KeyExpr(self.keyexpr))
+        if "*" not in canonical and "$" not in canonical:
+            self.exact_key = canonical
+        if not self.batched:
+            self.subscriber = zsession.declare_subscriber(
+                self.keyexpr, zenoh.handlers.Callback(self._on_sample, indirect=False))
+            return
+        self.subscriber = zsession.declare_subscriber(
+            self.keyexpr, zenoh.handlers.FifoChannel(CHANNEL_CAPACITY))
+        self._thread = threading.Thread(target=self._drain_channel, daemon=True,
+                                        name=f"qswarm-intake {self.keyexpr}")
+        self._thread.start()
+
+    def undeclare(self) -> None:
+        """Undeclare the subscriber; a batched intake's thread ends once its channel is
+        closed (within Zenoh's 100 ms receive poll)."""
+        if self.subscriber is not None:
+            self.subscriber.undeclare()
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout=1.0)
+
+    def _on_sample(self, sample: Any) -> None:
+        """Zenoh's callback, on its receiving thread."""
+        try:
+            self._hand_over([sample_item(self, sample)])
+        except Exception:  # never let an exception unwind into Zenoh's thread
+            log.exception("dropping a sample on %s that could not be read", self.keyexpr)
+
+    def _drain_channel(self) -> None:
+        """The intake thread of a batched fanout: wait for a sample, take all that came."""
+        import zenoh
+
+        channel = self.subscriber.handler  # not the subscriber: undeclare must not wait on recv
+        recv, try_recv = channel.recv, channel.try_recv
+        while True:
+            try:
+                sample = recv()  # releases the GIL while it waits
+            except zenoh.ZError:  # the subscriber was undeclared: the channel is closed
+                return
+            try:
+                batch = [sample_item(self, sample)]
+                while len(batch) < BATCH_LIMIT:
+                    sample = try_recv()
+                    if sample is None:
+                        break
+                    batch.append(sample_item(self, sample))
+                self._hand_over(batch)
+            except Exception:
+                log.exception("dropping samples on %s that could not be read", self.keyexpr)
+
+    def _hand_over(self, items: list[Item]) -> None:
+        for receiver in self._off_loop:
+            for _, key, payload, attachment in items:
+                try:
+                    receiver.on_payload(key, payload, attachment)
+                except Exception:
+                    log.exception("an off-loop receiver failed on a sample of %s", key)
+        if self._on_loop:
+            self._push_many(items)

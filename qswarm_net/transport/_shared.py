@@ -1,0 +1,106 @@
+"""What a session shares with the buses it hosts, and the interface a bus sees of it.
+
+A `Bus` knows its session only through `BusHost`, so the bus module never imports the
+session module; `SwarmSession` satisfies it. What the buses of one session have in common
+(one decoder memo, one log of malformed senders, one timer-slack estimate, one radio medium
+per link profile) lives in one `BusShared` that the session owns.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, Protocol
+
+from protocol import Family, ProtocolError, decode
+
+if TYPE_CHECKING:
+    from qswarm_net.links import LinkProfile, Medium, TimerSlack
+    from qswarm_net.transport._membership import Membership
+
+log = logging.getLogger("qswarm_net.transport")
+
+MALFORMED_LOG_LIMIT = 10_000
+"""Most sender keys remembered for 'logged once' warnings about malformed frames."""
+
+
+class BusShared:
+    """State shared by every bus of one session. Safe to use from Zenoh's threads too
+    (`decode` and `note_malformed`), since off-loop receivers decode there."""
+
+    __slots__ = ("_malformed_logged", "_mediums", "_memo", "_timer_slack")
+
+    def __init__(self) -> None:
+        self._memo: tuple[bytes | None, Any] = (None, None)
+        self._malformed_logged: set[str] = set()
+        self._mediums: dict[Any, Medium] = {}
+        self._timer_slack: TimerSlack | None = None
+
+    def decode(self, frame: bytes) -> Any:
+        """`protocol.decode`, remembering the last frame so a fan-out decodes it once.
+
+        The memo is one tuple, replaced whole, so a reader on another thread never pairs
+        one frame with another frame's envelope.
+        """
+        memo = self._memo
+        if memo[0] is frame:
+            return memo[1]
+        env = decode(frame)
+        self._memo = (frame, env)
+        return env
+
+    def note_malformed(self, key: str, err: ProtocolError) -> None:
+        """Log a malformed frame once per sender key (the frame itself is counted by the
+        receiver that dropped it)."""
+        logged = self._malformed_logged
+        if key not in logged and len(logged) < MALFORMED_LOG_LIMIT:
+            logged.add(key)
+            log.warning("malformed frame on %s dropped (%s); further ones are only counted",
+                        key, err)
+
+    def timer_slack(self) -> TimerSlack:
+        """The one timer-lateness estimate of every shaper on this session's loop."""
+        if self._timer_slack is None:
+            from qswarm_net.links import TimerSlack
+
+            self._timer_slack = TimerSlack()
+        return self._timer_slack
+
+    def medium_for(self, profile: LinkProfile) -> Medium:
+        """The radio medium every node on `profile` in this session shares."""
+        medium = self._mediums.get(profile)
+        if medium is None:
+            from qswarm_net.links import Medium
+
+            medium = self._mediums[profile] = Medium(profile, seed=profile.seed)
+        return medium
+
+
+class BusHost(Protocol):
+    """What a bus uses of the session that hosts it."""
+
+    @property
+    def swarm(self) -> str: ...
+
+    @property
+    def closed(self) -> bool: ...
+
+    @property
+    def shared(self) -> BusShared: ...
+
+    @property
+    def membership(self) -> Membership: ...
+
+    def publisher(self, key: str, family: Family | None) -> Any: ...
+
+    def add_receiver(self, keyexpr: str, receiver: Any, *, batched: bool = False) -> None: ...
+
+    def remove_receiver(self, keyexpr: str, receiver: Any) -> None: ...
+
+    def declare_token(self, key: str) -> Any: ...
+
+    def declare_queryable(self, key: str, provide: Callable[[], bytes]) -> Any: ...
+
+    async def get(self, selector: str, *, timeout: float = 2.0) -> list[bytes]: ...
+
+    def forget_bus(self, bus: Any) -> None: ...
