@@ -260,7 +260,10 @@ class SwarmSession:
             fanout.undeclare()
         self._fanouts.clear()
         for pub in self._publishers.values():
-            pub.undeclare()
+            try:
+                pub.undeclare()
+            except RuntimeError:  # an off-loop handler is putting on it right now:
+                pass  # closing the Zenoh session below undeclares it all the same
         self._publishers.clear()
         for queryable in self._queryables:
             queryable.undeclare()
