@@ -6,9 +6,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from coordinator.strategies import STRATEGIES, StrategyParams, strategy_params
 from protocol import Role
 from qswarm_net.errors import ConfigError
+from qswarm_net.strategies import STRATEGIES, StrategyParams, strategy_params
 
 __all__ = ["ENCODINGS", "CoordinatorConfig"]
 

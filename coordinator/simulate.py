@@ -8,8 +8,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from coordinator.strategies import StrategyParams, mix_states, strategy_params
 from qswarm_net.errors import ConfigError
+from qswarm_net.quantum import mix_states
+from qswarm_net.strategies import StrategyParams, strategy_params
 
 __all__ = ["SimulatedRound", "simulate"]
 

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from protocol import Encoding
 from qswarm_net.errors import ConfigError
+from qswarm_net.quantum import get_encoding, state_from_position
 
 __all__ = ["estimate_target", "target_state"]
 
@@ -20,16 +22,14 @@ def target_state(
     line -> state_from_position(x/w, s=1). Raises ConfigError for an unknown encoding or a
     target outside the arena.
     """
-    from qswarm_net.quantum import get_encoding, state_from_position
-
     enc = get_encoding(encoding)
     (x, y), (w, h) = target, arena
     if not (0.0 <= x <= w and 0.0 <= y <= h):
         raise ConfigError("target", f"{target!r} is outside the arena 0..{w} x 0..{h} m")
     u, v = x / w, y / h
-    if enc.name == "plane+s":
+    if enc is Encoding.PLANE_S:
         return state_from_position(u, v, 1.0)
-    if enc.name == "plane":
+    if enc is Encoding.PLANE:
         return state_from_position(u, v)
     return state_from_position(u, s=1.0)
 

@@ -11,7 +11,7 @@ from protocol.codec import (
     message_class,
     version_parts,
 )
-from protocol.enums import Encoding, Family, RobotMode, Role, TaskState
+from protocol.enums import Encoding, Family, RobotMode, Role, Strategy, TaskState
 from protocol.errors import ProtocolError, QswarmError
 from protocol.messages import (
     FORMATIONS,
@@ -90,6 +90,7 @@ __all__ = [
     "RoundSummary",
     "StateReport",
     "StatusUpdate",
+    "Strategy",
     "TargetCloud",
     "TaskAnnounce",
     "TaskClaim",

@@ -1,4 +1,5 @@
-"""The enumerations of the wire contract: families, robot modes, task states, roles, encodings."""
+"""The vocabulary of the wire contract: families, robot modes, task states, roles, encodings,
+and the strategies that robots and coordinator share."""
 
 from __future__ import annotations
 
@@ -53,6 +54,7 @@ class Role(IntEnum):
 
 _QUBITS = (2, 2, 3)
 _LABELS = ("line", "plane", "plane+s")
+_QUBIT_LABELS = (("x", "s"), ("x", "y"), ("x", "y", "s"))
 
 
 class Encoding(IntEnum):
@@ -81,6 +83,17 @@ class Encoding(IntEnum):
         """The short name used on the command line: "line", "plane" or "plane+s"."""
         return _LABELS[self]
 
+    @property
+    def qubit_labels(self) -> tuple[str, ...]:
+        """What each qubit encodes, most significant first: ("x", "s"), ("x", "y") or
+        ("x", "y", "s")."""
+        return _QUBIT_LABELS[self]
+
+    @classmethod
+    def labels(cls) -> tuple[str, ...]:
+        """Every encoding's label, in value order: "line", "plane", "plane+s"."""
+        return _LABELS
+
     @classmethod
     def from_label(cls, label: str) -> Encoding:
         """The encoding named `label`.
@@ -93,3 +106,17 @@ class Encoding(IntEnum):
             allowed = ", ".join(repr(x) for x in _LABELS)
             reason = f"unknown label {label!r}; allowed: {allowed}"
             raise ProtocolError("encoding", reason) from None
+
+
+class Strategy(StrEnum):
+    """An update strategy of the A/B/C loop (docs/algorithm.md); the value is its name on the
+    command line and in configs and results."""
+
+    HYBRID = "hybrid"
+    CPTP = "cptp"
+    PURE_CPTP = "pure-cptp"
+
+    @classmethod
+    def names(cls) -> tuple[str, ...]:
+        """Every strategy's name: "hybrid", "cptp", "pure-cptp"."""
+        return tuple(member.value for member in cls)

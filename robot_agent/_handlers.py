@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 
-from coordinator.strategies import mix_states
 from protocol import (
     U32_MAX,
     Envelope,
@@ -31,6 +30,7 @@ from protocol import (
     TaskComplete,
 )
 from qswarm_net.errors import InvalidStateError
+from qswarm_net.quantum import mix_states
 from robot_agent._round import MOVING
 
 log = logging.getLogger("robot_agent")

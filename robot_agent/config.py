@@ -124,7 +124,7 @@ class AgentConfig:
         _number(self, "heard_within_s", lo=0.0, lo_open=True)
         _number(self, "min_separation", lo=0.0)
         if self.beta is None or self.attraction is None:
-            from coordinator.strategies import strategy_params
+            from qswarm_net.strategies import strategy_params
 
             motion = strategy_params(self.strategy).motion
             if self.beta is None:

@@ -86,7 +86,7 @@ class Swarm:
 
     async def start_coordinator(self) -> None:
         from coordinator import Coordinator, CoordinatorConfig
-        from coordinator.strategies import strategy_params
+        from qswarm_net.strategies import strategy_params
 
         cfg = self.config
         session = await self._session_for_node()
@@ -112,7 +112,7 @@ class Swarm:
 
     async def add_agent(self, *, initial_state: np.ndarray | None = None) -> Any:
         """Start one more robot agent (a late joiner when the run is under way)."""
-        from coordinator.strategies import strategy_params
+        from qswarm_net.strategies import strategy_params
         from robot_agent import AgentConfig, RobotAgent
 
         cfg = self.config

@@ -26,6 +26,7 @@ from qswarm_net.quantum._estimation import (
     estimate_evolution,
 )
 from qswarm_net.quantum._measures import purity, von_neumann_entropy
+from qswarm_net.quantum._mixing import dephasing_jumps, mix_states
 from qswarm_net.quantum._partial import marginal, partial_trace, qubit_marginals
 from qswarm_net.quantum._states import (
     DEFAULT_ENCODING,
@@ -50,6 +51,7 @@ __all__ = [
     "EvolutionEstimate",
     "Position",
     "density_matrix",
+    "dephasing_jumps",
     "encoding_dim",
     "estimate_evolution",
     "evolve_lindblad",
@@ -60,6 +62,7 @@ __all__ = [
     "lindblad_rhs",
     "liouvillian",
     "marginal",
+    "mix_states",
     "normalized_states",
     "partial_trace",
     "position_from_state",

@@ -11,6 +11,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from protocol.enums import Encoding
 from qswarm_net.errors import ConfigError, InvalidStateError
 from qswarm_net.quantum._partial import qubit_marginals
 from qswarm_net.quantum._validate import (
@@ -35,36 +36,13 @@ __all__ = [
 _RANGE_SLACK = 1e-9
 
 
-@dataclass(frozen=True, slots=True)
-class Encoding:
-    """One way of writing a robot as qubits: labels most significant first."""
-
-    name: str
-    qubits: tuple[str, ...]
-
-    @property
-    def n_qubits(self) -> int:
-        """Number of qubits."""
-        return len(self.qubits)
-
-    @property
-    def dim(self) -> int:
-        """State-vector dimension d = 2**n_qubits."""
-        return 1 << len(self.qubits)
-
-
-ENCODINGS: Mapping[str, Encoding] = MappingProxyType(
-    {
-        "line": Encoding("line", ("x", "s")),
-        "plane": Encoding("plane", ("x", "y")),
-        "plane+s": Encoding("plane+s", ("x", "y", "s")),
-    }
-)
+ENCODINGS: Mapping[str, Encoding] = MappingProxyType({e.label: e for e in Encoding})
+"""Every `protocol.Encoding` by its label ("line", "plane", "plane+s")."""
 DEFAULT_ENCODING = "plane+s"
 
 
 def get_encoding(name: str) -> Encoding:
-    """The `Encoding` called `name`; raises ConfigError listing the allowed names."""
+    """The `Encoding` labelled `name`; raises ConfigError listing the allowed labels."""
     try:
         return ENCODINGS[name]
     except (KeyError, TypeError):
@@ -92,7 +70,7 @@ class Position:
 
     def as_dict(self) -> dict[str, float | NDArray[np.float64]]:
         """The encoding's coordinates only, e.g. {"x": ..., "s": ...} for `line`."""
-        return {label: getattr(self, label) for label in ENCODINGS[self.encoding].qubits}
+        return {label: getattr(self, label) for label in ENCODINGS[self.encoding].qubit_labels}
 
 
 def state_from_position(
@@ -142,7 +120,7 @@ def position_from_state(
         raise ConfigError("kind", f"unknown {kind!r}; allowed: auto, state, density")
     if arr.shape[-1:] != (enc.dim,):
         raise InvalidStateError(
-            f"psi_or_rho: encoding {enc.name!r} needs d = {enc.dim}, got shape {arr.shape}"
+            f"psi_or_rho: encoding {enc.label!r} needs d = {enc.dim}, got shape {arr.shape}"
         )
     if kind == "auto":
         kind = "density" if arr.ndim == 3 or _is_density(arr, enc.dim) else "state"
@@ -158,9 +136,9 @@ def position_from_state(
     marg = qubit_marginals(probs)
     values = {
         label: (float(marg[k]) if marg.ndim == 1 else marg[:, k])
-        for k, label in enumerate(enc.qubits)
+        for k, label in enumerate(enc.qubit_labels)
     }
-    return Position(encoding=enc.name, **values)
+    return Position(encoding=enc.label, **values)
 
 
 def _is_density(arr: NDArray[np.complex128], d: int) -> bool:

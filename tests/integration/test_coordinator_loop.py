@@ -18,7 +18,6 @@ import pytest
 from coordinator import (
     Coordinator,
     CoordinatorConfig,
-    mix_states,
     simulate,
     strategy_params,
     target_state,
@@ -37,6 +36,7 @@ from protocol import (
     TaskClaim,
     keys,
 )
+from qswarm_net.quantum import mix_states
 from qswarm_net.transport import SessionConfig, free_port, open_session
 
 pytestmark = [pytest.mark.asyncio, pytest.mark.timeout(60)]

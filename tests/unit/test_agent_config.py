@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coordinator.strategies import strategy_params
 from qswarm_net.errors import ConfigError
+from qswarm_net.strategies import strategy_params
 from robot_agent import AgentConfig
 
 

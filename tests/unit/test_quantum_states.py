@@ -23,12 +23,12 @@ def qubit(v: float) -> np.ndarray:
 
 
 def test_encodings_table() -> None:
-    assert {name: enc.qubits for name, enc in ENCODINGS.items()} == {
+    assert {name: enc.qubit_labels for name, enc in ENCODINGS.items()} == {
         "line": ("x", "s"),
         "plane": ("x", "y"),
         "plane+s": ("x", "y", "s"),
     }
-    assert {name: enc.n_qubits for name, enc in ENCODINGS.items()} == {
+    assert {name: enc.qubits for name, enc in ENCODINGS.items()} == {
         "line": 2,
         "plane": 2,
         "plane+s": 3,

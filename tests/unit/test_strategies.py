@@ -7,18 +7,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from coordinator.strategies import (
+from qswarm_net.errors import ConfigError, InvalidStateError
+from qswarm_net.quantum import dephasing_jumps, mix_states, trace_distance, validate_density
+from qswarm_net.strategies import (
     STRATEGIES,
     CptpParams,
     HybridParams,
     MotionParams,
     PureCptpParams,
-    dephasing_jumps,
-    mix_states,
     strategy_params,
 )
-from qswarm_net.errors import ConfigError, InvalidStateError
-from qswarm_net.quantum import trace_distance, validate_density
 
 unit = st.floats(0.0, 1.0, allow_nan=False)
 
@@ -87,7 +85,7 @@ def test_every_parameter_is_defaulted_and_documented():
     import ast
     import inspect
 
-    import coordinator.strategies as module
+    import qswarm_net.strategies as module
 
     tree = ast.parse(inspect.getsource(module))
     for cls in (HybridParams, CptpParams, PureCptpParams, MotionParams):
@@ -107,13 +105,13 @@ def test_every_parameter_is_defaulted_and_documented():
 
 
 def test_motion_params_for_the_robots():
-    assert strategy_params("hybrid").motion == MotionParams("consensus", 0.5, 0.2)
-    assert strategy_params("cptp").motion == MotionParams("target", 0.25)
-    assert strategy_params("pure-cptp").motion == MotionParams("target", 1.0)
+    assert strategy_params("hybrid").motion == MotionParams(0.5, 0.2)
+    assert strategy_params("cptp").motion == MotionParams(0.25)
+    assert strategy_params("pure-cptp").motion == MotionParams(1.0)
     assert strategy_params("cptp", beta=0.7).motion.beta == 0.7
     with pytest.raises(ConfigError) as err:
-        MotionParams("teleport", 0.5)
-    assert err.value.field == "rule"
+        MotionParams(1.5)
+    assert err.value.field == "beta"
 
 
 # -- gamma rules ------------------------------------------------------------------------

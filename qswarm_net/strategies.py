@@ -1,4 +1,4 @@
-"""The three update strategies of the A/B/C loop, their parameters, and the per-robot update.
+"""The parameters and rules of the three update strategies of the A/B/C loop.
 
 Each strategy is a frozen dataclass of its parameters with the strategy's rules as methods,
 all vectorised over robots:
@@ -8,99 +8,60 @@ all vectorised over robots:
 - `cloud_sigma(distance)`: the width of the target cloud, m;
 - `motion`: the `MotionParams` the robots' motion rule needs.
 
-`mix_states` is the one implementation of the robots' update
-psi_i <- normalize(psi_i + gamma_i (psi_T - psi_i)); the offline model and the robot agents
-both call it. docs/algorithm.md gives the reasons behind every default.
+The coordinator uses the first three, the robots the last; the robots' state update itself
+is `qswarm_net.quantum.mix_states`. docs/algorithm.md gives the reasons behind every default.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from protocol.enums import Strategy
+from qswarm_net.checks import check_number
 from qswarm_net.errors import ConfigError, InvalidStateError
+from qswarm_net.quantum import dephasing_jumps, lindblad_rhs
 
 __all__ = [
-    "MOTION_RULES",
     "STRATEGIES",
     "CptpParams",
     "HybridParams",
     "MotionParams",
     "PureCptpParams",
+    "Strategy",
     "StrategyParams",
-    "dephasing_jumps",
-    "mix_states",
     "strategy_params",
 ]
-
-MOTION_RULES = ("consensus", "target")
-"""The robots' motion rules: `consensus` (hybrid) and `target` (both CPTP variants)."""
 
 MAX_QUBITS = 3
 """The most qubits an encoding has (plane+s); positivity bounds are checked for it."""
 
-_PHASE_EPS = 1e-12  # |<psi_T|psi>| below this: orthogonal, no phase to align to
-
-
-def _check(obj: object, name: str, lo: float, hi: float, *, open_lo: bool = False) -> None:
-    value = getattr(obj, name)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(name, f"{value!r} is not a number")
-    ok = (lo < value if open_lo else lo <= value) and value <= hi
-    if not ok:
-        left = "(" if open_lo else "["
-        raise ConfigError(name, f"{value!r} is outside {left}{lo:g}, {hi:g}]")
-
-
 @dataclass(frozen=True, slots=True)
 class MotionParams:
-    """What a robot's classical motion rule needs; the robot agent applies it each round.
+    """The gains of a robot's classical motion rule (`robot_agent.motion.plan_step`).
 
-    `consensus` (hybrid): x_i += beta * sum_j w_ij (x_j - x_i) + attraction * (c - x_i),
-    w_ij = 1/|N_i| over the neighbours heard on the link, c the target cloud's centre.
-    `target` (cptp, pure-cptp): x_i = (1 - beta) x_i + beta * c.
+    hybrid: x_i += beta * sum_j w_ij (x_j - x_i) + attraction * (c - x_i), w_ij = 1/|N_i|
+    over the neighbours heard on the link, c the target cloud's centre.
+    cptp, pure-cptp: x_i = (1 - beta) x_i + beta * c.
     """
 
-    rule: str
-    """"consensus" or "target"."""
     beta: float
     """Motion gain per round, dimensionless, in [0, 1]."""
     attraction: float = 0.0
     """Pull toward the cloud centre per round (consensus rule only), in [0, 1]."""
 
     def __post_init__(self) -> None:
-        if self.rule not in MOTION_RULES:
-            raise ConfigError("rule", f"{self.rule!r} is not one of {', '.join(MOTION_RULES)}")
-        _check(self, "beta", 0.0, 1.0)
-        _check(self, "attraction", 0.0, 1.0)
+        check_number("beta", self.beta, lo=0.0, hi=1.0)
+        check_number("attraction", self.attraction, lo=0.0, hi=1.0)
 
 
 def _cloud_sigma(sigma_0: float, sigma_min: float, distance: ArrayLike) -> Any:
     sigma = np.maximum(sigma_0 * np.asarray(distance, dtype=np.float64), sigma_min)
     return float(sigma) if sigma.ndim == 0 else sigma
-
-
-@lru_cache(maxsize=8)
-def dephasing_jumps(d: int) -> NDArray[np.complex128]:
-    """The jump operators of independent dephasing: Z on each qubit, shape (q, d, d).
-
-    Qubit 0 is the most significant. Raises InvalidStateError if d is not a power of 2.
-    """
-    q = int(d).bit_length() - 1
-    if d < 2 or 1 << q != d:
-        raise InvalidStateError(f"rho: dimension {d} is not a power of 2 (a register of qubits)")
-    index = np.arange(d)
-    bits = (index[None, :] >> (q - 1 - np.arange(q))[:, None]) & 1  # (q, d)
-    diag = 1.0 - 2.0 * bits
-    ops = np.zeros((q, d, d), dtype=np.complex128)
-    ops[:, index, index] = diag
-    ops.setflags(write=False)
-    return ops
 
 
 def _matrix_pair(
@@ -126,7 +87,7 @@ class HybridParams:
     bounds below guarantee for q <= 3 qubits.
     """
 
-    NAME: ClassVar[str] = "hybrid"
+    NAME: ClassVar[Strategy] = Strategy.HYBRID
 
     alpha: float | None = None
     """Relaxation rate of the coordinator's model per round, in [0, 1]. Default None: the
@@ -166,16 +127,16 @@ class HybridParams:
 
     def __post_init__(self) -> None:
         if self.alpha is not None:
-            _check(self, "alpha", 0.0, 1.0)
-        _check(self, "beta", 0.0, 1.0)
-        _check(self, "attraction", 0.0, 1.0)
-        _check(self, "noise_rate", 0.0, 1.0 / MAX_QUBITS)
+            check_number("alpha", self.alpha, lo=0.0, hi=1.0)
+        check_number("beta", self.beta, lo=0.0, hi=1.0)
+        check_number("attraction", self.attraction, lo=0.0, hi=1.0)
+        check_number("noise_rate", self.noise_rate, lo=0.0, hi=1.0 / MAX_QUBITS)
         ceiling = 1.0 - MAX_QUBITS * self.noise_rate
-        _check(self, "gamma_max", 0.0, ceiling)
-        _check(self, "gamma_min", 0.0, self.gamma_max)
-        _check(self, "kappa", 0.0, float("inf"))
-        _check(self, "sigma_0", 0.0, float("inf"), open_lo=True)
-        _check(self, "sigma_min", 0.0, float("inf"), open_lo=True)
+        check_number("gamma_max", self.gamma_max, lo=0.0, hi=ceiling)
+        check_number("gamma_min", self.gamma_min, lo=0.0, hi=self.gamma_max)
+        check_number("kappa", self.kappa, lo=0.0)
+        check_number("sigma_0", self.sigma_0, lo=0.0, lo_open=True)
+        check_number("sigma_min", self.sigma_min, lo=0.0, lo_open=True)
         if self.alpha is not None and self.alpha > ceiling:
             raise ConfigError(
                 "alpha", f"{self.alpha!r} + {MAX_QUBITS} * noise_rate exceeds 1 (not positive)"
@@ -184,7 +145,7 @@ class HybridParams:
     @property
     def motion(self) -> MotionParams:
         """The consensus motion rule with this strategy's beta and attraction."""
-        return MotionParams("consensus", self.beta, self.attraction)
+        return MotionParams(self.beta, self.attraction)
 
     def gammas(self, fidelities: ArrayLike, distance: float) -> NDArray[np.float64]:
         """gamma_i = clip(gamma_min + kappa (1 - F_i) D_k, 0, gamma_max), shape of F."""
@@ -200,8 +161,6 @@ class HybridParams:
         `rate` is the round's weight-averaged gamma (used when alpha is None; gamma_min
         when both are None). Raises InvalidStateError for shapes that do not fit.
         """
-        from qswarm_net.quantum import lindblad_rhs
-
         r, t = _matrix_pair(rho, rho_t)
         a = self.alpha if self.alpha is not None else (self.gamma_min if rate is None else rate)
         a = min(max(float(a), 0.0), self.gamma_max if self.alpha is None else 1.0)
@@ -232,15 +191,15 @@ class _CptpRules:
     sigma_min: float
 
     def __post_init__(self) -> None:
-        _check(self, "eta", 0.0, 1.0)
-        _check(self, "beta", 0.0, 1.0)
-        _check(self, "sigma_0", 0.0, float("inf"), open_lo=True)
-        _check(self, "sigma_min", 0.0, float("inf"), open_lo=True)
+        check_number("eta", self.eta, lo=0.0, hi=1.0)
+        check_number("beta", self.beta, lo=0.0, hi=1.0)
+        check_number("sigma_0", self.sigma_0, lo=0.0, lo_open=True)
+        check_number("sigma_min", self.sigma_min, lo=0.0, lo_open=True)
 
     @property
     def motion(self) -> MotionParams:
         """The straight-to-target motion rule with this strategy's beta."""
-        return MotionParams("target", self.beta)
+        return MotionParams(self.beta)
 
     def gammas(self, fidelities: ArrayLike, distance: float) -> NDArray[np.float64]:
         """gamma_i = eta for every robot, shape of `fidelities` (D_k is not used)."""
@@ -268,7 +227,7 @@ class CptpParams(_CptpRules):
     D(k) = (1 - eta)^k D(0) exactly for a fixed target.
     """
 
-    NAME: ClassVar[str] = "cptp"
+    NAME: ClassVar[Strategy] = Strategy.CPTP
 
     eta: float = 0.25
     """Weight of the target per round, in [0, 1]. Default 1/4: the distance halves about
@@ -293,7 +252,7 @@ class PureCptpParams(_CptpRules):
     (rho = rho_T, x_i = x_T). A smaller eta makes it an ordinary CPTP contraction.
     """
 
-    NAME: ClassVar[str] = "pure-cptp"
+    NAME: ClassVar[Strategy] = Strategy.PURE_CPTP
 
     eta: float = 1.0
     """Weight of the target per round, in [0, 1]. Default 1: the projection itself."""
@@ -309,9 +268,10 @@ class PureCptpParams(_CptpRules):
 StrategyParams = HybridParams | CptpParams | PureCptpParams
 """The parameters (and rules) of any one strategy."""
 
-_CLASSES: dict[str, type] = {cls.NAME: cls for cls in (HybridParams, CptpParams, PureCptpParams)}
-STRATEGIES: tuple[str, ...] = tuple(_CLASSES)
-"""The strategy names: "hybrid", "cptp", "pure-cptp"."""
+_CLASSES: dict[str, type] = {cls.NAME.value: cls for cls in (HybridParams, CptpParams,
+                                                              PureCptpParams)}
+STRATEGIES: tuple[str, ...] = Strategy.names()
+"""The strategy names: "hybrid", "cptp", "pure-cptp" (the values of `protocol.Strategy`)."""
 
 
 def strategy_params(name: str, **overrides: Any) -> StrategyParams:
@@ -328,72 +288,3 @@ def strategy_params(name: str, **overrides: Any) -> StrategyParams:
         if key not in allowed:
             raise ConfigError(key, f"not a parameter of {name!r}; allowed: {', '.join(allowed)}")
     return cls(**overrides)
-
-
-def mix_states(psis: ArrayLike, gammas: ArrayLike, target: ArrayLike) -> NDArray[np.complex128]:
-    """psi_i <- normalize(psi_i + gamma_i (psi_T - psi_i)) for N robots at once.
-
-    `psis` (N, d) or one state (d,); `gammas` (N,) or a scalar, each in [0, 1]; `target`
-    psi_T (d,). Inputs are normalised first. psi_T is taken in the phase that makes
-    <psi_T|psi_i> real and positive (the same target ray, so the update depends only on
-    the physical state, not on its global phase; a no-op for the non-negative amplitudes
-    of positions); for psi_i orthogonal to psi_T it is used as given. The result therefore
-    never has zero norm for gamma > 0. Returns the shape of `psis`.
-    Raises InvalidStateError for NaN/inf, zero-norm states, mismatched shapes or a gamma
-    outside [0, 1].
-    """
-    if np.ndim(psis) == 1 and np.ndim(gammas) == 0:
-        return _mix_one(psis, gammas, target)
-    from qswarm_net.quantum import normalized_states
-
-    psi = normalized_states(psis, "psis")
-    target_psi = normalized_states(target, "target", ndims=(1,))
-    if target_psi.shape[0] != psi.shape[-1]:
-        raise InvalidStateError(
-            f"target: dimension {target_psi.shape[0]} does not match the states' {psi.shape[-1]}"
-        )
-    single = psi.ndim == 1
-    p = psi[None, :] if single else psi
-    try:
-        g = np.broadcast_to(np.asarray(gammas, dtype=np.float64), p.shape[:1])
-    except (TypeError, ValueError) as err:
-        raise InvalidStateError(f"gammas: expected {p.shape[0]} numbers ({err})") from err
-    if not (np.isfinite(g).all() and (g >= 0.0).all() and (g <= 1.0).all()):
-        raise InvalidStateError("gammas: each gamma must be a finite number in [0, 1]")
-    overlap = p @ target_psi.conj()  # <psi_T|psi_i>
-    size = np.abs(overlap)
-    phase = np.where(size > _PHASE_EPS, overlap / np.where(size > _PHASE_EPS, size, 1.0), 1.0)
-    aligned = phase[:, None] * target_psi[None, :]
-    out = p + g[:, None] * (aligned - p)
-    # <aligned|out> = (1 - g)|<psi_T|psi>| + g > 0 for g > 0, and out = psi for g = 0.
-    norms = np.sqrt(
-        np.einsum("ij,ij->i", out.real, out.real) + np.einsum("ij,ij->i", out.imag, out.imag)
-    )
-    out /= norms[:, None]
-    return out[0] if single else out
-
-
-def _mix_one(psi_in: ArrayLike, gamma_in: ArrayLike, target: ArrayLike) -> NDArray[np.complex128]:
-    """`mix_states` for one robot (what every agent does each round): the same update and
-    checks, without the array machinery that only pays off for many robots."""
-    psi = np.asarray(psi_in, dtype=np.complex128)
-    t = np.asarray(target, dtype=np.complex128)
-    if t.ndim != 1 or t.shape[0] != psi.shape[0]:
-        raise InvalidStateError(
-            f"target: shape {t.shape} does not match the state's dimension {psi.shape[0]}"
-        )
-    g = float(gamma_in)
-    if not 0.0 <= g <= 1.0:  # also refuses NaN
-        raise InvalidStateError("gammas: each gamma must be a finite number in [0, 1]")
-    n_psi = float(np.vdot(psi, psi).real)
-    n_t = float(np.vdot(t, t).real)
-    if not (np.isfinite(n_psi) and np.isfinite(n_t)) or n_psi <= 0.0 or n_t <= 0.0:
-        which = "psis" if not (np.isfinite(n_psi) and n_psi > 0.0) else "target"
-        raise InvalidStateError(f"{which}: a state must be finite and of non-zero norm")
-    psi = psi / np.sqrt(n_psi)
-    t = t / np.sqrt(n_t)
-    overlap = complex(np.vdot(t, psi))  # <psi_T|psi>
-    size = abs(overlap)
-    aligned = t * (overlap / size) if size > _PHASE_EPS else t
-    out = psi + g * (aligned - psi)
-    return out / np.sqrt(float(np.vdot(out, out).real))
