@@ -19,7 +19,7 @@ from robot_agent.sensors import (
     SensorFaults,
     proximity,
 )
-from robot_agent.tasks import TaskBook
+from robot_agent.tasks import TaskBoard
 
 __all__ = [
     "ENCODINGS",
@@ -33,7 +33,7 @@ __all__ = [
     "ProximitySensor",
     "RobotAgent",
     "SensorFaults",
-    "TaskBook",
+    "TaskBoard",
     "bound_step",
     "consensus_delta",
     "plan_step",

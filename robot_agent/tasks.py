@@ -27,7 +27,7 @@ class _Task:
     announced: bool = True  # False: only bids heard so far
 
 
-class TaskBook:
+class TaskBoard:
     """The tasks one robot knows of, and the one it holds (`current`, done to `progress`).
 
     `rate` is the fraction of a task done per `step()` (one step per round). Times `now`

@@ -371,7 +371,7 @@ async def test_hybrid_moves_by_consensus_over_the_neighbours_it_hears_only():
         positions = Collector(coord.bus, localization, (PositionUpdate,))
         await positions.wait_for(lambda e: e.sender == 3, count=3)
         await a.wait_until(lambda r: r.heard() == {2}, timeout=5)
-        assert 3 not in a._heard
+        assert 3 not in a.state.heard
         await coord.bus.publish(MissionStart(1, 8.0, 8.0))
         await coord.report(1, 0)
         await coord.bus.publish(TargetCloud(0, 6.0, 2.0, 1.0))

@@ -7,11 +7,11 @@ import math
 import pytest
 
 from protocol import TaskClaim, TaskComplete, TaskState, TaskStatus
-from robot_agent.tasks import TaskBook
+from robot_agent.tasks import TaskBoard
 
 
 def test_claims_the_nearest_open_task_with_its_distance_as_cost():
-    book = TaskBook(5)
+    book = TaskBoard(5)
     book.announce(1, 10.0, 0.0, 0.0, now=0.0)
     book.announce(2, 3.0, 4.0, 0.0, now=0.0)
     claim = book.choose(0.0, 0.0, now=0.0)
@@ -21,7 +21,7 @@ def test_claims_the_nearest_open_task_with_its_distance_as_cost():
 
 
 def test_yields_to_a_lower_cost_and_takes_the_next_task():
-    book = TaskBook(5)
+    book = TaskBoard(5)
     book.announce(1, 3.0, 4.0, 0.0, now=0.0)
     book.announce(2, 6.0, 8.0, 0.0, now=0.0)
     assert book.choose(0.0, 0.0, now=0.0) == TaskClaim(1, 5.0)
@@ -34,7 +34,7 @@ def test_yields_to_a_lower_cost_and_takes_the_next_task():
 
 @pytest.mark.parametrize(("mine", "other", "keeps"), [(4, 7, True), (7, 4, False)])
 def test_equal_costs_go_to_the_lower_id(mine, other, keeps):
-    book = TaskBook(mine)
+    book = TaskBoard(mine)
     book.announce(1, 3.0, 4.0, 0.0, now=0.0)
     book.choose(0.0, 0.0, now=0.0)
     yielded = book.hear_claim(1, 5.0, other)
@@ -43,7 +43,7 @@ def test_equal_costs_go_to_the_lower_id(mine, other, keeps):
 
 
 def test_does_not_bid_against_a_better_bid_already_heard():
-    book = TaskBook(5)
+    book = TaskBoard(5)
     book.hear_claim(1, 1.0, 9)  # the bid arrives before the announcement
     book.announce(1, 3.0, 4.0, 0.0, now=0.0)
     assert book.choose(0.0, 0.0, now=0.0) is None
@@ -52,7 +52,7 @@ def test_does_not_bid_against_a_better_bid_already_heard():
 
 
 def test_own_bids_echoed_back_are_ignored():
-    book = TaskBook(5)
+    book = TaskBoard(5)
     book.announce(1, 3.0, 4.0, 0.0, now=0.0)
     book.choose(0.0, 0.0, now=0.0)
     assert not book.hear_claim(1, 0.0, 5)
@@ -60,7 +60,7 @@ def test_own_bids_echoed_back_are_ignored():
 
 
 def test_progress_each_step_then_complete():
-    book = TaskBook(5, rate=0.4)
+    book = TaskBoard(5, rate=0.4)
     book.announce(1, 1.0, 0.0, 0.0, now=0.0)
     book.choose(0.0, 0.0, now=0.0)
     assert book.step(now=1.0) == [TaskStatus(1, TaskState.IN_PROGRESS, 0.4)]
@@ -72,7 +72,7 @@ def test_progress_each_step_then_complete():
 
 
 def test_a_task_past_its_deadline_fails_and_is_not_claimed():
-    book = TaskBook(5, rate=0.25)
+    book = TaskBoard(5, rate=0.25)
     book.announce(1, 1.0, 0.0, 10.0, now=100.0)
     book.choose(0.0, 0.0, now=100.0)
     assert book.step(now=105.0)[0].state is TaskState.IN_PROGRESS
@@ -84,7 +84,7 @@ def test_a_task_past_its_deadline_fails_and_is_not_claimed():
 
 
 def test_someone_elses_completion_closes_the_task():
-    book = TaskBook(5)
+    book = TaskBoard(5)
     book.announce(1, 1.0, 0.0, 0.0, now=0.0)
     book.choose(0.0, 0.0, now=0.0)
     assert book.hear_complete(1)
@@ -95,7 +95,7 @@ def test_someone_elses_completion_closes_the_task():
 
 
 def test_claim_cost_is_the_euclidean_distance():
-    book = TaskBook(1)
+    book = TaskBoard(1)
     book.announce(3, -2.0, 7.5, 0.0, now=0.0)
     claim = book.choose(1.0, 1.5, now=0.0)
     assert claim.cost == pytest.approx(math.sqrt(9.0 + 36.0))

@@ -1,0 +1,153 @@
+"""Everything one robot knows and is, in one dataclass that each part of the agent shares.
+
+`RobotAgent` makes one `RobotState` and hands it to its parts (the message handlers, the
+round step); none of them keeps state of its own about the robot. docs/architecture.md lists
+which part reads and writes which field.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from protocol import Encoding, RobotMode, Role
+from qswarm_net.quantum import state_from_position
+from robot_agent.config import AgentConfig
+from robot_agent.sensors import Battery, ProximitySensor, SensorFaults
+from robot_agent.tasks import TaskBoard
+
+__all__ = ["RobotState", "Sighting"]
+
+_GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
+
+Sighting = tuple[float, float, float]
+"""A neighbour's last position or intent: x, y in m, and the loop time it was heard, s."""
+
+
+@dataclass(slots=True, eq=False)
+class RobotState:
+    """One robot's state. Positions in m (arena frame), times in loop (wall) seconds unless
+    a name says modelled. Build it with `RobotState.start(config, time_scale=...)`."""
+
+    config: AgentConfig
+    encoding: Encoding
+    time_scale: float
+    """Modelled seconds per wall second (the link's), to turn loop times into modelled ones."""
+    arena: NDArray[np.float64]
+    """(width, height), m."""
+    pos: NDArray[np.float64]
+    """(x, y), m: where the robot is now."""
+    home: NDArray[np.float64]
+    """(x, y), m: where it started, where RETURNING leads."""
+    psi: NDArray[np.complex128]
+    """(d,) unit-norm amplitudes: the robot's quantum state."""
+    sensor: ProximitySensor
+    battery: Battery
+    faults: SensorFaults
+    tasks: TaskBoard
+    cloud_rng: np.random.Generator
+    """Samples of the target cloud (with `sample_cloud`)."""
+    spread_rng: np.random.Generator
+    """The moments of answers spread over `report_spread_s`."""
+    timer_phase: float
+    """Where in their periods this robot's timers fire, in [0, 1) (seeded)."""
+    tie_angle: float
+    """Direction of the sidestep when two robots would meet head on, rad (per robot)."""
+    max_step: float
+    """Longest move of one round at full speed, m."""
+    heading: float = 0.0
+    """Direction of the last move, rad."""
+    mode: RobotMode = RobotMode.IDLE
+    resume_mode: RobotMode = RobotMode.ACTIVE
+    """The mode a MissionResume returns to."""
+    role: Role = Role.WORKER
+    mission_id: int | None = None
+    last_round: int = -1
+    """The round of the last MixingUpdate applied (-1 before any)."""
+    report_round: int = -1
+    """The round of the last StateReport sent (-1 before any)."""
+    proximity: float = 0.0
+    """The last proximity reading, in [0, 1]."""
+    error_code: int = 0
+    target: NDArray[np.float64] | None = None
+    """The mission's target (x, y), m, once MissionStart came."""
+    cloud: tuple[NDArray[np.float64], float] | None = None
+    """The last TargetCloud applied: centre (x, y) and sigma, m."""
+    cloud_round: int = -1
+    heard: dict[int, Sighting] = field(default_factory=dict)
+    """Neighbour id -> its last PositionUpdate or MoveIntent."""
+    intents: dict[int, Sighting] = field(default_factory=dict)
+    """Neighbour id -> its last MoveIntent."""
+    t_battery: float = 0.0
+    """Loop time up to which the battery has been drained for time."""
+    counters: Counter[str] = field(default_factory=Counter)
+    """What the robot did and the input it ignored, by cause (docs/agents.md)."""
+
+    @classmethod
+    def start(cls, config: AgentConfig, *, time_scale: float) -> RobotState:
+        """The state of a robot that has just been switched on: idle, at its (seeded or
+        configured) start, in its initial state."""
+        seeds = np.random.SeedSequence([config.seed, config.robot_id]).spawn(6)
+        start_rng, sensor_rng, fault_rng, cloud_rng, phase_rng, spread_rng = (
+            np.random.default_rng(s) for s in seeds
+        )
+        arena = np.array(config.arena, dtype=np.float64)
+        if config.start is None:
+            start = start_rng.uniform(0.0, 1.0, 2) * arena
+        else:
+            start = np.array(config.start, dtype=np.float64)
+        state = cls(
+            config=config,
+            encoding=Encoding.from_label(config.encoding),
+            time_scale=time_scale,
+            arena=arena,
+            pos=start,
+            home=start.copy(),
+            psi=np.zeros(0, dtype=np.complex128),
+            sensor=ProximitySensor(
+                sensing_range=config.sensing_range, sigma=config.sensor_sigma, rng=sensor_rng
+            ),
+            battery=Battery(
+                initial=config.battery_initial,
+                drain_per_m=config.drain_per_m,
+                drain_per_s=config.drain_per_s,
+                low=config.battery_low,
+                critical=config.battery_critical,
+            ),
+            faults=SensorFaults(config.fault_probability, fault_rng),
+            tasks=TaskBoard(config.robot_id, rate=config.task_rate),
+            cloud_rng=cloud_rng,
+            spread_rng=spread_rng,
+            timer_phase=float(phase_rng.random()),
+            tie_angle=(config.robot_id * _GOLDEN_ANGLE) % (2.0 * math.pi),
+            max_step=config.max_speed * config.step_s,
+        )
+        state.psi = state.initial_psi(0.0)
+        return state
+
+    @property
+    def robot_id(self) -> int:
+        return self.config.robot_id
+
+    def initial_psi(self, s: float) -> NDArray[np.complex128]:
+        """The configured initial state, or the product state of the position and s."""
+        if self.config.initial_state is not None:
+            return np.array(self.config.initial_state, dtype=np.complex128)
+        u = np.clip(self.pos / self.arena, 0.0, 1.0)
+        if self.encoding is Encoding.LINE:
+            return state_from_position(u[0], s=s)
+        if self.encoding is Encoding.PLANE:
+            return state_from_position(u[0], u[1])
+        return state_from_position(u[0], u[1], s)
+
+    def modelled(self, loop_time: float) -> float:
+        """A loop time in modelled seconds."""
+        return loop_time * self.time_scale
+
+    def wall(self, modelled_s: float) -> float:
+        """A span of modelled seconds in wall (loop) seconds."""
+        return modelled_s / self.time_scale
