@@ -11,9 +11,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from qswarm_net.files import write_json_atomic
+from qswarm_net.launch._description import RunDescription
 
 if TYPE_CHECKING:
-    from qswarm_net.launch._swarm import Swarm
+    from coordinator import CoordinatorResult
 
 SCHEMA_VERSION = 1
 
@@ -87,39 +88,28 @@ def message_counters(stats: dict) -> dict:
     }
 
 
-def build_result(swarm: Swarm, coordinator_result: Any, *, wall_s: float) -> SwarmResult:
-    cfg = swarm.config
-    stats = swarm.stats()
+def build_result(
+    description: RunDescription,
+    coordinator_result: CoordinatorResult,
+    stats: dict,
+    *,
+    wall_s: float,
+) -> SwarmResult:
+    """The result of a run from plain data: what it was asked (`description`), what the
+    coordinator measured, and the swarm-wide message statistics (`Swarm.stats()`)."""
     rounds = [_record(r) for r in coordinator_result.rounds]
     modelled = sum(float(r.get("modelled_s", 0.0)) for r in rounds)
-    config = {
-        "robots": cfg.robots,
-        "link": swarm.link.name,
-        "strategy": cfg.strategy,
-        "seed": cfg.seed,
-        "iterations": cfg.iterations,
-        "tolerance": cfg.tolerance,
-        "encoding": cfg.encoding,
-        "target": list(cfg.target_xy),
-        "arena": list(cfg.arena),
-        "broadcast": cfg.broadcast,
-        "time_scale": swarm.link.time_scale,
-        "topology": cfg.topology,
-        "swarm": swarm.swarm,
-        "endpoints": list(swarm.hub.config.listen or swarm.hub.config.connect),
-    }
-    messages = message_counters(stats)
     return SwarmResult(
-        config=config,
+        config=description.as_config(),
         rounds=rounds,
-        initial_distance=getattr(coordinator_result, "initial_distance", None),
-        final_distance=getattr(coordinator_result, "final_distance", None),
-        final_rho=getattr(coordinator_result, "final_rho", None),
-        converged=bool(getattr(coordinator_result, "converged", False)),
-        messages=messages,
+        initial_distance=coordinator_result.initial_distance,
+        final_distance=coordinator_result.final_distance,
+        final_rho=coordinator_result.final_rho,
+        converged=bool(coordinator_result.converged),
+        messages=message_counters(stats),
         latency_ms=stats["latency_ms"],
         link=stats["link"],
         wall_s=wall_s,
         modelled_s=modelled,
-        members=sorted(getattr(coordinator_result, "members", []) or []),
+        members=sorted(coordinator_result.members),
     )

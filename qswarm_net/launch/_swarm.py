@@ -8,13 +8,14 @@ import os
 import time
 from collections.abc import AsyncIterator, Callable
 from contextlib import AsyncExitStack, asynccontextmanager
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from protocol import PositionUpdate, StatusUpdate
 from qswarm_net.errors import ConfigError, TransportError
 from qswarm_net.launch._config import SwarmConfig, ring_neighbours
+from qswarm_net.launch._description import RunDescription
 from qswarm_net.launch._result import SwarmResult, build_result, message_counters
 from qswarm_net.launch._tuning import answer_window, periodic_period
 from qswarm_net.transport import (
@@ -25,6 +26,9 @@ from qswarm_net.transport import (
     embedded_config,
     open_session,
 )
+
+if TYPE_CHECKING:
+    from coordinator import CoordinatorResult
 
 COORDINATOR_ID = 0
 
@@ -230,33 +234,40 @@ class Swarm:
         stats = self.stats()
         return {"messages": message_counters(stats), "latency_ms": stats["latency_ms"]}
 
+    def description(self) -> RunDescription:
+        """What this run was asked to do, as plain data."""
+        cfg = self.config
+        return RunDescription(
+            robots=cfg.robots,
+            link=self.link.name,
+            strategy=cfg.strategy,
+            seed=cfg.seed,
+            iterations=cfg.iterations,
+            tolerance=cfg.tolerance,
+            encoding=cfg.encoding,
+            target=tuple(cfg.target_xy),
+            arena=tuple(cfg.arena),
+            broadcast=cfg.broadcast,
+            time_scale=self.link.time_scale,
+            topology=cfg.topology,
+            swarm=self.swarm,
+            endpoints=tuple(self.hub.config.listen or self.hub.config.connect),
+        )
+
     def metadata(self) -> dict[str, str]:
         """The run's configuration as strings (an MCAP metadata record)."""
         from qswarm_net import __version__
 
-        cfg = self.config
-        return {
-            "profile": self.link.name,
-            "strategy": cfg.strategy,
-            "seed": str(cfg.seed),
-            "robots": str(cfg.robots),
-            "encoding": cfg.encoding,
-            "iterations": str(cfg.iterations),
-            "tolerance": str(cfg.tolerance),
-            "broadcast": str(cfg.broadcast),
-            "time_scale": str(self.link.time_scale),
-            "topology": cfg.topology,
-            "swarm": self.swarm,
-            "version": __version__,
-        }
+        return self.description().as_metadata(version=__version__)
 
     def partial_result(self) -> SwarmResult:
         """The result of the rounds run so far (after an interruption)."""
         return self.result(self.coordinator.result_so_far())
 
-    def result(self, coordinator_result: Any) -> SwarmResult:
+    def result(self, coordinator_result: CoordinatorResult) -> SwarmResult:
+        """The run's result, with `coordinator_result` and the statistics so far."""
         wall = time.perf_counter() - self.started_wall
-        return build_result(self, coordinator_result, wall_s=wall)
+        return build_result(self.description(), coordinator_result, self.stats(), wall_s=wall)
 
     async def aclose(self) -> None:
         tasks = [t for t in [self._coordinator_task, *self._agent_tasks.values()] if t is not None]
