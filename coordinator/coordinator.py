@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from coordinator.config import CoordinatorConfig
+from coordinator.planning import plan_round
 from coordinator.rounds import ReportTable, RoundRecord, round_deadline
 from coordinator.state import StateSnapshot
 from coordinator.target import estimate_target, target_state
@@ -297,8 +298,9 @@ class Coordinator:
             pass
 
     def _aggregate(self) -> _Round:
-        """rho_swarm of the fresh reports, D_k, every member's gamma, the cloud, the model."""
-        from qswarm_net.quantum import swarm_density, trace_distance
+        """rho_swarm of the fresh reports, then the round's plan (`plan_round`) for every
+        member, and the cloud."""
+        from qswarm_net.quantum import swarm_density
 
         table = self.table
         n = table.size
@@ -309,34 +311,17 @@ class Coordinator:
         elif self.rho_swarm is None:
             d = self.encoding.dim
             self.rho_swarm = np.eye(d, dtype=np.complex128) / d  # nothing known yet
-        rho = self.rho_swarm
-        distance = min(max(float(trace_distance(rho, self.rho_target)), 0.0), 1.0)
-
-        # F_i from each member's last report; a member never heard from gets the swarm's
-        # mean fidelity <psi_T|rho_swarm|psi_T>.
         members = table.member[:n].copy()
-        amps = table.amps[:n][members]
-        overlap = amps @ self.target_psi.conj()
-        norm2 = (np.einsum("ij,ij->i", amps.real, amps.real)
-                 + np.einsum("ij,ij->i", amps.imag, amps.imag))
-        known = table.answered[:n][members] >= 0
-        swarm_fidelity = float(np.real(self.target_psi.conj() @ rho @ self.target_psi))
-        fid = np.where(known, (overlap.real**2 + overlap.imag**2) / np.where(known, norm2, 1.0),
-                       swarm_fidelity)
-        gammas = np.clip(self.params.gammas(np.clip(fid, 0.0, 1.0), distance), 0.0, 1.0)
-
-        reporter_gammas = gammas[fresh[members]]
-        if reporter_gammas.size:
-            rate = float(reporter_gammas.mean())
-        else:
-            rate = float(gammas.mean()) if gammas.size else 0.0
-        predicted = float(trace_distance(self.params.predict(rho, self.rho_target, rate=rate),
-                                         self.rho_target))
+        # F_i from each member's last report; rho_swarm holds the fresh reports alike
+        weights = fresh[members] / reports if reports else None
+        plan = plan_round(self.params, self.rho_swarm, self.rho_target, self.target_psi,
+                          table.amps[:n][members], weights=weights,
+                          known=table.answered[:n][members] >= 0)
         cx, cy = estimate_target(self.config.target, table.xy[:n][fresh],
                                  table.proximity[:n][fresh], sighting=self.config.sighting,
                                  prior_weight=self.config.target_prior_weight)
-        cloud = (float(cx), float(cy), float(self.params.cloud_sigma(distance)))
-        return _Round(distance, reports, members, gammas, predicted, cloud)
+        cloud = (float(cx), float(cy), float(self.params.cloud_sigma(plan.distance)))
+        return _Round(plan.distance, reports, members, plan.gammas, plan.predicted, cloud)
 
     async def _send_updates(self, k: int, ids: NDArray[np.uint32], gammas: NDArray[np.float64],
                             cloud: tuple[float, float, float]) -> None:

@@ -8,8 +8,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from coordinator.planning import plan_round
 from qswarm_net.errors import ConfigError
-from qswarm_net.quantum import mix_states
+from qswarm_net.quantum import (
+    mix_states,
+    normalized_states,
+    swarm_density,
+    swarm_weights,
+    trace_distance,
+)
 from qswarm_net.strategies import StrategyParams, strategy_params
 
 __all__ = ["SimulatedRound", "simulate"]
@@ -53,21 +60,14 @@ def simulate(
 ) -> list[SimulatedRound]:
     """Run `iterations` rounds of `strategy` on robots starting at `psis` (N, d).
 
-    Each round: rho_swarm = swarm_density(psis, weights), D_k = D(rho_swarm, rho_T),
-    F_i = |<psi_T|psi_i>|^2, gamma_i = params.gammas(F, D_k), then every robot applies
-    `mix_states` (the robots' own update). Returns rounds 0..iterations (fewer when
-    D_k < tolerance stops it early, as the coordinator does). `params` defaults to the
+    Each round: rho_swarm = swarm_density(psis, weights), then the coordinator's own
+    `plan_round` (D_k, F_i = |<psi_T|psi_i>|^2, gamma_i = params.gammas(F, D_k), the model
+    rate and prediction), then every robot applies `mix_states` (the robots' own update).
+    Returns rounds 0..iterations (fewer when D_k < tolerance stops it early, as the
+    coordinator does). `params` defaults to the
     strategy's defaults. Raises ConfigError for an unknown strategy, params of another
     strategy or a bad iteration count; InvalidStateError for bad states or weights.
     """
-    from qswarm_net.quantum import (
-        fidelities,
-        normalized_states,
-        swarm_density,
-        swarm_weights,
-        trace_distance,
-    )
-
     if params is None:
         params = strategy_params(strategy)
     elif type(params) is not type(strategy_params(strategy)):
@@ -86,16 +86,13 @@ def simulate(
     model_rho = swarm_density(states, w)
     for k in range(iterations + 1):
         rho = swarm_density(states, w)
-        distance = float(trace_distance(rho, rho_t))
+        plan = plan_round(params, rho, rho_t, target, states, weights=w)
         model = float(trace_distance(model_rho, rho_t))
-        last = k == iterations or distance < tolerance
-        if last:
-            records.append(SimulatedRound(k, distance, predicted, model, None))
+        if k == iterations or plan.distance < tolerance:
+            records.append(SimulatedRound(k, plan.distance, predicted, model, None))
             break
-        gammas = params.gammas(fidelities(states, target), distance)
-        rate = float(w @ gammas)
-        records.append(SimulatedRound(k, distance, predicted, model, rate))
-        predicted = float(trace_distance(params.predict(rho, rho_t, rate=rate), rho_t))
-        model_rho = params.predict(model_rho, rho_t, rate=rate)
-        states = mix_states(states, gammas, target)
+        records.append(SimulatedRound(k, plan.distance, predicted, model, plan.rate))
+        predicted = plan.predicted
+        model_rho = params.predict(model_rho, rho_t, rate=plan.rate)
+        states = mix_states(states, plan.gammas, target)
     return records
