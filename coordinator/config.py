@@ -2,45 +2,17 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
-from protocol import Role
+from protocol import U32_MAX, Encoding, Role
+from qswarm_net.checks import check_number, check_one_of, check_pair, check_whole
 from qswarm_net.errors import ConfigError
 from qswarm_net.strategies import STRATEGIES, StrategyParams, strategy_params
 
 __all__ = ["ENCODINGS", "CoordinatorConfig"]
 
-ENCODINGS = ("line", "plane", "plane+s")
-
-
-def _number(name: str, value: Any, *, lo: float, lo_open: bool = False,
-            hi: float = math.inf) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(name, f"{value!r} is not a number")
-    f = float(value)
-    if not math.isfinite(f) or (f <= lo if lo_open else f < lo) or f > hi:
-        low = f"> {lo:g}" if lo_open else f">= {lo:g}"
-        high = "" if hi == math.inf else f" and <= {hi:g}"
-        raise ConfigError(name, f"{value!r} is not a finite number {low}{high}")
-    return f
-
-
-def _whole(name: str, value: Any, lo: int, hi: int = 2**32 - 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise ConfigError(name, f"{value!r} is not a whole number in {lo}..{hi}")
-    return value
-
-
-def _pair(name: str, value: Any) -> tuple[float, float]:
-    try:
-        x, y = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ConfigError(name, f"{value!r} is not a pair of numbers (x, y) in m") from None
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise ConfigError(name, f"{value!r} is not a pair of finite numbers")
-    return x, y
+ENCODINGS = Encoding.labels()
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,9 +67,7 @@ class CoordinatorConfig:
     target_prior_weight: float = 10.0
 
     def __post_init__(self) -> None:
-        if self.strategy not in STRATEGIES:
-            allowed = ", ".join(STRATEGIES)
-            raise ConfigError("strategy", f"{self.strategy!r} is not one of {allowed}")
+        check_one_of("strategy", self.strategy, STRATEGIES)
         defaults = strategy_params(self.strategy)
         if self.params is None:
             object.__setattr__(self, "params", defaults)
@@ -106,14 +76,13 @@ class CoordinatorConfig:
                 "params",
                 f"{type(self.params).__name__} are not the parameters of {self.strategy!r}",
             )
-        _whole("iterations", self.iterations, 0)
-        _number("tolerance", self.tolerance, lo=0.0)
-        if self.encoding not in ENCODINGS:
-            raise ConfigError("encoding", f"{self.encoding!r} is not one of {', '.join(ENCODINGS)}")
-        arena = _pair("arena", self.arena)
+        check_whole("iterations", self.iterations, 0, U32_MAX)
+        check_number("tolerance", self.tolerance, lo=0.0)
+        check_one_of("encoding", self.encoding, ENCODINGS)
+        arena = check_pair("arena", self.arena)
         if not (arena[0] > 0 and arena[1] > 0):
             raise ConfigError("arena", f"{self.arena!r}: width and height must be > 0 m")
-        target = _pair("target", self.target)
+        target = check_pair("target", self.target)
         if not (0.0 <= target[0] <= arena[0] and 0.0 <= target[1] <= arena[1]):
             raise ConfigError(
                 "target", f"{self.target!r} is outside the arena 0..{arena[0]} x 0..{arena[1]} m"
@@ -122,27 +91,27 @@ class CoordinatorConfig:
         object.__setattr__(self, "target", target)
         if not isinstance(self.broadcast, bool):
             raise ConfigError("broadcast", f"{self.broadcast!r} is not True or False")
-        _whole("expected_robots", self.expected_robots, 1)
-        _number("join_timeout_s", self.join_timeout_s, lo=0.0, lo_open=True)
+        check_whole("expected_robots", self.expected_robots, 1, U32_MAX)
+        check_number("join_timeout_s", self.join_timeout_s, lo=0.0, lo_open=True)
         if self.deadline_s is not None:
-            _number("deadline_s", self.deadline_s, lo=0.0, lo_open=True)
-        _number("slack_s", self.slack_s, lo=0.0)
-        _number("slack_per_robot_s", self.slack_per_robot_s, lo=0.0)
-        _whole("mission_id", self.mission_id, 0)
-        object.__setattr__(self, "tasks", tuple(_pair("tasks", t) for t in self.tasks))
+            check_number("deadline_s", self.deadline_s, lo=0.0, lo_open=True)
+        check_number("slack_s", self.slack_s, lo=0.0)
+        check_number("slack_per_robot_s", self.slack_per_robot_s, lo=0.0)
+        check_whole("mission_id", self.mission_id, 0, U32_MAX)
+        object.__setattr__(self, "tasks", tuple(check_pair("tasks", t) for t in self.tasks))
         if self.leader is not None:
-            _whole("leader", self.leader, 1)
+            check_whole("leader", self.leader, 1, U32_MAX)
         roles = []
         for entry in self.roles:
             try:
                 robot, role = entry
             except (TypeError, ValueError):
                 raise ConfigError("roles", f"{entry!r} is not a (robot_id, role) pair") from None
-            _whole("roles", robot, 1)
+            check_whole("roles", robot, 1, U32_MAX)
             roles.append((robot, _role(role)))
         object.__setattr__(self, "roles", tuple(roles))
-        _number("sighting", self.sighting, lo=0.0, hi=1.0)
-        _number("target_prior_weight", self.target_prior_weight, lo=0.0)
+        check_number("sighting", self.sighting, lo=0.0, hi=1.0)
+        check_number("target_prior_weight", self.target_prior_weight, lo=0.0)
 
     @property
     def strategy_params(self) -> StrategyParams:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from qswarm_net.errors import ConfigError
+from qswarm_net.checks import check_number, check_whole
 
 if TYPE_CHECKING:
     from qswarm_net.links import LinkProfile
@@ -51,10 +51,8 @@ def round_deadline(
     """
     for name, value, low in (("robots", robots, 0), ("report_bytes", report_bytes, 0),
                              ("update_bytes", update_bytes, 0), ("updates", updates, 1)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < low:
-            raise ConfigError(name, f"{value!r} is not a whole number >= {low}")
-    if not (margin >= 1.0 and math.isfinite(margin)):
-        raise ConfigError("margin", f"{margin!r} is not a finite number >= 1")
+        check_whole(name, value, low)
+    check_number("margin", margin, lo=1.0)
     down_rate = profile.max_rate(update_bytes)
     downlink = profile.expected_delay(update_bytes)
     if updates > 1 and math.isfinite(down_rate):

@@ -33,9 +33,11 @@ def check_number(
     hi: float | None = None,
     lo_open: bool = False,
     hi_open: bool = False,
+    what: str = "finite number",
 ) -> float:
     """`value` as a float, if it is a finite real number within [lo, hi] (an open end with
-    `lo_open` / `hi_open`; None: unbounded). Raises ConfigError(field, ...) otherwise."""
+    `lo_open` / `hi_open`; None: unbounded). Raises ConfigError(field, ...) otherwise, whose
+    reason calls the value `what` ("... is not a probability >= 0 and <= 1")."""
     ok = not isinstance(value, bool) and isinstance(value, _REALS)
     f = float(value) if ok else math.nan
     ok = ok and math.isfinite(f)
@@ -43,7 +45,7 @@ def check_number(
     ok = ok and (hi is None or (f < hi if hi_open else f <= hi))
     if not ok:
         rule = _rule(lo, hi, lo_open, hi_open)
-        raise ConfigError(field, f"{value!r} is not a finite number{' ' if rule else ''}{rule}")
+        raise ConfigError(field, f"{value!r} is not a {what}{' ' if rule else ''}{rule}")
     return f
 
 

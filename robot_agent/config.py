@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from protocol import U32_MAX, Encoding, Strategy
+from qswarm_net.checks import check_number, check_one_of, check_pair, check_whole
 from qswarm_net.errors import ConfigError
 
-ENCODINGS = ("line", "plane", "plane+s")
-STRATEGIES = ("hybrid", "cptp", "pure-cptp")
-_DIMS = {"line": 4, "plane": 4, "plane+s": 8}
+ENCODINGS = Encoding.labels()
+STRATEGIES = Strategy.names()
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,26 +104,26 @@ class AgentConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        _whole(self, "robot_id", 1, 2**32 - 1)
-        _one_of(self, "encoding", ENCODINGS)
-        _one_of(self, "strategy", STRATEGIES)
-        arena = _pair(self, "arena")
+        self._whole("robot_id", 1, U32_MAX)
+        check_one_of("encoding", self.encoding, ENCODINGS)
+        check_one_of("strategy", self.strategy, STRATEGIES)
+        arena = self._set("arena", check_pair("arena", self.arena))
         if not (arena[0] > 0 and arena[1] > 0):
             raise ConfigError("arena", f"{self.arena!r}: width and height must be > 0 m")
         if self.start is not None:
-            x, y = _pair(self, "start")
+            x, y = self._set("start", check_pair("start", self.start))
             if not (0.0 <= x <= arena[0] and 0.0 <= y <= arena[1]):
                 raise ConfigError(
                     "start", f"{self.start!r} is outside the arena 0..{arena[0]} x 0..{arena[1]} m"
                 )
         if self.initial_state is not None:
             object.__setattr__(self, "initial_state", _state(self.initial_state, self.encoding))
-        _number(self, "max_speed", lo=0.0, lo_open=True)
-        _number(self, "step_s", lo=0.0, lo_open=True)
-        _number(self, "status_period_s", lo=0.0)
-        _number(self, "position_period_s", lo=0.0)
-        _number(self, "heard_within_s", lo=0.0, lo_open=True)
-        _number(self, "min_separation", lo=0.0)
+        self._number("max_speed", lo=0.0, lo_open=True)
+        self._number("step_s", lo=0.0, lo_open=True)
+        self._number("status_period_s", lo=0.0)
+        self._number("position_period_s", lo=0.0)
+        self._number("heard_within_s", lo=0.0, lo_open=True)
+        self._number("min_separation", lo=0.0)
         if self.beta is None or self.attraction is None:
             from qswarm_net.strategies import strategy_params
 
@@ -131,23 +132,23 @@ class AgentConfig:
                 object.__setattr__(self, "beta", motion.beta)
             if self.attraction is None:
                 object.__setattr__(self, "attraction", motion.attraction)
-        _number(self, "beta", lo=0.0, hi=1.0)
-        _number(self, "attraction", lo=0.0, hi=1.0)
+        self._number("beta", lo=0.0, hi=1.0)
+        self._number("attraction", lo=0.0, hi=1.0)
         if not isinstance(self.sample_cloud, bool):
             raise ConfigError("sample_cloud", f"{self.sample_cloud!r} is not True or False")
-        _number(self, "sensor_sigma", lo=0.0)
-        _number(self, "sensing_range", lo=0.0, lo_open=True)
-        _number(self, "battery_initial", lo=0.0, hi=1.0)
-        _number(self, "drain_per_m", lo=0.0)
-        _number(self, "drain_per_s", lo=0.0)
-        _number(self, "battery_low", lo=0.0, hi=1.0)
-        _number(self, "battery_critical", lo=0.0, hi=self.battery_low)
-        _number(self, "fault_probability", lo=0.0, hi=1.0)
-        _whole(self, "alert_level", 0, 4)
-        _number(self, "scout_speed_factor", lo=1.0)
-        _number(self, "task_rate", lo=0.0, hi=1.0, lo_open=True)
-        _number(self, "report_spread_s", lo=0.0)
-        _whole(self, "seed", 0, 2**63 - 1)
+        self._number("sensor_sigma", lo=0.0)
+        self._number("sensing_range", lo=0.0, lo_open=True)
+        self._number("battery_initial", lo=0.0, hi=1.0)
+        self._number("drain_per_m", lo=0.0)
+        self._number("drain_per_s", lo=0.0)
+        self._number("battery_low", lo=0.0, hi=1.0)
+        self._number("battery_critical", lo=0.0, hi=self.battery_low)
+        self._number("fault_probability", lo=0.0, hi=1.0)
+        self._whole("alert_level", 0, 4)
+        self._number("scout_speed_factor", lo=1.0)
+        self._number("task_rate", lo=0.0, hi=1.0, lo_open=True)
+        self._number("report_spread_s", lo=0.0)
+        self._whole("seed", 0, 2**63 - 1)
         try:
             ids = tuple(int(j) for j in self.neighbours)
         except (TypeError, ValueError):
@@ -160,58 +161,21 @@ class AgentConfig:
             self, "neighbours", tuple(j for j in dict.fromkeys(ids) if j != self.robot_id)
         )
 
+    def _set(self, name: str, value: Any) -> Any:
+        """Store a checked value in its plain type (the dataclass is frozen)."""
+        object.__setattr__(self, name, value)
+        return value
+
+    def _number(self, name: str, **bounds: Any) -> None:
+        self._set(name, check_number(name, getattr(self, name), **bounds))
+
+    def _whole(self, name: str, lo: int, hi: int) -> None:
+        self._set(name, check_whole(name, getattr(self, name), lo, hi))
+
     @property
     def dim(self) -> int:
         """Number of amplitudes d of psi for this encoding (4 or 8)."""
-        return _DIMS[self.encoding]
-
-
-def _one_of(cfg: AgentConfig, name: str, allowed: tuple[str, ...]) -> None:
-    value = getattr(cfg, name)
-    if value not in allowed:
-        raise ConfigError(name, f"{value!r} is not one of {', '.join(allowed)}")
-
-
-def _fail_number(
-    name: str, value: object, lo: float | None, hi: float | None, lo_open: bool
-) -> ConfigError:
-    low = "" if lo is None else (f"> {lo:g}" if lo_open else f">= {lo:g}")
-    high = "" if hi is None else f"<= {hi:g}"
-    rule = " and ".join(p for p in (low, high) if p)
-    return ConfigError(name, f"{value!r} is not a finite number {rule}")
-
-
-def _number(cfg: AgentConfig, name: str, *, lo: float | None = None, hi: float | None = None,
-            lo_open: bool = False) -> None:
-    value = getattr(cfg, name)
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise _fail_number(name, value, lo, hi, lo_open)
-    f = float(value)
-    bad = not math.isfinite(f)
-    bad = bad or (lo is not None and (f <= lo if lo_open else f < lo))
-    bad = bad or (hi is not None and f > hi)
-    if bad:
-        raise _fail_number(name, value, lo, hi, lo_open)
-    object.__setattr__(cfg, name, f)
-
-
-def _whole(cfg: AgentConfig, name: str, lo: int, hi: int) -> None:
-    value = getattr(cfg, name)
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
-        raise ConfigError(name, f"{value!r} is not a whole number in {lo}..{hi}")
-    object.__setattr__(cfg, name, int(value))
-
-
-def _pair(cfg: AgentConfig, name: str) -> tuple[float, float]:
-    value = getattr(cfg, name)
-    try:
-        x, y = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ConfigError(name, f"{value!r} is not a pair of numbers (x, y) in m") from None
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise ConfigError(name, f"{value!r} is not a pair of finite numbers")
-    object.__setattr__(cfg, name, (x, y))
-    return x, y
+        return Encoding.from_label(self.encoding).dim
 
 
 def _state(value: ArrayLike, encoding: str) -> tuple[complex, ...]:
@@ -219,7 +183,7 @@ def _state(value: ArrayLike, encoding: str) -> tuple[complex, ...]:
         psi = np.asarray(value, dtype=np.complex128)
     except (TypeError, ValueError):
         raise ConfigError("initial_state", f"{value!r} is not a vector of numbers") from None
-    d = _DIMS[encoding]
+    d = Encoding.from_label(encoding).dim
     if psi.shape != (d,):
         raise ConfigError("initial_state", f"shape {psi.shape}; encoding {encoding!r} needs ({d},)")
     if not np.isfinite(psi).all():

@@ -10,11 +10,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from protocol import Strategy
 from qswarm_net.errors import ConfigError
 
 Vector = NDArray[np.float64]
-
-STRATEGIES = ("hybrid", "cptp", "pure-cptp")
 
 
 def consensus_delta(position: ArrayLike, neighbours: ArrayLike, beta: float) -> Vector:
@@ -102,11 +101,11 @@ def plan_step(
     """
     p = np.asarray(position, dtype=np.float64)
     a = np.asarray(attractor, dtype=np.float64)
-    if strategy == "hybrid":
+    if strategy == Strategy.HYBRID:
         desired = p + consensus_delta(p, neighbours, beta) + attraction * (a - p)
-    elif strategy in ("cptp", "pure-cptp"):
+    elif strategy in (Strategy.CPTP, Strategy.PURE_CPTP):
         desired = target_point(p, a, beta)
     else:
-        raise ConfigError("strategy", f"{strategy!r} is not one of {', '.join(STRATEGIES)}")
+        raise ConfigError("strategy", f"{strategy!r} is not one of {', '.join(Strategy.names())}")
     desired = desired + separation_delta(desired, intents, min_separation, tie_angle=tie_angle)
     return bound_step(p, desired, max_step=max_step, arena=arena)

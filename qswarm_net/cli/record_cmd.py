@@ -46,7 +46,7 @@ def _metadata(args: argparse.Namespace, config: Any) -> dict[str, str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from qswarm_net.recording._writer import check_keys
+    from qswarm_net.recording import check_keys
     from qswarm_net.transport import config_from_args
     from qswarm_net.transport import run as run_loop
 

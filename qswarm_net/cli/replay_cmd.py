@@ -4,12 +4,9 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import math
 import signal
 import sys
 from typing import Any
-
-from qswarm_net.errors import ConfigError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -29,14 +26,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from qswarm_net.recording._replay import check_rate
-    from qswarm_net.recording._writer import check_keys
+    from qswarm_net.recording import check_keys, check_replay_options
     from qswarm_net.transport import config_from_args
     from qswarm_net.transport import run as run_loop
 
-    check_rate(args.rate)
-    if not (math.isfinite(args.delay) and args.delay >= 0):
-        raise ConfigError("delay", f"{args.delay!r} must be a number of seconds >= 0")
+    check_replay_options(args.rate, args.delay)
     if args.keys is not None:
         check_keys(args.keys)
     config = config_from_args(args, embedded=True)

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
+from protocol import Encoding, Strategy
+from qswarm_net.checks import check_number, check_one_of, check_whole
 from qswarm_net.errors import ConfigError
 
 __all__ = [
@@ -81,19 +82,16 @@ class SweepConfig:
     run_timeout_s: float | None = None
 
     def __post_init__(self) -> None:
-        from coordinator.config import ENCODINGS
-
         object.__setattr__(self, "links", parse_links(self.links))
         object.__setattr__(self, "robots", parse_robots(self.robots))
         object.__setattr__(self, "strategies", parse_strategies(self.strategies))
-        _whole("repeats", self.repeats, 1)
-        _whole("seed", self.seed, 0)
-        _whole("iterations", self.iterations, 1)
-        _whole("first_port", self.first_port, 1)
+        check_whole("repeats", self.repeats, 1)
+        check_whole("seed", self.seed, 0)
+        check_whole("iterations", self.iterations, 1)
+        check_whole("first_port", self.first_port, 1)
         if self.first_port > 65_535:
             raise ConfigError("first_port", f"{self.first_port!r} is not a TCP port 1..65535")
-        if not _number(self.tolerance) or self.tolerance < 0.0:
-            raise ConfigError("tolerance", f"{self.tolerance!r} is not a number >= 0")
+        check_number("tolerance", self.tolerance, lo=0.0)
         _scale("time_scale", self.time_scale)
         for link, scale in self.link_time_scales:
             if link not in self.links:
@@ -101,11 +99,10 @@ class SweepConfig:
                     "time_scale", f"{link!r} is not one of the links: {', '.join(self.links)}"
                 )
             _scale("time_scale", scale)
-        if self.encoding not in ENCODINGS:
-            raise ConfigError("encoding", f"{self.encoding!r} is not one of {', '.join(ENCODINGS)}")
+        check_one_of("encoding", self.encoding, Encoding.labels())
         timeout = self.run_timeout_s
-        if timeout is not None and not (_number(timeout) and timeout > 0.0):
-            raise ConfigError("run_timeout", f"{timeout!r} is not a number of seconds > 0")
+        if timeout is not None:
+            check_number("run_timeout", timeout, lo=0.0, lo_open=True, what="number of seconds")
 
     def time_scale_for(self, link: str) -> float | None:
         """The time scale the runs of `link` use (None: the profile's own)."""
@@ -186,20 +183,16 @@ def parse_robots(value: str | Iterable[int]) -> tuple[int, ...]:
                 raise ConfigError(
                     "robots", f"{item!r} is not a whole number >= 1 (e.g. 10,50,100)"
                 ) from None
-        _whole("robots", item, 1)
+        check_whole("robots", item, 1)
         sizes.append(item)
     return _unique("robots", sizes)
 
 
 def parse_strategies(value: str | Iterable[str]) -> tuple[str, ...]:
     """Strategy names, e.g. `"hybrid,cptp"`."""
-    from coordinator import STRATEGIES
-
     strategies = []
     for item in _items("strategies", value):
-        if item not in STRATEGIES:
-            raise ConfigError("strategies", f"{item!r} is not one of {', '.join(STRATEGIES)}")
-        strategies.append(item)
+        strategies.append(check_one_of("strategies", item, Strategy.names()))
     return _unique("strategies", strategies)
 
 
@@ -237,17 +230,8 @@ def _float(field: str, text: str) -> float:
 
 
 def _scale(field: str, value: object) -> None:
-    if value is not None and not (_number(value) and value > 0.0):  # type: ignore[operator]
-        raise ConfigError(field, f"{value!r} is not a number > 0")
-
-
-def _number(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _whole(field: str, value: object, low: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int) or value < low:
-        raise ConfigError(field, f"{value!r} is not a whole number >= {low}")
+    if value is not None:
+        check_number(field, value, lo=0.0, lo_open=True)
 
 
 def _unique(field: str, items: list) -> tuple:

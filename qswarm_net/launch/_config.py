@@ -7,12 +7,12 @@ from typing import Any
 
 import numpy as np
 
+from protocol import Encoding, Strategy
+from qswarm_net.checks import check_number, check_one_of, check_pair, check_whole
 from qswarm_net.errors import ConfigError
 from qswarm_net.transport import SessionConfig
 
 TOPOLOGIES = ("shared", "clients")
-ENCODINGS = ("line", "plane", "plane+s")
-STRATEGIES = ("hybrid", "cptp", "pure-cptp")
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,18 +50,15 @@ class SwarmConfig:
     position_period_s: float = 1.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.robots, int) or self.robots < 1:
-            raise ConfigError("robots", f"{self.robots!r} is not a whole number >= 1")
-        _one_of("strategy", self.strategy, STRATEGIES)
-        _one_of("encoding", self.encoding, ENCODINGS)
-        _one_of("topology", self.topology, TOPOLOGIES)
-        if not isinstance(self.iterations, int) or self.iterations < 1:
-            raise ConfigError("iterations", f"{self.iterations!r} is not a whole number >= 1")
-        if not (self.tolerance >= 0.0):
-            raise ConfigError("tolerance", f"{self.tolerance!r} is not a number >= 0")
-        if self.time_scale is not None and not (self.time_scale > 0.0):
-            raise ConfigError("time_scale", f"{self.time_scale!r} is not a number > 0")
-        w, h = self.arena
+        check_whole("robots", self.robots, 1)
+        check_one_of("strategy", self.strategy, Strategy.names())
+        check_one_of("encoding", self.encoding, Encoding.labels())
+        check_one_of("topology", self.topology, TOPOLOGIES)
+        check_whole("iterations", self.iterations, 1)
+        check_number("tolerance", self.tolerance, lo=0.0)
+        if self.time_scale is not None:
+            check_number("time_scale", self.time_scale, lo=0.0, lo_open=True)
+        w, h = check_pair("arena", self.arena)
         if not (w > 0 and h > 0):
             raise ConfigError("arena", f"{self.arena!r}: width and height must be > 0 m")
         if self.target is not None:
@@ -70,8 +67,7 @@ class SwarmConfig:
                 raise ConfigError(
                     "target", f"{self.target!r} is outside the arena 0..{w} x 0..{h} m"
                 )
-        if self.neighbours < 1:
-            raise ConfigError("neighbours", f"{self.neighbours!r} is not a whole number >= 1")
+        check_whole("neighbours", self.neighbours, 1)
         if self.initial_states is not None:
             states = np.asarray(self.initial_states)
             if states.ndim != 2 or states.shape[0] != self.robots:
@@ -85,11 +81,6 @@ class SwarmConfig:
         if self.target is not None:
             return self.target
         return (0.8 * self.arena[0], 0.8 * self.arena[1])
-
-
-def _one_of(name: str, value: Any, allowed: tuple[str, ...]) -> None:
-    if value not in allowed:
-        raise ConfigError(name, f"{value!r} is not one of {', '.join(allowed)}")
 
 
 def ring_neighbours(robot_id: int, ids: list[int], k: int) -> tuple[int, ...]:

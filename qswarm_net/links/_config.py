@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from qswarm_net.checks import check_number, check_one_of
 from qswarm_net.errors import ConfigError
 
 __all__ = [
@@ -28,24 +29,6 @@ _Z99 = 2.3263478740408408
 def _require(ok: bool, field: str, reason: str) -> None:
     if not ok:
         raise ConfigError(field, reason)
-
-
-def _kind(value: str, field: str, allowed: tuple[str, ...]) -> None:
-    _require(
-        value in allowed, field, f"{value!r} is not allowed; allowed: {', '.join(allowed)}"
-    )
-
-
-def _probability(value: float, field: str) -> None:
-    _require(0.0 <= value <= 1.0, field, f"{value!r} is not a probability in [0, 1]")
-
-
-def _non_negative(value: float, field: str) -> None:
-    _require(math.isfinite(value) and value >= 0.0, field, f"{value!r} must be finite and >= 0")
-
-
-def _positive(value: float, field: str) -> None:
-    _require(math.isfinite(value) and value > 0.0, field, f"{value!r} must be finite and > 0")
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,11 +64,11 @@ class MediumConfig:
     channels: int = 1
 
     def __post_init__(self) -> None:
-        _kind(self.kind, "medium.kind", MEDIUM_KINDS)
+        check_one_of("medium.kind", self.kind, MEDIUM_KINDS)
         for name in ("slot_s", "sifs_s", "difs_s", "unit_backoff_s", "cca_s", "turnaround_s",
                      "ack_s", "ack_wait_s", "event_length_s"):
-            _non_negative(getattr(self, name), f"medium.{name}")
-        _positive(self.interval_s, "medium.interval_s")
+            check_number(f"medium.{name}", getattr(self, name), lo=0.0)
+        check_number("medium.interval_s", self.interval_s, lo=0.0, lo_open=True)
         _require(self.cw_min >= 0, "medium.cw_min", f"{self.cw_min!r} must be >= 0")
         _require(self.cw_max >= self.cw_min, "medium.cw_max",
                  f"{self.cw_max!r} must be >= cw_min ({self.cw_min})")
@@ -93,7 +76,7 @@ class MediumConfig:
                  f"need 0 <= min_be ({self.min_be}) <= max_be ({self.max_be}) <= 15")
         _require(self.max_backoffs >= 0, "medium.max_backoffs",
                  f"{self.max_backoffs!r} must be >= 0")
-        _probability(self.retransmit_p, "medium.retransmit_p")
+        check_number("medium.retransmit_p", self.retransmit_p, lo=0.0, hi=1.0, what="probability")
         _require(self.retransmit_p < 1.0, "medium.retransmit_p", "must be < 1")
         _require(self.channels >= 1, "medium.channels", f"{self.channels!r} must be >= 1")
 
@@ -128,11 +111,11 @@ class LatencyConfig:
     high_s: float = 0.0
 
     def __post_init__(self) -> None:
-        _kind(self.kind, "latency.kind", LATENCY_KINDS)
+        check_one_of("latency.kind", self.kind, LATENCY_KINDS)
         for name in ("value_s", "median_s", "sigma", "low_s", "high_s"):
-            _non_negative(getattr(self, name), f"latency.{name}")
+            check_number(f"latency.{name}", getattr(self, name), lo=0.0)
         if self.kind == "lognormal":
-            _positive(self.median_s, "latency.median_s")
+            check_number("latency.median_s", self.median_s, lo=0.0, lo_open=True)
         if self.kind == "uniform":
             _require(self.high_s >= self.low_s, "latency.high_s",
                      f"{self.high_s!r} must be >= low_s ({self.low_s!r})")
@@ -148,7 +131,7 @@ class LatencyConfig:
         if (p99_s is None) == (sigma is None):
             raise ConfigError("latency.p99_s", "give exactly one of p99_s and sigma")
         if p99_s is not None:
-            _positive(median_s, "latency.median_s")
+            check_number("latency.median_s", median_s, lo=0.0, lo_open=True)
             _require(p99_s > median_s, "latency.p99_s",
                      f"{p99_s!r} must be > median_s ({median_s!r})")
             sigma = math.log(p99_s / median_s) / _Z99
@@ -201,9 +184,9 @@ class LossConfig:
     h: float = 0.0
 
     def __post_init__(self) -> None:
-        _kind(self.kind, "loss.kind", LOSS_KINDS)
+        check_one_of("loss.kind", self.kind, LOSS_KINDS)
         for name in ("p", "r", "k", "h"):
-            _probability(getattr(self, name), f"loss.{name}")
+            check_number(f"loss.{name}", getattr(self, name), lo=0.0, hi=1.0, what="probability")
         if self.kind == "gilbert-elliott":
             _require(self.p + self.r > 0.0, "loss.r", "p + r must be > 0")
 

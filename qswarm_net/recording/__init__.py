@@ -11,7 +11,7 @@ from qswarm_net.recording._reader import (
     read_recording,
     summarize,
 )
-from qswarm_net.recording._replay import ReplayStats, replay
+from qswarm_net.recording._replay import ReplayStats, check_replay_options, replay
 from qswarm_net.recording._schemas import (
     MESSAGE_ENCODING,
     SCHEMA_ENCODING,
@@ -19,7 +19,7 @@ from qswarm_net.recording._schemas import (
     schema_for,
     schema_name,
 )
-from qswarm_net.recording._writer import FLUSH_INTERVAL_S, Recorder, start_recorder
+from qswarm_net.recording._writer import FLUSH_INTERVAL_S, Recorder, check_keys, start_recorder
 
 __all__ = [
     "CHUNK_SIZE",
@@ -33,6 +33,8 @@ __all__ = [
     "Recorder",
     "ReplayStats",
     "analyze",
+    "check_keys",
+    "check_replay_options",
     "export_json",
     "iter_frames",
     "message_to_json",

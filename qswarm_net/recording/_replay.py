@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import asyncio
-import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from qswarm_net.errors import ConfigError
+from qswarm_net.checks import check_number
 from qswarm_net.recording._reader import Frame, iter_frames
 
 if TYPE_CHECKING:
@@ -29,12 +28,11 @@ class ReplayStats:
     duration_s: float = 0.0
 
 
-def check_rate(rate: float) -> float:
-    """`rate` if it is a finite number > 0; raises ConfigError("rate", ...)."""
-    number = isinstance(rate, (int, float)) and not isinstance(rate, bool)
-    if not number or not math.isfinite(rate) or rate <= 0:
-        raise ConfigError("rate", f"{rate!r} must be a finite number > 0 (1 = the recorded speed)")
-    return float(rate)
+def check_replay_options(rate: float, delay: float) -> tuple[float, float]:
+    """(rate, delay) as floats if `rate` is a finite number > 0 (1 = the recorded speed)
+    and `delay` a number of seconds >= 0; raises ConfigError("rate" or "delay", ...)."""
+    return (check_number("rate", rate, lo=0.0, lo_open=True, what="finite playback rate"),
+            check_number("delay", delay, lo=0.0, what="number of seconds"))
 
 
 async def replay(
@@ -58,9 +56,7 @@ async def replay(
     rate or delay, RecordingError for a file that cannot be read, TransportError if the
     session closes.
     """
-    rate = check_rate(rate)
-    if not (isinstance(delay, (int, float)) and math.isfinite(delay) and delay >= 0):
-        raise ConfigError("delay", f"{delay!r} must be a number of seconds >= 0")
+    rate, delay = check_replay_options(rate, delay)
     clock = asyncio.get_running_loop().time
     stats = stats if stats is not None else ReplayStats()
     began = clock()

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
-import math
 from collections.abc import Callable
 from contextlib import AsyncExitStack
 from types import TracebackType
 from typing import TYPE_CHECKING, Any, Self
 
+from qswarm_net.checks import check_number
 from qswarm_net.errors import ConfigError, InvalidStateError, TransportError
 from qswarm_net.launch import SwarmConfig, open_swarm
 from qswarm_net.testing._errors import SwarmTimeoutError
@@ -33,14 +33,6 @@ SHOWN_DISTANCES = 8
 _OPEN_TRIES = 3
 _MANAGED = frozenset({"robots", "link", "strategy", "seed", "encoding", "time_scale", "iterations",
                       "tolerance", "swarm", "session"})
-
-
-def _positive(field: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not (
-        math.isfinite(value) and value > 0
-    ):
-        raise ConfigError(field, f"{value!r} is not a finite number > 0")
-    return float(value)
 
 
 class SwarmHandle:
@@ -89,10 +81,10 @@ class SwarmHandle:
                 raise ConfigError(
                     name, f"is not a SwarmHandle option; allowed: {', '.join(allowed)}"
                 )
-        self.timeout_scale = _positive("timeout_scale", timeout_scale)
+        self.timeout_scale = check_number("timeout_scale", timeout_scale, lo=0.0, lo_open=True)
         self.modelled_timeouts = bool(modelled_timeouts)
-        self.start_timeout = _positive("start_timeout", start_timeout)
-        self.close_timeout = _positive("close_timeout", close_timeout)
+        self.start_timeout = check_number("start_timeout", start_timeout, lo=0.0, lo_open=True)
+        self.close_timeout = check_number("close_timeout", close_timeout, lo=0.0, lo_open=True)
         self.name = unique_swarm_name() if swarm is None else swarm
         if endpoint is not None:
             SessionConfig(listen=(endpoint,))  # raises ConfigError for a malformed endpoint
@@ -229,7 +221,7 @@ class SwarmHandle:
 
     def wall_timeout(self, timeout: float) -> float:
         """The wall-clock seconds a wait given `timeout` waits (see the class docstring)."""
-        wall = _positive("timeout", timeout) * self.timeout_scale
+        wall = check_number("timeout", timeout, lo=0.0, lo_open=True) * self.timeout_scale
         if self.modelled_timeouts:
             wall /= self._time_scale()
         return wall

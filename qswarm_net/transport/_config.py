@@ -9,6 +9,7 @@ import socket
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from qswarm_net.checks import check_one_of, check_whole
 from qswarm_net.errors import ConfigError
 
 DEFAULT_PORT = 7447
@@ -36,13 +37,11 @@ class SessionConfig:
     extra: tuple[tuple[str, str], ...] = field(default=())  # (json5 key, json5 value)
 
     def __post_init__(self) -> None:
-        if self.mode not in MODES:
-            raise ConfigError("mode", f"{self.mode!r} is not one of {', '.join(MODES)}")
+        check_one_of("mode", self.mode, MODES)
         for name in ("listen", "connect"):
             for endpoint in getattr(self, name):
                 _check_endpoint(name, endpoint)
-        if self.queue_capacity < 1:
-            raise ConfigError("queue_capacity", "must be at least 1")
+        check_whole("queue_capacity", self.queue_capacity, 1)
         if self.config_file is not None and not Path(self.config_file).is_file():
             raise ConfigError("config", f"no such Zenoh config file: {self.config_file}")
 
