@@ -232,7 +232,7 @@ class Coordinator:
             record = RoundRecord(
                 round=k, trace_distance=result.distance, predicted_distance=self._predicted,
                 reports=result.reports, missing=missing, stale=self._round_stale, wall_s=wall,
-                modelled_s=wall * bus.link.time_scale, deadline_s=deadline,
+                modelled_s=bus.link.real_to_modelled(wall), deadline_s=deadline,
             )
             self._round_stale = 0
             self._predicted = result.predicted
@@ -363,7 +363,8 @@ class Coordinator:
     def _wall_wait(self, deadline_s: float) -> float:
         cfg = self.config
         robots = int(np.count_nonzero(self.table.expected))
-        return deadline_s / self.bus.link.time_scale + cfg.slack_s + cfg.slack_per_robot_s * robots
+        wait = self.bus.link.modelled_to_real(deadline_s)
+        return wait + cfg.slack_s + cfg.slack_per_robot_s * robots
 
     def _state_report_bytes(self) -> int:
         """Frame size of one StateReport (complex amplitudes: the larger wire form)."""

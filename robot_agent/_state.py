@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,6 +20,9 @@ from qswarm_net.quantum import state_from_position
 from robot_agent.config import AgentConfig
 from robot_agent.sensors import Battery, ProximitySensor, SensorFaults
 from robot_agent.tasks import TaskBoard
+
+if TYPE_CHECKING:
+    from qswarm_net.links import LinkProfile
 
 __all__ = ["RobotState", "Sighting"]
 
@@ -35,8 +39,8 @@ class RobotState:
 
     config: AgentConfig
     encoding: Encoding
-    time_scale: float
-    """Modelled seconds per wall second (the link's), to turn loop times into modelled ones."""
+    link: LinkProfile
+    """The link the robot talks on: its time scale turns modelled seconds into loop ones."""
     arena: NDArray[np.float64]
     """(width, height), m."""
     pos: NDArray[np.float64]
@@ -88,7 +92,7 @@ class RobotState:
     """What the robot did and the input it ignored, by cause (docs/agents.md)."""
 
     @classmethod
-    def start(cls, config: AgentConfig, *, time_scale: float) -> RobotState:
+    def start(cls, config: AgentConfig, *, link: LinkProfile) -> RobotState:
         """The state of a robot that has just been switched on: idle, at its (seeded or
         configured) start, in its initial state."""
         seeds = np.random.SeedSequence([config.seed, config.robot_id]).spawn(6)
@@ -103,7 +107,7 @@ class RobotState:
         state = cls(
             config=config,
             encoding=Encoding.from_label(config.encoding),
-            time_scale=time_scale,
+            link=link,
             arena=arena,
             pos=start,
             home=start.copy(),
@@ -146,8 +150,8 @@ class RobotState:
 
     def modelled(self, loop_time: float) -> float:
         """A loop time in modelled seconds."""
-        return loop_time * self.time_scale
+        return self.link.real_to_modelled(loop_time)
 
     def wall(self, modelled_s: float) -> float:
         """A span of modelled seconds in wall (loop) seconds."""
-        return modelled_s / self.time_scale
+        return self.link.modelled_to_real(modelled_s)

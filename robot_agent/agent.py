@@ -73,7 +73,7 @@ class RobotAgent:
             )
         self.bus = bus
         self.config = config
-        self.state = RobotState.start(config, time_scale=bus.link.time_scale)
+        self.state = RobotState.start(config, link=bus.link)
         self._stop = asyncio.Event()
         self._outbox = Outbox(bus, self.state.counters, self._stop.set)
         self._act = RoundStep(self.state, self._outbox)

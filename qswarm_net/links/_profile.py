@@ -219,8 +219,15 @@ class LinkProfile:
         return 1.0 + 4.0 * per_try * (self.retries + 1)
 
     def modelled_to_real(self, modelled_s: float) -> float:
-        """Real seconds waited for `modelled_s` modelled seconds (divides by time_scale)."""
+        """Real seconds waited for `modelled_s` modelled seconds (divides by time_scale).
+
+        The one place the conversion is written: the shaper, the agents and the coordinator
+        all wait through it."""
         return modelled_s / self.time_scale
+
+    def real_to_modelled(self, real_s: float) -> float:
+        """Modelled seconds that `real_s` real (loop) seconds stand for (x time_scale)."""
+        return real_s * self.time_scale
 
 
 def with_options(

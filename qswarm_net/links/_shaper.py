@@ -63,7 +63,6 @@ class TxShaper:
         self._rng = rng if rng is not None else node_rng(profile.seed, node_id, ROLE_TX)
         self._max_queue = max_queue
         self._ideal = profile.is_ideal
-        self._scale = profile.time_scale
         self._mtu = profile.max_payload_bytes
         self._dc = profile.duty_cycle
         self._lock = asyncio.Lock()
@@ -88,12 +87,12 @@ class TxShaper:
         medium = self.medium
         if medium.epoch is None:
             medium.epoch = loop.time()
-        return (loop.time() - medium.epoch) * self._scale
+        return self.profile.real_to_modelled(loop.time() - medium.epoch)
 
     async def _sleep_until(self, loop: asyncio.AbstractEventLoop, modelled: float) -> None:
         epoch = self.medium.epoch
         assert epoch is not None
-        when = epoch + modelled / self._scale
+        when = epoch + self.profile.modelled_to_real(modelled)
         if when <= loop.time():
             return
         fut: asyncio.Future[None] = loop.create_future()
@@ -243,7 +242,6 @@ class RxShaper:
             self._base_key = int(rng.integers(0, 2**63))
         self._peers: dict[str, _Peer] = {}
         self._loop = loop
-        self._scale = profile.time_scale
         self._loss = LossModel(profile.loss)
         self._lossy = self._loss.active
         self._latency = LatencySampler(profile.latency, interval_s=profile.medium.interval_s)
@@ -301,7 +299,7 @@ class RxShaper:
         key = self._next_timer
         self._next_timer = key + 1
         loop = self._get_loop()
-        when = loop.time() + delay / self._scale
+        when = loop.time() + self.profile.modelled_to_real(delay)
         self._timers[key] = loop.call_at(
             self._slack.aim(when), self._fire, key, frame, deliver, when
         )
@@ -326,7 +324,8 @@ class RxShaper:
         partial.last = loop.time()
         tkey = _timer_key(key)
         if tkey not in self._timers:
-            self._timers[tkey] = loop.call_later(self._timeout / self._scale, self._expire, key)
+            wait = self.profile.modelled_to_real(self._timeout)
+            self._timers[tkey] = loop.call_later(wait, self._expire, key)
         return None
 
     def _expire(self, key: tuple[str, int]) -> None:
@@ -337,7 +336,7 @@ class RxShaper:
         partial = self._reassembler.get(key)
         if partial is None:
             return
-        wait = self._timeout / self._scale
+        wait = self.profile.modelled_to_real(self._timeout)
         remaining = partial.last + wait - loop.time()
         if remaining > 0.0:
             self._timers[tkey] = loop.call_later(remaining, self._expire, key)

@@ -6,7 +6,7 @@ import argparse
 import errno
 import json
 import socket
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from qswarm_net.checks import check_one_of, check_whole
@@ -136,8 +136,3 @@ def config_from_args(args: argparse.Namespace, *, embedded: bool) -> SessionConf
     return SessionConfig(
         swarm=swarm, mode=mode, listen=listen, connect=connect, config_file=args.config
     )
-
-
-def with_swarm(config: SessionConfig, swarm: str) -> SessionConfig:
-    """The same config for another swarm name."""
-    return replace(config, swarm=swarm)
