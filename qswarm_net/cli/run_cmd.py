@@ -19,20 +19,23 @@ def _target(text: str) -> tuple[float, float]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from protocol import Encoding, Strategy
     from qswarm_net.transport import add_zenoh_arguments
 
     parser.add_argument("--robots", type=int, default=10,
                         help="number of robot agents (default 10)")
     parser.add_argument("--link", default="ideal",
                         help="link profile name or TOML file (default ideal; see `qswarm links`)")
-    parser.add_argument("--strategy", default="hybrid", help="hybrid (default), cptp or pure-cptp")
+    parser.add_argument("--strategy", default=Strategy.HYBRID.value,
+                        help=f"{', '.join(Strategy.names())} (default hybrid)")
     parser.add_argument("--iterations", type=int, default=200,
                         help="round limit (default 200; the run stops earlier at --tolerance)")
     parser.add_argument("--tolerance", type=float, default=1e-3,
                         help="stop when the trace distance to the target is below this "
                              "(default 1e-3)")
     parser.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
-    parser.add_argument("--encoding", default="plane+s", help="line, plane or plane+s (default)")
+    parser.add_argument("--encoding", default=Encoding.PLANE_S.label,
+                        help=f"{', '.join(Encoding.labels())} (default plane+s)")
     parser.add_argument("--target", type=_target, default=None, metavar="X,Y",
                         help="target position in metres (default 8,8 in the 10 x 10 m arena)")
     mode = parser.add_mutually_exclusive_group()

@@ -2,7 +2,7 @@
 
 `mix_states` is the one implementation of psi_i <- normalize(psi_i + gamma_i (psi_T - psi_i)):
 the robot agents apply it to their own state each round, the offline model to all robots at
-once. docs/algorithm.md section 3 derives it.
+once. docs/algorithm.md section 1 ("The per-robot update") derives it.
 """
 
 from __future__ import annotations
