@@ -34,10 +34,12 @@ def check_number(
     lo_open: bool = False,
     hi_open: bool = False,
     what: str = "finite number",
+    alternative: str | None = None,
 ) -> float:
     """`value` as a float, if it is a finite real number within [lo, hi] (an open end with
     `lo_open` / `hi_open`; None: unbounded). Raises ConfigError(field, ...) otherwise, whose
-    reason calls the value `what` ("... is not a probability >= 0 and <= 1")."""
+    reason calls the value `what` ("... is not a probability >= 0 and <= 1") and ends with
+    `alternative`, if given ("..., or none for no MTU")."""
     ok = not isinstance(value, bool) and isinstance(value, _REALS)
     f = float(value) if ok else math.nan
     ok = ok and math.isfinite(f)
@@ -45,18 +47,22 @@ def check_number(
     ok = ok and (hi is None or (f < hi if hi_open else f <= hi))
     if not ok:
         rule = _rule(lo, hi, lo_open, hi_open)
-        raise ConfigError(field, f"{value!r} is not a {what}{' ' if rule else ''}{rule}")
+        other = f", or {alternative}" if alternative else ""
+        raise ConfigError(field, f"{value!r} is not a {what}{' ' if rule else ''}{rule}{other}")
     return f
 
 
-def check_whole(field: str, value: Any, lo: int, hi: int | None = None) -> int:
+def check_whole(
+    field: str, value: Any, lo: int, hi: int | None = None, *, alternative: str | None = None
+) -> int:
     """`value` as an int, if it is a whole number (not a bool) in lo..hi (None: no upper
-    bound). Raises ConfigError(field, ...) otherwise."""
+    bound). Raises ConfigError(field, ...) otherwise (ending with `alternative`, if given)."""
     ok = not isinstance(value, bool) and isinstance(value, (int, np.integer))
     ok = ok and lo <= value and (hi is None or value <= hi)
     if not ok:
         span = f">= {lo}" if hi is None else f"in {lo}..{hi}"
-        raise ConfigError(field, f"{value!r} is not a whole number {span}")
+        other = f", or {alternative}" if alternative else ""
+        raise ConfigError(field, f"{value!r} is not a whole number {span}{other}")
     return int(value)
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from qswarm_net.checks import check_number, check_one_of
+from qswarm_net.checks import check_number, check_one_of, check_whole
 from qswarm_net.errors import ConfigError
 
 __all__ = [
@@ -69,16 +69,14 @@ class MediumConfig:
                      "ack_s", "ack_wait_s", "event_length_s"):
             check_number(f"medium.{name}", getattr(self, name), lo=0.0)
         check_number("medium.interval_s", self.interval_s, lo=0.0, lo_open=True)
-        _require(self.cw_min >= 0, "medium.cw_min", f"{self.cw_min!r} must be >= 0")
-        _require(self.cw_max >= self.cw_min, "medium.cw_max",
-                 f"{self.cw_max!r} must be >= cw_min ({self.cw_min})")
+        check_whole("medium.cw_min", self.cw_min, 0)
+        check_whole("medium.cw_max", self.cw_max, self.cw_min)
         _require(0 <= self.min_be <= self.max_be <= 15, "medium.min_be",
                  f"need 0 <= min_be ({self.min_be}) <= max_be ({self.max_be}) <= 15")
-        _require(self.max_backoffs >= 0, "medium.max_backoffs",
-                 f"{self.max_backoffs!r} must be >= 0")
-        check_number("medium.retransmit_p", self.retransmit_p, lo=0.0, hi=1.0, what="probability")
-        _require(self.retransmit_p < 1.0, "medium.retransmit_p", "must be < 1")
-        _require(self.channels >= 1, "medium.channels", f"{self.channels!r} must be >= 1")
+        check_whole("medium.max_backoffs", self.max_backoffs, 0)
+        check_number("medium.retransmit_p", self.retransmit_p, lo=0.0, hi=1.0, hi_open=True,
+                     what="probability")
+        check_whole("medium.channels", self.channels, 1)
 
     def mean_access_s(self) -> float:
         """Mean channel-access time on an idle channel (modelled seconds), ACK excluded."""
@@ -218,9 +216,9 @@ class LoraConfig:
     low_data_rate: bool | None = None
 
     def __post_init__(self) -> None:
-        _require(self.sf in range(7, 13), "lora.sf", f"{self.sf!r} is not allowed; allowed: 7..12")
+        check_whole("lora.sf", self.sf, 7, 12)
         _require(self.bw_hz in (125_000.0, 250_000.0, 500_000.0), "lora.bw_hz",
                  f"{self.bw_hz!r} is not allowed; allowed: 125000, 250000, 500000")
         _require(self.cr in (1, 2, 3, 4), "lora.cr",
                  f"{self.cr!r} is not allowed; allowed: 1, 2, 3, 4 (4/5..4/8)")
-        _require(self.preamble >= 6, "lora.preamble", f"{self.preamble!r} must be >= 6")
+        check_whole("lora.preamble", self.preamble, 6)

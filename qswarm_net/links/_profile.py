@@ -6,6 +6,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from qswarm_net.checks import check_number, check_whole
 from qswarm_net.errors import ConfigError
 from qswarm_net.links._airtime import frame_airtime, lora_time_on_air
 from qswarm_net.links._config import LatencyConfig, LoraConfig, LossConfig, MediumConfig
@@ -51,29 +52,25 @@ class LinkProfile:
         require(isinstance(self.name, str) and bool(self.name), "name",
                 "must be a non-empty string")
         if self.bitrate_bps is not None:
-            require(math.isfinite(self.bitrate_bps) and self.bitrate_bps > 0, "bitrate_bps",
-                    f"{self.bitrate_bps!r} must be > 0, or none for an infinite bit rate")
+            check_number("bitrate_bps", self.bitrate_bps, lo=0.0, lo_open=True,
+                         alternative="none for an infinite bit rate")
             require(self.lora is None, "bitrate_bps",
                     "must be none for a LoRa profile (the Semtech formula gives the airtime)")
-        require(self.overhead_bytes >= 0, "overhead_bytes", f"{self.overhead_bytes!r} must be >= 0")
+        check_whole("overhead_bytes", self.overhead_bytes, 0)
         if self.max_payload_bytes is not None:
-            require(self.max_payload_bytes >= 1, "max_payload_bytes",
-                    f"{self.max_payload_bytes!r} must be >= 1, or none for no MTU")
-        require(math.isfinite(self.preamble_s) and self.preamble_s >= 0, "preamble_s",
-                f"{self.preamble_s!r} must be >= 0")
+            check_whole("max_payload_bytes", self.max_payload_bytes, 1,
+                        alternative="none for no MTU")
+        check_number("preamble_s", self.preamble_s, lo=0.0)
         if self.duty_cycle is not None:
-            require(0.0 < self.duty_cycle <= 1.0, "duty_cycle",
-                    f"{self.duty_cycle!r} must be in (0, 1], or none for no duty cycle")
-        require(self.duty_cycle_max_wait_s >= 0, "duty_cycle_max_wait_s",
-                f"{self.duty_cycle_max_wait_s!r} must be >= 0")
-        require(self.retries >= 0, "retries", f"{self.retries!r} must be >= 0")
+            check_number("duty_cycle", self.duty_cycle, lo=0.0, hi=1.0, lo_open=True,
+                         alternative="none for no duty cycle")
+        check_number("duty_cycle_max_wait_s", self.duty_cycle_max_wait_s, lo=0.0)
+        check_whole("retries", self.retries, 0)
         if self.reassembly_timeout_s is not None:
-            require(self.reassembly_timeout_s > 0, "reassembly_timeout_s",
-                    f"{self.reassembly_timeout_s!r} must be > 0, or none for automatic")
-        require(math.isfinite(self.time_scale) and self.time_scale > 0, "time_scale",
-                f"{self.time_scale!r} must be a finite number > 0")
-        require(isinstance(self.seed, int) and self.seed >= 0, "seed",
-                f"{self.seed!r} must be an integer >= 0")
+            check_number("reassembly_timeout_s", self.reassembly_timeout_s, lo=0.0, lo_open=True,
+                         alternative="none for automatic")
+        check_number("time_scale", self.time_scale, lo=0.0, lo_open=True)
+        check_whole("seed", self.seed, 0)
 
     @property
     def access(self) -> str:
