@@ -1,6 +1,7 @@
 """One asyncio robot: state, motion, sensors, tasks and message handling."""
 
 from robot_agent._io import FLUSH_TIMEOUT_S
+from robot_agent._state import RobotState
 from robot_agent.agent import RobotAgent
 from robot_agent.config import ENCODINGS, STRATEGIES, AgentConfig
 from robot_agent.motion import (
@@ -32,6 +33,7 @@ __all__ = [
     "BatteryCrossing",
     "ProximitySensor",
     "RobotAgent",
+    "RobotState",
     "SensorFaults",
     "TaskBoard",
     "bound_step",
