@@ -239,8 +239,8 @@ class Bus:
     # -- state ----------------------------------------------------------------------------
 
     @property
-    def session(self) -> Any:
-        """The `SwarmSession` this node is on."""
+    def session(self) -> BusHost:
+        """The session this node is on (a `SwarmSession`)."""
         return self._session
 
     @property
