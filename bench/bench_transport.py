@@ -55,6 +55,32 @@ def _pair(endpoint: str) -> tuple[zenoh.Session, zenoh.Session]:
 # -- round trips: every variant is open at once, and they take turns in short blocks ----------
 
 
+def _timed_on_thread(n: int, ping: Callable[[], None], got: threading.Event) -> list[float]:
+    """n round trips in microseconds, waiting on a threading.Event (blocks the loop)."""
+    out = []
+    for _ in range(n):
+        got.clear()
+        t0 = time.perf_counter_ns()
+        ping()
+        if not got.wait(2.0):
+            raise RuntimeError("ping lost")
+        out.append((time.perf_counter_ns() - t0) / 1e3)
+    return out
+
+
+async def _timed_on_loop(n: int, ping: Callable[[], None], got: asyncio.Event) -> list[float]:
+    """n round trips in microseconds, waiting on the event loop."""
+    out = []
+    async with asyncio.timeout(10):
+        for _ in range(n):
+            got.clear()
+            t0 = time.perf_counter_ns()
+            ping()
+            await got.wait()
+            out.append((time.perf_counter_ns() - t0) / 1e3)
+    return out
+
+
 class RawPingPong:
     """zenoh-python alone: the pong callback answers on Zenoh's thread, the ping side waits
     on a threading.Event."""
@@ -73,15 +99,7 @@ class RawPingPong:
 
     async def block(self, n: int) -> list[float]:
         payload = bytes(PAYLOAD)
-        out = []
-        for _ in range(n):  # blocks the loop on purpose: nothing else runs meanwhile
-            self.got.clear()
-            t0 = time.perf_counter_ns()
-            self.ping_pub.put(payload)
-            if not self.got.wait(2.0):
-                raise RuntimeError("raw ping lost")
-            out.append((time.perf_counter_ns() - t0) / 1e3)
-        return out
+        return _timed_on_thread(n, lambda: self.ping_pub.put(payload), self.got)
 
     async def aclose(self) -> None:
         self.b.close()
@@ -114,15 +132,7 @@ class HandoverPingPong:
 
     async def block(self, n: int) -> list[float]:
         payload = bytes(PAYLOAD)
-        out = []
-        async with asyncio.timeout(10):
-            for _ in range(n):
-                self.got.clear()
-                t0 = time.perf_counter_ns()
-                self.ping_pub.put(payload)
-                await self.got.wait()
-                out.append((time.perf_counter_ns() - t0) / 1e3)
-        return out
+        return await _timed_on_loop(n, lambda: self.ping_pub.put(payload), self.got)
 
     async def aclose(self) -> None:
         self.b.close()
@@ -160,25 +170,9 @@ class OurPingPong:
 
     async def block(self, n: int) -> list[float]:
         msg = PositionUpdate(x=1.0, y=2.0, heading=0.1)
-        out = []
-        if self.ping_off_loop:
-            got = self.got_thread
-            for _ in range(n):  # blocks the loop, as the raw ping does
-                got.clear()
-                t0 = time.perf_counter_ns()
-                self.ping.send(msg)
-                if not got.wait(2.0):
-                    raise RuntimeError("ping lost")
-                out.append((time.perf_counter_ns() - t0) / 1e3)
-            return out
-        async with asyncio.timeout(10):
-            for _ in range(n):
-                self.got.clear()
-                t0 = time.perf_counter_ns()
-                self.ping.send(msg)
-                await self.got.wait()
-                out.append((time.perf_counter_ns() - t0) / 1e3)
-        return out
+        if self.ping_off_loop:  # blocks the loop, as the raw ping does
+            return _timed_on_thread(n, lambda: self.ping.send(msg), self.got_thread)
+        return await _timed_on_loop(n, lambda: self.ping.send(msg), self.got)
 
     async def aclose(self) -> None:
         await self.stack.aclose()

@@ -78,7 +78,7 @@ async def test_a_batched_subscription_gets_a_burst_in_order_and_still_rejects_ba
         assert [env.message.task_id for env, _, _ in items] == list(range(2000))
         assert all(k == key for _, k, _ in items)
         assert all(t is threading.main_thread() for _, _, t in items)  # handlers on the loop
-        # A malformed frame and a replay of the last frame: counted, not delivered.
+        # A malformed frame and a replayed old one: counted, not delivered.
         a.put_raw(key, b"\xc1 not a frame")
         replay = encode(TaskClaim(task_id=1999, cost=1.0), 1, 0, 1)  # older than all of them
         a.put_raw(key, replay)
