@@ -90,12 +90,19 @@ class RawPingPong:
         block = zenoh.CongestionControl.BLOCK
         self.ping_pub = self.a.declare_publisher("bench/ping", congestion_control=block,
                                                  express=True)
-        pong_pub = self.b.declare_publisher("bench/pong", congestion_control=block, express=True)
-        self.got = threading.Event()
+        self.pong_pub = self.b.declare_publisher("bench/pong", congestion_control=block,
+                                                 express=True)
+        self.got: Any = threading.Event()
         self.b.declare_subscriber("bench/ping", zenoh.handlers.Callback(
-            lambda s: pong_pub.put(s.payload.to_bytes()), indirect=False))
+            self.answer, indirect=False))
         self.a.declare_subscriber("bench/pong", zenoh.handlers.Callback(
-            lambda s: self.got.set(), indirect=False))
+            self.on_pong, indirect=False))
+
+    def answer(self, sample: zenoh.Sample) -> None:
+        self.pong_pub.put(sample.payload.to_bytes())
+
+    def on_pong(self, sample: zenoh.Sample) -> None:
+        self.got.set()
 
     async def block(self, n: int) -> list[float]:
         payload = bytes(PAYLOAD)
@@ -106,37 +113,30 @@ class RawPingPong:
         self.a.close()
 
 
-class HandoverPingPong:
+class HandoverPingPong(RawPingPong):
     """Raw callbacks that hand every sample to the loop with call_soon_threadsafe: the loop
     answers the ping and receives the pong. The floor of any per-sample bridge. With
     `one_hop`, the pong is answered on Zenoh's thread and only the ping side waits on the
     loop (the floor of a round trip whose far end needs no loop)."""
 
     def __init__(self, endpoint: str, *, one_hop: bool = False) -> None:
-        loop = asyncio.get_running_loop()
-        self.a, self.b = _pair(endpoint)
-        block = zenoh.CongestionControl.BLOCK
-        self.ping_pub = self.a.declare_publisher("bench/ping", congestion_control=block,
-                                                 express=True)
-        pong_pub = self.b.declare_publisher("bench/pong", congestion_control=block, express=True)
+        self.loop = asyncio.get_running_loop()
+        self.one_hop = one_hop
+        super().__init__(endpoint)
         self.got = asyncio.Event()
-        if one_hop:
-            def answer(s: zenoh.Sample) -> None:
-                pong_pub.put(s.payload.to_bytes())
+
+    def answer(self, sample: zenoh.Sample) -> None:
+        if self.one_hop:
+            self.pong_pub.put(sample.payload.to_bytes())
         else:
-            def answer(s: zenoh.Sample) -> None:
-                loop.call_soon_threadsafe(pong_pub.put, s.payload.to_bytes())
-        self.b.declare_subscriber("bench/ping", zenoh.handlers.Callback(answer, indirect=False))
-        self.a.declare_subscriber("bench/pong", zenoh.handlers.Callback(
-            lambda s: loop.call_soon_threadsafe(self.got.set), indirect=False))
+            self.loop.call_soon_threadsafe(self.pong_pub.put, sample.payload.to_bytes())
+
+    def on_pong(self, sample: zenoh.Sample) -> None:
+        self.loop.call_soon_threadsafe(self.got.set)
 
     async def block(self, n: int) -> list[float]:
         payload = bytes(PAYLOAD)
         return await _timed_on_loop(n, lambda: self.ping_pub.put(payload), self.got)
-
-    async def aclose(self) -> None:
-        self.b.close()
-        self.a.close()
 
 
 class OurPingPong:

@@ -118,7 +118,8 @@ class Subscription:
         try:
             result = self._handler(env, key)
         except Exception:
-            self._handler_failed(env)
+            if self.active:  # not a handler cut short by its bus closing (off the loop)
+                self._handler_failed(env)
             return
         if result is not None and inspect.isawaitable(result):
             if not self.off_loop:
