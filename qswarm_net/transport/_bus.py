@@ -368,7 +368,9 @@ class Bus:
         carry most of the traffic; see docs/transport.md). `threadsafe` declares a plain,
         thread-safe handler that needs no event loop: on the `ideal` link it then runs on
         the intake thread, which saves the hop into the loop; on a shaped link it runs on
-        the loop like any other (the link's timers live there).
+        the loop like any other (the link's timers live there). Off the loop it may `send`,
+        but must not touch asyncio objects or close subscriptions (use
+        `loop.call_soon_threadsafe`).
         """
         self._check_open()
         if threadsafe and inspect.iscoroutinefunction(handler):
