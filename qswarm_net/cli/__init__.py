@@ -24,6 +24,13 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("replay", "replay_cmd", "re-publish a recording on Zenoh with its recorded timing"),
     ("analyze", "analyze_cmd", "latency, delivery and convergence from a recording alone"),
     ("experiment", "experiment_cmd", "sweeps over link profiles, swarm sizes and strategies"),
+    ("nodes", "nodes_cmd", "the coordinator and robots of a running swarm, with their status"),
+    ("echo", "echo_cmd", "print a running swarm's messages, decoded"),
+    ("hz", "hz_cmd", "message rates of a running swarm, per key and in all"),
+    ("bw", "bw_cmd", "bandwidth of a running swarm's traffic, per key and in all"),
+    ("state", "state_cmd", "the coordinator's state: round, members, trace distance, rho_swarm"),
+    ("interface", "interface_cmd", "the fields, units and JSON Schema of the message kinds"),
+    ("pub", "pub_cmd", "publish one typed message into a running swarm"),
 )
 
 
@@ -60,7 +67,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args._run(args) or 0)
     except QswarmError as err:
         print(f"qswarm {args.command}: error: {err}", file=sys.stderr)
-        return 2
+        return int(getattr(err, "exit_code", 2))
     except KeyboardInterrupt:
         return 130
 

@@ -1,0 +1,320 @@
+"""What the live verbs (`nodes`, `echo`, `hz`, `bw`, `state`, `pub`) share.
+
+A session opened from zenoh's own flags and retried until `--connect-timeout`; a tap that
+copies samples off Zenoh's threads and reassembles link fragments; and the JSON form of
+decoded messages (vectors as lists, complex numbers as [re, im]).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import queue
+import re
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+from typing import Any
+
+from qswarm_net.errors import ConfigError, ProtocolError, TransportError
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+"""Where `qswarm run` listens by default: a live verb given no endpoint connects there."""
+DEFAULT_CONNECT_TIMEOUT_S = 10.0
+RETRY_INTERVAL_S = 0.1
+FRAGMENT_TIMEOUT_S = 30.0
+"""Wall seconds after which an incomplete fragmented message is given up."""
+EXIT_UNREACHABLE = 3
+"""Exit status of a command that could not reach the swarm."""
+
+_RUST_LOCATION = re.compile(r"\s*\bat /\S+?\.rs:\d+\.?")
+
+
+class UnreachableError(TransportError):
+    """No Zenoh session could be opened, or nothing answered, within the time allowed."""
+
+    exit_code = EXIT_UNREACHABLE
+
+
+def zenoh_reason(err: BaseException) -> str:
+    """Zenoh's error text without the Rust source locations it carries, on one line."""
+    text = _RUST_LOCATION.sub("", str(err))
+    return " ".join(text.split())
+
+
+# -- flags and sessions -------------------------------------------------------------------
+
+
+def add_connect_timeout(parser: argparse.ArgumentParser) -> None:
+    """`--connect-timeout S`: how long to retry a connection that is refused."""
+    parser.add_argument("--connect-timeout", type=float, default=DEFAULT_CONNECT_TIMEOUT_S,
+                        metavar="S",
+                        help="retry the connection for S seconds before giving up "
+                             f"(default {DEFAULT_CONNECT_TIMEOUT_S:g})")
+
+
+def add_live_arguments(parser: argparse.ArgumentParser, *, json_flag: bool = True) -> None:
+    """Zenoh's flags, `--connect-timeout` and (by default) `--json`."""
+    from qswarm_net.transport import add_zenoh_arguments
+
+    add_zenoh_arguments(parser)
+    add_connect_timeout(parser)
+    if json_flag:
+        parser.add_argument("--json", action="store_true",
+                            help="one JSON object a line instead of text")
+
+
+def check_seconds(name: str, value: float | None, *, zero: bool = False) -> None:
+    """Raise ConfigError(name) unless `value` is None or a finite number of seconds > 0
+    (>= 0 with `zero`)."""
+    if value is None:
+        return
+    if not (math.isfinite(value) and (value >= 0 if zero else value > 0)):
+        bound = ">= 0" if zero else "> 0"
+        raise ConfigError(name.replace("_", "-"), f"{value!r} must be a number of seconds {bound}")
+
+
+def live_config(args: argparse.Namespace) -> Any:  # -> SessionConfig
+    """The SessionConfig of a live verb: a client of `qswarm run`'s default endpoint unless
+    the flags say otherwise."""
+    from qswarm_net.transport import config_from_args
+
+    check_seconds("connect_timeout", args.connect_timeout, zero=True)
+    if not (args.connect or args.listen or args.config):
+        args = argparse.Namespace(**{**vars(args), "connect": [DEFAULT_ENDPOINT]})
+    return config_from_args(args, embedded=False)
+
+
+def fail_fast(config: Any) -> Any:
+    """The same config, with Zenoh told to give up at once on a refused connection (the
+    caller retries), instead of retrying on its own threads or waiting forever."""
+    extra = (("connect/exit_on_failure", "true"), ("connect/timeout_ms", "0"))
+    return replace(config, extra=(*config.extra, *extra))
+
+
+def _where(config: Any) -> str:
+    return ", ".join(config.connect or config.listen) or (
+        f"the endpoints of {config.config_file}" if config.config_file else "the default")
+
+
+def _unreachable(config: Any, timeout: float, reason: str) -> UnreachableError:
+    if "Unable to connect" in reason or "Connection refused" in reason:
+        reason = "nothing accepts connections there; is `qswarm run` listening on it?"
+    return UnreachableError(f"cannot reach {_where(config)} within {timeout:g} s: {reason}")
+
+
+def open_zenoh(config: Any, timeout: float) -> Any:  # -> zenoh.Session
+    """A `zenoh.Session` for `config`, retried every 0.1 s for `timeout` seconds.
+
+    Raises UnreachableError (one line, no Rust source path) when it never opens.
+    """
+    import zenoh
+
+    deadline = time.monotonic() + timeout
+    fast = fail_fast(config)
+    while True:
+        try:
+            return zenoh.open(fast.to_zenoh())
+        except zenoh.ZError as err:
+            reason = zenoh_reason(err)
+        if time.monotonic() >= deadline:
+            raise _unreachable(config, timeout, reason)
+        time.sleep(RETRY_INTERVAL_S)
+
+
+def open_session_retrying(config: Any, timeout: float) -> Any:
+    """`async with open_session_retrying(config, timeout) as session:` — `open_session`,
+    retried every 0.1 s for `timeout` seconds; UnreachableError when it never opens."""
+    import asyncio
+    from contextlib import AsyncExitStack, asynccontextmanager
+
+    from qswarm_net.transport import open_session
+
+    @asynccontextmanager
+    async def opened():
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + timeout
+        fast = fail_fast(config)
+        async with AsyncExitStack() as stack:
+            while True:
+                try:
+                    session = await stack.enter_async_context(open_session(fast))
+                    break
+                except TransportError as err:
+                    if loop.time() >= deadline:
+                        raise _unreachable(config, timeout, zenoh_reason(err)) from None
+                await asyncio.sleep(RETRY_INTERVAL_S)
+            yield session
+
+    return opened()
+
+
+# -- what to listen to --------------------------------------------------------------------
+
+
+def topic_keyexpr(swarm: str, topic: str) -> str:
+    """The key expression of a FAMILY name (`status`, `update`, `global`, ...) or of a key
+    expression given as is; ConfigError("topic", ...) for neither."""
+    import zenoh
+
+    from protocol import Family, keys
+
+    if topic in {f.value for f in Family}:
+        return keys.family_pattern(swarm, topic)
+    try:
+        return str(zenoh.KeyExpr(topic))
+    except (zenoh.ZError, TypeError, ValueError) as err:
+        families = ", ".join(f.value for f in Family)
+        raise ConfigError("topic", f"{topic!r} is neither a family ({families}) nor a Zenoh key "
+                                   f"expression ({zenoh_reason(err)})") from None
+
+
+@dataclass(frozen=True, slots=True)
+class Frame:
+    """One whole frame off the wire: received at `t` (monotonic s), `samples` Zenoh samples
+    (more than one when it came in fragments), `wire_bytes` their payload bytes."""
+
+    t: float
+    key: str
+    data: bytes
+    samples: int
+    wire_bytes: int
+
+
+class Tap:
+    """A Zenoh subscriber whose samples are copied into a queue on Zenoh's thread and
+    read back, reassembled, on the caller's thread (`frames`)."""
+
+    def __init__(self, zsession: Any, keyexpr: str) -> None:
+        import zenoh
+
+        from qswarm_net.links import Reassembler, unpack_header
+
+        self._unpack_header = unpack_header
+        self._reassembler = Reassembler()
+        self._fragments: dict[Any, tuple[int, int]] = {}  # key -> (samples, bytes) so far
+        self._queue: queue.SimpleQueue[tuple[float, str, bytes, bytes | None]] = (
+            queue.SimpleQueue())
+        self.fragments = 0
+        self.incomplete = 0
+        put = self._queue.put
+
+        def on_sample(sample: Any) -> None:
+            attachment = sample.attachment
+            put((time.monotonic(), str(sample.key_expr), sample.payload.to_bytes(),
+                 None if attachment is None else attachment.to_bytes()))
+
+        self._subscriber = zsession.declare_subscriber(
+            keyexpr, zenoh.handlers.Callback(on_sample, indirect=False))
+
+    def close(self) -> None:
+        self._subscriber.undeclare()
+
+    def frames(self, deadline: float | None = None) -> Iterator[Frame]:
+        """Frames as they come, until the monotonic `deadline` (forever without)."""
+        while True:
+            wait = None if deadline is None else deadline - time.monotonic()
+            if wait is not None and wait <= 0:
+                return
+            try:
+                # A bounded wait keeps Ctrl-C responsive.
+                t, key, payload, attachment = self._queue.get(
+                    timeout=0.2 if wait is None else min(wait, 0.2))
+            except queue.Empty:
+                continue
+            frame = self._whole(t, key, payload, attachment)
+            if frame is not None:
+                yield frame
+
+    def _whole(self, t: float, key: str, payload: bytes, attachment: bytes | None
+               ) -> Frame | None:
+        if attachment is None:
+            return Frame(t, key, payload, 1, len(payload))
+        try:
+            message_id, index, count = self._unpack_header(attachment)
+        except ProtocolError:
+            return Frame(t, key, payload, 1, len(payload))  # someone else's attachment
+        self.fragments += 1
+        self._expire(t)
+        ident = (key, message_id)
+        samples, size = self._fragments.get(ident, (0, 0))
+        self._fragments[ident] = (samples + 1, size + len(payload))
+        data = self._reassembler.add(ident, index, count, payload)
+        if data is None:
+            partial = self._reassembler.get(ident)
+            if partial is not None:
+                partial.last = t
+            return None
+        samples, size = self._fragments.pop(ident)
+        return Frame(t, key, data, samples, size)
+
+    def _expire(self, now: float) -> None:
+        horizon = now - FRAGMENT_TIMEOUT_S
+        for ident in self._reassembler.keys():  # noqa: SIM118 (a list: safe to pop from)
+            partial = self._reassembler.get(ident)
+            if partial is not None and partial.last < horizon:
+                self._reassembler.pop(ident)
+                self._fragments.pop(ident, None)
+                self.incomplete += 1
+
+
+# -- messages as JSON ---------------------------------------------------------------------
+
+
+def json_value(value: Any) -> Any:
+    """A field value as JSON: enums as their code, vectors as lists, complex as [re, im],
+    bytes (map cells) as a list of int8."""
+    import enum
+
+    import numpy as np
+
+    if isinstance(value, enum.Enum):
+        return int(value.value) if isinstance(value.value, int) else value.value
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind == "c":
+            return np.stack([value.real, value.imag], axis=-1).tolist()
+        return value.tolist()
+    if isinstance(value, bytes):
+        return np.frombuffer(value, dtype=np.int8).tolist()
+    if isinstance(value, complex):
+        return [value.real, value.imag]
+    return value
+
+
+def message_fields(message: Any) -> dict[str, Any]:
+    """The message's fields in wire order, as JSON values."""
+    from qswarm_net.cli._interface import field_names
+
+    return {name: json_value(getattr(message, name)) for name in field_names(type(message))}
+
+
+def envelope_json(key: str, env: Any) -> dict[str, Any]:
+    """The JSON object `echo --json` prints for one decoded frame."""
+    return {
+        "key": key,
+        "kind": type(env.message).__name__,
+        "kind_code": env.kind,
+        "sender": env.sender,
+        "seq": env.seq,
+        "stamp_ns": env.stamp_ns,
+        "message": message_fields(env.message),
+    }
+
+
+def print_json(obj: Any) -> None:
+    """One JSON object on one line of standard output, flushed (for pipes)."""
+    print_line(json.dumps(obj, separators=(",", ":")))
+
+
+def print_line(text: str) -> None:
+    """A line on standard output, flushed; exits quietly when the reader has gone (`| head`)."""
+    try:
+        sys.stdout.write(text + "\n")
+        sys.stdout.flush()
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so that the flush at exit does not fail again
+        raise SystemExit(0) from None

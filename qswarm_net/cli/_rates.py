@@ -1,0 +1,113 @@
+"""Wall-clock message and byte rates per key over a sliding window: `qswarm hz` and `bw`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections import deque
+from collections.abc import Callable
+
+from qswarm_net.cli._live import (
+    Tap,
+    add_live_arguments,
+    check_seconds,
+    live_config,
+    open_zenoh,
+    print_json,
+    print_line,
+    topic_keyexpr,
+)
+
+
+class RateMeter:
+    """Frames seen per key in the last `window` seconds (monotonic time)."""
+
+    def __init__(self, window: float, start: float) -> None:
+        self.window = window
+        self.start = start
+        self._seen: dict[str, deque[tuple[float, int]]] = {}
+        self.total_messages = 0
+        self.total_bytes = 0
+
+    def add(self, key: str, t: float, size: int) -> None:
+        self._seen.setdefault(key, deque()).append((t, size))
+        self.total_messages += 1
+        self.total_bytes += size
+
+    def report(self, now: float) -> dict:
+        """{"elapsed_s", "window_s", "keys": {key: stats}, "all": stats}; stats have
+        messages, hz, bytes, bytes_per_s and mean_bytes over the window."""
+        horizon = now - self.window
+        span = max(min(self.window, now - self.start), 1e-9)
+        keys = {}
+        all_messages = all_bytes = 0
+        for key in sorted(self._seen):
+            seen = self._seen[key]
+            while seen and seen[0][0] < horizon:
+                seen.popleft()
+            n = len(seen)
+            size = sum(s for _, s in seen)
+            all_messages += n
+            all_bytes += size
+            keys[key] = _stats(n, size, span)
+        return {"elapsed_s": round(now - self.start, 3), "window_s": round(span, 3),
+                "keys": keys, "all": _stats(all_messages, all_bytes, span)}
+
+
+def _stats(n: int, size: int, span: float) -> dict:
+    return {"messages": n, "hz": n / span, "bytes": size, "bytes_per_s": size / span,
+            "mean_bytes": size / n if n else 0.0}
+
+
+def add_rate_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("topic", metavar="FAMILY|KEYEXPR",
+                        help="a family (status, localization, task, motion, info, roles, "
+                             "global, quantum, update) or a key expression")
+    parser.add_argument("--window", type=float, default=10.0, metavar="S",
+                        help="rates over the last S seconds (default 10)")
+    parser.add_argument("--interval", type=float, default=1.0, metavar="S",
+                        help="print a report every S seconds (default 1)")
+    parser.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="stop after S seconds (default: on Ctrl-C)")
+    add_live_arguments(parser)
+
+
+def run_rates(args: argparse.Namespace, text_row: Callable[[str, dict], str]) -> int:
+    """Measure and print reports until --duration or Ctrl-C; `text_row(key, stats)` is one
+    line of a text report."""
+    for name in ("window", "interval", "duration"):
+        check_seconds(name, getattr(args, name))
+    config = live_config(args)
+    keyexpr = topic_keyexpr(config.swarm, args.topic)
+    zsession = open_zenoh(config, args.connect_timeout)
+    try:
+        tap = Tap(zsession, keyexpr)
+        print(f"measuring {keyexpr} (Ctrl-C to stop)", file=sys.stderr, flush=True)
+        start = time.monotonic()
+        end = None if args.duration is None else start + args.duration
+        meter = RateMeter(args.window, start)
+        next_report = start + args.interval
+        while True:
+            until = next_report if end is None else min(next_report, end)
+            for frame in tap.frames(until):
+                meter.add(frame.key, frame.t, len(frame.data))
+            now = time.monotonic()
+            _print_report(args, meter.report(now), text_row)
+            if end is not None and now >= end:
+                break
+            next_report += args.interval
+        tap.close()
+    finally:
+        zsession.close()
+    return 0
+
+
+def _print_report(args: argparse.Namespace, report: dict, text_row) -> None:
+    if args.json:
+        print_json(report)
+        return
+    lines = [f"-- {report['elapsed_s']:.1f} s (window {report['window_s']:.1f} s)"]
+    lines += [text_row(key, stats) for key, stats in report["keys"].items()]
+    lines.append(text_row("all", report["all"]))
+    print_line("\n".join(lines))

@@ -1,0 +1,78 @@
+"""`qswarm echo FAMILY|KEYEXPR`: print a running swarm's messages, decoded, as they come."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from qswarm_net.cli._live import (
+    Tap,
+    add_live_arguments,
+    check_seconds,
+    envelope_json,
+    live_config,
+    open_zenoh,
+    print_json,
+    print_line,
+    topic_keyexpr,
+)
+from qswarm_net.errors import ConfigError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("topic", metavar="FAMILY|KEYEXPR",
+                        help="a family (status, localization, task, motion, info, roles, "
+                             "global, quantum, update) or a key expression, e.g. "
+                             "'qswarm/default/**'")
+    parser.add_argument("-n", "--count", type=int, default=None, metavar="N",
+                        help="stop after N messages")
+    parser.add_argument("--duration", type=float, default=None, metavar="S",
+                        help="stop after S seconds")
+    add_live_arguments(parser)
+
+
+def _text(key: str, env) -> str:
+    from qswarm_net.cli._live import message_fields
+
+    fields = " ".join(f"{name}={value}" for name, value in message_fields(env.message).items())
+    return f"{key} {type(env.message).__name__} from {env.sender} #{env.seq}: {fields}"
+
+
+def run(args: argparse.Namespace) -> int:
+    from protocol import ProtocolError, decode
+
+    if args.count is not None and args.count < 1:
+        raise ConfigError("count", f"{args.count!r} must be at least 1")
+    check_seconds("duration", args.duration)
+    config = live_config(args)
+    keyexpr = topic_keyexpr(config.swarm, args.topic)
+    zsession = open_zenoh(config, args.connect_timeout)
+    shown = malformed = 0
+    try:
+        tap = Tap(zsession, keyexpr)
+        print(f"echoing {keyexpr} (Ctrl-C to stop)", file=sys.stderr, flush=True)
+        deadline = None if args.duration is None else time.monotonic() + args.duration
+        for frame in tap.frames(deadline):
+            try:
+                env = decode(frame.data)
+            except ProtocolError as err:
+                malformed += 1
+                if args.json:
+                    print_json({"key": frame.key, "error": str(err), "bytes": len(frame.data)})
+                else:
+                    print_line(f"{frame.key} malformed ({len(frame.data)} B): {err}")
+                continue
+            if args.json:
+                print_json(envelope_json(frame.key, env))
+            else:
+                print_line(_text(frame.key, env))
+            shown += 1
+            if args.count is not None and shown >= args.count:
+                break
+        tap.close()
+    finally:
+        zsession.close()
+    if malformed:
+        print(f"{malformed} malformed frames", file=sys.stderr, flush=True)
+    return 0

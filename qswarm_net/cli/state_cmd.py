@@ -1,0 +1,104 @@
+"""`qswarm state`: the coordinator's state (round, members, D, rho_swarm) from its queryable."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+from qswarm_net.cli._live import (
+    RETRY_INTERVAL_S,
+    UnreachableError,
+    add_live_arguments,
+    check_seconds,
+    json_value,
+    live_config,
+    open_zenoh,
+    print_json,
+    print_line,
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--timeout", type=float, default=5.0, metavar="S",
+                        help="wait up to S seconds for the coordinator to answer (default 5)")
+    parser.add_argument("--matrix", action="store_true",
+                        help="print the whole rho_swarm, not only its diagonal")
+    add_live_arguments(parser)
+
+
+def query_state(zsession: Any, key: str, timeout: float) -> bytes | None:
+    """The payload of the first reply on `key`, asking again until `timeout` s have passed
+    (a session just opened may not know the coordinator's queryable yet)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        left = deadline - time.monotonic()
+        for reply in zsession.get(key, timeout=max(min(left, 1.0), 0.05)):
+            if reply.ok is not None:
+                return reply.ok.payload.to_bytes()
+        if time.monotonic() >= deadline:
+            return None
+        time.sleep(RETRY_INTERVAL_S)
+
+
+def basis_labels(dim: int) -> list[str]:
+    """|00>, |01>, ... for a dimension that is a power of two, else |0>, |1>, ..."""
+    qubits = dim.bit_length() - 1
+    if dim == 1 << qubits and qubits > 0:
+        return [f"|{i:0{qubits}b}>" for i in range(dim)]
+    return [f"|{i}>" for i in range(dim)]
+
+
+def _complex_text(z: complex) -> str:
+    return f"{z.real:+.3f}{z.imag:+.3f}j"
+
+
+def _text(state: dict, matrix: bool) -> list[str]:
+    distance = state["trace_distance"]
+    lines = [
+        f"mission {state['mission_id']}, round {state['round']}"
+        + (" (done)" if state["done"] else ""),
+        "trace distance D: " + ("-" if distance is None else f"{distance:.3e}"),
+        f"members ({len(state['members'])}): " + " ".join(str(m) for m in state["members"]),
+    ]
+    rho = state["rho_swarm"]
+    if rho is None:
+        lines.append("rho_swarm: none yet")
+        return lines
+    labels = basis_labels(rho.shape[0])
+    if matrix:
+        lines.append("rho_swarm:")
+        lines.append(" " * 6 + " ".join(f"{label:>14}" for label in labels))
+        for label, row in zip(labels, rho, strict=True):
+            lines.append(f"{label:>6}" + " ".join(f"{_complex_text(z):>14}" for z in row))
+    else:
+        lines.append("rho_swarm diagonal (populations; --matrix for the whole matrix):")
+        cells = [f"{label} {rho[i, i].real:.3f}" for i, label in enumerate(labels)]
+        lines += ["  " + "  ".join(cells[i : i + 4]) for i in range(0, len(cells), 4)]
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    from coordinator.state import decode_state
+    from protocol import keys
+
+    check_seconds("timeout", args.timeout)
+    config = live_config(args)
+    key = keys.state_key(config.swarm)
+    zsession = open_zenoh(config, args.connect_timeout)
+    try:
+        payload = query_state(zsession, key, args.timeout)
+    finally:
+        zsession.close()
+    if payload is None:
+        raise UnreachableError(f"no coordinator answered on {key} within {args.timeout:g} s "
+                               f"(is swarm {config.swarm!r} running?)")
+    try:
+        state = decode_state(payload)
+    except ValueError as err:
+        raise UnreachableError(f"the reply on {key} is {err}") from None
+    if args.json:
+        print_json({name: json_value(value) for name, value in state.items()})
+    else:
+        print_line("\n".join(_text(state, args.matrix)))
+    return 0
