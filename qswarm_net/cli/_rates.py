@@ -26,38 +26,34 @@ class RateMeter:
     def __init__(self, window: float, start: float) -> None:
         self.window = window
         self.start = start
-        self._seen: dict[str, deque[tuple[float, int]]] = {}
-        self.total_messages = 0
-        self.total_bytes = 0
+        self._seen: dict[str, deque[tuple[float, int, int]]] = {}
 
-    def add(self, key: str, t: float, size: int) -> None:
-        self._seen.setdefault(key, deque()).append((t, size))
-        self.total_messages += 1
-        self.total_bytes += size
+    def add(self, key: str, t: float, size: int, samples: int = 1) -> None:
+        """A frame of `size` bytes on `key` at `t`, which came in `samples` Zenoh samples."""
+        self._seen.setdefault(key, deque()).append((t, size, samples))
 
     def report(self, now: float) -> dict:
         """{"elapsed_s", "window_s", "keys": {key: stats}, "all": stats}; stats have
-        messages, hz, bytes, bytes_per_s and mean_bytes over the window."""
+        messages, hz, bytes, bytes_per_s, mean_bytes and samples (Zenoh samples: more than
+        messages when frames came in fragments) over the window."""
         horizon = now - self.window
         span = max(min(self.window, now - self.start), 1e-9)
         keys = {}
-        all_messages = all_bytes = 0
+        totals = [0, 0, 0]
         for key in sorted(self._seen):
             seen = self._seen[key]
             while seen and seen[0][0] < horizon:
                 seen.popleft()
-            n = len(seen)
-            size = sum(s for _, s in seen)
-            all_messages += n
-            all_bytes += size
-            keys[key] = _stats(n, size, span)
+            counts = (len(seen), sum(e[1] for e in seen), sum(e[2] for e in seen))
+            totals = [a + b for a, b in zip(totals, counts, strict=True)]
+            keys[key] = _stats(*counts, span)
         return {"elapsed_s": round(now - self.start, 3), "window_s": round(span, 3),
-                "keys": keys, "all": _stats(all_messages, all_bytes, span)}
+                "keys": keys, "all": _stats(*totals, span)}
 
 
-def _stats(n: int, size: int, span: float) -> dict:
+def _stats(n: int, size: int, samples: int, span: float) -> dict:
     return {"messages": n, "hz": n / span, "bytes": size, "bytes_per_s": size / span,
-            "mean_bytes": size / n if n else 0.0}
+            "mean_bytes": size / n if n else 0.0, "samples": samples}
 
 
 def add_rate_arguments(parser: argparse.ArgumentParser) -> None:
@@ -91,7 +87,7 @@ def run_rates(args: argparse.Namespace, text_row: Callable[[str, dict], str]) ->
         while True:
             until = next_report if end is None else min(next_report, end)
             for frame in tap.frames(until):
-                meter.add(frame.key, frame.t, len(frame.data))
+                meter.add(frame.key, frame.t, len(frame.data), frame.samples)
             now = time.monotonic()
             _print_report(args, meter.report(now), text_row)
             if end is not None and now >= end:

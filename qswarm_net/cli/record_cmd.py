@@ -13,6 +13,7 @@ from qswarm_net.errors import ConfigError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from qswarm_net.cli._live import add_connect_timeout
     from qswarm_net.transport import add_zenoh_arguments
 
     parser.add_argument("file", metavar="FILE", help="the MCAP file to write (e.g. run.mcap)")
@@ -23,8 +24,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--meta", action="append", default=[], metavar="NAME=VALUE",
                         help="an entry of the file's qswarm metadata, e.g. profile=wifi "
                              "(repeatable)")
+    parser.add_argument("--until-complete", action="store_true",
+                        help="stop once the swarm's MissionComplete is recorded (start the "
+                             "recorder first to get its MissionStart too)")
     parser.add_argument("-f", "--force", action="store_true", help="overwrite FILE if it exists")
     add_zenoh_arguments(parser)
+    add_connect_timeout(parser)
 
 
 def _metadata(args: argparse.Namespace, config: Any) -> dict[str, str]:
@@ -46,6 +51,7 @@ def _metadata(args: argparse.Namespace, config: Any) -> dict[str, str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from qswarm_net.cli._live import check_seconds
     from qswarm_net.recording._writer import check_keys
     from qswarm_net.transport import config_from_args
     from qswarm_net.transport import run as run_loop
@@ -54,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("duration", f"{args.duration!r} must be a number of seconds > 0")
     if args.keys is not None:
         check_keys(args.keys)
+    check_seconds("connect_timeout", args.connect_timeout, zero=True)
     config = config_from_args(args, embedded=False)
     if not (config.connect or config.listen or config.config_file):
         raise ConfigError("connect", "give --connect ENDPOINT (where `qswarm run` listens, e.g. "
@@ -63,20 +70,27 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _main(args: argparse.Namespace, config: Any, metadata: dict[str, str]) -> int:
+    from protocol import MissionComplete
+    from qswarm_net.cli._live import open_session_retrying
     from qswarm_net.recording import start_recorder
-    from qswarm_net.transport import open_session
 
     loop = asyncio.get_running_loop()
     stop = asyncio.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(sig, stop.set)
-    try:
-        async with open_session(config) as session:
+    # Ctrl-C while connecting is a KeyboardInterrupt (exit 130); once connected, it stops
+    # the recording cleanly.
+    async with open_session_retrying(config, args.connect_timeout) as session:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        try:
             recorder = await start_recorder(
                 session, args.file, keys=args.keys, metadata=metadata, overwrite=args.force
             )
+            if args.until_complete:
+                recorder.on_written = lambda key, env: (
+                    isinstance(env.message, MissionComplete) and stop.set())
             try:
-                print(f"recording {recorder.keys} to {args.file} (Ctrl-C to stop)",
+                until = "MissionComplete or Ctrl-C" if args.until_complete else "Ctrl-C"
+                print(f"recording {recorder.keys} to {args.file} (until {until})",
                       file=sys.stderr, flush=True)
                 waits = [asyncio.ensure_future(stop.wait()),
                          asyncio.ensure_future(recorder.wait_failure())]
@@ -88,12 +102,12 @@ async def _main(args: argparse.Namespace, config: Any, metadata: dict[str, str])
                         task.cancel()
             finally:
                 path = await recorder.aclose()
-            print(
-                f"wrote {recorder.written} messages to {path} ({recorder.rejected} rejected, "
-                f"{recorder.bridge_dropped} dropped, {recorder.fragments} fragments)",
-                file=sys.stderr, flush=True,
-            )
-    finally:
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            loop.remove_signal_handler(sig)
+        finally:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                loop.remove_signal_handler(sig)
+        print(
+            f"wrote {recorder.written} messages to {path} ({recorder.rejected} rejected, "
+            f"{recorder.bridge_dropped} dropped, {recorder.fragments} fragments)",
+            file=sys.stderr, flush=True,
+        )
     return 0

@@ -13,6 +13,7 @@ from qswarm_net.errors import ConfigError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from qswarm_net.cli._live import add_connect_timeout
     from qswarm_net.transport import add_zenoh_arguments
 
     parser.add_argument("file", metavar="FILE", help="an MCAP recording")
@@ -26,15 +27,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="seconds to wait before each pass, for subscribers to connect "
                              "(default 0.5)")
     add_zenoh_arguments(parser)
+    add_connect_timeout(parser)
 
 
 def run(args: argparse.Namespace) -> int:
+    from qswarm_net.cli._live import check_seconds
     from qswarm_net.recording._replay import check_rate
     from qswarm_net.recording._writer import check_keys
     from qswarm_net.transport import config_from_args
     from qswarm_net.transport import run as run_loop
 
     check_rate(args.rate)
+    check_seconds("connect_timeout", args.connect_timeout, zero=True)
     if not (math.isfinite(args.delay) and args.delay >= 0):
         raise ConfigError("delay", f"{args.delay!r} must be a number of seconds >= 0")
     if args.keys is not None:
@@ -44,13 +48,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _main(args: argparse.Namespace, config: Any) -> int:
+    from qswarm_net.cli._live import open_session_retrying
     from qswarm_net.recording import ReplayStats, replay
-    from qswarm_net.transport import open_session
 
     loop = asyncio.get_running_loop()
     interrupted = False
     stats = ReplayStats()
-    async with open_session(config) as session:
+    async with open_session_retrying(config, args.connect_timeout) as session:
         where = ", ".join(config.listen or config.connect) or "the configured endpoints"
         print(f"replaying {args.file} at rate {args.rate:g} on {where} (Ctrl-C to stop)",
               file=sys.stderr, flush=True)

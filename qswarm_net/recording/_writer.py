@@ -16,6 +16,9 @@ from qswarm_net.errors import ConfigError, RecordingError
 from qswarm_net.recording._file import CHUNK_SIZE, McapFile
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from protocol import Envelope
     from qswarm_net.transport import SwarmSession
 
 log = logging.getLogger("qswarm_net.recording")
@@ -85,6 +88,8 @@ class Recorder:
         self.rejected = 0
         self.fragments = 0
         self.incomplete = 0
+        self.on_written: Callable[[str, Envelope], None] | None = None
+        """Called on the loop with (key, envelope) after each frame is written."""
         session.add_receiver(keyexpr, self)
         self._timer = self._loop.call_later(flush_interval, self._tick)
 
@@ -134,6 +139,7 @@ class Recorder:
     def _write(self, limit: int | None) -> None:
         pending = self._pending
         write = self._file.write
+        on_written = self.on_written
         n = len(pending) if limit is None else min(limit, len(pending))
         for _ in range(n):
             log_time, key, frame = pending.popleft()
@@ -144,6 +150,8 @@ class Recorder:
                 continue
             write(key, env.kind, log_time, env.stamp_ns, env.seq, frame)
             self.written += 1
+            if on_written is not None:
+                on_written(key, env)
 
     def _tick(self) -> None:
         """Every `flush_interval`: close the chunk in progress, give up stale fragments."""
