@@ -50,7 +50,7 @@ def test_a_bad_json_message_names_the_field():
         message_from_json(cls, {"battery": 2.0, "mode": 1, "error_code": 0})
     with pytest.raises(ConfigError, match="no field colour"):
         message_from_json(cls, {"battery": 0.5, "mode": 1, "error_code": 0, "colour": 1})
-    with pytest.raises(ConfigError, match="StatusUpdate.mode: .walking. is not one of IDLE"):
+    with pytest.raises(ConfigError, match=r"StatusUpdate.mode: .walking. is not one of IDLE"):
         message_from_json(cls, {"battery": 0.5, "mode": "walking", "error_code": 0})
     assert message_from_json(cls, {"battery": 0.5, "mode": "fault", "error_code": 3}).mode == 4
     with pytest.raises(ConfigError, match="kinds: StatusUpdate"):
