@@ -25,8 +25,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="an entry of the file's qswarm metadata, e.g. profile=wifi "
                              "(repeatable)")
     parser.add_argument("--until-complete", action="store_true",
-                        help="stop once the swarm's MissionComplete is recorded (start the "
-                             "recorder first to get its MissionStart too)")
+                        help="stop once the swarm's MissionComplete is recorded, after "
+                             "--linger (start the recorder first to get its MissionStart too)")
+    parser.add_argument("--linger", type=float, default=1.0, metavar="S",
+                        help="with --until-complete, go on for S seconds after MissionComplete "
+                             "for what it overtook: it travels at the highest priority "
+                             "(default 1)")
     parser.add_argument("-f", "--force", action="store_true", help="overwrite FILE if it exists")
     add_zenoh_arguments(parser)
     add_connect_timeout(parser)
@@ -61,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
     if args.keys is not None:
         check_keys(args.keys)
     check_seconds("connect_timeout", args.connect_timeout, zero=True)
+    check_seconds("linger", args.linger, zero=True)
     config = config_from_args(args, embedded=False)
     if not (config.connect or config.listen or config.config_file):
         raise ConfigError("connect", "give --connect ENDPOINT (where `qswarm run` listens, e.g. "
@@ -86,8 +91,12 @@ async def _main(args: argparse.Namespace, config: Any, metadata: dict[str, str])
                 session, args.file, keys=args.keys, metadata=metadata, overwrite=args.force
             )
             if args.until_complete:
-                recorder.on_written = lambda key, env: (
-                    isinstance(env.message, MissionComplete) and stop.set())
+                def on_written(key: str, env: Any) -> None:
+                    if isinstance(env.message, MissionComplete):
+                        recorder.on_written = None
+                        loop.call_later(args.linger, stop.set)
+
+                recorder.on_written = on_written
             try:
                 until = "MissionComplete or Ctrl-C" if args.until_complete else "Ctrl-C"
                 print(f"recording {recorder.keys} to {args.file} (until {until})",
