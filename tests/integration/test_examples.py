@@ -52,3 +52,41 @@ def test_load_results_prints_a_table_per_link(tmp_path):
             line = next(x for x in lines if re.match(rf"\s*{robots} {strategy}\s", x))
             assert f"{len(group)}/{len(group)}" in line.split()
             assert f"{final:.4f}" in line.split()
+
+
+def test_outside_subscriber_reads_a_fragmenting_swarm_without_the_package():
+    import numpy as np
+
+    where = f"tcp/127.0.0.1:{free_port(24600)}"
+    swarm = subprocess.Popen(
+        [sys.executable, "-m", "qswarm_net", "run", "--robots", "3", "--link", "ble",
+         "--iterations", "1000000", "--tolerance", "0", "--listen", where, "--swarm", "outside",
+         "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        assert where in swarm.stderr.readline()
+        done = _example("outside_subscriber.py", where, "--swarm", "outside", "--count", "60")
+    finally:
+        swarm.send_signal(2)  # SIGINT: the run stops cleanly
+        swarm.wait(timeout=60)
+        swarm.stderr.close()
+    assert done.returncode == 0, done.stderr
+    *lines, last = [json.loads(line) for line in done.stdout.splitlines()]
+    assert len(lines) == 60
+    kinds = {line["kind"] for line in lines}
+    assert {"StateReport", "MixingUpdate"} <= kinds  # both longer than BLE's 20-byte frames
+    for line in lines:
+        body = line["message"]
+        if line["kind"] == "StateReport":
+            psi = np.asarray(body["amplitudes"])
+            assert psi.shape == (8, 2) and abs(np.sum(psi**2) - 1) < 1e-3
+            assert line["key"] == f"qswarm/outside/quantum/{line['sender']}"
+        elif line["kind"] == "MixingUpdate":
+            assert body["robot_ids"] == [1, 2, 3] and len(body["gammas"]) == 3
+    by_sender: dict[int, list[int]] = {}
+    for line in lines:
+        by_sender.setdefault(line["sender"], []).append(line["seq"])
+    assert set(by_sender) <= {0, 1, 2, 3}
+    state = last["state"]
+    assert state["members"] == [1, 2, 3] and 0 <= state["trace_distance"] <= 1
+    rho = np.asarray(state["rho_swarm"])
+    assert rho.shape == (8, 8, 2) and abs(np.trace(rho[..., 0]) - 1) < 1e-6
