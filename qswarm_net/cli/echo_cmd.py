@@ -32,11 +32,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_live_arguments(parser)
 
 
-def _text(key: str, env) -> str:
-    from qswarm_net.cli._live import message_fields
+def _text_value(value) -> str:
+    """A field for a person: enums by name, numbers to 6 digits, vectors in brackets."""
+    import enum
 
-    fields = " ".join(f"{name}={value}" for name, value in message_fields(env.message).items())
-    return f"{key} {type(env.message).__name__} from {env.sender} #{env.seq}: {fields}"
+    import numpy as np
+
+    if isinstance(value, enum.Enum):
+        return value.name
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind == "c" and not value.imag.any():
+            value = value.real
+        if value.dtype.kind == "c":
+            return "[" + " ".join(f"{z.real:.4g}{z.imag:+.4g}j" for z in value) + "]"
+        return "[" + " ".join(f"{v:.4g}" for v in value.tolist()) + "]"
+    if isinstance(value, bytes):
+        return f"<{len(value)} bytes>"
+    return str(value)
+
+
+def _text(key: str, env) -> str:
+    from qswarm_net.cli._interface import field_names
+
+    message = env.message
+    fields = " ".join(f"{name}={_text_value(getattr(message, name))}"
+                      for name in field_names(type(message)))
+    return f"{key} {type(message).__name__} from {env.sender} #{env.seq}: {fields}"
 
 
 def run(args: argparse.Namespace) -> int:

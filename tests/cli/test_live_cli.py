@@ -222,7 +222,7 @@ def test_an_unreachable_swarm_is_one_clear_line_and_exit_status_3(verb, tmp_path
     nowhere = f"tcp/127.0.0.1:{free_port(24300)}"
     args = [a.replace("{tmp}", str(tmp_path)) for a in verb]
     started = time.monotonic()
-    result = qswarm(*args, "-e", nowhere, "--connect-timeout", "0.5")
+    result = qswarm(*args, "-m", "client", "-e", nowhere, "--connect-timeout", "0.5")
     assert result.returncode == 3, result.stderr
     assert time.monotonic() - started >= 0.5  # it did retry
     lines = result.stderr.strip().splitlines()
