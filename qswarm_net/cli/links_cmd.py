@@ -16,7 +16,8 @@ if TYPE_CHECKING:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags of `qswarm links`."""
     parser.add_argument("--link", metavar="NAME_OR_TOML",
-                        help="show one profile: a built-in name or a .toml file")
+                        help="show one profile: a built-in or shipped name (zigbee-noisy, ...) "
+                             "or a .toml file")
     parser.add_argument("--payload", type=int, metavar="BYTES",
                         help="add airtime, fragments, delay and max messages/s for this size")
     parser.add_argument("--time-scale", type=float, metavar="X",
@@ -27,11 +28,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the profile table (or one profile); returns 0."""
-    from qswarm_net.links import profile, profile_names, with_options
+    from qswarm_net.links import profile, profile_names, shipped_profile_names, with_options
 
     if args.payload is not None and args.payload < 0:
         raise ConfigError("payload", f"{args.payload} is not allowed; allowed: integers >= 0")
-    names = [args.link] if args.link else profile_names()
+    names = [args.link] if args.link else [*profile_names(), *shipped_profile_names()]
     profiles = [with_options(profile(n), time_scale=args.time_scale, seed=args.seed)
                 for n in names]
     rows = [_row(p, args.payload) for p in profiles]

@@ -159,9 +159,9 @@ def parse_links(value: str | Iterable[str]) -> tuple[str, ...]:
     Raises ConfigError("links", ...) listing the built-in names for a name that is
     neither a built-in profile nor an existing file.
     """
-    from qswarm_net.links import profile_names
+    from qswarm_net.links import profile_names, shipped_profile_names
 
-    names = profile_names()
+    names = [*profile_names(), *shipped_profile_names()]
     links = []
     for item in _items("links", value):
         if not isinstance(item, str):

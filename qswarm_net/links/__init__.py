@@ -21,7 +21,13 @@ from qswarm_net.links._fragment import (
     split,
     unpack_header,
 )
-from qswarm_net.links._loading import load_profile, profile, profile_from_dict, profile_names
+from qswarm_net.links._loading import (
+    load_profile,
+    profile,
+    profile_from_dict,
+    profile_names,
+    shipped_profile_names,
+)
 from qswarm_net.links._medium import Access, Medium
 from qswarm_net.links._profile import LinkProfile, with_options
 from qswarm_net.links._shaper import RxShaper, TxShaper
@@ -58,6 +64,7 @@ __all__ = [
     "profile",
     "profile_from_dict",
     "profile_names",
+    "shipped_profile_names",
     "split",
     "unpack_header",
     "with_options",

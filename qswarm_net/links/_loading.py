@@ -15,7 +15,15 @@ from qswarm_net.links._builtins import LORA_EU868_MAX_PAYLOAD, builtin_profiles
 from qswarm_net.links._config import LatencyConfig, LoraConfig, LossConfig, MediumConfig
 from qswarm_net.links._profile import LinkProfile
 
-__all__ = ["load_profile", "profile", "profile_from_dict", "profile_names"]
+__all__ = [
+    "load_profile",
+    "profile",
+    "profile_from_dict",
+    "profile_names",
+    "shipped_profile_names",
+]
+
+_SHIPPED = Path(__file__).parent / "profiles"
 
 _NESTED: dict[str, type] = {
     "medium": MediumConfig,
@@ -32,21 +40,29 @@ def profile_names() -> list[str]:
     return list(builtin_profiles())
 
 
-def profile(name_or_path: str | os.PathLike[str]) -> LinkProfile:
-    """The profile with this built-in name, or the one a TOML file describes.
+def shipped_profile_names() -> list[str]:
+    """Names of the example profiles shipped as TOML files (`zigbee-noisy`, ...), sorted."""
+    return sorted(path.stem for path in _SHIPPED.glob("*.toml"))
 
-    Raises ConfigError("link", ...) listing the built-in names if it is neither, and
+
+def profile(name_or_path: str | os.PathLike[str]) -> LinkProfile:
+    """The profile with this built-in or shipped name, or the one a TOML file describes.
+
+    Raises ConfigError("link", ...) listing the names if it is none of them, and
     ConfigError(field, reason) for a bad field in a TOML file.
     """
     table = builtin_profiles()
     if isinstance(name_or_path, str) and name_or_path in table:
         return table[name_or_path]
+    shipped = shipped_profile_names()
+    if isinstance(name_or_path, str) and name_or_path in shipped:
+        return load_profile(_SHIPPED / f"{name_or_path}.toml")
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.is_file():
         return load_profile(path)
     raise ConfigError(
         "link",
-        f"unknown profile {str(name_or_path)!r}; allowed: {', '.join(table)}, "
+        f"unknown profile {str(name_or_path)!r}; allowed: {', '.join([*table, *shipped])}, "
         "or the path of a .toml file",
     )
 
