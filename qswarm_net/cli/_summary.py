@@ -9,12 +9,18 @@ from rich.console import Console
 from rich.table import Table
 
 
-def _fmt(value: float | None, spec: str = ".6f") -> str:
-    return "-" if value is None else format(value, spec)
+def _fmt(value: float | None) -> str:
+    """A distance: six decimals, or scientific notation below 1e-3 (never 0.000000 for 4e-7)."""
+    if value is None:
+        return "-"
+    if value != 0 and abs(value) < 1e-3:
+        return f"{value:.3e}"
+    return f"{value:.6f}"
 
 
-def print_summary(console: Console, result: Any) -> None:
-    """Rounds, distances, final rho_swarm, message counters, latency, time."""
+def print_summary(console: Console, result: Any, *, matrix: bool = False) -> None:
+    """Rounds, distances, final rho_swarm (its populations, or all of it with `matrix`),
+    message counters, latency, time."""
     data = result.as_dict()
     overview = Table(title="run", show_header=False)
     overview.add_row("robots / link / strategy",
@@ -29,11 +35,19 @@ def print_summary(console: Console, result: Any) -> None:
 
     rho = data["final"]["rho_swarm"]
     if rho is not None:
-        matrix = np.array([[complex(re, im) for re, im in row] for row in rho])
-        table = Table(title="final rho_swarm", show_header=False)
-        for row in matrix:
-            table.add_row(*(_complex(z) for z in row))
-        console.print(table)
+        from qswarm_net.cli._matrix import matrix_lines, population_lines
+
+        pairs = np.asarray(rho, dtype=np.float64)
+        density = pairs[..., 0] + 1j * pairs[..., 1]
+        if matrix:
+            console.print("final rho_swarm:", markup=False, highlight=False)
+            lines = matrix_lines(density)
+        else:
+            console.print("final rho_swarm populations (the whole matrix with --matrix):",
+                          markup=False, highlight=False)
+            lines = population_lines(density)
+        for line in lines:
+            console.print(line, markup=False, highlight=False, overflow="ignore", crop=False)
 
     msg = data["messages"]
     counters = Table(title="messages")
@@ -51,9 +65,3 @@ def print_summary(console: Console, result: Any) -> None:
         for family, pct in data["latency_ms"].items():
             lat.add_row(family, *(f"{pct.get(p, float('nan')):.3f}" for p in ("p50", "p90", "p99")))
         console.print(lat)
-
-
-def _complex(z: complex) -> str:
-    if abs(z.imag) < 5e-5:
-        return f"{z.real:+.4f}"
-    return f"{z.real:+.4f}{z.imag:+.4f}j"

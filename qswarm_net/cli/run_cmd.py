@@ -51,6 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-f", "--force", action="store_true",
                         help="overwrite the --record file if it exists")
     parser.add_argument("--quiet", action="store_true", help="no progress bar, only the summary")
+    parser.add_argument("--matrix", action="store_true",
+                        help="print the whole final rho_swarm, not only its populations")
     add_zenoh_arguments(parser)
 
 
@@ -116,8 +118,8 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
             f"swarm [bold]{swarm.swarm}[/] on {listen}: "
             f"{config.robots} robots, link {swarm.link.name}, strategy {config.strategy}"
         )
-        # rounds 0..iterations
-        progress = None if args.quiet else RoundProgress(console, config.iterations + 1)
+        # rounds 0..iterations, shown as k/iterations
+        progress = None if args.quiet else RoundProgress(console, config.iterations)
         try:
             if progress is not None:
                 swarm.coordinator.on_round = progress.update
@@ -135,7 +137,7 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
             loop.remove_signal_handler(signal.SIGTERM)
     if interrupted:
         console.print("[yellow]interrupted: the summary covers the rounds run so far[/]")
-    print_summary(Console(), result)
+    print_summary(Console(), result, matrix=args.matrix)
     if args.json:
         if args.json == "-":
             import json

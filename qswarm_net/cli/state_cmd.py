@@ -17,6 +17,7 @@ from qswarm_net.cli._live import (
     print_json,
     print_line,
 )
+from qswarm_net.cli._matrix import matrix_lines, population_lines
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -41,18 +42,6 @@ def query_state(zsession: Any, key: str, timeout: float) -> bytes | None:
         time.sleep(RETRY_INTERVAL_S)
 
 
-def basis_labels(dim: int) -> list[str]:
-    """|00>, |01>, ... for a dimension that is a power of two, else |0>, |1>, ..."""
-    qubits = dim.bit_length() - 1
-    if dim == 1 << qubits and qubits > 0:
-        return [f"|{i:0{qubits}b}>" for i in range(dim)]
-    return [f"|{i}>" for i in range(dim)]
-
-
-def _complex_text(z: complex) -> str:
-    return f"{z.real:+.3f}{z.imag:+.3f}j"
-
-
 def _text(state: dict, matrix: bool) -> list[str]:
     distance = state["trace_distance"]
     lines = [
@@ -65,16 +54,12 @@ def _text(state: dict, matrix: bool) -> list[str]:
     if rho is None:
         lines.append("rho_swarm: none yet")
         return lines
-    labels = basis_labels(rho.shape[0])
     if matrix:
         lines.append("rho_swarm:")
-        lines.append(" " * 6 + " ".join(f"{label:>14}" for label in labels))
-        for label, row in zip(labels, rho, strict=True):
-            lines.append(f"{label:>6}" + " ".join(f"{_complex_text(z):>14}" for z in row))
+        lines += matrix_lines(rho)
     else:
         lines.append("rho_swarm diagonal (populations; --matrix for the whole matrix):")
-        cells = [f"{label} {rho[i, i].real:.3f}" for i, label in enumerate(labels)]
-        lines += ["  " + "  ".join(cells[i : i + 4]) for i in range(0, len(cells), 4)]
+        lines += population_lines(rho)
     return lines
 
 

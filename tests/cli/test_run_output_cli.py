@@ -1,0 +1,33 @@
+"""`qswarm run`'s summary and progress as a log file sees them: no terminal, 80 columns."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+
+from qswarm_net.transport import free_port
+
+
+def test_summary_fits_80_columns_and_progress_shows_without_a_terminal(tmp_path):
+    env = {**os.environ, "COLUMNS": "80"}
+    done = subprocess.run(
+        [sys.executable, "-m", "qswarm_net", "run", "--robots", "3", "--iterations", "150",
+         "--tolerance", "1e-12", "--listen", f"tcp/127.0.0.1:{free_port(24700)}",
+         "--json", str(tmp_path / "run.json")],
+        capture_output=True, text=True, timeout=120, env=env)
+    assert done.returncode == 0, done.stderr
+    assert all(len(line) <= 80 for line in done.stdout.splitlines())
+    assert re.search(r"^round 150/150  D = \S+  reports 3  missing 0", done.stderr, re.MULTILINE)
+    result = json.loads((tmp_path / "run.json").read_text())
+    final = result["final"]["trace_distance"]
+    assert final < 1e-3  # small: printed in scientific notation, not as 0.000...
+    assert re.search(rf"final trace distance\s+│ {final:.3e}", done.stdout)
+    pops = dict(re.findall(r"(\|[01]{3}>) ([0-9.]+)", done.stdout))
+    rho = np.asarray(result["final"]["rho_swarm"])
+    assert list(pops) == [f"|{i:03b}>" for i in range(8)]
+    assert np.allclose([float(v) for v in pops.values()], np.diagonal(rho[..., 0]), atol=5e-4)
