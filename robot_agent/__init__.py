@@ -1,6 +1,7 @@
 """One asyncio robot: state, motion, sensors, tasks and message handling."""
 
 from robot_agent._io import FLUSH_TIMEOUT_S
+from robot_agent._state import RobotState
 from robot_agent.agent import RobotAgent
 from robot_agent.config import ENCODINGS, STRATEGIES, AgentConfig
 from robot_agent.motion import (
@@ -19,7 +20,7 @@ from robot_agent.sensors import (
     SensorFaults,
     proximity,
 )
-from robot_agent.tasks import TaskBook
+from robot_agent.tasks import TaskBoard
 
 __all__ = [
     "ENCODINGS",
@@ -32,8 +33,9 @@ __all__ = [
     "BatteryCrossing",
     "ProximitySensor",
     "RobotAgent",
+    "RobotState",
     "SensorFaults",
-    "TaskBook",
+    "TaskBoard",
     "bound_step",
     "consensus_delta",
     "plan_step",

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import queue
 import re
@@ -68,13 +67,13 @@ def add_live_arguments(parser: argparse.ArgumentParser, *, json_flag: bool = Tru
 
 
 def check_seconds(name: str, value: float | None, *, zero: bool = False) -> None:
-    """Raise ConfigError(name) unless `value` is None or a finite number of seconds > 0
+    """Raise ConfigError(--name) unless `value` is None or a finite number of seconds > 0
     (>= 0 with `zero`)."""
-    if value is None:
-        return
-    if not (math.isfinite(value) and (value >= 0 if zero else value > 0)):
-        bound = ">= 0" if zero else "> 0"
-        raise ConfigError(name.replace("_", "-"), f"{value!r} must be a number of seconds {bound}")
+    from qswarm_net.checks import check_number
+
+    if value is not None:
+        check_number(name.replace("_", "-"), value, lo=0.0, lo_open=not zero,
+                     what="number of seconds")
 
 
 def live_config(args: argparse.Namespace) -> Any:  # -> SessionConfig

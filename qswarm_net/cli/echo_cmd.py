@@ -17,7 +17,6 @@ from qswarm_net.cli._live import (
     print_line,
     topic_keyexpr,
 )
-from qswarm_net.errors import ConfigError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,9 +63,10 @@ def _text(key: str, env) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from protocol import ProtocolError, decode
+    from qswarm_net.checks import check_whole
 
-    if args.count is not None and args.count < 1:
-        raise ConfigError("count", f"{args.count!r} must be at least 1")
+    if args.count is not None:
+        check_whole("count", args.count, 1)
     check_seconds("duration", args.duration)
     config = live_config(args)
     keyexpr = topic_keyexpr(config.swarm, args.topic)

@@ -68,6 +68,7 @@ def _wait_matching(publisher, timeout: float) -> bool:
 
 def run(args: argparse.Namespace) -> int:
     from protocol import U32_MAX, decode, encode, keys
+    from qswarm_net.checks import check_whole
     from qswarm_net.cli._interface import message_from_json, resolve_kind
     from qswarm_net.transport import FAMILY_QOS
 
@@ -78,9 +79,9 @@ def run(args: argparse.Namespace) -> int:
     except json.JSONDecodeError as err:
         raise ConfigError("json", f"not JSON: {err}") from None
     message = message_from_json(cls, obj)
-    for name, value in (("as", args.sender), ("seq", args.seq)):
-        if value is not None and not 0 <= value <= U32_MAX:
-            raise ConfigError(name, f"{value!r} is not an id 0..{U32_MAX}")
+    check_whole("as", args.sender, 0, U32_MAX)
+    if args.seq is not None:
+        check_whole("seq", args.seq, 0, U32_MAX)
     check_seconds("wait", args.wait, zero=True)
     config = live_config(args)
     key = _check_key(args.key) if args.key else keys.key_for(message, config.swarm, args.sender)
