@@ -142,42 +142,55 @@ def _rate(value: float) -> str:
 
 
 def _print_table(rows: list[dict[str, Any]], payload: int | None, *, show_real: bool) -> None:
+    """Narrow tables (80 columns): the radios, their channels, and with a payload its costs.
+
+    Names and numbers never wrap; long descriptions wrap between words.
+    """
+    from rich import box
     from rich.console import Console
     from rich.table import Table
 
+    def table(title: str, headers: tuple[str, ...], wrap: tuple[str, ...] = ()) -> Table:
+        t = Table(title=title, box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
+        for header in headers:
+            numeric = header not in ("profile", "bitrate", *wrap)
+            t.add_column(header, justify="right" if numeric else "left",
+                         no_wrap=header not in wrap)
+        return t
+
     console = Console()
-    if not console.is_terminal:
-        console = Console(width=250)
-    title = "Link profiles" if payload is None else f"Link profiles, {payload}-byte payload"
-    table = Table(title=title)
-    for header in ("profile", "bitrate", "overhead", "max payload", "access", "latency",
-                   "loss", "duty cycle"):
-        table.add_column(header)
-    if payload is not None:
-        for header in ("airtime", "fragments", "delay", "msgs/s", "channel msgs/s"):
-            table.add_column(header, justify="right")
-        if show_real:
-            table.add_column("delay (real)", justify="right")
+    radio = table("Link profiles: the radios",
+                  ("profile", "bitrate", "max payload", "overhead", "duty cycle"))
+    channel = table("Link profiles: access, latency and loss",
+                    ("profile", "access", "latency", "loss"), wrap=("access", "latency", "loss"))
+    for row in rows:
+        radio.add_row(
+            row["name"], row["bitrate"],
+            "none" if row["max_payload_bytes"] is None else f"{row['max_payload_bytes']} B",
+            f"{row['overhead_bytes']} B",
+            "none" if row["duty_cycle"] is None else f"{row['duty_cycle']:.3g}",
+        )
+        channel.add_row(row["name"], row["access"], row["latency"], row["loss"])
+    console.print(radio)
+    console.print(channel)
+    if payload is None:
+        return
+    headers = ("profile", "frags", "airtime", "delay", "msgs/s", "channel/s")
+    costs = table(f"A {payload}-byte payload", (*headers, "real delay") if show_real else headers)
     for row in rows:
         cells = [
-            row["name"], row["bitrate"], f"{row['overhead_bytes']} B",
-            "none" if row["max_payload_bytes"] is None else f"{row['max_payload_bytes']} B",
-            row["access"], row["latency"], row["loss"],
-            "none" if row["duty_cycle"] is None else f"{row['duty_cycle']:.3g}",
+            row["name"], str(row["fragments"]), _ms(row["airtime_s"]),
+            _ms(row["expected_delay_s"]), _rate(row["max_rate_per_s"]),
+            _rate(row["medium_capacity_per_s"]),
         ]
-        if payload is not None:
-            cells += [
-                _ms(row["airtime_s"]), str(row["fragments"]), _ms(row["expected_delay_s"]),
-                _rate(row["max_rate_per_s"]), _rate(row["medium_capacity_per_s"]),
-            ]
-            if show_real:
-                cells.append(_ms(row["expected_delay_s"] / row["time_scale"]))
-        table.add_row(*cells)
-    console.print(table)
-    if payload is not None:
-        console.print(
-            "airtime: all fragments on air; delay: typical one-way on an idle channel "
-            "(access + airtime + ACK + duty-cycle waits between fragments + latency); "
-            "msgs/s: one sender alone; channel msgs/s: the whole shared channel "
-            "(ALOHA at its optimum load G = 0.5). Times are modelled."
-        )
+        if show_real:
+            cells.append(_ms(row["expected_delay_s"] / row["time_scale"]))
+        costs.add_row(*cells)
+    console.print(costs)
+    console.print(
+        "frags: fragments; airtime: all fragments on air; delay: typical one-way on an idle "
+        "channel (access + airtime + ACK + duty-cycle waits between fragments + latency); "
+        "msgs/s: one sender alone; channel/s: messages per second of the whole shared channel "
+        "(ALOHA at its optimum load G = 0.5). Times are modelled"
+        + ("; real delay: divided by the time scale." if show_real else ".")
+    )

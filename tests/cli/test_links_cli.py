@@ -67,3 +67,20 @@ def test_links_bad_arguments_name_the_field(tmp_path: Path) -> None:
     assert bad.returncode == 2 and "payload" in bad.stderr
     scale = qswarm("links", "--time-scale", "0", cwd=tmp_path)
     assert scale.returncode == 2 and "time_scale" in scale.stderr
+
+
+def test_links_tables_fit_80_columns_without_cutting_a_value(tmp_path: Path) -> None:
+    import os
+
+    done = subprocess.run(
+        [sys.executable, "-m", "qswarm_net", "links", "--payload", "89", "--time-scale", "10"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=TIMEOUT, check=False,
+        env={**os.environ, "COLUMNS": "80"},
+    )
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert max(len(line) for line in lines) <= 80 and "…" not in done.stdout
+    zigbee = next(line.split() for line in lines if line.split()[:2] == ["zigbee", "2"])
+    # 89 B on zigbee: fragments of 84 and 5 B, each with 47 B of overhead, at 32 us per byte
+    assert zigbee[2:4] == [f"{(84 + 47 + 5 + 47) * 32e-3:.3f}", "ms"]
+    assert "zigbee-noisy" in done.stdout  # the shipped profiles are listed too
