@@ -30,7 +30,11 @@ def print_summary(console: Console, result: Any, *, matrix: bool = False) -> Non
     overview.add_row("final trace distance", _fmt(data["final"]["trace_distance"]))
     overview.add_row("converged", "yes" if data["converged"] else "no")
     t = data["time"]
+    scale = data.get("config", {}).get("time_scale")
     overview.add_row("modelled / wall time", f"{t['modelled_s']:.3f} s / {t['wall_s']:.3f} s")
+    if scale is not None:
+        overview.add_row("time scale", f"{scale:g} (modelled delays run {scale:g}x faster)"
+                         if scale != 1 else "1 (real time)")
     console.print(overview)
 
     rho = data["final"]["rho_swarm"]

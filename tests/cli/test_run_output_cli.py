@@ -17,8 +17,8 @@ def test_summary_fits_80_columns_and_progress_shows_without_a_terminal(tmp_path)
     env = {**os.environ, "COLUMNS": "80"}
     done = subprocess.run(
         [sys.executable, "-m", "qswarm_net", "run", "--robots", "3", "--iterations", "150",
-         "--tolerance", "1e-12", "--listen", f"tcp/127.0.0.1:{free_port(24700)}",
-         "--json", str(tmp_path / "run.json")],
+         "--tolerance", "1e-12", "--time-scale", "4",
+         "--listen", f"tcp/127.0.0.1:{free_port(24700)}", "--json", str(tmp_path / "run.json")],
         capture_output=True, text=True, timeout=120, env=env)
     assert done.returncode == 0, done.stderr
     assert all(len(line) <= 80 for line in done.stdout.splitlines())
@@ -27,6 +27,7 @@ def test_summary_fits_80_columns_and_progress_shows_without_a_terminal(tmp_path)
     final = result["final"]["trace_distance"]
     assert final < 1e-3  # small: printed in scientific notation, not as 0.000...
     assert re.search(rf"final trace distance\s+│ {final:.3e}", done.stdout)
+    assert re.search(r"time scale\s+│ 4 \(modelled delays run 4x faster\)", done.stdout)
     pops = dict(re.findall(r"(\|[01]{3}>) ([0-9.]+)", done.stdout))
     rho = np.asarray(result["final"]["rho_swarm"])
     assert list(pops) == [f"|{i:03b}>" for i in range(8)]
