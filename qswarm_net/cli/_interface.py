@@ -147,6 +147,25 @@ _INT8_ARRAY = {
 }
 
 
+def _base_schema(cls: type) -> dict:
+    """The recording's schema of the kind; else msgspec's; else one of field names alone."""
+    try:
+        from qswarm_net.recording import schema_for
+
+        return schema_for(cls.KIND)
+    except Exception:  # a recording package that cannot describe this class
+        pass
+    try:
+        import msgspec
+
+        schema = msgspec.json.schema(cls)
+        return schema.get("$defs", {}).get(cls.__name__, schema)
+    except Exception:  # field types msgspec cannot describe either
+        return {"title": cls.__name__, "type": "object",
+                "properties": {name: {} for name in field_names(cls)},
+                "required": list(field_names(cls))}
+
+
 def json_schema(cls: type) -> dict:
     """The JSON Schema of the message object `echo --json` prints and `pub` reads.
 
@@ -154,15 +173,8 @@ def json_schema(cls: type) -> dict:
     int8 arrays and the field descriptions filled in; msgspec's own schema when the
     recording package cannot make one.
     """
-    try:
-        from qswarm_net.recording import schema_for
-
-        schema = schema_for(cls.KIND)
-    except Exception:
-        import msgspec
-
-        schema = msgspec.json.schema(cls)
-    properties = schema.get("properties", {})
+    schema = _base_schema(cls)
+    properties = schema.setdefault("properties", {})
     for info in field_infos(cls):
         prop = properties.get(info.name)
         if prop is None:

@@ -135,3 +135,10 @@ def test_zenoh_errors_lose_their_rust_source_paths():
     cleaned = zenoh_reason(Exception(text))
     assert ".rs" not in cleaned and "/root" not in cleaned
     assert cleaned.startswith("Can not create a new TCP link") and "os error 111" in cleaned
+
+
+def test_a_class_the_recording_cannot_describe_gets_msgspec_s_schema_with_descriptions():
+    schema = json_schema(_Reading)
+    assert schema["properties"]["level"]["description"] == "fill level, fraction 0..1"
+    assert schema["properties"]["level"]["maximum"] == 1
+    assert schema["required"] == ["level"]
