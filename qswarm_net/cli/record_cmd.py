@@ -37,11 +37,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _metadata(args: argparse.Namespace, config: Any) -> dict[str, str]:
-    from qswarm_net import __version__
+    from qswarm_net.provenance import provenance
 
     entries = {
         "source": "qswarm record",
-        "version": __version__,
+        **provenance(),
         "zenoh_mode": config.mode,
         "connect": ",".join(config.connect),
         "listen": ",".join(config.listen),

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import platform
 import signal
 import subprocess
 import sys
@@ -275,6 +276,13 @@ def test_record_until_complete_started_before_the_swarm_gets_the_whole_mission(t
     summaries = [decode(f.data).message for f in iter_frames(path)]
     rounds = [m.round for m in summaries if isinstance(m, RoundSummary)]
     assert rounds == [r["round"] for r in run["rounds"]]
+    import socket
+
+    from testkit import read_mcap
+
+    meta = read_mcap(path).metadata["qswarm"]  # where the file came from
+    assert "record" in meta["command"] and "--until-complete" in meta["command"]
+    assert meta["host"] == socket.gethostname() and meta["python"] == platform.python_version()
 
 
 def test_record_until_complete_retries_until_the_swarm_listens(tmp_path):
