@@ -24,6 +24,8 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 """Where `qswarm run` listens by default: a live verb given no endpoint connects there."""
 DEFAULT_CONNECT_TIMEOUT_S = 10.0
 RETRY_INTERVAL_S = 0.1
+QUEUE_CAPACITY = 65_536
+"""Most samples a Tap holds for its reader; more are dropped and counted."""
 FRAGMENT_TIMEOUT_S = 30.0
 """Wall seconds after which an incomplete fragmented message is given up."""
 EXIT_UNREACHABLE = 3
@@ -94,15 +96,16 @@ def fail_fast(config: Any) -> Any:
     return replace(config, extra=(*config.extra, *extra))
 
 
-def _where(config: Any) -> str:
-    return ", ".join(config.connect or config.listen) or (
-        f"the endpoints of {config.config_file}" if config.config_file else "the default")
-
-
 def _unreachable(config: Any, timeout: float, reason: str) -> UnreachableError:
     if "Unable to connect" in reason or "Connection refused" in reason:
         reason = "nothing accepts connections there; is `qswarm run` listening on it?"
-    return UnreachableError(f"cannot reach {_where(config)} within {timeout:g} s: {reason}")
+    if config.connect:
+        what = f"reach {', '.join(config.connect)}"
+    elif config.listen:
+        what = f"listen on {', '.join(config.listen)}"
+    else:
+        what = f"open the Zenoh session of {config.config_file}"
+    return UnreachableError(f"cannot {what} within {timeout:g} s: {reason}")
 
 
 def open_zenoh(config: Any, timeout: float) -> Any:  # -> zenoh.Session
@@ -199,12 +202,16 @@ class Tap:
             queue.SimpleQueue())
         self.fragments = 0
         self.incomplete = 0
-        put = self._queue.put
+        self.dropped = 0  # samples dropped because the reader fell QUEUE_CAPACITY behind
+        samples = self._queue
 
         def on_sample(sample: Any) -> None:
+            if samples.qsize() >= QUEUE_CAPACITY:  # never block Zenoh, never grow unbounded
+                self.dropped += 1
+                return
             attachment = sample.attachment
-            put((time.monotonic(), str(sample.key_expr), sample.payload.to_bytes(),
-                 None if attachment is None else attachment.to_bytes()))
+            samples.put((time.monotonic(), str(sample.key_expr), sample.payload.to_bytes(),
+                         None if attachment is None else attachment.to_bytes()))
 
         self._subscriber = zsession.declare_subscriber(
             keyexpr, zenoh.handlers.Callback(on_sample, indirect=False))

@@ -96,6 +96,7 @@ def run(args: argparse.Namespace) -> int:
         tap.close()
     finally:
         zsession.close()
-    if malformed:
-        print(f"{malformed} malformed frames", file=sys.stderr, flush=True)
+    if malformed or tap.dropped or tap.incomplete:
+        print(f"{malformed} malformed frames, {tap.dropped} samples dropped (output too slow), "
+              f"{tap.incomplete} fragmented frames incomplete", file=sys.stderr, flush=True)
     return 0
