@@ -7,7 +7,6 @@ serves the whole module; it runs until the module's tests are done and is stoppe
 from __future__ import annotations
 
 import json
-import math
 import platform
 import signal
 import subprocess
@@ -169,7 +168,10 @@ def test_bw_measures_the_frames_and_the_fragments_they_took(endpoint):
     size = len(encode(probe, sender=1, seq=10_000, stamp_ns=time.time_ns()))
     assert abs(robot["mean_bytes"] - size) <= 4
     assert robot["bytes_per_s"] == pytest.approx(robot["hz"] * robot["mean_bytes"])
-    assert robot["samples"] == robot["messages"] * math.ceil(robot["mean_bytes"] / mtu)
+    # Each frame of s bytes takes ceil(s / mtu) samples: between s / mtu and s / mtu + 1.
+    per_frame = robot["samples"] / robot["messages"]
+    assert robot["mean_bytes"] / mtu <= per_frame < robot["mean_bytes"] / mtu + 1
+    assert per_frame > 1  # every StateReport came in fragments, and was put back together
 
 
 def test_pub_sends_one_typed_message_that_echo_receives(endpoint):
