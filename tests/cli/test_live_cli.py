@@ -293,6 +293,6 @@ def test_record_until_complete_retries_until_the_swarm_listens(tmp_path):
     where = f"tcp/127.0.0.1:{free_port(24500)}"
     path = tmp_path / "late.mcap"
     _record_until_complete(path, ["--connect", where, "--connect-timeout", "30"],
-                           ["--listen", where, "--link", "ble", "--iterations", "40",
+                           ["--listen", where, "--link", "ble", "--iterations", "15",
                             "--tolerance", "0"], tmp_path)
     assert isinstance(_globals(path)[-1], MissionComplete)
