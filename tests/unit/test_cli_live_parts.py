@@ -129,11 +129,11 @@ def test_the_tap_reassembles_fragments_out_of_order_and_passes_whole_frames(loca
 
 def test_zenoh_errors_lose_their_rust_source_paths():
     text = ("Can not create a new TCP link bound to tcp/127.0.0.1:7999: [127.0.0.1:7999: "
-            "Connection refused (os error 111) at /root/.cargo/git/checkouts/zenoh-9c/cc8/io/"
-            "zenoh-link-commons/src/tcp.rs:105.] at /root/.cargo/x/src/tcp.rs:133. at "
-            "/root/.cargo/y/unicast.rs:287.")
+            "Connection refused (os error 111) at /build/.cargo/git/checkouts/zenoh-1a/2b3/io/"
+            "zenoh-link-commons/src/tcp.rs:105.] at /build/.cargo/x/src/tcp.rs:133. at "
+            "/build/.cargo/y/unicast.rs:287.")
     cleaned = zenoh_reason(Exception(text))
-    assert ".rs" not in cleaned and "/root" not in cleaned
+    assert ".rs" not in cleaned and ".cargo" not in cleaned
     assert cleaned.startswith("Can not create a new TCP link") and "os error 111" in cleaned
 
 
