@@ -2,14 +2,14 @@
 
 Two intakes, chosen per key expression when its first receiver arrives:
 - callback (the default): Zenoh calls Python on its receiving thread for every sample.
-  Lowest latency; but every sample takes the GIL on Zenoh's thread, which a busy stream
+  No thread of ours; but every sample takes the GIL on Zenoh's thread, which a busy stream
   pays for in contention with the event loop.
 - batched: Zenoh puts samples into its own bounded FIFO channel without touching Python;
   one intake thread of ours waits on it and takes everything that has arrived in one go.
   A stream then costs the GIL once per batch, not once per sample (several times the
-  throughput, one more thread hop of latency). One thread per batched key expression, so
-  it is meant for the few subscriptions that carry most of the traffic (report intake,
-  recorders), not for every key.
+  throughput; a lone sample is no slower, though it wakes one more thread). One thread per
+  batched key expression, so it is meant for the few subscriptions that carry most of the
+  traffic (report intake, recorders), not for every key of every agent.
 
 Either way a receiver marked `off_loop` is called right there, on the intake thread (it
 must be thread-safe); the others get the sample on the event loop, through the session's
