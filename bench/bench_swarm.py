@@ -1,86 +1,208 @@
-"""Round latency and rounds per second of a whole swarm, by size and link.
+"""A whole swarm's round against the raw-zenoh floor of the same traffic, by size.
 
-Run by hand: `python bench/bench_swarm.py [--sizes 10,100,1000] [--links ideal,wifi]
-[--rounds 20] [--topology shared|clients]`.
+Run by hand: `python bench/bench_swarm.py [--sizes 100,1000,10000] [--links ideal]
+[--rounds 20] [--repeats 2] [--modes run]`.
 
-Each configuration is a real `qswarm run`-style swarm (coordinator + N agents in this
-process, over Zenoh on loopback), run for a fixed number of rounds with the tolerance at 0
-so that every round is measured. A round's latency is the coordinator's wall time from the
-start of the round's collection until its updates are sent, i.e. until every robot has
-reported (or the deadline passed). Round 0, which includes the mission start, is left out.
-The baseline measured in the same run is the coordinator's own per-round computation
-(aggregation, distances, gammas: `coordinator.simulate` on the same states, no network),
-so the ratio says how much of a round is the network and the agents.
+For each size the script alternates, `--repeats` times, two measurements:
+
+- the floor: two zenoh-python sessions in this process (one listening, one connected to
+  it), nothing of ours. One session puts N StateReport-sized frames, one per robot key;
+  the other counts them in a callback and, once all N are in, puts one broadcast of the
+  size of a MixingUpdate for N robots; its arrival makes the first session put the next N
+  frames. A floor round is from the broadcast until the N-th frame is in.
+- ours: a real `qswarm run`-style swarm (coordinator + N agents in one process, over
+  Zenoh on loopback; `--modes run`), in a child process of its own so that its RSS is its
+  own, with the tolerance at 0 so that every round is measured. A round is the
+  coordinator's wall time from the start of its collection until its updates are sent,
+  i.e. until every robot has reported. Round 0 (the mission start) is left out. Setup is
+  the wall time before round 0 (sessions, agents, joining).
+
+It prints, per size and link: the floor's round p50, ours p50 and p99, the ratio of the
+p50s (medians over the repeats), p99/p50, setup, the child's peak RSS and the fewest
+reports in a round. Other traffic of the swarm (move intents, periodic status) is part of
+ours, not of the floor. A new mode (e.g. agents spread over processes) is one more entry
+in MODES: a function (robots, link, rounds) -> the same dict as `measure_run`.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import resource
+import subprocess
+import sys
+import threading
 import time
+from collections.abc import Callable
 
 import numpy as np
 
-from qswarm_net.launch import SwarmConfig, run_swarm
-from qswarm_net.transport import SessionConfig, free_port, run
+REPORT_BYTES = 89  # a StateReport of plane+s amplitudes (docs/protocol.md)
 
 
-def measure(robots: int, link: str, rounds: int, topology: str, strategy: str) -> dict:
+def mixing_bytes(robots: int) -> int:
+    """The frame size of a MixingUpdate for `robots` robots."""
+    from protocol import MixingUpdate, encode
+
+    msg = MixingUpdate(0, np.full(8, 8**-0.5, dtype=np.complex128),
+                       np.arange(1, robots + 1, dtype=np.uint32), np.full(robots, 0.5))
+    return len(encode(msg, 0, 0, time.time_ns()))
+
+
+class Put:
+    """Puts on one key with `Session.put` on a prepared key expression: as fast as a
+    declared publisher's put, and 10 000 of them need no declaration (which zenoh makes
+    slower the more publishers a session has)."""
+
+    def __init__(self, zsession: object, key: str) -> None:
+        import zenoh
+
+        self._z, self._key = zsession, zenoh.KeyExpr(key)
+
+    def put(self, payload: bytes) -> None:
+        self._z.put(self._key, payload)
+
+
+def measure_floor(robots: int, rounds: int, port: int) -> dict:
+    """Round times of the raw-zenoh floor (see the module docstring), seconds."""
+    import zenoh
+
+    def config(**endpoints: str) -> zenoh.Config:
+        conf = zenoh.Config()
+        conf.insert_json5("scouting/multicast/enabled", "false")
+        for name, endpoint in endpoints.items():
+            conf.insert_json5(f"{name}/endpoints", json.dumps([endpoint]))
+        return conf
+
+    endpoint = f"tcp/127.0.0.1:{port}"
+    robots_side = zenoh.open(config(listen=endpoint))
+    coordinator_side = zenoh.open(config(connect=endpoint))
+    report, broadcast = b"r" * REPORT_BYTES, b"m" * mixing_bytes(robots)
+    pubs = [Put(robots_side, f"floor/quantum/{i}") for i in range(1, robots + 1)]
+    update_pub = coordinator_side.declare_publisher("floor/update/all")
+    times: list[float] = []
+    state = {"count": 0, "t0": 0.0}
+    done, ready = threading.Event(), threading.Event()
+
+    def on_update(sample: object) -> None:  # the robots' side: everyone answers
+        for pub in pubs:
+            pub.put(report)
+
+    def on_report(sample: object) -> None:  # the coordinator's side
+        state["count"] += 1
+        if state["count"] < robots:
+            return
+        state["count"] = 0
+        now = time.perf_counter()
+        if state["t0"]:
+            times.append(now - state["t0"])
+        else:
+            ready.set()
+        if len(times) >= rounds:
+            done.set()
+            return
+        state["t0"] = time.perf_counter()
+        update_pub.put(broadcast)
+
+    subs = [
+        robots_side.declare_subscriber("floor/update/all",
+                                       zenoh.handlers.Callback(on_update, indirect=False)),
+        coordinator_side.declare_subscriber("floor/quantum/*",
+                                            zenoh.handlers.Callback(on_report, indirect=False)),
+    ]
+    try:
+        deadline = time.monotonic() + 30.0
+        while not ready.is_set() and time.monotonic() < deadline:  # until routes are up
+            state["count"] = 0
+            on_update(None)
+            ready.wait(0.5)
+        if not done.wait(60.0 + rounds * robots * 1e-4):
+            raise RuntimeError(f"the floor of {robots} robots did not finish its rounds")
+    finally:
+        for sub in subs:
+            sub.undeclare()
+        coordinator_side.close()
+        robots_side.close()
+    walls = np.array(times)
+    return {"p50_ms": float(np.median(walls) * 1e3), "p99_ms": float(np.percentile(walls, 99) * 1e3)}
+
+
+def measure_run(robots: int, link: str, rounds: int) -> dict:
+    """Ours: `qswarm run`'s swarm, in a child process (its own RSS)."""
+    out = subprocess.run(
+        [sys.executable, __file__, "--child", str(robots), "--links", link,
+         "--rounds", str(rounds)],
+        capture_output=True, text=True, timeout=600 + robots * 0.1,
+    )
+    if out.returncode != 0:
+        raise RuntimeError(f"the run of {robots} robots failed:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+MODES: dict[str, Callable[[int, str, int], dict]] = {"run": measure_run}
+"""How each mode runs a swarm of N robots; agents over several processes plug in here."""
+
+
+def child(robots: int, link: str, rounds: int) -> None:
+    """One swarm run in this process; prints its figures as one JSON line."""
+    from qswarm_net.launch import SwarmConfig, run_swarm
+    from qswarm_net.transport import SessionConfig, free_port, run
+
     swarm = f"bench{robots}{link.replace('-', '')}"
     session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(24000)}",))
-    config = SwarmConfig(robots=robots, link=link, strategy=strategy, iterations=rounds,
-                         tolerance=0.0, swarm=swarm, session=session, topology=topology,
-                         join_timeout_s=300.0)
+    config = SwarmConfig(robots=robots, link=link, strategy="cptp", iterations=rounds,
+                         tolerance=0.0, swarm=swarm, session=session, join_timeout_s=300.0)
     t0 = time.perf_counter()
     result = run(run_swarm(config))
     total = time.perf_counter() - t0
     walls = np.array([r["wall_s"] for r in result.rounds[1:]])
-    reports = np.array([r["reports"] for r in result.rounds[1:]])
-    return {
-        "robots": robots,
-        "link": link,
-        "p50_ms": float(np.percentile(walls, 50) * 1e3),
+    reports = [r["reports"] for r in result.rounds]
+    print(json.dumps({
+        "p50_ms": float(np.median(walls) * 1e3),
         "p99_ms": float(np.percentile(walls, 99) * 1e3),
-        "rounds_per_s": float(len(walls) / walls.sum()),
-        "reports_min": int(reports.min()),
         "setup_s": total - float(sum(r["wall_s"] for r in result.rounds)),
-        "dropped": result.messages["dropped"],
-    }
-
-
-def baseline(robots: int, rounds: int, strategy: str) -> float:
-    """Seconds per round of the coordinator's math alone (the offline model)."""
-    from coordinator.simulate import simulate
-    from coordinator.target import target_state
-    from qswarm_net.quantum import state_from_position
-
-    rng = np.random.default_rng(0)
-    psis = state_from_position(rng.uniform(size=robots), rng.uniform(size=robots),
-                               rng.uniform(size=robots))
-    target = target_state("plane+s", (8.0, 8.0), (10.0, 10.0))
-    t0 = time.perf_counter()
-    simulate(psis, target, strategy, iterations=rounds)
-    return (time.perf_counter() - t0) / rounds
+        "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "reports_min": min(reports),
+        "rounds": len(reports),
+    }))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", default="10,100,1000")
-    parser.add_argument("--links", default="ideal,wifi")
+    parser.add_argument("--sizes", default="100,1000,10000")
+    parser.add_argument("--links", default="ideal")
     parser.add_argument("--rounds", type=int, default=20)
-    parser.add_argument("--topology", default="shared")
-    parser.add_argument("--strategy", default="cptp")
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--modes", default="run", help=f"of {', '.join(MODES)}")
+    parser.add_argument("--child", type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    print(f"{'robots':>7} {'link':>8} {'p50 ms':>9} {'p99 ms':>9} {'rounds/s':>9} "
-          f"{'math ms':>8} {'round/math':>10} {'setup s':>8}  dropped")
-    for link in args.links.split(","):
-        for robots in (int(n) for n in args.sizes.split(",")):
-            m = measure(robots, link, args.rounds, args.topology, args.strategy)
-            math_s = baseline(robots, args.rounds, args.strategy)
-            short = "" if m["reports_min"] == robots else f"  (fewest reports {m['reports_min']})"
-            print(f"{robots:>7} {link:>8} {m['p50_ms']:>9.1f} {m['p99_ms']:>9.1f} "
-                  f"{m['rounds_per_s']:>9.2f} {math_s * 1e3:>8.3f} "
-                  f"{m['p50_ms'] / (math_s * 1e3):>10.0f} {m['setup_s']:>8.1f}  "
-                  f"{m['dropped'] or '-'}{short}")
+    if args.child:
+        child(args.child, args.links, args.rounds)
+        return
+    from qswarm_net.transport import free_port
+
+    print(f"{'mode':>5} {'robots':>7} {'link':>8} {'floor ms':>9} {'p50 ms':>9} {'p99 ms':>9} "
+          f"{'p50/floor':>9} {'p99/p50':>8} {'setup s':>8} {'RSS MB':>7}  reports")
+    for mode in args.modes.split(","):
+        for link in args.links.split(","):
+            for robots in (int(n) for n in args.sizes.split(",")):
+                rounds = args.rounds if robots < 10_000 else min(args.rounds, 5)
+                floors, ours = [], []
+                for _ in range(args.repeats):  # alternate, so that both see the same load
+                    floors.append(measure_floor(robots, max(rounds, 10), free_port(26000)))
+                    ours.append(MODES[mode](robots, link, rounds))
+                floor = float(np.median([f["p50_ms"] for f in floors]))
+                p50 = float(np.median([o["p50_ms"] for o in ours]))
+                p99 = float(np.median([o["p99_ms"] for o in ours]))
+                setup = float(np.median([o["setup_s"] for o in ours]))
+                rss = max(o["rss_mb"] for o in ours)
+                fewest = min(o["reports_min"] for o in ours)
+                print(f"{mode:>5} {robots:>7} {link:>8} {floor:>9.1f} {p50:>9.1f} {p99:>9.1f} "
+                      f"{p50 / floor:>9.1f} {p99 / p50:>8.2f} {setup:>8.1f} {rss:>7.0f}  "
+                      f"{'all' if fewest == robots else f'fewest {fewest}'}", flush=True)
+                for f, o in zip(floors, ours, strict=True):
+                    print(f"{'':>23} repeat: floor {f['p50_ms']:.1f}, ours {o['p50_ms']:.1f} / "
+                          f"{o['p99_ms']:.1f} ms, setup {o['setup_s']:.1f} s", flush=True)
 
 
 if __name__ == "__main__":

@@ -29,8 +29,9 @@ class CoordinatorConfig:
         to become the unit-square coordinates of the quantum encoding.
     broadcast: one MixingUpdate for all robots (True, default) or one per robot.
     expected_robots: how many robots to wait for before MissionStart, >= 1; default 1.
-    join_timeout_s: wall seconds to wait for them, > 0; default 30. Then the mission
-        starts with whoever is there (it waits for at least one robot).
+    join_timeout_s: wall seconds to wait for them, > 0; default 30. A mission starts only
+        with every expected robot a member: otherwise `run` raises JoinTimeoutError,
+        which says how many joined.
     deadline_s: a round's deadline in modelled seconds, > 0; None (default) derives it from
         the link and the swarm size (`round_deadline`).
     slack_s, slack_per_robot_s: wall seconds added to every round's wait for host
@@ -44,6 +45,10 @@ class CoordinatorConfig:
         0..1; default 0.95.
     target_prior_weight: how many sightings the mission target is worth when the cloud
         centre is estimated, >= 0; default 10.
+    batched_intake: take the reports through the transport's batched intake (True,
+        default: reports from other sessions, several times the callback's throughput), or
+        through the callback intake (False: for robots on the coordinator's own session,
+        whose puts would otherwise hand the GIL to the intake thread once per report).
     """
 
     strategy: str = "hybrid"
@@ -65,6 +70,7 @@ class CoordinatorConfig:
     roles: tuple[tuple[int, Role], ...] = ()
     sighting: float = 0.95
     target_prior_weight: float = 10.0
+    batched_intake: bool = True
 
     def __post_init__(self) -> None:
         check_one_of("strategy", self.strategy, STRATEGIES)

@@ -34,7 +34,7 @@ from protocol import (
     encode,
     keys,
 )
-from qswarm_net.errors import InvalidStateError
+from qswarm_net.errors import InvalidStateError, JoinTimeoutError
 
 if TYPE_CHECKING:
     from protocol import Envelope
@@ -79,6 +79,16 @@ class _Round:
     gammas: NDArray[np.float64]
     predicted: float
     cloud: tuple[float, float, float]
+
+
+def ascending(ids: NDArray[np.uint32], gammas: NDArray[np.float64]
+              ) -> tuple[NDArray[np.uint32], NDArray[np.float64]]:
+    """(ids, gammas) in ascending id order, as MixingUpdate sends them (a robot then finds
+    its gamma by binary search)."""
+    if ids.shape[0] < 2 or bool(np.all(ids[1:] > ids[:-1])):
+        return ids, gammas
+    order = np.argsort(ids, kind="stable")
+    return ids[order], gammas[order]
 
 
 class Coordinator:
@@ -130,7 +140,7 @@ class Coordinator:
             self.table.join(robot_id)
         subs = [
             bus.subscribe(keys.family_pattern(swarm, "quantum"), self._on_report,
-                          kinds=(StateReport,), batched=True),  # every robot's report
+                          kinds=(StateReport,), batched=self.config.batched_intake),
             bus.subscribe(keys.family_pattern(swarm, "task"), self._on_task,
                           kinds=(TaskClaim, TaskComplete)),
         ]
@@ -239,7 +249,8 @@ class Coordinator:
             converged = result.reports > 0 and result.distance < cfg.tolerance
             last = converged or k >= cfg.iterations
             addressed = result.members
-            ids = self.table.ids[: addressed.shape[0]][addressed]
+            ids, gammas = ascending(self.table.ids[: addressed.shape[0]][addressed],
+                                    result.gammas)
             if not last:
                 self._start_round(k + 1, addressed)  # a fast robot may answer while we send
             self.rounds.append(record)
@@ -252,7 +263,7 @@ class Coordinator:
             await bus.publish(RoundSummary(k, distance, result.reports, missing))
             if last:
                 break
-            await self._send_updates(k, ids, result.gammas, result.cloud)
+            await self._send_updates(k, ids, gammas, result.cloud)
             k += 1
             if not self.table.members().size and not await self._wait_for_robots(1, initial=False):
                 break
@@ -260,24 +271,22 @@ class Coordinator:
         return self._finish(converged=converged)
 
     async def _wait_for_robots(self, count: int, *, initial: bool) -> bool:
-        """Wait for `count` robots (then for at least one); False if none ever came."""
+        """Wait up to the join timeout for `count` robots. At the start a mission needs
+        every expected robot (JoinTimeoutError, naming how many came, otherwise); later
+        it goes on with whoever is there (False if nobody is)."""
         timeout = self.config.join_timeout_s
         try:
             await self.bus.wait_members(count, timeout=timeout)
+            return True
         except TimeoutError:
             pass
-        if self.bus.members():
+        joined = len(self.bus.members())
+        if initial:
+            raise JoinTimeoutError(joined, count, timeout)
+        if joined:
             return True
-        if not initial:
-            log.warning("every robot left; ending the mission")
-            return False
-        log.warning("no robot after %.1f s; waiting for the first one", timeout)
-        while not self.bus.members():
-            try:
-                await self.bus.wait_members(1, timeout=timeout)
-            except TimeoutError:
-                continue
-        return True
+        log.warning("every robot left; ending the mission")
+        return False
 
     def _start_round(self, k: int, addressed: NDArray[np.bool_] | None) -> None:
         expected = None

@@ -7,6 +7,7 @@ from protocol.errors import ProtocolError, QswarmError
 __all__ = [
     "ConfigError",
     "InvalidStateError",
+    "JoinTimeoutError",
     "LinkError",
     "ProtocolError",
     "QswarmError",
@@ -41,3 +42,20 @@ class ConfigError(QswarmError, ValueError):
         self.field = field
         self.reason = reason
         super().__init__(f"{field}: {reason}")
+
+
+class JoinTimeoutError(QswarmError, TimeoutError):
+    """Fewer robots than a mission expects became members within its join timeout: the
+    mission does not start with part of the swarm. Commands exit with code 3."""
+
+    exit_code = 3
+
+    def __init__(self, joined: int, expected: int, timeout_s: float) -> None:
+        self.joined = joined
+        self.expected = expected
+        self.timeout_s = timeout_s
+        super().__init__(
+            f"only {joined} of the {expected} expected robots joined within the join timeout "
+            f"of {timeout_s:g} s; the mission did not start (raise --join-timeout, or run "
+            "fewer robots)"
+        )

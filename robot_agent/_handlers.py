@@ -42,6 +42,20 @@ log = logging.getLogger("robot_agent")
 Handler = Callable[[Envelope, str], None]
 
 
+def gamma_in(robot_ids: np.ndarray, gammas: np.ndarray, robot_id: int) -> float | None:
+    """The gamma that an update's (robot_ids, gammas) gives `robot_id`, None if none.
+
+    A binary search, checked, since the coordinator sends the ids in ascending order: each
+    of N robots looking itself up in a broadcast to N costs O(log N), not O(N) (10 000
+    robots: 10^5 steps a round instead of 10^8). Ids in another order are scanned.
+    """
+    i = int(np.searchsorted(robot_ids, robot_id))
+    if i < robot_ids.shape[0] and robot_ids[i] == robot_id:
+        return float(gammas[i])
+    hits = np.flatnonzero(robot_ids == robot_id)
+    return float(gammas[hits[0]]) if hits.size else None
+
+
 class Handlers:
     """The message handlers of one robot, on `state`, acting through `act`."""
 
@@ -69,7 +83,8 @@ class Handlers:
         return guarded
 
     def position_handler(self, j: int, loop: asyncio.AbstractEventLoop) -> Handler:
-        """Keeps neighbour j's last PositionUpdate in `state.heard`."""
+        """Keeps neighbour j's last PositionUpdate in `state.heard` (thread-safe: one dict
+        store; `loop.time` is the monotonic clock)."""
         heard, clock = self._s.heard, loop.time
 
         def on_position(env: Envelope, key: str) -> None:
@@ -79,7 +94,8 @@ class Handlers:
         return on_position
 
     def intent_handler(self, j: int, loop: asyncio.AbstractEventLoop) -> Handler:
-        """Keeps neighbour j's last MoveIntent in `state.intents` (and `state.heard`)."""
+        """Keeps neighbour j's last MoveIntent in `state.intents` (and `state.heard`);
+        thread-safe like `position_handler`."""
         heard, intents, clock = self._s.heard, self._s.intents, loop.time
 
         def on_intent(env: Envelope, key: str) -> None:
@@ -161,7 +177,7 @@ class Handlers:
         if m.target.shape[0] != s.encoding.dim:
             counters["wrong_dimension"] += 1
             return
-        gamma = m.gamma_for(s.robot_id)
+        gamma = gamma_in(m.robot_ids, m.gammas, s.robot_id)
         if gamma is None:
             counters["not_addressed"] += 1
             return

@@ -32,6 +32,10 @@ class Outbox:
 
     `put` never blocks (handlers call it); `run()` publishes. Counts `link_dropped` (the
     link model dropped a frame), `bus_closed` (then calls `on_closed`) and `unsendable`.
+
+    On the `ideal` link, where sending never waits, a message put while nothing waits and
+    `run()` is running leaves at once (`bus.send`), in the same order: no wake-up of the
+    sender task per message, which is most of what a robot's round costs beside its model.
     """
 
     PERIODIC: frozenset[type] = frozenset({StatusUpdate, PositionUpdate, MoveIntent})
@@ -46,9 +50,16 @@ class Outbox:
         self._idle = asyncio.Event()
         self._idle.set()
         self._sending = False
+        self._running = False
+        link = getattr(bus, "link", None)
+        self._direct = link is not None and link.is_ideal
 
     def put(self, message: Any) -> None:
-        """Queue one protocol message."""
+        """Queue one protocol message (or, see above, send it now)."""
+        if self._direct and self._running and not self._sending and not self._events \
+                and not self._latest:
+            self._send_now(message)
+            return
         kind = type(message)
         if kind in self.PERIODIC:
             if kind in self._latest:
@@ -68,8 +79,30 @@ class Outbox:
             return self._latest.pop(kind)
         return None
 
+    def _send_now(self, message: Any) -> None:
+        try:
+            self._bus.send(message)
+        except (TransportError, ProtocolError) as err:
+            self._failed(message, err)
+
+    def _failed(self, message: Any, err: Exception) -> None:
+        if isinstance(err, TransportError):
+            self._counters["bus_closed"] += 1
+            self._on_closed()
+        else:
+            self._counters["unsendable"] += 1
+            log.error("node %d could not send a %s", self._bus.node_id,
+                      type(message).__name__, exc_info=err)
+
     async def run(self) -> None:
         """Publish queued messages until cancelled."""
+        self._running = True
+        try:
+            await self._publish_queued()
+        finally:
+            self._running = False
+
+    async def _publish_queued(self) -> None:
         bus, counters = self._bus, self._counters
         while True:
             message = self._next()
@@ -83,12 +116,8 @@ class Outbox:
             try:
                 if not await bus.publish(message):
                     counters["link_dropped"] += 1
-            except TransportError:
-                counters["bus_closed"] += 1
-                self._on_closed()
-            except ProtocolError:
-                counters["unsendable"] += 1
-                log.exception("node %d could not send a %s", bus.node_id, type(message).__name__)
+            except (TransportError, ProtocolError) as err:
+                self._failed(message, err)
 
     def pending(self) -> int:
         """Messages waiting to be sent."""

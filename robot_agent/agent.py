@@ -171,7 +171,8 @@ class RobotAgent:
         """The neighbours heard within `heard_within_s` (consensus uses these)."""
         now = asyncio.get_running_loop().time()
         window = self.state.wall(self.config.heard_within_s)
-        return frozenset(j for j, (_, _, t) in self.state.heard.items() if t >= now - window)
+        heard = list(self.state.heard.items())  # one step: off-loop handlers write to it
+        return frozenset(j for j, (_, _, t) in heard if t >= now - window)
 
     async def wait_until(self, predicate: Callable[[RobotAgent], bool], *, timeout: float) -> None:
         """Wait until `predicate(agent)` holds, checked after each message the agent handles
@@ -247,14 +248,17 @@ class RobotAgent:
                 keys.family_pattern(swarm, Family.ROLES), h.on_role, kinds=(RoleAssignment,)
             ),
         ]
+        # The neighbours' positions and intents only refresh two dicts (thread-safe under
+        # the GIL): on the ideal link they skip the hop into the loop, which for 6
+        # neighbours was a large part of a robot's round.
         for j in self.config.neighbours:
             subs.append(bus.subscribe(
                 keys.robot_key(swarm, Family.LOCALIZATION, j),
-                h.position_handler(j, loop), kinds=(PositionUpdate,),
+                h.position_handler(j, loop), kinds=(PositionUpdate,), threadsafe=True,
             ))
             subs.append(bus.subscribe(
                 keys.robot_key(swarm, Family.MOTION, j),
-                h.intent_handler(j, loop), kinds=(MoveIntent,),
+                h.intent_handler(j, loop), kinds=(MoveIntent,), threadsafe=True,
             ))
         self._subs = subs
 

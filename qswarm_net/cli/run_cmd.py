@@ -48,6 +48,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--topology", default="shared",
                         help="shared (one Zenoh session for all nodes, default) or clients "
                              "(a client session per node, of one router session)")
+    parser.add_argument("--join-timeout", type=float, default=60.0, metavar="SECONDS",
+                        help="how long every robot has to join before the mission fails "
+                             "(exit code 3) rather than start with part of the swarm "
+                             "(default 60)")
     parser.add_argument("--json", default=None, metavar="FILE", help="write the result as JSON")
     parser.add_argument("--record", default=None, metavar="FILE",
                         help="record the swarm's traffic to an MCAP file")
@@ -79,6 +83,7 @@ def swarm_config_from_args(args: argparse.Namespace):  # -> SwarmConfig
         swarm=session.swarm,
         session=session,
         topology=args.topology,
+        join_timeout_s=args.join_timeout,
     )
 
 

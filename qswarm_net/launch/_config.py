@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,6 +27,8 @@ class SwarmConfig:
     (None: the embedded default, tcp/127.0.0.1:7447 or the next free port).
     `target` is in metres inside `arena` (None: 80 % of the way to the top right corner).
     `initial_states` (N, d) overrides the robots' initial psi (e.g. the paper's examples).
+    `join_timeout_s`: wall seconds, from the coordinator's start, for all `robots` to become
+    members; the mission fails (JoinTimeoutError) rather than start with part of the swarm.
     """
 
     robots: int = 10
@@ -45,7 +48,7 @@ class SwarmConfig:
     neighbours: int = 6
     initial_states: np.ndarray | None = field(default=None, compare=False)
     strategy_params: tuple[tuple[str, Any], ...] = ()
-    join_timeout_s: float = 30.0
+    join_timeout_s: float = 60.0
     status_period_s: float = 1.0
     position_period_s: float = 1.0
 
@@ -68,6 +71,7 @@ class SwarmConfig:
                     "target", f"{self.target!r} is outside the arena 0..{w} x 0..{h} m"
                 )
         check_whole("neighbours", self.neighbours, 1)
+        check_number("join_timeout_s", self.join_timeout_s, lo=0.0, lo_open=True)
         if self.initial_states is not None:
             states = np.asarray(self.initial_states)
             if states.ndim != 2 or states.shape[0] != self.robots:
@@ -83,19 +87,19 @@ class SwarmConfig:
         return (0.8 * self.arena[0], 0.8 * self.arena[1])
 
 
-def ring_neighbours(robot_id: int, ids: list[int], k: int) -> tuple[int, ...]:
+def ring_neighbours(robot_id: int, ids: Sequence[int], k: int) -> tuple[int, ...]:
     """The `k` radio neighbours of `robot_id`: the nearest ids on a ring of `ids`.
 
     Everyone is a neighbour of everyone when the swarm has at most k + 1 robots. A fixed
     k-regular ring keeps the neighbour traffic at N*k frames and is connected, so that
-    consensus over it converges.
+    consensus over it converges. O(k) when `ids` is a `range` (the launcher's swarm of
+    consecutive ids), so that starting N agents costs O(N k), not O(N^2).
     """
-    others = [i for i in ids if i != robot_id]
-    if len(others) <= k:
-        return tuple(others)
-    ordered = sorted(ids)
-    pos = ordered.index(robot_id)
+    ordered = ids if isinstance(ids, range) and ids.step == 1 else sorted(ids)
     n = len(ordered)
+    if n - (robot_id in ordered) <= k:
+        return tuple(i for i in ordered if i != robot_id)
+    pos = ordered.index(robot_id)
     chosen = []
     for step in range(1, k // 2 + 1):
         chosen.append(ordered[(pos + step) % n])

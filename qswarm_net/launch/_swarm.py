@@ -109,6 +109,8 @@ class Swarm:
                 broadcast=cfg.broadcast,
                 expected_robots=cfg.robots,
                 join_timeout_s=cfg.join_timeout_s,
+                # robots on the coordinator's own session: no intake thread to hand off to
+                batched_intake=cfg.topology != "shared",
             ),
         )
         self._coordinator_bus = bus
@@ -122,8 +124,9 @@ class Swarm:
         cfg = self.config
         robot_id = self._next_id
         self._next_id += 1
-        ids = sorted([*self.agents, robot_id])
-        swarm_size = max(cfg.robots, len(ids))  # the whole swarm, not those started so far
+        # the whole swarm's ids (consecutive from 1), not only those started so far
+        ids = range(1, max(cfg.robots, robot_id) + 1)
+        swarm_size = len(ids)
         session = await self._session_for_node()
         bus = self._bus(session, robot_id, "robot")
         params = strategy_params(cfg.strategy, **dict(cfg.strategy_params))

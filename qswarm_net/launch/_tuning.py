@@ -13,6 +13,11 @@ if TYPE_CHECKING:
 PERIODIC_SHARE = 0.05
 """The most each periodic message kind may use of a robot's own link capacity, and of the
 shared channel's capacity (all robots together)."""
+PERIODIC_HOST_RATE = 1000.0
+"""The most frames per wall second that one periodic kind may take, from all the robots of
+a launch together: the host's share, on any link. 1 000 robots keep their 1 s period; 10 000
+in one process send every 10 s, since at 1 Hz their positions alone (to 6 neighbours each)
+would be 60 000 deliveries a second, more than the process can take next to its rounds."""
 PERIODIC_FRAME_BYTES = {StatusUpdate: 32, PositionUpdate: 49}
 """Typical frame sizes of the periodic kinds (docs/protocol.md), bytes."""
 REPORT_FRAME_BYTES = 89
@@ -26,12 +31,15 @@ def periodic_period(link: LinkProfile, wanted_s: float, kind: type, *, robots: i
     """A periodic message's period (modelled s): `wanted_s`, or longer so that this kind
     takes at most PERIODIC_SHARE of the robot's own radio (LoRa at 1 % duty cycle carries a
     frame every few seconds) and, from all `robots` together, at most PERIODIC_SHARE of the
-    shared channel (100 ZigBee robots at 1 Hz would fill it): periodic status must not
-    crowd out the round protocol. 0 stays 0 (off)."""
-    if wanted_s <= 0 or link.is_ideal:
+    shared channel (100 ZigBee robots at 1 Hz would fill it) and at most PERIODIC_HOST_RATE
+    frames per wall second of the host: periodic status must not crowd out the round
+    protocol. 0 stays 0 (off)."""
+    if wanted_s <= 0:
         return wanted_s
+    period = max(wanted_s, robots * link.time_scale / PERIODIC_HOST_RATE)
+    if link.is_ideal:
+        return period
     size = PERIODIC_FRAME_BYTES[kind]
-    period = wanted_s
     own = link.max_rate(size)
     if own > 0:
         period = max(period, 1.0 / (PERIODIC_SHARE * own))

@@ -411,7 +411,7 @@ class Bus:
     async def wait_members(self, count: int, *, timeout: float) -> frozenset[int]:
         """Wait until at least `count` robots are alive; raises TimeoutError."""
         membership = self._session.membership
-        await membership.wait_for(lambda m: len(m.robots()) >= count, timeout)
+        await membership.wait_for(lambda m: m.robot_count >= count, timeout)
         return membership.robots()
 
     def declare_queryable(self, key: str, provide: Callable[[], bytes]) -> Any:

@@ -23,6 +23,11 @@ class SessionConfig:
     The defaults are the embedded, single-process setup: a peer that listens on loopback,
     with multicast scouting and shared memory off, so that no router and no config file
     are needed and a second process can join with `--connect`.
+
+    `group_subscriptions` serves the exact keys of one family (`.../<family>/<id>`) that
+    the nodes of this session listen to with one Zenoh subscriber per family, which keeps
+    joining O(N) for thousands of nodes per session (docs/transport.md); False declares
+    one Zenoh subscriber per key, so that the session receives only the keys asked for.
     """
 
     swarm: str = "default"
@@ -34,6 +39,7 @@ class SessionConfig:
     shared_memory: bool = False
     max_sessions: int = 10_000
     queue_capacity: int = 65_536
+    group_subscriptions: bool = True
     extra: tuple[tuple[str, str], ...] = field(default=())  # (json5 key, json5 value)
 
     def __post_init__(self) -> None:

@@ -30,8 +30,13 @@ class Membership:
         self._changed = asyncio.Event()
 
     def robots(self) -> frozenset[int]:
-        """The ids of the robots alive now."""
+        """The ids of the robots alive now (a copy: O(N))."""
         return frozenset(self._robots)
+
+    @property
+    def robot_count(self) -> int:
+        """How many robots are alive now (O(1))."""
+        return len(self._robots)
 
     def update(self, role: str, node_id: int, joined: bool) -> None:
         if role == "coordinator":

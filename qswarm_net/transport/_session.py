@@ -13,7 +13,7 @@ from qswarm_net.errors import TransportError
 from qswarm_net.transport._bridge import ThreadBridge
 from qswarm_net.transport._bus import Bus
 from qswarm_net.transport._config import SessionConfig
-from qswarm_net.transport._intake import Fanout
+from qswarm_net.transport._intake import Fanout, KeyGroup, group_of
 from qswarm_net.transport._membership import Membership
 from qswarm_net.transport._qos import FAMILY_QOS, RAW_QOS, FamilyQos
 from qswarm_net.transport._shared import BusShared
@@ -22,6 +22,32 @@ if TYPE_CHECKING:
     from qswarm_net.links import LinkProfile, Medium
 
 log = logging.getLogger("qswarm_net.transport")
+
+PUBLISHER_LIMIT = 256
+"""Most Zenoh publishers one session declares; later keys are sent with `Session.put`.
+With zenoh 1.x each declaration costs more the more publishers there are (20 000
+publishers took 26 s to declare, 2.8 ms for the last ones), while a put on a prepared
+`zenoh.KeyExpr` costs a few microseconds more than a publisher's put, whatever the count."""
+
+
+class KeyPut:
+    """Sends on one key without a declared Zenoh publisher: `Session.put` on a prepared
+    key expression with the family's QoS (the `put`/`undeclare` of a publisher)."""
+
+    __slots__ = ("_key", "_options", "_z")
+
+    def __init__(self, zsession: Any, key: str, options: dict) -> None:
+        import zenoh
+
+        self._z = zsession
+        self._key = zenoh.KeyExpr(key)
+        self._options = options
+
+    def put(self, payload: bytes, *, attachment: bytes | None = None) -> None:
+        self._z.put(self._key, payload, attachment=attachment, **self._options)
+
+    def undeclare(self) -> None:
+        """Nothing was declared."""
 
 
 class SwarmSession:
@@ -39,6 +65,7 @@ class SwarmSession:
         self._loop = loop
         self._bridge = ThreadBridge(loop, self._dispatch, capacity=config.queue_capacity)
         self._fanouts: dict[str, Fanout] = {}
+        self._groups: dict[str, KeyGroup] = {}  # family wildcard -> its exact keys' fan-outs
         self._publishers: dict[str, Any] = {}
         self._buses: set[Bus] = set()
         self._queryables: list[Any] = []
@@ -135,31 +162,60 @@ class SwarmSession:
 
         `batched` asks for the batched intake (see `_intake`) when this is the first
         receiver of `keyexpr`; later receivers share the intake the first one chose.
+        Without it, an exact key of one sender or addressee (`.../<family>/<id>`) is
+        served by its family's one Zenoh subscriber (`KeyGroup`) when the config groups
+        subscriptions (`SessionConfig.group_subscriptions`, the default), so that
+        declaring stays O(1) per key however many robots a process hosts.
         """
         self._check_open()
         fanout = self._fanouts.get(keyexpr)
         if fanout is None:
+            group = None if batched or not self.config.group_subscriptions else group_of(keyexpr)
+            if group is not None:
+                self._group(group).child(keyexpr).add(receiver)
+                return
             fanout = Fanout(keyexpr, self._bridge.push_many, batched=batched)
             fanout.declare(self._z)
             self._fanouts[keyexpr] = fanout
         fanout.add(receiver)
 
+    def _group(self, wildcard: str) -> KeyGroup:
+        group = self._groups.get(wildcard)
+        if group is None:
+            group = self._groups[wildcard] = KeyGroup(wildcard, self._bridge.push_many)
+            group.declare(self._z)
+        return group
+
     def remove_receiver(self, keyexpr: str, receiver: Any) -> None:
         fanout = self._fanouts.get(keyexpr)
-        if fanout is None or not fanout.remove(receiver):
+        if fanout is not None:
+            if fanout.remove(receiver) and fanout.empty:
+                del self._fanouts[keyexpr]
+                if not self._closed:
+                    fanout.undeclare()
             return
-        if not fanout.receivers:
-            del self._fanouts[keyexpr]
+        wildcard = group_of(keyexpr)
+        group = None if wildcard is None else self._groups.get(wildcard)
+        child = None if group is None else group.children.get(keyexpr)
+        if child is None or not child.remove(receiver) or not child.empty:
+            return
+        del group.children[keyexpr]
+        if not group.children:
+            del self._groups[wildcard]
             if not self._closed:
-                fanout.undeclare()
+                group.undeclare()
 
     def publisher(self, key: str, family: Family | None) -> Any:
-        """The (cached) Zenoh publisher for `key`, with its family's QoS."""
+        """The (cached) sender of frames on `key`, with its family's QoS: a Zenoh publisher
+        for the first `PUBLISHER_LIMIT` keys of this session, then a `KeyPut`."""
         pub = self._publishers.get(key)
         if pub is None:
             self._check_open()
             qos: FamilyQos = FAMILY_QOS.get(family, RAW_QOS) if family is not None else RAW_QOS
-            pub = self._z.declare_publisher(key, **qos.publisher_options())
+            if len(self._publishers) < PUBLISHER_LIMIT:
+                pub = self._z.declare_publisher(key, **qos.publisher_options())
+            else:
+                pub = KeyPut(self._z, key, qos.publisher_options())
             self._publishers[key] = pub
         return pub
 
@@ -259,6 +315,9 @@ class SwarmSession:
         for fanout in self._fanouts.values():
             fanout.undeclare()
         self._fanouts.clear()
+        for group in self._groups.values():
+            group.undeclare()
+        self._groups.clear()
         for pub in self._publishers.values():
             try:
                 pub.undeclare()
