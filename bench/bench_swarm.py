@@ -145,8 +145,16 @@ MODES: dict[str, Callable[[int, str, int], dict]] = {"run": measure_run}
 
 def child(robots: int, link: str, rounds: int) -> None:
     """One swarm run in this process; prints its figures as one JSON line."""
-    from qswarm_net.launch import SwarmConfig, run_swarm
+    import gc
+
+    from qswarm_net.launch import SwarmConfig, open_swarm
     from qswarm_net.transport import SessionConfig, free_port, run
+
+    async def run_swarm(config: SwarmConfig):  # as `qswarm run` does it
+        async with open_swarm(config) as swarm:
+            gc.collect()
+            gc.freeze()
+            return await swarm.run()
 
     swarm = f"bench{robots}{link.replace('-', '')}"
     session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(24000)}",))

@@ -104,7 +104,7 @@ class RoundStep:
     def claim(self) -> None:
         """Bid for the best open task, if the robot is active and one is worth it."""
         s = self._s
-        if s.mode is not RobotMode.ACTIVE:
+        if s.mode is not RobotMode.ACTIVE or not s.tasks.heard_of_any:
             return
         now = s.modelled(asyncio.get_running_loop().time())
         claim = s.tasks.choose(float(s.pos[0]), float(s.pos[1]), now=now)

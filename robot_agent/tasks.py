@@ -60,6 +60,11 @@ class TaskBoard:
         else:  # bids arrived before the announcement
             task.x, task.y, task.expires_at, task.announced = x, y, expires, True
 
+    @property
+    def heard_of_any(self) -> bool:
+        """Whether any task was heard of (a robot with none skips bidding each round)."""
+        return bool(self._tasks)
+
     def choose(self, x: float, y: float, *, now: float) -> TaskClaim | None:
         """Bid for the nearest open task this robot would win, if it holds none.
 
