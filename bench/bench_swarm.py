@@ -58,9 +58,10 @@ class Put:
         import zenoh
 
         self._z, self._key = zsession, zenoh.KeyExpr(key)
+        self._block = zenoh.CongestionControl.BLOCK  # as our reports: none may be dropped
 
     def put(self, payload: bytes) -> None:
-        self._z.put(self._key, payload)
+        self._z.put(self._key, payload, congestion_control=self._block)
 
 
 def measure_floor(robots: int, rounds: int, port: int) -> dict:
@@ -79,7 +80,8 @@ def measure_floor(robots: int, rounds: int, port: int) -> dict:
     coordinator_side = zenoh.open(config(connect=endpoint))
     report, broadcast = b"r" * REPORT_BYTES, b"m" * mixing_bytes(robots)
     pubs = [Put(robots_side, f"floor/quantum/{i}") for i in range(1, robots + 1)]
-    update_pub = coordinator_side.declare_publisher("floor/update/all")
+    update_pub = coordinator_side.declare_publisher(
+        "floor/update/all", congestion_control=zenoh.CongestionControl.BLOCK)
     times: list[float] = []
     state = {"count": 0, "t0": 0.0}
     done, ready = threading.Event(), threading.Event()
