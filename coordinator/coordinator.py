@@ -114,6 +114,7 @@ class Coordinator:
         self._started = False
         self._report_bytes = self._state_report_bytes()
         self._update_bytes: dict[int, int] = {}
+        self._resume: tuple[int, list[tuple]] | None = None
 
     # -- public ---------------------------------------------------------------------------
 
@@ -144,6 +145,15 @@ class Coordinator:
             self._collecting = False
             self.done.set()
             self._progress.set()
+
+    def resume(self, round_k: int, reports: list[tuple]) -> None:
+        """Take over a mission under way at round `round_k` (replacing a coordinator that
+        died): `run()` sends no MissionStart and collects round `round_k` first, with
+        `reports` (robot id, amplitudes, x, y, proximity) of that round already received.
+        The robots apply the round's update as the next one and go on."""
+        if self._started:
+            raise InvalidStateError("resume() must come before run()")
+        self._resume = (int(round_k), list(reports))
 
     async def wait_round(self, k: int, timeout: float) -> RoundRecord:
         """The record of round k once it is finished.
@@ -199,6 +209,14 @@ class Coordinator:
         if table.waiting <= 0:
             self._all_in.set()
 
+    def _take_reports(self, k: int, reports: list[tuple]) -> None:
+        table = self.table
+        for robot_id, amplitudes, x, y, proximity in reports:
+            slot = table.slot_of(int(robot_id))
+            if slot is not None and table.member[slot]:
+                table.store(slot, k, np.asarray(amplitudes, dtype=np.complex128), x, y,
+                            proximity)
+
     def _on_task(self, env: Envelope, key: str) -> None:
         self.tasks.on_message(env.sender, env.message)  # type: ignore[arg-type]
 
@@ -210,15 +228,19 @@ class Coordinator:
         loop = asyncio.get_running_loop()
         if not await self._wait_for_robots(cfg.expected_robots, initial=True):
             return self._finish(converged=False)
-        self._start_round(0, None)
+        k = 0 if self._resume is None else self._resume[0]
+        self._start_round(k, None)
         t_prev = loop.time()
-        await bus.publish(MissionStart(cfg.mission_id, float(cfg.target[0]), float(cfg.target[1])))
-        for task in self.tasks.announcements():
-            await bus.publish(task)
-        for robot_id, role in cfg.role_assignments():
-            await bus.publish(RoleAssignment(robot_id, role))
+        if self._resume is None:
+            await bus.publish(MissionStart(cfg.mission_id, float(cfg.target[0]),
+                                           float(cfg.target[1])))
+            for task in self.tasks.announcements():
+                await bus.publish(task)
+            for robot_id, role in cfg.role_assignments():
+                await bus.publish(RoleAssignment(robot_id, role))
+        else:
+            self._take_reports(k, self._resume[1])
         converged = False
-        k = 0
         while True:
             deadline = self._deadline(int(np.count_nonzero(self.table.expected)))
             await self._collect(self._wall_wait(deadline))

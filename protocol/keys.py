@@ -9,6 +9,8 @@ Layout (`<s>` a swarm name, `<id>` a robot id in decimal, 0 = the coordinator):
     qswarm/<s>/alive/robot/<id>     a robot's liveliness token
     qswarm/<s>/alive/coordinator    the coordinator's liveliness token
     qswarm/<s>/coordinator/state    the coordinator's state (queryable)
+    qswarm/<s>/coordinator/mission  the mission's parameters (queryable, JSON)
+    qswarm/<s>/host/<name>          a process hosting robots: their last reports (queryable)
 
 A swarm name is 1 to 64 of `A-Z a-z 0-9 _ -`, so it is one key chunk with no wildcard or
 special character. A robot id is written in canonical decimal (no sign, no leading zero).
@@ -33,7 +35,10 @@ __all__ = [
     "alive_robot_key",
     "family_pattern",
     "global_key",
+    "host_key",
+    "host_pattern",
     "key_for",
+    "mission_key",
     "parse_key",
     "robot_key",
     "state_key",
@@ -123,6 +128,26 @@ def alive_pattern(swarm: str) -> str:
 def state_key(swarm: str) -> str:
     """`qswarm/<swarm>/coordinator/state`, the coordinator's state queryable."""
     return f"{_prefix(swarm)}{COORDINATOR}/state"
+
+
+def mission_key(swarm: str) -> str:
+    """`qswarm/<swarm>/coordinator/mission`, the queryable of the mission's parameters."""
+    return f"{_prefix(swarm)}{COORDINATOR}/mission"
+
+
+def host_key(swarm: str, name: str) -> str:
+    """`qswarm/<swarm>/host/<name>`, the queryable of a process that hosts robots.
+
+    `name` is one key chunk of A-Z a-z 0-9 _ - (as a swarm name). Raises ProtocolError.
+    """
+    if type(name) is not str or _SWARM.fullmatch(name) is None:
+        raise ProtocolError("host", f"{name!r} is not 1 to 64 of A-Z a-z 0-9 _ -")
+    return f"{_prefix(swarm)}host/{name}"
+
+
+def host_pattern(swarm: str) -> str:
+    """`qswarm/<swarm>/host/*`: every robot-hosting process of the swarm."""
+    return f"{_prefix(swarm)}host/*"
 
 
 def swarm_pattern(swarm: str) -> str:

@@ -13,10 +13,16 @@ import sys
 from collections.abc import Sequence
 
 from qswarm_net.errors import QswarmError
+from qswarm_net.processes._errors import EXIT_CONFIG, EXIT_CONNECT, EXIT_INTERRUPTED, JoinError
 
 # (subcommand, module, one-line help). The order is the order of `qswarm --help`.
 COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("run", "run_cmd", "run a coordinator and N robot agents in one process"),
+    ("router", "router_cmd", "a Zenoh router for swarms across processes and hosts"),
+    ("coordinator", "coordinator_cmd",
+     "the global node alone: waits for N robots, runs a mission"),
+    ("agents", "agents_cmd", "many robot agents in one process, on one session"),
+    ("launch", "launch_cmd", "a router, a coordinator and K agents processes, supervised"),
     ("paper", "paper_cmd", "the paper's worked examples: our values, the paper's, the verdict"),
     ("links", "links_cmd", "the radio link profiles, their airtime and capacity"),
     ("record", "record_cmd", "record a swarm's traffic to an MCAP file"),
@@ -58,11 +64,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args._run(args) or 0)
+    except JoinError as err:
+        print(f"qswarm {args.command}: error: {err}", file=sys.stderr)
+        return EXIT_CONNECT
     except QswarmError as err:
         print(f"qswarm {args.command}: error: {err}", file=sys.stderr)
-        return 2
+        return EXIT_CONFIG
     except KeyboardInterrupt:
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

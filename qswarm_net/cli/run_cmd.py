@@ -10,71 +10,34 @@ import sys
 from typing import Any
 
 
-def _target(text: str) -> tuple[float, float]:
-    try:
-        x, y = (float(part) for part in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not X,Y in metres, e.g. 8,8") from None
-    return (x, y)
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from qswarm_net.cli._flags import (
+        add_join_timeout,
+        add_mission_flags,
+        add_output_flags,
+        add_robot_flags,
+    )
     from qswarm_net.transport import add_zenoh_arguments
 
-    parser.add_argument("--robots", type=int, default=10,
-                        help="number of robot agents (default 10)")
-    parser.add_argument("--link", default="ideal",
-                        help="link profile name or TOML file (default ideal; see `qswarm links`)")
-    parser.add_argument("--strategy", default="hybrid", help="hybrid (default), cptp or pure-cptp")
-    parser.add_argument("--iterations", type=int, default=200,
-                        help="round limit (default 200; the run stops earlier at --tolerance)")
-    parser.add_argument("--tolerance", type=float, default=1e-3,
-                        help="stop when the trace distance to the target is below this "
-                             "(default 1e-3)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
-    parser.add_argument("--encoding", default="plane+s", help="line, plane or plane+s (default)")
-    parser.add_argument("--target", type=_target, default=None, metavar="X,Y",
-                        help="target position in metres (default 8,8 in the 10 x 10 m arena)")
-    mode = parser.add_mutually_exclusive_group()
-    mode.add_argument("--broadcast", dest="broadcast", action="store_true", default=True,
-                      help="one MixingUpdate for all robots per round (default)")
-    mode.add_argument("--per-robot", dest="broadcast", action="store_false",
-                      help="one MixingUpdate per robot per round")
-    parser.add_argument("--time-scale", type=float, default=None,
-                        help="divide every modelled link delay by this (default: the profile's, 1)")
+    add_mission_flags(parser)
+    add_robot_flags(parser)
     parser.add_argument("--topology", default="shared",
                         help="shared (one Zenoh session for all nodes, default) or clients "
                              "(a client session per node, of one router session)")
-    parser.add_argument("--json", default=None, metavar="FILE", help="write the result as JSON")
-    parser.add_argument("--record", default=None, metavar="FILE",
-                        help="record the swarm's traffic to an MCAP file")
-    parser.add_argument("-f", "--force", action="store_true",
-                        help="overwrite the --record file if it exists")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar, only the summary")
+    add_join_timeout(parser, "the robots have not joined")
+    add_output_flags(parser)
     add_zenoh_arguments(parser)
 
 
 def swarm_config_from_args(args: argparse.Namespace):  # -> SwarmConfig
     """The SwarmConfig the flags describe (errors name the flag)."""
-    from qswarm_net.launch import SwarmConfig
+    from qswarm_net.cli._flags import swarm_config
+    from qswarm_net.processes._join import check_listen_ports
     from qswarm_net.transport import config_from_args
 
     session = config_from_args(args, embedded=True)
-    return SwarmConfig(
-        robots=args.robots,
-        link=args.link,
-        strategy=args.strategy,
-        iterations=args.iterations,
-        tolerance=args.tolerance,
-        seed=args.seed,
-        encoding=args.encoding,
-        target=args.target,
-        broadcast=args.broadcast,
-        time_scale=args.time_scale,
-        swarm=session.swarm,
-        session=session,
-        topology=args.topology,
-    )
+    check_listen_ports(session)
+    return swarm_config(args, session, topology=args.topology)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -92,11 +55,14 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
     from qswarm_net.cli._progress import RoundProgress
     from qswarm_net.cli._summary import print_summary
     from qswarm_net.launch import open_swarm
+    from qswarm_net.processes._join import joining
 
     console = Console(stderr=True)
     loop = asyncio.get_running_loop()
     interrupted = False
-    async with open_swarm(config, record=args.record, record_overwrite=args.force) as swarm:
+    where = ", ".join(config.session.connect or config.session.listen) or "the endpoints"
+    opened = open_swarm(config, record=args.record, record_overwrite=args.force)
+    async with joining(opened, where) as swarm:
         # The agents' long-lived objects exist now: move them out of the collector's way,
         # so that full collections during the run do not scan them (a 1 000-robot swarm's
         # round p99 drops by some 10-40 ms).

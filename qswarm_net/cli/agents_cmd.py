@@ -1,0 +1,86 @@
+"""`qswarm agents --ids 1-250`: many robot agents in one process, on one Zenoh session.
+
+The robots wait for the coordinator's mission, refuse it when this process's flags differ
+(exit code 2), run it, and the process exits 0 at MissionComplete, printing its robots'
+counters.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from qswarm_net.cli._flags import add_join_timeout, add_robot_flags
+    from qswarm_net.transport import add_zenoh_arguments
+
+    parser.add_argument("--ids", required=True, metavar="IDS",
+                        help="the robot ids this process hosts: ids and ranges, "
+                             "e.g. 1-10,15,20-30")
+    add_robot_flags(parser)
+    add_join_timeout(parser, "no coordinator has announced a mission")
+    parser.add_argument("--json", default=None, metavar="FILE",
+                        help="write this process's counters as JSON (- for standard output)")
+    add_zenoh_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    from qswarm_net.links import profile
+    from qswarm_net.processes._agents import AgentsConfig
+    from qswarm_net.processes._ids import parse_ids
+    from qswarm_net.transport import config_from_args
+    from qswarm_net.transport import run as run_loop
+
+    session = config_from_args(args, embedded=True)
+    config = AgentsConfig(
+        ids=parse_ids(args.ids), session=session, link=args.link,
+        time_scale=args.time_scale, strategy=args.strategy, encoding=args.encoding,
+        seed=args.seed, join_timeout_s=args.join_timeout,
+    )
+    profile(config.link)  # a bad --link fails here, before any session opens
+    return run_loop(_main(config, args))
+
+
+async def _main(config, args: argparse.Namespace) -> int:
+    import asyncio
+
+    from qswarm_net.cli._flags import until_signal, write_json
+    from qswarm_net.processes._agents import run_agents
+    from qswarm_net.processes._errors import EXIT_INTERRUPTED, EXIT_OK
+    from qswarm_net.processes._ids import format_ids
+
+    ready = asyncio.Event()
+    hosts: list = []
+
+    async def work(stop) -> int:
+        task = asyncio.ensure_future(run_agents(config, ready=ready, host_out=hosts))
+        ready_wait = asyncio.ensure_future(ready.wait())
+        stopper = asyncio.ensure_future(stop.wait())
+        try:
+            await asyncio.wait([task, ready_wait], return_when=asyncio.FIRST_COMPLETED)
+            if ready.is_set():
+                print(f"robots {format_ids(config.ids)} joined swarm {config.session.swarm}",
+                      flush=True)
+            await asyncio.wait([task, stopper], return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            ready_wait.cancel()
+            stopper.cancel()
+        interrupted = not task.done()
+        if interrupted:
+            report = hosts[0].report() if hosts and hosts[0].agents else None
+            task.cancel()
+            await asyncio.gather(task, return_exceptions=True)
+        else:
+            report = task.result()  # raises the process's error, if any
+        if report is not None:
+            counters = ", ".join(f"{k} {v}" for k, v in sorted(report.counters.items()))
+            print(f"{len(report.ids)} robots, {report.completed} completed; {counters}",
+                  flush=True)
+            if args.json:
+                write_json(args.json, report.as_dict())
+        return EXIT_INTERRUPTED if interrupted else EXIT_OK
+
+    return await until_signal(work)
+
+
+__all__ = ["add_arguments", "run"]

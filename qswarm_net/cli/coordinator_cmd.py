@@ -1,0 +1,89 @@
+"""`qswarm coordinator --robots N`: the global node alone in its process.
+
+It announces the mission, waits for N robots (exit code 3 after `--join-timeout`), runs the
+mission, writes the `--json` of docs/cli.md and exits 0 when the mission completes. Started
+while a mission is under way (its predecessor died), it resumes that mission.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from qswarm_net.cli._flags import (
+        add_join_timeout,
+        add_mission_flags,
+        add_output_flags,
+        add_robot_flags,
+    )
+    from qswarm_net.transport import add_zenoh_arguments
+
+    add_mission_flags(parser)
+    add_robot_flags(parser)
+    add_join_timeout(parser, "the robots have not joined")
+    add_output_flags(parser)
+    add_zenoh_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    from qswarm_net.cli._flags import swarm_config
+    from qswarm_net.links import profile
+    from qswarm_net.transport import config_from_args
+    from qswarm_net.transport import run as run_loop
+
+    session = config_from_args(args, embedded=True)
+    config = swarm_config(args, session)
+    profile(config.link)  # a bad --link fails here, before any session opens
+    return run_loop(_main(config, args))
+
+
+async def _main(config, args: argparse.Namespace) -> int:
+    from rich.console import Console
+
+    from qswarm_net.cli._flags import until_signal, write_json
+    from qswarm_net.cli._progress import RoundProgress
+    from qswarm_net.cli._summary import print_summary
+    from qswarm_net.processes._coordinator import run_coordinator
+    from qswarm_net.processes._errors import EXIT_INTERRUPTED, EXIT_OK
+
+    console = Console(stderr=True)
+    endpoints = ", ".join(config.session.listen or config.session.connect)
+    progress = None if args.quiet else RoundProgress(console, config.iterations + 1)
+
+    def on_start(text: str) -> None:
+        console.print(f"coordinator of swarm [bold]{config.swarm}[/] on {endpoints}: {text}")
+        if progress is not None:
+            progress.start()
+
+    async def work(stop) -> int:
+        try:
+            run = await run_coordinator(
+                config, stop=stop, on_start=on_start,
+                on_round=None if progress is None else progress.update,
+                record=args.record, record_overwrite=args.force,
+            )
+        finally:
+            if progress is not None:
+                progress.stop()
+        if run.interrupted:
+            console.print("[yellow]interrupted: the summary covers the rounds run so far[/]")
+        print_summary(Console(), _AsDict(run.result))
+        if args.json:
+            write_json(args.json, run.result)
+        return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
+
+    return await until_signal(work)
+
+
+class _AsDict:
+    """A result dict where `print_summary` expects an object with `as_dict()`."""
+
+    def __init__(self, data: dict) -> None:
+        self._data = data
+
+    def as_dict(self) -> dict:
+        return self._data
+
+
+__all__ = ["add_arguments", "run"]

@@ -1,0 +1,151 @@
+"""`qswarm launch --robots N --processes K`: a router, a coordinator and K agents processes
+on this machine, supervised; one merged `--json`; per-process logs in a folder it prints.
+
+`--file swarm.toml` gives the same settings in a file, keyed by the flags' names
+(`robots = 100`, `time-scale = 20`); a flag given on the command line wins.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+FILE_KEYS = ("robots", "processes", "link", "strategy", "iterations", "tolerance", "seed",
+             "encoding", "target", "broadcast", "time-scale", "join-timeout", "json", "record",
+             "logs", "listen", "swarm", "quiet")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from qswarm_net.cli._flags import (
+        add_join_timeout,
+        add_mission_flags,
+        add_output_flags,
+        add_robot_flags,
+    )
+
+    add_mission_flags(parser)
+    add_robot_flags(parser)
+    parser.add_argument("--processes", type=int, default=2,
+                        help="agents processes to spread the robots over (default 2)")
+    parser.add_argument("--file", default=None, metavar="TOML",
+                        help="the settings in a TOML file, keyed by these flags' names")
+    parser.add_argument("--logs", default=None, metavar="DIR",
+                        help="folder for the per-process logs (default: a new temp folder)")
+    add_join_timeout(parser, "the processes have not come together")
+    add_output_flags(parser)
+    group = parser.add_argument_group("zenoh")
+    group.add_argument("-l", "--listen", default=None, metavar="ENDPOINT",
+                       help="the router's endpoint (default tcp/127.0.0.1:7447 or the next "
+                            "free port)")
+    group.add_argument("--swarm", default="default", help="swarm name, the key chunk after qswarm/")
+
+
+def apply_file(args: argparse.Namespace, path: str, defaults: dict[str, Any]) -> None:
+    """Set from the TOML file `path` every setting the command line left at its default."""
+    import tomllib
+
+    from qswarm_net.errors import ConfigError
+
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError("file", f"no such file: {path}") from None
+    except (OSError, tomllib.TOMLDecodeError) as err:
+        raise ConfigError("file", f"{path}: {err}") from None
+    for key, value in data.items():
+        name = key.replace("_", "-")
+        if name not in FILE_KEYS:
+            raise ConfigError(f"file: {key}", f"not a setting; allowed: {', '.join(FILE_KEYS)}")
+        dest = name.replace("-", "_")
+        if name == "target":
+            if isinstance(value, str):
+                from qswarm_net.cli._flags import target_arg
+
+                value = target_arg(value)
+            elif isinstance(value, list) and len(value) == 2:
+                value = (float(value[0]), float(value[1]))
+            else:
+                raise ConfigError("file: target", f"{value!r} is not [x, y] or \"x,y\" in m")
+        expected = type(defaults.get(dest)) if defaults.get(dest) is not None else None
+        if expected is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if expected is not None and not isinstance(value, expected):
+            raise ConfigError(f"file: {key}", f"{value!r} is not a {expected.__name__}")
+        if getattr(args, dest) == defaults.get(dest):
+            setattr(args, dest, value)
+
+
+def _defaults() -> dict[str, Any]:
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    return vars(parser.parse_args([]))
+
+
+def run(args: argparse.Namespace) -> int:
+    from qswarm_net.cli._flags import swarm_config
+    from qswarm_net.links import profile
+    from qswarm_net.processes._launch import LaunchConfig, default_log_dir
+    from qswarm_net.processes._router import router_config
+    from qswarm_net.transport import SessionConfig, free_port
+    from qswarm_net.transport import run as run_loop
+
+    if args.file:
+        apply_file(args, args.file, _defaults())
+    if args.listen:
+        from qswarm_net.processes._join import check_listen_ports
+
+        router = args.listen
+        check_listen_ports(SessionConfig(listen=(router,)))
+    else:
+        router = f"tcp/127.0.0.1:{free_port()}"
+    session = router_config(SessionConfig(swarm=args.swarm, listen=(router,)))
+    config = swarm_config(args, session)
+    profile(config.link)
+    link = config.link
+    if Path(link).suffix == ".toml":  # the children run elsewhere: give them the full path
+        config = _replace_link(config, str(Path(link).resolve()))
+    log_dir = Path(args.logs) if args.logs else default_log_dir()
+    launch_config = LaunchConfig(swarm=config, processes=args.processes, router=router,
+                                 log_dir=log_dir,
+                                 record=None if not args.record else str(Path(args.record)
+                                                                        .resolve()))
+    return run_loop(_main(launch_config, args))
+
+
+def _replace_link(config, link: str):
+    import dataclasses
+
+    return dataclasses.replace(config, link=link)
+
+
+async def _main(cfg, args: argparse.Namespace) -> int:
+    from qswarm_net.cli._flags import until_signal, write_json
+    from qswarm_net.processes._launch import launch
+
+    def say(text: str) -> None:
+        print(text, file=sys.stderr, flush=True)
+
+    async def work(stop) -> int:
+        merged, code = await launch(cfg, stop=stop, say=say)
+        if merged is not None:
+            if not args.quiet:
+                from rich.console import Console
+
+                from qswarm_net.cli._summary import print_summary
+                from qswarm_net.cli.coordinator_cmd import _AsDict
+
+                print_summary(Console(), _AsDict(merged))
+            rows = [f"  {p['name']:<12} pid {p['pid']:<8} robots {p['robots']:<6} exit "
+                    f"{p['exit_code']}" for p in merged["processes"]]
+            say("processes:\n" + "\n".join(rows))
+            if args.json:
+                write_json(args.json, merged)
+        say(f"logs in {cfg.log_dir}")
+        return code
+
+    return await until_signal(work)
+
+
+__all__ = ["FILE_KEYS", "add_arguments", "apply_file", "run"]

@@ -1,0 +1,246 @@
+"""Many robots in one process, on one Zenoh session: what `qswarm agents` runs.
+
+The process reads the mission the coordinator announces before any of its robots
+announces itself, refuses a mission whose link, time scale, strategy or encoding differs
+from its own flags and robot ids that are already alive, then runs its robots until
+MissionComplete. Each robot's start state and random streams derive from (seed, robot id)
+alone, so a robot behaves the same whichever process hosts it. A queryable on
+`qswarm/<s>/host/<name>` gives the robots' last reports, so that a coordinator that
+replaces a dead one learns the round the swarm is in.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any
+
+import msgpack
+import numpy as np
+
+from protocol import PositionUpdate, StatusUpdate, keys
+from qswarm_net.errors import ConfigError
+from qswarm_net.processes._join import alive_robots, join_session, wait_for_mission
+from qswarm_net.processes._mission import MissionParams
+from qswarm_net.processes._stats import process_stats
+from qswarm_net.transport import SessionConfig
+
+SNAPSHOT_PERIOD_S = 0.05
+"""Wall seconds between refreshes of the host queryable's snapshot (when a report changed)."""
+
+
+@dataclass(frozen=True, slots=True)
+class AgentsConfig:
+    """The robots `ids` of one process, with the robot-side flags of `qswarm run`.
+
+    `time_scale` None takes the link profile's. `join_timeout_s` bounds the wait for a
+    coordinator's mission announcement. `name` is the host's key chunk (default
+    `agents-<pid>`).
+    """
+
+    ids: tuple[int, ...]
+    session: SessionConfig
+    link: str = "ideal"
+    time_scale: float | None = None
+    strategy: str = "hybrid"
+    encoding: str = "plane+s"
+    seed: int = 0
+    join_timeout_s: float = 30.0
+    neighbours: int = 6
+    status_period_s: float = 1.0
+    position_period_s: float = 1.0
+    name: str | None = None
+
+    def __post_init__(self) -> None:
+        from qswarm_net.launch._config import ENCODINGS, STRATEGIES
+
+        if not self.ids:
+            raise ConfigError("ids", "no robot id given")
+        for name, value, allowed in (("strategy", self.strategy, STRATEGIES),
+                                     ("encoding", self.encoding, ENCODINGS)):
+            if value not in allowed:
+                raise ConfigError(name, f"{value!r} is not one of {', '.join(allowed)}")
+        if self.time_scale is not None and not self.time_scale > 0:
+            raise ConfigError("time-scale", f"{self.time_scale!r} is not a number > 0")
+        if not self.join_timeout_s > 0:
+            raise ConfigError("join-timeout", f"{self.join_timeout_s!r} is not a number > 0")
+        if self.seed < 0:
+            raise ConfigError("seed", f"{self.seed!r} is not a whole number >= 0")
+
+
+@dataclass(slots=True)
+class AgentsReport:
+    """What the process's robots did: counters summed over them, and traffic counters."""
+
+    ids: tuple[int, ...]
+    mission: MissionParams | None
+    completed: int
+    counters: Counter = field(default_factory=Counter)
+    stats: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        from qswarm_net.launch._result import message_counters
+
+        stats = self.stats
+        return {
+            "schema": 2,
+            "role": "agents",
+            "robots": list(self.ids),
+            "completed": self.completed,
+            "mission": None if self.mission is None else {
+                "link": self.mission.link, "time_scale": self.mission.time_scale,
+                "strategy": self.mission.strategy, "encoding": self.mission.encoding,
+                "robots": self.mission.robots,
+            },
+            "counters": dict(sorted(self.counters.items())),
+            "messages": message_counters(stats) if stats else {},
+            "latency_ms": stats.get("latency_ms", {}),
+            "latency_histograms": stats.get("latency_histograms", {}),
+            "link_stats": stats.get("link", {}),
+        }
+
+
+class AgentsHost:
+    """The robots of one process while they run (built by `run_agents`)."""
+
+    def __init__(self, config: AgentsConfig, session: Any, mission: MissionParams) -> None:
+        from qswarm_net.links import Medium, profile, with_options
+
+        self.config = config
+        self.session = session
+        self.mission = mission
+        link = profile(config.link)
+        self.link = with_options(link, time_scale=config.time_scale, seed=config.seed)
+        self.medium = None if self.link.is_ideal else Medium(self.link, seed=self.link.seed)
+        self.agents: dict[int, Any] = {}
+        self.buses: dict[int, Any] = {}
+        self.tasks: dict[int, asyncio.Task] = {}
+        self._snapshot = msgpack.packb({"robots": []})
+        self._signature: tuple = ()
+
+    def check(self) -> None:
+        """Raise MissionMismatchError if the mission's settings differ from this process's."""
+        self.mission.check(link=self.link.name, time_scale=self.link.time_scale,
+                           strategy=self.config.strategy, encoding=self.config.encoding)
+
+    def build(self) -> None:
+        from coordinator.strategies import strategy_params
+        from qswarm_net.launch import ring_neighbours
+        from qswarm_net.launch._tuning import answer_window, periodic_period
+        from robot_agent import AgentConfig, RobotAgent
+
+        cfg, mission = self.config, self.mission
+        swarm_ids = sorted(set(range(1, mission.robots + 1)) | set(cfg.ids))
+        size = len(swarm_ids)
+        params = strategy_params(cfg.strategy)
+        status = periodic_period(self.link, cfg.status_period_s, StatusUpdate, robots=size)
+        position = periodic_period(self.link, cfg.position_period_s, PositionUpdate,
+                                   robots=size)
+        spread = answer_window(self.link, robots=size)
+        for robot_id in cfg.ids:
+            bus = self.session.open_bus(robot_id, link=self.link, medium=self.medium,
+                                        role="robot", announce=False)
+            self.buses[robot_id] = bus
+            self.agents[robot_id] = RobotAgent(bus, AgentConfig(
+                robot_id=robot_id, encoding=cfg.encoding, arena=mission.arena,
+                neighbours=ring_neighbours(robot_id, swarm_ids, cfg.neighbours),
+                strategy=cfg.strategy, beta=getattr(params, "beta", None),
+                attraction=getattr(params, "attraction", None),
+                status_period_s=status, position_period_s=position,
+                report_spread_s=spread, seed=cfg.seed,
+            ))
+
+    async def start(self) -> None:
+        """Start every robot; each announces itself once it listens."""
+        for robot_id, agent in self.agents.items():
+            self.tasks[robot_id] = asyncio.create_task(agent.run(), name=f"robot-{robot_id}")
+        waits = [asyncio.ensure_future(a.started.wait()) for a in self.agents.values()]
+        await asyncio.wait(
+            [asyncio.gather(*waits), *self.tasks.values()], return_when=asyncio.FIRST_COMPLETED
+        )
+        for task in self.tasks.values():
+            if task.done() and task.exception() is not None:
+                raise task.exception()  # type: ignore[misc]
+        self._refresh()
+        name = self.config.name or f"agents-{os.getpid()}"
+        self.session.declare_queryable(keys.host_key(self.session.swarm, name), self.provide)
+
+    def _refresh(self) -> None:
+        """Rebuild the host snapshot on the loop when a robot's report round changed."""
+        signature = tuple(a.report_round for a in self.agents.values())
+        if signature == self._signature:
+            return
+        self._signature = signature
+        robots = []
+        for robot_id, agent in self.agents.items():
+            if agent.report_round < 0:
+                continue
+            psi = np.asarray(agent.psi)
+            x, y = agent.position
+            robots.append({
+                "id": robot_id, "round": agent.report_round, "applied": agent.last_round,
+                "encoding": self.config.encoding, "re": psi.real.tolist(),
+                "im": psi.imag.tolist(), "x": x, "y": y, "proximity": float(agent.proximity),
+            })
+        self._snapshot = msgpack.packb({"robots": robots})
+
+    def provide(self) -> bytes:
+        """The last snapshot (runs on a Zenoh thread: reads one reference)."""
+        return self._snapshot
+
+    async def run(self) -> None:
+        """Until every robot has finished (MissionComplete), refreshing the snapshot."""
+        pending = set(self.tasks.values())
+        while pending:
+            done, pending = await asyncio.wait(pending, timeout=SNAPSHOT_PERIOD_S)
+            for task in done:
+                if not task.cancelled() and task.exception() is not None:
+                    raise task.exception()  # type: ignore[misc]
+            self._refresh()
+
+    def report(self) -> AgentsReport:
+        counters: Counter = Counter()
+        for agent in self.agents.values():
+            counters.update(agent.counters)
+        done = sum(1 for t in self.tasks.values() if t.done() and not t.cancelled())
+        return AgentsReport(ids=self.config.ids, mission=self.mission, completed=done,
+                            counters=counters,
+                            stats=process_stats(self.buses.values(), [self.session]))
+
+    async def aclose(self) -> None:
+        for task in self.tasks.values():
+            task.cancel()
+        await asyncio.gather(*self.tasks.values(), return_exceptions=True)
+        for bus in self.buses.values():
+            await bus.aclose()
+
+
+async def run_agents(config: AgentsConfig, *, ready: asyncio.Event | None = None,
+                     host_out: list | None = None) -> AgentsReport:
+    """Join the swarm, check the mission, run the robots to MissionComplete.
+
+    Raises JoinError (no connection, no mission in time), MissionMismatchError (flags
+    differ), ConfigError (a robot id already alive). `host_out` receives the AgentsHost
+    (so that an interrupted caller can still report).
+    """
+    async with join_session(config.session) as session:
+        mission = await wait_for_mission(session, timeout=config.join_timeout_s)
+        host = AgentsHost(config, session, mission)
+        if host_out is not None:
+            host_out.append(host)
+        host.check()
+        taken = sorted(set(config.ids) & await alive_robots(session))
+        if taken:
+            raise ConfigError("ids", f"robot {taken[0]} is already alive in swarm "
+                                     f"{session.swarm!r} ({len(taken)} of these ids are)")
+        host.build()
+        try:
+            await host.start()
+            if ready is not None:
+                ready.set()
+            await host.run()
+            return host.report()
+        finally:
+            await host.aclose()

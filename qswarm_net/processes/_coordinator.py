@@ -1,0 +1,202 @@
+"""The global node alone in its process: what `qswarm coordinator` runs.
+
+It announces the mission (`qswarm/<s>/coordinator/mission`), waits for the robots within
+the join timeout, and runs the mission. A coordinator that starts while robots are in the
+middle of a mission (its predecessor died) learns the round and the membership from the
+swarm itself: the liveliness tokens give the members, the robot hosts' queryables give the
+round and the reports of it, and the mission goes on from there.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import msgpack
+import numpy as np
+
+from protocol import keys
+from qswarm_net.errors import ConfigError
+from qswarm_net.launch import COORDINATOR_ID, SwarmConfig
+from qswarm_net.processes._errors import JoinError
+from qswarm_net.processes._join import alive_robots, coordinator_alive, join_session
+from qswarm_net.processes._mission import MissionParams
+from qswarm_net.processes._stats import process_stats
+from qswarm_net.transport import SessionConfig
+
+MISSION_ID = 1
+
+
+@dataclass(frozen=True, slots=True)
+class ResumePoint:
+    """Where a mission under way stands, as the swarm tells it."""
+
+    round: int
+    reports: list[tuple]  # (robot id, amplitudes, x, y, proximity) of that round
+
+
+async def learn_resume_point(session: Any, *, timeout: float = 1.0) -> ResumePoint | None:
+    """The round the swarm's robots are in, from every robot host; None before any report.
+
+    The round is the newest one any robot reported; the reports of that round come along.
+    """
+    replies = await session.get(keys.host_pattern(session.swarm), timeout=timeout)
+    robots: list[dict] = []
+    for payload in replies:
+        try:
+            data = msgpack.unpackb(payload)
+            robots.extend(r for r in data["robots"] if isinstance(r, dict))
+        except Exception:  # a bad reply is ignored, like a malformed frame
+            continue
+    rounds = [int(r.get("round", -1)) for r in robots]
+    if not rounds or max(rounds) < 0:
+        return None
+    k = max(rounds)
+    reports = []
+    for r in robots:
+        if int(r.get("round", -1)) != k:
+            continue
+        try:
+            amps = np.asarray(r["re"], dtype=np.float64) + 1j * np.asarray(r["im"],
+                                                                            dtype=np.float64)
+            reports.append((int(r["id"]), amps, float(r["x"]), float(r["y"]),
+                            float(r["proximity"])))
+        except (KeyError, TypeError, ValueError):
+            continue
+    return ResumePoint(k, reports)
+
+
+class _NodeView:
+    """What `build_result` reads of a swarm, for a coordinator alone in its process."""
+
+    def __init__(self, config: SwarmConfig, session: Any, bus: Any) -> None:
+        self.config = config
+        self.hub = session
+        self.swarm = session.swarm
+        self.link = bus.link
+        self._bus = bus
+
+    def stats(self) -> dict:
+        return process_stats([self._bus], [self.hub])
+
+
+@dataclass(slots=True)
+class CoordinatorRun:
+    """The outcome of `run_coordinator`: the run's JSON dict, and whether it resumed."""
+
+    result: dict
+    resumed_at: int | None
+    interrupted: bool = False
+
+
+async def run_coordinator(
+    config: SwarmConfig,
+    *,
+    stop: asyncio.Event | None = None,
+    on_round: Callable[[dict], None] | None = None,
+    on_start: Callable[[str], None] | None = None,
+    record: str | None = None,
+    record_overwrite: bool = False,
+) -> CoordinatorRun:
+    """Announce, wait for `config.robots` robots (JoinError after `config.join_timeout_s`),
+    run the mission and return its result. `stop` set ends it early (the result covers the
+    rounds so far). `record` names an MCAP file for the swarm's traffic as this process
+    hears it. Raises ConfigError if another coordinator is alive in the swarm."""
+    from coordinator import Coordinator, CoordinatorConfig
+    from coordinator.strategies import strategy_params
+    from qswarm_net.launch._result import build_result
+    from qswarm_net.links import profile, with_options
+
+    session_config = config.session or SessionConfig(swarm=config.swarm)
+    started = time.perf_counter()
+    async with contextlib.AsyncExitStack() as stack:
+        session = await stack.enter_async_context(join_session(session_config))
+        if await coordinator_alive(session):
+            raise ConfigError("swarm", f"a coordinator is already alive in swarm "
+                                       f"{session.swarm!r}")
+        if record is not None:
+            from qswarm_net.recording import start_recorder
+
+            recorder = await start_recorder(session, record, overwrite=record_overwrite,
+                                            metadata={"role": "coordinator",
+                                                      "strategy": config.strategy,
+                                                      "seed": str(config.seed)})
+            stack.push_async_callback(recorder.aclose)
+        link = with_options(profile(config.link), time_scale=config.time_scale,
+                            seed=config.seed)
+        bus = session.open_bus(COORDINATOR_ID, link=link, role="coordinator")
+        mission = MissionParams(
+            mission_id=MISSION_ID, robots=config.robots, link=link.name,
+            time_scale=link.time_scale, strategy=config.strategy, encoding=config.encoding,
+            seed=config.seed, arena=config.arena, target=config.target_xy,
+        )
+        announcement = mission.to_json()
+        bus.declare_queryable(keys.mission_key(session.swarm), lambda: announcement)
+        bus.members()  # starts watching liveliness now
+        resume = await learn_resume_point(session)
+        if resume is not None:  # wait until the watch has caught up with the snapshot
+            alive = await alive_robots(session)
+            try:
+                await bus.wait_members(len(alive), timeout=2.0)
+            except TimeoutError:
+                pass
+        members = bus.members()
+        if on_start is not None:
+            on_start(f"resuming at round {resume.round} with {len(members)} robots"
+                     if resume is not None else f"waiting for {config.robots} robots")
+        expected = config.robots
+        if resume is None:
+            try:
+                await bus.wait_members(config.robots, timeout=config.join_timeout_s)
+            except TimeoutError:
+                have = len(bus.members())
+                raise JoinError(f"{have} of {config.robots} robots joined within "
+                                f"{config.join_timeout_s:g} s") from None
+        else:
+            expected = max(len(members), 1)
+        mission_start_unix = time.time()
+        setup_s = time.perf_counter() - started
+        coordinator = Coordinator(bus, CoordinatorConfig(
+            strategy=config.strategy,
+            params=strategy_params(config.strategy, **dict(config.strategy_params)),
+            iterations=config.iterations, tolerance=config.tolerance,
+            encoding=config.encoding, target=config.target_xy, arena=config.arena,
+            broadcast=config.broadcast, expected_robots=expected,
+            join_timeout_s=config.join_timeout_s, mission_id=MISSION_ID,
+        ))
+        if resume is not None:
+            coordinator.resume(resume.round, resume.reports)
+        coordinator.on_round = on_round
+        view = _NodeView(config, session, bus)
+        task = asyncio.ensure_future(coordinator.run())
+        waits = [task]
+        stopper = None
+        if stop is not None:
+            stopper = asyncio.ensure_future(stop.wait())
+            waits.append(stopper)
+        try:
+            await asyncio.wait(waits, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            if stopper is not None:
+                stopper.cancel()
+        interrupted = not task.done()
+        if interrupted:
+            task.cancel()
+            await asyncio.gather(task, return_exceptions=True)
+            outcome = coordinator.result_so_far()
+        else:
+            outcome = task.result()
+        result = build_result(view, outcome, wall_s=time.perf_counter() - started)
+        data = result.as_dict()
+        data["schema"] = 2
+        data["role"] = "coordinator"
+        data["resumed_at"] = None if resume is None else resume.round
+        data["latency_histograms"] = view.stats()["latency_histograms"]
+        data["time"]["mission_start_unix"] = mission_start_unix
+        data["time"]["setup_s"] = setup_s
+        await bus.aclose()
+        return CoordinatorRun(data, None if resume is None else resume.round, interrupted)

@@ -1,0 +1,73 @@
+"""Latency histograms that merge across processes (percentiles do not).
+
+Fixed log-spaced buckets from 1 us to 1e6 ms, 40 per decade (a bucket spans 6 %): a
+process sends its counts, the launcher adds them and reads percentiles off the sum.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+
+LOW_MS = 1e-3
+DECADES = 9
+PER_DECADE = 40
+EDGES_MS = LOW_MS * 10.0 ** (np.arange(DECADES * PER_DECADE + 1) / PER_DECADE)
+"""Bucket i holds values in [EDGES_MS[i], EDGES_MS[i+1]); below the first edge counts in
+bucket 0, above the last in the last bucket."""
+
+
+def histogram(samples_ms: Iterable[float]) -> list[int]:
+    """Bucket counts of `samples_ms` (len(EDGES_MS) - 1 of them)."""
+    values = np.asarray(list(samples_ms), dtype=np.float64)
+    values = np.clip(values, EDGES_MS[0], EDGES_MS[-1] * (1 - 1e-12))
+    counts, _ = np.histogram(values, bins=EDGES_MS)
+    return counts.astype(np.int64).tolist()
+
+
+def sparse(counts: list[int]) -> dict[str, int]:
+    """{bucket index: count} of the non-empty buckets, for JSON."""
+    return {str(i): int(c) for i, c in enumerate(counts) if c}
+
+
+def dense(buckets: Mapping[str, int]) -> np.ndarray:
+    """Counts from `sparse`; raises ValueError for an index outside the buckets."""
+    out = np.zeros(EDGES_MS.shape[0] - 1, dtype=np.int64)
+    for index, count in buckets.items():
+        i = int(index)
+        if not 0 <= i < out.shape[0]:
+            raise ValueError(f"latency bucket {index!r} is outside 0..{out.shape[0] - 1}")
+        out[i] += int(count)
+    return out
+
+
+def merge(many: Iterable[Mapping[str, Mapping[str, int]]]) -> dict[str, np.ndarray]:
+    """Per family, the sum of several processes' `{family: sparse counts}`."""
+    out: dict[str, np.ndarray] = {}
+    for per_family in many:
+        for family, buckets in per_family.items():
+            counts = dense(buckets)
+            if family in out:
+                out[family] += counts
+            else:
+                out[family] = counts
+    return out
+
+
+def percentiles(counts: np.ndarray, qs: Iterable[float] = (50, 90, 99)) -> dict[str, float]:
+    """`{"p50": ...}` in ms from bucket counts (log-interpolated inside the bucket)."""
+    total = int(counts.sum())
+    if total == 0:
+        return {}
+    cumulative = np.cumsum(counts)
+    out = {}
+    for q in qs:
+        rank = q / 100.0 * total
+        i = int(np.searchsorted(cumulative, max(rank, 1e-12), side="left"))
+        i = min(i, counts.shape[0] - 1)
+        before = cumulative[i - 1] if i else 0
+        frac = (rank - before) / counts[i] if counts[i] else 0.0
+        lo, hi = np.log(EDGES_MS[i]), np.log(EDGES_MS[i + 1])
+        out[f"p{q:g}"] = float(np.exp(lo + min(max(frac, 0.0), 1.0) * (hi - lo)))
+    return out

@@ -1,0 +1,126 @@
+"""Joining a swarm from a process of its own: the session, the mission, who is alive."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import socket
+from collections.abc import AsyncIterator
+from typing import Any
+
+from protocol import keys
+from qswarm_net.errors import ConfigError, TransportError
+from qswarm_net.processes._errors import JoinError
+from qswarm_net.processes._mission import MissionParams
+from qswarm_net.transport import SessionConfig, SwarmSession, open_session
+
+
+def check_listen_ports(config: SessionConfig) -> None:
+    """Raise ConfigError("listen") if a TCP port given to listen on is taken.
+
+    Zenoh would refuse too, but with its own source path in the message; this names the
+    flag and the endpoint.
+    """
+    for endpoint in config.listen:
+        proto, _, rest = endpoint.partition("/")
+        if proto != "tcp":
+            continue
+        host, _, port_text = rest.rpartition(":")
+        host = host.strip("[]")
+        try:
+            port = int(port_text.split("#")[0])
+        except ValueError:
+            raise ConfigError("listen", f"{endpoint!r} has no port number") from None
+        family = socket.AF_INET6 if ":" in host else socket.AF_INET
+        with socket.socket(family, socket.SOCK_STREAM) as sock:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            try:
+                sock.bind((host, port))
+            except OSError as err:
+                raise ConfigError(
+                    "listen", f"cannot listen on {endpoint}: {err.strerror} (port {port} is "
+                              "busy or not allowed; give another with -l)"
+                ) from None
+
+
+@contextlib.asynccontextmanager
+async def joining(context: Any, where: str) -> AsyncIterator[Any]:
+    """Enter the async context manager `context` (one that opens sessions), turning a
+    TransportError while it opens into JoinError (exit code 3)."""
+    try:
+        value = await context.__aenter__()
+    except TransportError as err:
+        raise JoinError(f"could not connect to {where}: {_short(err)}") from err
+    try:
+        yield value
+    except BaseException as err:
+        if not await context.__aexit__(type(err), err, err.__traceback__):
+            raise
+    else:
+        await context.__aexit__(None, None, None)
+
+
+def join_session(config: SessionConfig) -> contextlib.AbstractAsyncContextManager[SwarmSession]:
+    """`open_session`, with a busy --listen port as ConfigError and a failure to connect as
+    JoinError (exit code 3)."""
+    check_listen_ports(config)
+    where = ", ".join(config.connect or config.listen) or "the configured endpoints"
+    return joining(open_session(config), where)
+
+
+def _short(err: BaseException) -> str:
+    """Zenoh's message without its Rust source path."""
+    text = str(err)
+    cut = text.find(" at /")
+    return text[:cut] if cut > 0 else text
+
+
+async def wait_for_mission(session: SwarmSession, *, timeout: float) -> MissionParams:
+    """The mission the coordinator announces; JoinError if none answers within `timeout`."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout
+    key = keys.mission_key(session.swarm)
+    while True:
+        left = deadline - loop.time()
+        if left <= 0:
+            raise JoinError(f"no coordinator announced a mission on {key} within {timeout:g} s")
+        for payload in await session.get(key, timeout=min(1.0, max(left, 0.05))):
+            try:
+                return MissionParams.from_json(payload)
+            except ValueError:
+                continue
+        # a query with no queryable returns at once: pace the retries by a short wait
+        await asyncio.sleep(min(0.05, max(deadline - loop.time(), 0.0)))
+
+
+async def alive_tokens(session: SwarmSession, *, timeout: float = 1.0) -> list[str]:
+    """The key expressions of every liveliness token of the swarm alive now (a snapshot)."""
+    import zenoh
+
+    pattern = keys.alive_pattern(session.swarm)
+
+    def snapshot() -> list[str]:
+        out = []
+        replies = session.zenoh.liveliness().get(pattern, timeout=timeout)
+        for reply in replies:
+            ok = reply.ok
+            if ok is not None and ok.kind == zenoh.SampleKind.PUT:
+                out.append(str(ok.key_expr))
+        return out
+
+    return await asyncio.to_thread(snapshot)
+
+
+async def alive_robots(session: SwarmSession, *, timeout: float = 1.0) -> set[int]:
+    """Ids of the robots whose tokens are alive now."""
+    out = set()
+    for key in await alive_tokens(session, timeout=timeout):
+        head, _, tail = key.rpartition("/")
+        if head.endswith("/alive/robot") and tail.isdigit():
+            out.add(int(tail))
+    return out
+
+
+async def coordinator_alive(session: SwarmSession, *, timeout: float = 1.0) -> bool:
+    target = keys.alive_coordinator_key(session.swarm)
+    return target in await alive_tokens(session, timeout=timeout)
