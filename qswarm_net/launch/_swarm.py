@@ -59,7 +59,6 @@ class Swarm:
         self._next_id = 1
         self._background: set[asyncio.Future] = set()
         self.recorder: Any = None
-        self._rng = np.random.default_rng(config.seed)
         self.started_wall = time.perf_counter()
 
     # -- building -------------------------------------------------------------------------
@@ -123,15 +122,12 @@ class Swarm:
         session = await self._session_for_node()
         bus = self._bus(session, robot_id, "robot")
         params = strategy_params(cfg.strategy, **dict(cfg.strategy_params))
-        w, h = cfg.arena
-        start = (float(self._rng.uniform(0, w)), float(self._rng.uniform(0, h)))
         agent = RobotAgent(
             bus,
             AgentConfig(
                 robot_id=robot_id,
                 encoding=cfg.encoding,
-                arena=cfg.arena,
-                start=start,
+                arena=cfg.arena,  # start: drawn by the agent from (seed, robot id) alone
                 initial_state=(
                     None if initial_state is None else tuple(complex(a) for a in initial_state)
                 ),

@@ -83,9 +83,12 @@ class Supervisor:
         self.exited = asyncio.Event()
 
     async def start(self, role: str, name: str, args: Sequence[str], *,
-                    robots: tuple[int, ...] = (), json: Path | None = None) -> Child:
-        child = Child(role, name, qswarm_command(*args), self.log_dir / f"{name}.log",
-                      robots=robots, json=json)
+                    robots: tuple[int, ...] = (), json: Path | None = None,
+                    prefix: Sequence[str] = ()) -> Child:
+        """Start `qswarm <args>` (after `prefix`, e.g. `ip netns exec NS`), logging to
+        `<log_dir>/<name>.log`."""
+        child = Child(role, name, [*prefix, *qswarm_command(*args)],
+                      self.log_dir / f"{name}.log", robots=robots, json=json)
         env = dict(os.environ if self.env is None else self.env)
         env.setdefault("PYTHONUNBUFFERED", "1")
         with child.log.open("wb") as log:
@@ -121,6 +124,24 @@ class Supervisor:
         with contextlib.suppress(TimeoutError):
             await asyncio.wait_for(asyncio.shield(child.waiter), timeout)
         return child.exit_code
+
+    async def wait_log(self, child: Child, text: str, timeout: float) -> None:
+        """Until `text` appears in the child's log; JoinError if it ends or times out first."""
+        from qswarm_net.processes._errors import JoinError
+
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + timeout
+        while True:
+            try:
+                if text in child.log.read_text(errors="replace"):
+                    return
+            except OSError:
+                pass
+            if child.exit_code is not None or loop.time() > deadline:
+                how = (f"exited with code {child.exit_code}" if child.exit_code is not None
+                       else f"did not log {text!r} within {timeout:g} s")
+                raise JoinError(f"{child.name} {how}:\n  " + "\n  ".join(tail(child.log)))
+            await asyncio.sleep(0.02)
 
     async def stop(self, children: Sequence[Child], *, sig: int = signal.SIGTERM,
                    grace_s: float = 5.0) -> None:

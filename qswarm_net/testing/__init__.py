@@ -25,10 +25,12 @@ if TYPE_CHECKING:
         warm_up_zenoh,
     )
     from qswarm_net.testing._naming import free_endpoint, swarm_key, unique_swarm_name
+    from qswarm_net.testing._processes import ProcessSwarm
 
 _EXPORTS = {
     "DEFAULT_ITERATIONS": "_handle",
     "LeakCheck": "_leaks",
+    "ProcessSwarm": "_processes",
     "ResourceLeakError": "_errors",
     "ResourceSnapshot": "_leaks",
     "SwarmHandle": "_handle",
@@ -43,6 +45,7 @@ _EXPORTS = {
 __all__ = [
     "DEFAULT_ITERATIONS",
     "LeakCheck",
+    "ProcessSwarm",
     "ResourceLeakError",
     "ResourceSnapshot",
     "SwarmHandle",

@@ -176,3 +176,41 @@ except ImportError:  # the plugin is loaded wherever qswarm-net is; asyncio is o
 
 else:
     swarm_factory = pytest_asyncio.fixture(_swarm_factory, name="swarm_factory")
+
+
+async def _process_swarm(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> AsyncIterator[Callable[..., Awaitable[Any]]]:
+    """`procs = await process_swarm()`: a ProcessSwarm (router, coordinator and agents
+    processes started on demand, each by its own pid), every child stopped after the test.
+    Options: those of ProcessSwarm (swarm, router, config, timeout)."""
+    from qswarm_net.testing._processes import ProcessSwarm
+
+    scale = _timeout_scale(request.config)
+    made: list[ProcessSwarm] = []
+
+    async def factory(**options: Any) -> ProcessSwarm:
+        options.setdefault("timeout", 60.0 * scale)
+        procs = ProcessSwarm(tmp_path_factory.mktemp("procs"), **options)
+        made.append(procs)
+        return procs
+
+    try:
+        yield factory
+    finally:
+        for procs in reversed(made):
+            await procs.aclose()
+
+
+try:
+    import pytest_asyncio as _pytest_asyncio
+except ImportError:
+
+    @pytest.fixture
+    def process_swarm() -> None:
+        """Needs pytest-asyncio (pip install 'qswarm-net[test]')."""
+        pytest.fail("process_swarm needs pytest-asyncio: pip install 'qswarm-net[test]'",
+                    pytrace=False)
+
+else:
+    process_swarm = _pytest_asyncio.fixture(_process_swarm, name="process_swarm")

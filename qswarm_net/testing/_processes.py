@@ -1,0 +1,172 @@
+"""A swarm of real processes for tests: a router, a coordinator and agents processes.
+
+`ProcessSwarm` starts them with `qswarm router|coordinator|agents` (each in its own log
+file), watches the mission through the coordinator's state queryable from an observer
+session, kills a child by its pid, and on `aclose()` stops every child it started (SIGTERM,
+then SIGKILL) so that nothing outlives the test. `prefix` runs a child under another
+command (e.g. `ip netns exec NS` for hosts in network namespaces).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import signal
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from qswarm_net.testing._errors import SwarmTimeoutError
+from qswarm_net.testing._naming import free_endpoint, unique_swarm_name
+
+
+class ProcessSwarm:
+    """The processes of one swarm, started on demand and torn down by `aclose()`.
+
+    `router` is the endpoint the router listens on and everyone connects to (default: a
+    free loopback port). `config` is an optional Zenoh JSON5 text every child gets as `-c`
+    (e.g. a short link lease). `timeout` bounds every wait, in wall seconds.
+    """
+
+    def __init__(self, log_dir: Path, *, swarm: str | None = None, router: str | None = None,
+                 config: str | None = None, timeout: float = 60.0) -> None:
+        from qswarm_net.processes import Supervisor
+
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.swarm = swarm or unique_swarm_name("procs")
+        self.router = router or free_endpoint()
+        self.timeout = timeout
+        self.supervisor = Supervisor(self.log_dir)
+        self._config_file: Path | None = None
+        if config is not None:
+            self._config_file = self.log_dir / "zenoh.json5"
+            self._config_file.write_text(config)
+        self._counts: dict[str, int] = {}
+        self._observer: Any = None
+        self._observer_cm: Any = None
+
+    # -- starting ---------------------------------------------------------------------------
+
+    def _name(self, role: str) -> str:
+        n = self._counts[role] = self._counts.get(role, 0) + 1
+        return role if n == 1 and role != "agents" else f"{role}-{n}"
+
+    def _common(self, connect: Sequence[str] | None) -> list[str]:
+        args = ["--swarm", self.swarm]
+        for endpoint in (self.router,) if connect is None else connect:
+            args += ["-e", endpoint]
+        if self._config_file is not None:
+            args += ["-c", str(self._config_file)]
+        return args
+
+    async def start_router(self, *extra: str, listen: str | None = None,
+                           prefix: Sequence[str] = ()) -> Any:
+        """Start the router on `listen` (default `self.router`); returns when it listens."""
+        endpoint = listen or self.router
+        args = ["router", "-l", endpoint, "--swarm", self.swarm, *extra]
+        if self._config_file is not None:
+            args += ["-c", str(self._config_file)]
+        child = await self.supervisor.start("router", self._name("router"), args, prefix=prefix)
+        await self.supervisor.wait_log(child, "listening on", self.timeout)
+        return child
+
+    async def start_coordinator(self, *extra: str, robots: int,
+                                connect: Sequence[str] | None = None,
+                                prefix: Sequence[str] = ()) -> Any:
+        """`qswarm coordinator --robots N --json <log_dir>/<name>.json ...extra`."""
+        name = self._name("coordinator")
+        out = self.log_dir / f"{name}.json"
+        args = ["coordinator", "--robots", str(robots), "--quiet", "--json", str(out),
+                *self._common(connect), *extra]
+        return await self.supervisor.start("coordinator", name, args, json=out, prefix=prefix)
+
+    async def start_agents(self, ids: str, *extra: str, connect: Sequence[str] | None = None,
+                           prefix: Sequence[str] = ()) -> Any:
+        """`qswarm agents --ids IDS --json <log_dir>/<name>.json ...extra`."""
+        from qswarm_net.processes import parse_ids
+
+        name = self._name("agents")
+        out = self.log_dir / f"{name}.json"
+        args = ["agents", "--ids", ids, "--json", str(out), *self._common(connect), *extra]
+        return await self.supervisor.start("agents", name, args, robots=parse_ids(ids),
+                                           json=out, prefix=prefix)
+
+    # -- watching ---------------------------------------------------------------------------
+
+    async def observer(self) -> Any:
+        """A bus of an observer (no token) on a client session of the router."""
+        if self._observer is None:
+            from qswarm_net.transport import SessionConfig, open_session
+
+            config = SessionConfig(swarm=self.swarm, mode="client", connect=(self.router,))
+            self._observer_cm = open_session(config)
+            session = await self._observer_cm.__aenter__()
+            self._observer = session.open_bus(2**32 - 1, role=None)
+        return self._observer
+
+    async def state(self) -> dict | None:
+        """The coordinator's state (round, members, ...), or None when none answers."""
+        from protocol import keys
+
+        observer = await self.observer()
+        for payload in await observer.query(keys.state_key(self.swarm), timeout=1.0):
+            import msgpack
+
+            return msgpack.unpackb(payload)
+        return None
+
+    async def wait_round(self, k: int, *, timeout: float | None = None) -> dict:
+        """Wait until the coordinator has finished round `k`; its state then."""
+        return await self.wait_state(lambda s: s["round"] >= k, f"round {k}", timeout=timeout)
+
+    async def wait_state(self, predicate: Any, what: str, *, timeout: float | None = None
+                         ) -> dict:
+        limit = self.timeout if timeout is None else timeout
+        last = None
+        try:
+            async with asyncio.timeout(limit):
+                while True:
+                    state = await self.state()
+                    if state is not None:
+                        last = state
+                        if predicate(state):
+                            return state
+                    await asyncio.sleep(0.05)
+        except TimeoutError:
+            raise SwarmTimeoutError(f"no {what} within {limit:g} s; last state {last}; "
+                                    f"logs in {self.log_dir}") from None
+
+    async def wait_exit(self, child: Any, *, timeout: float | None = None) -> int:
+        """The child's exit code; SwarmTimeoutError if it still runs after `timeout`."""
+        limit = self.timeout if timeout is None else timeout
+        code = await self.supervisor.wait(child, limit)
+        if code is None:
+            raise SwarmTimeoutError(f"{child.name} (pid {child.pid}) still runs after "
+                                    f"{limit:g} s; log:\n" + self.log(child))
+        return code
+
+    def kill(self, child: Any, sig: int = signal.SIGKILL) -> None:
+        """Send `sig` (default SIGKILL) to one child, by its pid."""
+        self.supervisor.send(child, sig)
+
+    def result(self, child: Any) -> dict:
+        """The child's `--json` output."""
+        return json.loads(Path(child.json).read_text())
+
+    def log(self, child: Any) -> str:
+        return Path(child.log).read_text(errors="replace")
+
+    # -- teardown ---------------------------------------------------------------------------
+
+    async def aclose(self) -> None:
+        if self._observer_cm is not None:
+            await self._observer_cm.__aexit__(None, None, None)
+            self._observer_cm = self._observer = None
+        await self.supervisor.aclose(grace_s=5.0)
+
+    async def __aenter__(self) -> ProcessSwarm:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
