@@ -134,6 +134,10 @@ async def launch(
                 ["agents", *connect, "--ids", format_ids(ids),
                  *mission_flags(swarm, robot_side=True), "--json", str(out)],
                 robots=ids, json=out))
+        from qswarm_net.files import write_json_atomic
+
+        write_json_atomic(cfg.log_dir / "processes.json",
+                          [c.entry() for c in supervisor.children], field="logs")
         say(f"swarm {swarm.swarm}: router on {cfg.router}, a coordinator and "
             f"{cfg.processes} agents processes; logs in {cfg.log_dir}")
         stopper = asyncio.ensure_future(stop.wait())

@@ -105,6 +105,12 @@ class ProcessSwarm:
             self._observer = session.open_bus(2**32 - 1, role=None)
         return self._observer
 
+    async def drop_observer(self) -> None:
+        """Close the observer session (e.g. before its router restarts)."""
+        if self._observer_cm is not None:
+            cm, self._observer_cm, self._observer = self._observer_cm, None, None
+            await cm.__aexit__(None, None, None)
+
     async def state(self) -> dict | None:
         """The coordinator's state (round, members, ...), or None when none answers."""
         from protocol import keys
@@ -160,9 +166,7 @@ class ProcessSwarm:
     # -- teardown ---------------------------------------------------------------------------
 
     async def aclose(self) -> None:
-        if self._observer_cm is not None:
-            await self._observer_cm.__aexit__(None, None, None)
-            self._observer_cm = self._observer = None
+        await self.drop_observer()
         await self.supervisor.aclose(grace_s=5.0)
 
     async def __aenter__(self) -> ProcessSwarm:

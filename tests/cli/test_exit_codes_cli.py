@@ -1,0 +1,71 @@
+"""Exit codes, the same for every command: 2 bad arguments or configuration, 3 could not
+connect or join in time (0 and 130 are covered by the run and launch tests)."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+import sys
+
+import pytest
+
+from qswarm_net.testing import free_endpoint
+
+TIMEOUT = 60
+
+
+def _qswarm(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "qswarm_net", *args], capture_output=True,
+                          text=True, timeout=TIMEOUT)
+
+
+@pytest.fixture
+def busy_endpoint():
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        sock.listen()
+        yield f"tcp/127.0.0.1:{sock.getsockname()[1]}"
+
+
+@pytest.mark.parametrize("command", [
+    ["run", "--robots", "2"], ["router"], ["coordinator", "--robots", "2"],
+    ["agents", "--ids", "1-2"], ["launch", "--robots", "2"],
+])
+def test_a_busy_listen_port_is_an_error_not_a_move(command, busy_endpoint):
+    proc = _qswarm(*command, "-l", busy_endpoint)
+    assert proc.returncode == 2, proc.stderr
+    assert "listen" in proc.stderr and busy_endpoint in proc.stderr
+    assert "/root/" not in proc.stderr and ".rs:" not in proc.stderr
+
+
+def test_nothing_to_connect_to_is_exit_code_3():
+    nowhere = free_endpoint()
+    proc = _qswarm("agents", "--ids", "1-3", "-e", nowhere)
+    assert proc.returncode == 3, proc.stderr
+    assert f"could not connect to {nowhere}" in proc.stderr
+    proc = _qswarm("coordinator", "--robots", "3", "-e", nowhere)
+    assert proc.returncode == 3, proc.stderr
+
+
+def test_a_swarm_that_does_not_assemble_in_time_is_exit_code_3():
+    proc = _qswarm("coordinator", "--robots", "3", "--join-timeout", "0.5", "-l",
+                   free_endpoint())
+    assert proc.returncode == 3, proc.stderr
+    assert "0 of 3 robots joined within 0.5 s" in proc.stderr
+    proc = _qswarm("agents", "--ids", "1-3", "--join-timeout", "0.5", "-l", free_endpoint())
+    assert proc.returncode == 3, proc.stderr
+    assert "no coordinator announced a mission" in proc.stderr
+
+
+@pytest.mark.parametrize("args, words", [
+    (["agents", "--ids", "5-1"], ["ids", "reversed"]),
+    (["agents", "--ids", "1-3", "--strategy", "fastest"], ["strategy", "pure-cptp"]),
+    (["coordinator", "--join-timeout", "0"], ["join-timeout"]),
+    (["launch", "--robots", "2", "--processes", "3"], ["processes", "one process per robot"]),
+    (["launch", "--file", "no-such.toml"], ["file", "no such file"]),
+])
+def test_bad_arguments_are_exit_code_2_and_name_the_flag(args, words):
+    proc = _qswarm(*args)
+    assert proc.returncode == 2, proc.stderr
+    for word in words:
+        assert word in proc.stderr

@@ -1,0 +1,150 @@
+"""`qswarm launch` as a user runs it: real processes, their merged JSON, Ctrl-C, a child
+that dies. Every process is stopped by its own pid with a timeout."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from qswarm_net.testing import free_endpoint
+
+TIMEOUT = 90
+MISSION = ["--strategy", "cptp", "--seed", "3", "--quiet"]
+
+
+def _qswarm(*args: str) -> list[str]:
+    return [sys.executable, "-m", "qswarm_net", *args]
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+def _wait_for(predicate, what: str, proc: subprocess.Popen, timeout: float = 60.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        if proc.poll() is not None:
+            raise AssertionError(f"the launcher exited ({proc.returncode}) before {what}")
+        time.sleep(0.05)
+    raise AssertionError(f"no {what} within {timeout} s")
+
+
+def test_launch_merges_the_processes_and_a_robot_behaves_as_in_one_process(tmp_path):
+    out, logs = tmp_path / "launch.json", tmp_path / "logs"
+    proc = subprocess.run(
+        _qswarm("launch", "--robots", "6", "--processes", "3", "--iterations", "10", *MISSION,
+                "--json", str(out), "--logs", str(logs), "-l", free_endpoint()),
+        capture_output=True, text=True, timeout=TIMEOUT,
+    )
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    assert data["schema"] == 2 and len(data["rounds"]) == 11
+    roles = [(p["role"], p["robots"], p["exit_code"]) for p in data["processes"]]
+    assert roles[1:] == [("coordinator", 0, 0), ("agents", 2, 0), ("agents", 2, 0),
+                         ("agents", 2, 0)]
+    assert roles[0][0] == "router"
+    assert str(logs) in proc.stderr and data["logs"] == str(logs)
+    assert {p.name for p in logs.iterdir()} >= {"router.log", "coordinator.log",
+                                                "agents-1.log", "agents-3.json"}
+    # every process's traffic is in: each robot sent a report per round
+    assert data["messages"]["sent_by_family"]["quantum"] >= 6 * 11
+    assert set(data["latency_ms"]["quantum"]) == {"p50", "p90", "p99"}
+    assert data["time"]["setup_s"] > 0
+    # robots draw their start from (seed, robot id): the same mission in one process
+    single = tmp_path / "run.json"
+    run = subprocess.run(
+        _qswarm("run", "--robots", "6", "--iterations", "10", *MISSION, "--json", str(single),
+                "-l", free_endpoint()),
+        capture_output=True, text=True, timeout=TIMEOUT,
+    )
+    assert run.returncode == 0, run.stderr
+    one = json.loads(single.read_text())["final"]["trace_distance"]
+    assert data["final"]["trace_distance"] == pytest.approx(one, abs=1e-9)
+
+
+def _slow_launch(tmp_path: Path, *extra: str) -> tuple[subprocess.Popen, Path, Path, str]:
+    out, logs, router = tmp_path / "launch.json", tmp_path / "logs", free_endpoint()
+    proc = subprocess.Popen(
+        _qswarm("launch", "--robots", "4", "--processes", "2", "--link", "ble", "--tolerance",
+                "0", *MISSION, "--json", str(out), "--logs", str(logs), "-l", router, *extra),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    return proc, out, logs, router
+
+
+def test_sigint_stops_every_process_and_leaves_no_orphan(tmp_path):
+    proc, out, logs, router = _slow_launch(tmp_path, "--iterations", "100000")
+    try:
+        _wait_for(lambda: (logs / "processes.json").is_file(), "the processes", proc)
+        pids = [p["pid"] for p in json.loads((logs / "processes.json").read_text())]
+        _wait_for(lambda: _coordinator_round(router) >= 2, "round 2", proc)
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(TIMEOUT)
+    assert proc.returncode == 130, stderr
+    assert all(_gone(pid) for pid in pids), pids
+    data = json.loads(out.read_text())
+    assert len(data["rounds"]) >= 3
+    assert {p["role"] for p in data["processes"]} == {"router", "coordinator", "agents"}
+    assert data["processes"][1]["exit_code"] == 130  # the coordinator reported, then ended
+
+
+def test_a_dying_child_is_reported_and_the_others_finish(tmp_path):
+    proc, out, logs, router = _slow_launch(tmp_path, "--iterations", "14")
+    try:
+        _wait_for(lambda: (logs / "processes.json").is_file(), "the processes", proc)
+        children = {p["name"]: p["pid"] for p in json.loads((logs / "processes.json")
+                                                             .read_text())}
+        _wait_for(lambda: _coordinator_round(router) >= 2, "round 2", proc)
+        os.kill(children["agents-2"], signal.SIGKILL)
+        _, stderr = proc.communicate(timeout=TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(TIMEOUT)
+    assert proc.returncode == 0, stderr
+    assert f"agents-2 (pid {children['agents-2']}) exited with code -9 (SIGKILL)" in stderr
+    assert "last lines of its log" in stderr
+    data = json.loads(out.read_text())
+    entry = next(p for p in data["processes"] if p["name"] == "agents-2")
+    assert entry["exit_code"] == -9
+    assert data["final"]["members"] == [1, 2]
+    assert data["rounds"][-1]["reports"] == 2 and data["rounds"][-1]["missing"] == 0
+
+
+def _coordinator_round(router: str) -> int:
+    """The coordinator's last finished round, asked over Zenoh (-1 if none answers)."""
+    import asyncio
+
+    import msgpack
+
+    from protocol import keys
+    from qswarm_net.transport import SessionConfig, open_session
+
+    async def ask() -> int:
+        config = SessionConfig(swarm="default", mode="client", connect=(router,))
+        async with open_session(config) as session:
+            replies = await session.get(keys.state_key("default"), timeout=1.0)
+        return max((msgpack.unpackb(r)["round"] for r in replies), default=-1)
+
+    try:
+        return asyncio.run(ask())
+    except Exception:  # the router is not up yet
+        return -1

@@ -1,0 +1,127 @@
+"""The pure parts of a swarm across processes: id lists, the mission announcement,
+latency histograms, merged results, the launch file."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import pytest
+
+from qswarm_net.errors import ConfigError
+from qswarm_net.processes import (
+    MissionMismatchError,
+    MissionParams,
+    format_ids,
+    parse_ids,
+    split_ids,
+)
+from qswarm_net.processes._histogram import EDGES_MS, histogram, merge, percentiles, sparse
+from qswarm_net.processes._merge import merge_messages
+
+
+def test_ids_take_ranges_and_lists():
+    assert parse_ids("1-10,15,20-22") == (*range(1, 11), 15, 20, 21, 22)
+    assert parse_ids(" 7 ") == (7,)
+    assert format_ids(parse_ids("1-10,15,20-22")) == "1-10,15,20-22"
+
+
+@pytest.mark.parametrize("text, hint", [
+    ("", "1-10"), ("a-3", "'a-3'"), ("5-1", "reversed"), ("0-3", "0 is the coordinator"),
+    ("1-3,3", "robot 3 is given twice"), ("1,,2", "''"),
+])
+def test_bad_ids_name_the_part(text, hint):
+    with pytest.raises(ConfigError) as err:
+        parse_ids(text)
+    assert err.value.field == "ids" and hint in str(err.value)
+
+
+def test_robots_are_split_into_near_equal_blocks():
+    blocks = split_ids(10, 3)
+    assert [len(b) for b in blocks] == [4, 3, 3]
+    assert sum(blocks, ()) == tuple(range(1, 11))
+    with pytest.raises(ConfigError, match="processes"):
+        split_ids(2, 3)
+
+
+def test_the_mission_announcement_round_trips_and_names_what_differs():
+    mission = MissionParams(mission_id=1, robots=20, link="zigbee", time_scale=10.0,
+                            strategy="cptp", encoding="plane", seed=3)
+    assert MissionParams.from_json(mission.to_json()) == mission
+    mission.check(link="zigbee", time_scale=10.0, strategy="cptp", encoding="plane")
+    with pytest.raises(MissionMismatchError) as err:
+        mission.check(link="zigbee", time_scale=1.0, strategy="hybrid", encoding="plane")
+    text = str(err.value)
+    assert "--time-scale 1.0 here, 10.0 in the mission" in text
+    assert "--strategy hybrid here, cptp in the mission" in text
+    with pytest.raises(ValueError):
+        MissionParams.from_json(b'{"version": 99}')
+
+
+def test_histogram_percentiles_follow_the_samples():
+    rng = np.random.default_rng(1)
+    samples = rng.lognormal(mean=0.0, sigma=1.0, size=20_000)
+    got = percentiles(np.asarray(histogram(samples)))
+    width = EDGES_MS[1] / EDGES_MS[0]  # one bucket, ~6 %
+    for q in (50, 90, 99):
+        want = float(np.percentile(samples, q))
+        assert want / width <= got[f"p{q}"] <= want * width
+
+
+def test_merged_histograms_equal_the_histogram_of_all_samples():
+    rng = np.random.default_rng(2)
+    a, b = rng.exponential(2.0, 500), rng.exponential(20.0, 300)  # two unlike processes
+    merged = merge([{"quantum": sparse(histogram(a))}, {"quantum": sparse(histogram(b))}])
+    assert merged["quantum"].tolist() == histogram(np.concatenate([a, b]))
+    # the merged p90 is not the mean of the two processes' p90s
+    p90 = percentiles(merged["quantum"])["p90"]
+    want = float(np.percentile(np.concatenate([a, b]), 90))
+    assert abs(p90 - want) / want < 0.07
+
+
+def test_messages_add_up_across_processes():
+    one = {"sent": 3, "delivered": 5, "rejected": 1, "rejected_by_cause": {"stale": 1},
+           "dropped": {"loss": 2}, "sent_by_family": {"quantum": 3},
+           "delivered_by_family": {"update": 5}}
+    two = {"sent": 4, "delivered": 1, "rejected": 0, "rejected_by_cause": {},
+           "dropped": {"loss": 1, "collision": 1}, "sent_by_family": {"quantum": 4},
+           "delivered_by_family": {"update": 1}}
+    out = merge_messages([one, two])
+    assert (out["sent"], out["delivered"], out["rejected"]) == (7, 6, 1)
+    assert out["dropped"] == {"collision": 1, "loss": 3}
+    assert out["sent_by_family"] == {"quantum": 7}
+
+
+def _launch_args(argv: list[str]) -> argparse.Namespace:
+    from qswarm_net.cli import launch_cmd
+
+    parser = argparse.ArgumentParser()
+    launch_cmd.add_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def test_the_launch_file_takes_the_flags_names_and_the_command_line_wins(tmp_path):
+    from qswarm_net.cli.launch_cmd import _defaults, apply_file
+
+    path = tmp_path / "swarm.toml"
+    path.write_text('robots = 40\nprocesses = 4\ntime-scale = 20\nlink = "zigbee"\n'
+                    'target = [5, 6]\nstrategy = "cptp"\n')
+    args = _launch_args(["--strategy", "pure-cptp"])
+    apply_file(args, str(path), _defaults())
+    assert (args.robots, args.processes, args.time_scale, args.link) == (40, 4, 20.0, "zigbee")
+    assert args.target == (5.0, 6.0)
+    assert args.strategy == "pure-cptp"
+
+
+@pytest.mark.parametrize("text, field", [
+    ("robot = 4\n", "file: robot"), ('robots = "many"\n', "file: robots"),
+    ("robots = [\n", "file"),
+])
+def test_a_bad_launch_file_names_the_key(tmp_path, text, field):
+    from qswarm_net.cli.launch_cmd import _defaults, apply_file
+
+    path = tmp_path / "swarm.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as err:
+        apply_file(_launch_args([]), str(path), _defaults())
+    assert err.value.field == field
