@@ -26,10 +26,13 @@ class ProcessSwarm:
     `router` is the endpoint the router listens on and everyone connects to (default: a
     free loopback port). `config` is an optional Zenoh JSON5 text every child gets as `-c`
     (e.g. a short link lease). `timeout` bounds every wait, in wall seconds.
+    `observer_prefix` runs the round watcher as a process under that prefix (a namespace the
+    test process cannot reach) instead of on a session of the test process.
     """
 
     def __init__(self, log_dir: Path, *, swarm: str | None = None, router: str | None = None,
-                 config: str | None = None, timeout: float = 60.0) -> None:
+                 config: str | None = None, timeout: float = 60.0,
+                 observer_prefix: tuple[str, ...] = ()) -> None:
         from qswarm_net.processes import Supervisor
 
         self.log_dir = Path(log_dir)
@@ -45,6 +48,7 @@ class ProcessSwarm:
         self._counts: dict[str, int] = {}
         self._observer: Any = None
         self._observer_cm: Any = None
+        self.observer_prefix = tuple(observer_prefix)
 
     # -- starting ---------------------------------------------------------------------------
 
@@ -124,6 +128,8 @@ class ProcessSwarm:
 
     async def wait_round(self, k: int, *, timeout: float | None = None) -> dict:
         """Wait until the coordinator has finished round `k`; its state then."""
+        if self.observer_prefix:
+            return await self._watch(k, None, self.timeout if timeout is None else timeout)
         return await self.wait_state(lambda s: s["round"] >= k, f"round {k}", timeout=timeout)
 
     async def wait_state(self, predicate: Any, what: str, *, timeout: float | None = None
@@ -142,6 +148,37 @@ class ProcessSwarm:
         except TimeoutError:
             raise SwarmTimeoutError(f"no {what} within {limit:g} s; last state {last}; "
                                     f"logs in {self.log_dir}") from None
+
+    async def wait_members(self, members: list[int], *, after: int = -1,
+                           timeout: float | None = None) -> dict:
+        """Wait until a round later than `after` ends with exactly `members`; the state."""
+        limit = self.timeout if timeout is None else timeout
+        if self.observer_prefix:
+            return await self._watch(after + 1, members, limit)
+        return await self.wait_state(
+            lambda s: s["round"] > after and s["members"] == members, f"members {members}",
+            timeout=limit)
+
+    async def _watch(self, k: int, members: list[int] | None, timeout: float) -> dict:
+        import sys
+
+        wanted = [] if members is None else [",".join(str(m) for m in members)]
+
+        proc = await asyncio.create_subprocess_exec(
+            *self.observer_prefix, sys.executable, "-m", "qswarm_net.testing._watch",
+            self.router, self.swarm, str(k), str(timeout), *wanted,
+            stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE,
+        )
+        try:
+            out, err = await asyncio.wait_for(proc.communicate(), timeout + 10.0)
+        finally:
+            if proc.returncode is None:
+                proc.kill()
+                await proc.wait()
+        if proc.returncode != 0:
+            raise SwarmTimeoutError(f"no round {k} within {timeout:g} s: {out.decode()} "
+                                    f"{err.decode()[-2000:]}; logs in {self.log_dir}")
+        return json.loads(out.decode().strip().splitlines()[-1])
 
     async def wait_exit(self, child: Any, *, timeout: float | None = None) -> int:
         """The child's exit code; SwarmTimeoutError if it still runs after `timeout`."""
