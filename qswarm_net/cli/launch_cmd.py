@@ -39,6 +39,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("-l", "--listen", default=None, metavar="ENDPOINT",
                        help="the router's endpoint (default tcp/127.0.0.1:7447 or the next "
                             "free port)")
+    group.add_argument("-e", "--connect", action="append", default=[], metavar="ENDPOINT",
+                       help="an endpoint the router connects to, e.g. another site's router "
+                            "(repeatable)")
+    group.add_argument("-c", "--config", default=None, metavar="FILE",
+                       help="a Zenoh JSON5 config file every process gets")
     group.add_argument("--swarm", default="default", help="swarm name, the key chunk after qswarm/")
 
 
@@ -107,8 +112,14 @@ def run(args: argparse.Namespace) -> int:
     if Path(link).suffix == ".toml":  # the children run elsewhere: give them the full path
         config = _replace_link(config, str(Path(link).resolve()))
     log_dir = Path(args.logs) if args.logs else default_log_dir()
+    if args.config and not Path(args.config).is_file():
+        from qswarm_net.errors import ConfigError
+
+        raise ConfigError("config", f"no such Zenoh config file: {args.config}")
     launch_config = LaunchConfig(swarm=config, processes=args.processes, router=router,
-                                 log_dir=log_dir,
+                                 log_dir=log_dir, upstream=tuple(args.connect),
+                                 zenoh_config=None if not args.config
+                                 else str(Path(args.config).resolve()),
                                  record=None if not args.record else str(Path(args.record)
                                                                         .resolve()))
     return run_loop(_main(launch_config, args))

@@ -34,6 +34,8 @@ class LaunchConfig:
     log_dir: Path
     record: str | None = None
     quiet: bool = True
+    upstream: tuple[str, ...] = ()
+    zenoh_config: str | None = None
 
     def __post_init__(self) -> None:
         split_ids(self.swarm.robots, self.processes)  # raises ConfigError("processes")
@@ -116,10 +118,13 @@ async def launch(
     coordinator: Child | None = None
     agents: list[Child] = []
     try:
+        common = [] if cfg.zenoh_config is None else ["-c", cfg.zenoh_config]
+        upstream = [flag for endpoint in cfg.upstream for flag in ("-e", endpoint)]
         router = await supervisor.start(
-            "router", "router", ["router", "-l", cfg.router, "--swarm", swarm.swarm])
+            "router", "router",
+            ["router", "-l", cfg.router, *upstream, "--swarm", swarm.swarm, *common])
         await _wait_listening(cfg.router, router, READY_TIMEOUT_S)
-        connect = ["-e", cfg.router]
+        connect = ["-e", cfg.router, *common]
         coordinator_json = cfg.log_dir / "coordinator.json"
         args = ["coordinator", *connect, *mission_flags(swarm, robot_side=False), "--quiet",
                 "--json", str(coordinator_json)]

@@ -103,7 +103,7 @@ def embedded_config(*, swarm: str = "default", port: int | None = None) -> Sessi
 def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
     """The Zenoh flags that zenoh's own examples share, for every command that opens a session."""
     group = parser.add_argument_group("zenoh")
-    group.add_argument("--mode", choices=MODES, default=None,
+    group.add_argument("-m", "--mode", choices=MODES, default=None,
                        help="Zenoh session mode (default: peer when listening, client when "
                             "only connecting)")
     group.add_argument("-e", "--connect", action="append", default=[], metavar="ENDPOINT",
