@@ -64,6 +64,15 @@ def add_output_flags(parser: argparse.ArgumentParser, *, record: bool = True) ->
     parser.add_argument("--quiet", action="store_true", help="no progress bar, only the summary")
 
 
+def add_swarm_flags(parser: argparse.ArgumentParser, *, joining: str) -> None:
+    """Every flag of a mission run from the coordinator's side (`run`, `coordinator`,
+    `launch`): mission, robot-side, `--join-timeout` and output flags."""
+    add_mission_flags(parser)
+    add_robot_flags(parser)
+    add_join_timeout(parser, joining)
+    add_output_flags(parser)
+
+
 def swarm_config(args: argparse.Namespace, session, **extra):  # -> SwarmConfig
     """The SwarmConfig of the mission flags in `args` (errors name the flag)."""
     from qswarm_net.errors import ConfigError

@@ -11,18 +11,10 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from qswarm_net.cli._flags import (
-        add_join_timeout,
-        add_mission_flags,
-        add_output_flags,
-        add_robot_flags,
-    )
+    from qswarm_net.cli._flags import add_swarm_flags
     from qswarm_net.transport import add_zenoh_arguments
 
-    add_mission_flags(parser)
-    add_robot_flags(parser)
-    add_join_timeout(parser, "the robots have not joined")
-    add_output_flags(parser)
+    add_swarm_flags(parser, joining="the robots have not joined")
     add_zenoh_arguments(parser)
 
 

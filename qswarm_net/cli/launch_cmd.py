@@ -14,37 +14,23 @@ from typing import Any
 
 FILE_KEYS = ("robots", "processes", "link", "strategy", "iterations", "tolerance", "seed",
              "encoding", "target", "broadcast", "time-scale", "join-timeout", "json", "record",
-             "logs", "listen", "swarm", "quiet")
+             "logs", "listen", "connect", "config", "swarm", "quiet")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from qswarm_net.cli._flags import (
-        add_join_timeout,
-        add_mission_flags,
-        add_output_flags,
-        add_robot_flags,
-    )
+    from qswarm_net.cli._flags import add_swarm_flags
+    from qswarm_net.transport import add_zenoh_arguments
 
-    add_mission_flags(parser)
-    add_robot_flags(parser)
+    add_swarm_flags(parser, joining="the processes have not come together")
     parser.add_argument("--processes", type=int, default=2,
                         help="agents processes to spread the robots over (default 2)")
     parser.add_argument("--file", default=None, metavar="TOML",
                         help="the settings in a TOML file, keyed by these flags' names")
     parser.add_argument("--logs", default=None, metavar="DIR",
                         help="folder for the per-process logs (default: a new temp folder)")
-    add_join_timeout(parser, "the processes have not come together")
-    add_output_flags(parser)
-    group = parser.add_argument_group("zenoh")
-    group.add_argument("-l", "--listen", default=None, metavar="ENDPOINT",
-                       help="the router's endpoint (default tcp/127.0.0.1:7447 or the next "
-                            "free port)")
-    group.add_argument("-e", "--connect", action="append", default=[], metavar="ENDPOINT",
-                       help="an endpoint the router connects to, e.g. another site's router "
-                            "(repeatable)")
-    group.add_argument("-c", "--config", default=None, metavar="FILE",
-                       help="a Zenoh JSON5 config file every process gets")
-    group.add_argument("--swarm", default="default", help="swarm name, the key chunk after qswarm/")
+    # -l: the router's endpoint; -e: endpoints the router connects to (another site's
+    # router); -c: a Zenoh file every process gets; --mode: only router makes sense here
+    add_zenoh_arguments(parser)
 
 
 def apply_file(args: argparse.Namespace, path: str, defaults: dict[str, Any]) -> None:
@@ -73,6 +59,8 @@ def apply_file(args: argparse.Namespace, path: str, defaults: dict[str, Any]) ->
                 value = (float(value[0]), float(value[1]))
             else:
                 raise ConfigError("file: target", f"{value!r} is not [x, y] or \"x,y\" in m")
+        if name in ("listen", "connect") and isinstance(value, str):
+            value = [value]
         expected = type(defaults.get(dest)) if defaults.get(dest) is not None else None
         if expected is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
@@ -90,6 +78,7 @@ def _defaults() -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import swarm_config
+    from qswarm_net.errors import ConfigError
     from qswarm_net.links import profile
     from qswarm_net.processes._launch import LaunchConfig, default_log_dir
     from qswarm_net.processes._router import router_config
@@ -98,10 +87,16 @@ def run(args: argparse.Namespace) -> int:
 
     if args.file:
         apply_file(args, args.file, _defaults())
-    if args.listen:
+    if args.mode not in (None, "router"):
+        raise ConfigError("mode", f"{args.mode!r}: launch starts a router; its processes are "
+                                  "its clients (leave --mode out)")
+    listen = list(args.listen)
+    if len(listen) > 1:
+        raise ConfigError("listen", "launch takes one router endpoint (one -l)")
+    if listen:
         from qswarm_net.processes._join import check_listen_ports
 
-        router = args.listen
+        router = listen[0]
         check_listen_ports(SessionConfig(listen=(router,)))
     else:
         router = f"tcp/127.0.0.1:{free_port()}"
@@ -113,15 +108,14 @@ def run(args: argparse.Namespace) -> int:
         config = _replace_link(config, str(Path(link).resolve()))
     log_dir = Path(args.logs) if args.logs else default_log_dir()
     if args.config and not Path(args.config).is_file():
-        from qswarm_net.errors import ConfigError
-
         raise ConfigError("config", f"no such Zenoh config file: {args.config}")
     launch_config = LaunchConfig(swarm=config, processes=args.processes, router=router,
                                  log_dir=log_dir, upstream=tuple(args.connect),
                                  zenoh_config=None if not args.config
                                  else str(Path(args.config).resolve()),
                                  record=None if not args.record else str(Path(args.record)
-                                                                        .resolve()))
+                                                                        .resolve()),
+                                 record_overwrite=args.force)
     return run_loop(_main(launch_config, args))
 
 

@@ -11,21 +11,13 @@ from typing import Any
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from qswarm_net.cli._flags import (
-        add_join_timeout,
-        add_mission_flags,
-        add_output_flags,
-        add_robot_flags,
-    )
+    from qswarm_net.cli._flags import add_swarm_flags
     from qswarm_net.transport import add_zenoh_arguments
 
-    add_mission_flags(parser)
-    add_robot_flags(parser)
+    add_swarm_flags(parser, joining="the robots have not joined")
     parser.add_argument("--topology", default="shared",
                         help="shared (one Zenoh session for all nodes, default) or clients "
                              "(a client session per node, of one router session)")
-    add_join_timeout(parser, "the robots have not joined")
-    add_output_flags(parser)
     add_zenoh_arguments(parser)
 
 

@@ -33,6 +33,7 @@ class LaunchConfig:
     router: str
     log_dir: Path
     record: str | None = None
+    record_overwrite: bool = False
     quiet: bool = True
     upstream: tuple[str, ...] = ()
     zenoh_config: str | None = None
@@ -129,7 +130,7 @@ async def launch(
         args = ["coordinator", *connect, *mission_flags(swarm, robot_side=False), "--quiet",
                 "--json", str(coordinator_json)]
         if cfg.record:
-            args += ["--record", cfg.record, "--force"]
+            args += ["--record", cfg.record, *(["--force"] if cfg.record_overwrite else [])]
         coordinator = await supervisor.start("coordinator", "coordinator", args,
                                              json=coordinator_json)
         for k, ids in enumerate(split_ids(swarm.robots, cfg.processes), start=1):

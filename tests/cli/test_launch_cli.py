@@ -3,6 +3,7 @@ that dies. Every process is stopped by its own pid with a timeout."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -76,30 +77,35 @@ def test_launch_merges_the_processes_and_a_robot_behaves_as_in_one_process(tmp_p
     assert data["final"]["trace_distance"] == pytest.approx(one, abs=1e-9)
 
 
-def _slow_launch(tmp_path: Path, *extra: str) -> tuple[subprocess.Popen, Path, Path, str]:
+@contextlib.contextmanager
+def _launch_at_round_2(tmp_path: Path, *extra: str):
+    """A launch of a slow mission, once its coordinator has finished round 2: (launcher,
+    its JSON path, {child name: pid}). The launcher is killed after, if it still runs (its
+    children die with it)."""
     out, logs, router = tmp_path / "launch.json", tmp_path / "logs", free_endpoint()
     proc = subprocess.Popen(
         _qswarm("launch", "--robots", "4", "--processes", "2", "--link", "ble", "--tolerance",
                 "0", *MISSION, "--json", str(out), "--logs", str(logs), "-l", router, *extra),
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
-    return proc, out, logs, router
-
-
-def test_sigint_stops_every_process_and_leaves_no_orphan(tmp_path):
-    proc, out, logs, router = _slow_launch(tmp_path, "--iterations", "100000")
     try:
-        _wait_for(lambda: (logs / "processes.json").is_file(), "the processes", proc)
-        pids = [p["pid"] for p in json.loads((logs / "processes.json").read_text())]
+        listing = logs / "processes.json"
+        _wait_for(listing.is_file, "the processes", proc)
+        children = {p["name"]: p["pid"] for p in json.loads(listing.read_text())}
         _wait_for(lambda: _coordinator_round(router) >= 2, "round 2", proc)
-        proc.send_signal(signal.SIGINT)
-        _, stderr = proc.communicate(timeout=TIMEOUT)
+        yield proc, out, children
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait(TIMEOUT)
+
+
+def test_sigint_stops_every_process_and_leaves_no_orphan(tmp_path):
+    with _launch_at_round_2(tmp_path, "--iterations", "100000") as (proc, out, children):
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=TIMEOUT)
     assert proc.returncode == 130, stderr
-    assert all(_gone(pid) for pid in pids), pids
+    assert all(_gone(pid) for pid in children.values()), children
     data = json.loads(out.read_text())
     assert len(data["rounds"]) >= 3
     assert {p["role"] for p in data["processes"]} == {"router", "coordinator", "agents"}
@@ -107,18 +113,9 @@ def test_sigint_stops_every_process_and_leaves_no_orphan(tmp_path):
 
 
 def test_a_dying_child_is_reported_and_the_others_finish(tmp_path):
-    proc, out, logs, router = _slow_launch(tmp_path, "--iterations", "14")
-    try:
-        _wait_for(lambda: (logs / "processes.json").is_file(), "the processes", proc)
-        children = {p["name"]: p["pid"] for p in json.loads((logs / "processes.json")
-                                                             .read_text())}
-        _wait_for(lambda: _coordinator_round(router) >= 2, "round 2", proc)
+    with _launch_at_round_2(tmp_path, "--iterations", "14") as (proc, out, children):
         os.kill(children["agents-2"], signal.SIGKILL)
         _, stderr = proc.communicate(timeout=TIMEOUT)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(TIMEOUT)
     assert proc.returncode == 0, stderr
     assert f"agents-2 (pid {children['agents-2']}) exited with code -9 (SIGKILL)" in stderr
     assert "last lines of its log" in stderr

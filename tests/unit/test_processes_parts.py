@@ -105,12 +105,13 @@ def test_the_launch_file_takes_the_flags_names_and_the_command_line_wins(tmp_pat
 
     path = tmp_path / "swarm.toml"
     path.write_text('robots = 40\nprocesses = 4\ntime-scale = 20\nlink = "zigbee"\n'
-                    'target = [5, 6]\nstrategy = "cptp"\n')
+                    'target = [5, 6]\nstrategy = "cptp"\nlisten = "tcp/127.0.0.1:7500"\n')
     args = _launch_args(["--strategy", "pure-cptp"])
     apply_file(args, str(path), _defaults())
     assert (args.robots, args.processes, args.time_scale, args.link) == (40, 4, 20.0, "zigbee")
     assert args.target == (5.0, 6.0)
     assert args.strategy == "pure-cptp"
+    assert args.listen == ["tcp/127.0.0.1:7500"]
 
 
 @pytest.mark.parametrize("text, field", [
