@@ -18,11 +18,17 @@ EDGES_MS = LOW_MS * 10.0 ** (np.arange(DECADES * PER_DECADE + 1) / PER_DECADE)
 bucket 0, above the last in the last bucket."""
 
 
-def histogram(samples_ms: Iterable[float]) -> list[int]:
-    """Bucket counts of `samples_ms` (len(EDGES_MS) - 1 of them)."""
+def histogram(samples_ms: Iterable[float], *, seen: int | None = None) -> list[int]:
+    """Bucket counts of `samples_ms` (len(EDGES_MS) - 1 of them).
+
+    `seen`: how many values the samples stand for (a bounded reservoir of a longer stream);
+    the counts are scaled to it, so that a busy process weighs as much as it saw.
+    """
     values = np.asarray(list(samples_ms), dtype=np.float64)
     values = np.clip(values, EDGES_MS[0], EDGES_MS[-1] * (1 - 1e-12))
     counts, _ = np.histogram(values, bins=EDGES_MS)
+    if seen is not None and values.size and seen > values.size:
+        counts = np.rint(counts * (seen / values.size))
     return counts.astype(np.int64).tolist()
 
 

@@ -24,7 +24,7 @@ def process_stats(buses: Iterable[Any], sessions: Iterable[SwarmSession]) -> dic
     out = merged.as_dict()
     out["link"] = links.as_dict()
     out["latency_histograms"] = {
-        family: _histogram.sparse(_histogram.histogram(samples.samples))
+        family: _histogram.sparse(_histogram.histogram(samples.samples, seen=samples.seen))
         for family, samples in sorted(merged.latency_ms.items())
         if samples.samples
     }

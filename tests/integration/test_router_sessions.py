@@ -25,10 +25,18 @@ def test_the_router_is_configured_for_a_thousand_sessions_and_more():
 
 @pytest.mark.asyncio
 async def test_three_hundred_client_sessions_on_one_router(process_swarm):
+    import resource
+
     from protocol import keys
     from qswarm_net.processes._join import alive_robots
     from qswarm_net.transport import open_session
 
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    need = 4 * CLIENTS + 256  # ~2 fds per client session here, and the suite's own
+    if soft < need:
+        if hard != resource.RLIM_INFINITY and hard < need:
+            pytest.skip(f"the file descriptor limit {hard} is below {need}")
+        resource.setrlimit(resource.RLIMIT_NOFILE, (need, hard))
     procs = await process_swarm()
     await procs.start_router()
     async with contextlib.AsyncExitStack() as stack:

@@ -79,6 +79,12 @@ def test_merged_histograms_equal_the_histogram_of_all_samples():
     assert abs(p90 - want) / want < 0.07
 
 
+def test_a_reservoir_counts_for_every_value_it_stands_for():
+    counts = histogram([1.0, 1.0, 10.0, 10.0], seen=400)
+    assert sum(counts) == 400
+    assert percentiles(np.asarray(counts))["p50"] < 1.1
+
+
 def test_messages_add_up_across_processes():
     one = {"sent": 3, "delivered": 5, "rejected": 1, "rejected_by_cause": {"stale": 1},
            "dropped": {"loss": 2}, "sent_by_family": {"quantum": 3},
