@@ -45,10 +45,12 @@ def _wait_for(predicate, what: str, proc: subprocess.Popen, timeout: float = 60.
 
 
 def test_launch_merges_the_processes_and_a_robot_behaves_as_in_one_process(tmp_path):
-    out, logs = tmp_path / "launch.json", tmp_path / "logs"
+    out, logs, mcap = tmp_path / "launch.json", tmp_path / "logs", tmp_path / "run.mcap"
+    settings = tmp_path / "swarm.toml"  # the flags' names as keys; the command line wins
+    settings.write_text('robots = 6\nprocesses = 3\niterations = 10\nstrategy = "hybrid"\n')
     proc = subprocess.run(
-        _qswarm("launch", "--robots", "6", "--processes", "3", "--iterations", "10", *MISSION,
-                "--json", str(out), "--logs", str(logs), "-l", free_endpoint()),
+        _qswarm("launch", "--file", str(settings), *MISSION, "--json", str(out), "--logs",
+                str(logs), "--record", str(mcap), "-l", free_endpoint()),
         capture_output=True, text=True, timeout=TIMEOUT,
     )
     assert proc.returncode == 0, proc.stderr
@@ -65,6 +67,11 @@ def test_launch_merges_the_processes_and_a_robot_behaves_as_in_one_process(tmp_p
     assert data["messages"]["sent_by_family"]["quantum"] >= 6 * 11
     assert set(data["latency_ms"]["quantum"]) == {"p50", "p90", "p99"}
     assert data["time"]["setup_s"] > 0
+    assert data["strategy"] == "cptp"
+    from qswarm_net.recording import iter_frames
+
+    reports = sum(1 for f in iter_frames(mcap) if f.kind == 70)  # StateReport, every process
+    assert reports >= 6 * 11
     # robots draw their start from (seed, robot id): the same mission in one process
     single = tmp_path / "run.json"
     run = subprocess.run(
