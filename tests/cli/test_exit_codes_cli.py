@@ -45,6 +45,8 @@ def test_nothing_to_connect_to_is_exit_code_3():
     assert f"could not connect to {nowhere}" in proc.stderr
     proc = _qswarm("coordinator", "--robots", "3", "-e", nowhere)
     assert proc.returncode == 3, proc.stderr
+    proc = _qswarm("run", "--robots", "2", "-e", nowhere)
+    assert proc.returncode == 3, proc.stderr
 
 
 def test_a_swarm_that_does_not_assemble_in_time_is_exit_code_3():
