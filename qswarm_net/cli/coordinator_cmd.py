@@ -52,6 +52,7 @@ async def _main(config, args: argparse.Namespace) -> int:
         try:
             run = await run_coordinator(
                 config, stop=stop, on_start=on_start,
+                say=lambda text: console.print(f"coordinator: {text}"),
                 on_round=None if progress is None else progress.update,
                 record=args.record, record_overwrite=args.force,
             )

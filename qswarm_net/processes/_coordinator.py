@@ -70,6 +70,24 @@ async def learn_resume_point(session: Any, *, timeout: float = 1.0) -> ResumePoi
     return ResumePoint(k, reports)
 
 
+async def _wait_no_coordinator(session: Any, timeout: float,
+                               say: Callable[[str], None] | None) -> None:
+    """Return once no other coordinator is alive in the swarm: a predecessor that died
+    out of reach keeps its token until its link lease expires. ConfigError if one is still
+    alive after `timeout` (two coordinators of one swarm are a configuration error)."""
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout
+    told = False
+    while await coordinator_alive(session):
+        if loop.time() > deadline:
+            raise ConfigError("swarm", f"a coordinator is already alive in swarm "
+                                       f"{session.swarm!r} (still after {timeout:g} s)")
+        if say is not None and not told:
+            say("another coordinator is alive in the swarm; waiting for it to go")
+            told = True
+        await asyncio.sleep(0.2)
+
+
 class _NodeView:
     """What `build_result` reads of a swarm, for a coordinator alone in its process."""
 
@@ -99,11 +117,13 @@ async def run_coordinator(
     stop: asyncio.Event | None = None,
     on_round: Callable[[dict], None] | None = None,
     on_start: Callable[[str], None] | None = None,
+    say: Callable[[str], None] | None = None,
     record: str | None = None,
     record_overwrite: bool = False,
 ) -> CoordinatorRun:
     """Announce, wait for `config.robots` robots (JoinError after `config.join_timeout_s`),
-    run the mission and return its result. `stop` set ends it early (the result covers the
+    run the mission and return its result. `on_start` gets one line when the mission
+    starts or resumes, `say` notes on the way. `stop` set ends it early (the result covers the
     rounds so far). `record` names an MCAP file for the swarm's traffic as this process
     hears it. Raises ConfigError if another coordinator is alive in the swarm."""
     from coordinator import Coordinator, CoordinatorConfig
@@ -115,9 +135,7 @@ async def run_coordinator(
     started = time.perf_counter()
     async with contextlib.AsyncExitStack() as stack:
         session = await stack.enter_async_context(join_session(session_config))
-        if await coordinator_alive(session):
-            raise ConfigError("swarm", f"a coordinator is already alive in swarm "
-                                       f"{session.swarm!r}")
+        await _wait_no_coordinator(session, config.join_timeout_s, say)
         if record is not None:
             from qswarm_net.recording import start_recorder
 

@@ -19,7 +19,7 @@ async def _swarm(process_swarm, *, iterations: int = 40, tolerance: str = "0"):
     return procs, coordinator, agents
 
 
-async def test_agents_whose_flags_differ_or_whose_ids_are_alive_refuse(process_swarm):
+async def test_agents_whose_flags_differ_ids_alive_or_a_second_coordinator_refuse(process_swarm):
     procs, _coordinator, _agents = await _swarm(process_swarm, iterations=100000)
     await procs.wait_round(0)
     other = await procs.start_agents("5-6", "--link", "ble", "--strategy", "hybrid")
@@ -31,6 +31,9 @@ async def test_agents_whose_flags_differ_or_whose_ids_are_alive_refuse(process_s
     assert "robot 2 is already alive" in procs.log(twice)
     state = await procs.state()
     assert state["members"] == [1, 2, 3, 4]
+    second = await procs.start_coordinator(*ROBOT, "--join-timeout", "0.5", robots=4)
+    assert await procs.wait_exit(second) == 2
+    assert "a coordinator is already alive" in procs.log(second)
 
 
 async def test_sigkill_of_an_agents_process_the_others_converge(process_swarm):
