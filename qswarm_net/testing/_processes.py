@@ -96,6 +96,19 @@ class ProcessSwarm:
         return await self.supervisor.start("agents", name, args, robots=parse_ids(ids),
                                            json=out, prefix=prefix)
 
+    async def start_swarm(self, *robot_flags: str, robots: int, processes: int,
+                          mission: Sequence[str] = ()) -> tuple[Any, list[Any]]:
+        """A router, a coordinator (`robot_flags` + `mission` flags) and `processes` agents
+        processes (`robot_flags`) hosting robots 1..robots in contiguous blocks;
+        (coordinator, [agents])."""
+        from qswarm_net.processes import format_ids, split_ids
+
+        await self.start_router()
+        coordinator = await self.start_coordinator(*robot_flags, *mission, robots=robots)
+        agents = [await self.start_agents(format_ids(ids), *robot_flags)
+                  for ids in split_ids(robots, processes)]
+        return coordinator, agents
+
     # -- watching ---------------------------------------------------------------------------
 
     async def observer(self) -> Any:

@@ -12,10 +12,9 @@ ROBOT = ("--link", "ble", "--strategy", "cptp")  # ble: rounds of ~0.1 s, long e
 
 async def _swarm(process_swarm, *, iterations: int = 40, tolerance: str = "0"):
     procs = await process_swarm()
-    await procs.start_router()
-    coordinator = await procs.start_coordinator(
-        *ROBOT, "--iterations", str(iterations), "--tolerance", tolerance, robots=4)
-    agents = [await procs.start_agents("1-2", *ROBOT), await procs.start_agents("3-4", *ROBOT)]
+    coordinator, agents = await procs.start_swarm(
+        *ROBOT, robots=4, processes=2,
+        mission=("--iterations", str(iterations), "--tolerance", tolerance))
     return procs, coordinator, agents
 
 
