@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     link = config.link
     if Path(link).suffix == ".toml":  # the children run elsewhere: give them the full path
         config = _replace_link(config, str(Path(link).resolve()))
-    log_dir = Path(args.logs) if args.logs else default_log_dir()
+    log_dir = Path(args.logs).resolve() if args.logs else default_log_dir()
     if args.config and not Path(args.config).is_file():
         raise ConfigError("config", f"no such Zenoh config file: {args.config}")
     launch_config = LaunchConfig(swarm=config, processes=args.processes, router=router,
