@@ -22,9 +22,13 @@ def add_robot_flags(parser: argparse.ArgumentParser) -> None:
     and the seed."""
     parser.add_argument("--link", default="ideal",
                         help="link profile name or TOML file (default ideal; see `qswarm links`)")
-    parser.add_argument("--strategy", default="hybrid", help="hybrid (default), cptp or pure-cptp")
+    from protocol import Encoding, Strategy
+
+    parser.add_argument("--strategy", default=Strategy.HYBRID.value,
+                        help=f"{', '.join(Strategy.names())} (default hybrid)")
     parser.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
-    parser.add_argument("--encoding", default="plane+s", help="line, plane or plane+s (default)")
+    parser.add_argument("--encoding", default=Encoding.PLANE_S.label,
+                        help=f"{', '.join(Encoding.labels())} (default plane+s)")
     parser.add_argument("--time-scale", type=float, default=None,
                         help="divide every modelled link delay by this (default: the profile's, 1)")
 

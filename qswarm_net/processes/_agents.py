@@ -54,20 +54,17 @@ class AgentsConfig:
     name: str | None = None
 
     def __post_init__(self) -> None:
-        from qswarm_net.launch._config import ENCODINGS, STRATEGIES
+        from protocol import Encoding, Strategy
+        from qswarm_net.checks import check_number, check_one_of, check_whole
 
         if not self.ids:
             raise ConfigError("ids", "no robot id given")
-        for name, value, allowed in (("strategy", self.strategy, STRATEGIES),
-                                     ("encoding", self.encoding, ENCODINGS)):
-            if value not in allowed:
-                raise ConfigError(name, f"{value!r} is not one of {', '.join(allowed)}")
-        if self.time_scale is not None and not self.time_scale > 0:
-            raise ConfigError("time-scale", f"{self.time_scale!r} is not a number > 0")
-        if not self.join_timeout_s > 0:
-            raise ConfigError("join-timeout", f"{self.join_timeout_s!r} is not a number > 0")
-        if self.seed < 0:
-            raise ConfigError("seed", f"{self.seed!r} is not a whole number >= 0")
+        check_one_of("strategy", self.strategy, Strategy.names())
+        check_one_of("encoding", self.encoding, Encoding.labels())
+        if self.time_scale is not None:
+            check_number("time-scale", self.time_scale, lo=0.0, lo_open=True)
+        check_number("join-timeout", self.join_timeout_s, lo=0.0, lo_open=True)
+        check_whole("seed", self.seed, 0)
 
 
 @dataclass(slots=True)
@@ -126,9 +123,9 @@ class AgentsHost:
                            strategy=self.config.strategy, encoding=self.config.encoding)
 
     def build(self) -> None:
-        from coordinator.strategies import strategy_params
         from qswarm_net.launch import ring_neighbours
         from qswarm_net.launch._tuning import answer_window, periodic_period
+        from qswarm_net.strategies import strategy_params
         from robot_agent import AgentConfig, RobotAgent
 
         cfg, mission = self.config, self.mission

@@ -88,18 +88,18 @@ async def _wait_no_coordinator(session: Any, timeout: float,
         await asyncio.sleep(0.2)
 
 
-class _NodeView:
-    """What `build_result` reads of a swarm, for a coordinator alone in its process."""
+def _description(config: SwarmConfig, session: Any, link: Any) -> Any:
+    """The run's settings as the `config` block of the JSON (one node of many processes)."""
+    from qswarm_net.launch._description import RunDescription
 
-    def __init__(self, config: SwarmConfig, session: Any, bus: Any) -> None:
-        self.config = config
-        self.hub = session
-        self.swarm = session.swarm
-        self.link = bus.link
-        self._bus = bus
-
-    def stats(self) -> dict:
-        return process_stats([self._bus], [self.hub])
+    return RunDescription(
+        robots=config.robots, link=link.name, strategy=config.strategy, seed=config.seed,
+        iterations=config.iterations, tolerance=config.tolerance, encoding=config.encoding,
+        target=tuple(config.target_xy), arena=tuple(config.arena),
+        broadcast=config.broadcast, time_scale=link.time_scale, topology="processes",
+        swarm=session.swarm,
+        endpoints=tuple(session.config.listen or session.config.connect),
+    )
 
 
 @dataclass(slots=True)
@@ -127,9 +127,9 @@ async def run_coordinator(
     rounds so far). `record` names an MCAP file for the swarm's traffic as this process
     hears it. Raises ConfigError if another coordinator is alive in the swarm."""
     from coordinator import Coordinator, CoordinatorConfig
-    from coordinator.strategies import strategy_params
     from qswarm_net.launch._result import build_result
     from qswarm_net.links import profile, with_options
+    from qswarm_net.strategies import strategy_params
 
     session_config = config.session or SessionConfig(swarm=config.swarm)
     started = time.perf_counter()
@@ -189,7 +189,6 @@ async def run_coordinator(
         if resume is not None:
             coordinator.resume(resume.round, resume.reports)
         coordinator.on_round = on_round
-        view = _NodeView(config, session, bus)
         task = asyncio.ensure_future(coordinator.run())
         waits = [task]
         stopper = None
@@ -208,12 +207,14 @@ async def run_coordinator(
             outcome = coordinator.result_so_far()
         else:
             outcome = task.result()
-        result = build_result(view, outcome, wall_s=time.perf_counter() - started)
+        stats = process_stats([bus], [session])
+        result = build_result(_description(config, session, link), outcome, stats,
+                              wall_s=time.perf_counter() - started)
         data = result.as_dict()
         data["schema"] = 2
         data["role"] = "coordinator"
         data["resumed_at"] = None if resume is None else resume.round
-        data["latency_histograms"] = view.stats()["latency_histograms"]
+        data["latency_histograms"] = stats["latency_histograms"]
         data["time"]["mission_start_unix"] = mission_start_unix
         data["time"]["setup_s"] = setup_s
         await bus.aclose()
