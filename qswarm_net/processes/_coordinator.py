@@ -25,6 +25,7 @@ from qswarm_net.launch import COORDINATOR_ID, SwarmConfig
 from qswarm_net.processes._errors import JoinError
 from qswarm_net.processes._join import alive_robots, coordinator_alive, join_session
 from qswarm_net.processes._mission import MissionParams
+from qswarm_net.processes._round_trip import RoundTrips
 from qswarm_net.processes._stats import process_stats
 from qswarm_net.transport import SessionConfig
 
@@ -188,7 +189,14 @@ async def run_coordinator(
         ))
         if resume is not None:
             coordinator.resume(resume.round, resume.reports)
-        coordinator.on_round = on_round
+        trips = RoundTrips(session)
+
+        def each_round(record: dict) -> None:
+            trips.on_round(record)
+            if on_round is not None:
+                on_round(record)
+
+        coordinator.on_round = each_round
         task = asyncio.ensure_future(coordinator.run())
         waits = [task]
         stopper = None
@@ -215,6 +223,8 @@ async def run_coordinator(
         data["role"] = "coordinator"
         data["resumed_at"] = None if resume is None else resume.round
         data["latency_histograms"] = stats["latency_histograms"]
+        data["round_trip_ms"] = trips.as_dict()
+        await trips.aclose()
         data["time"]["mission_start_unix"] = mission_start_unix
         data["time"]["setup_s"] = setup_s
         await bus.aclose()

@@ -66,6 +66,8 @@ def test_launch_merges_the_processes_and_a_robot_behaves_as_in_one_process(tmp_p
     # every process's traffic is in: each robot sent a report per round
     assert data["messages"]["sent_by_family"]["quantum"] >= 6 * 11
     assert set(data["latency_ms"]["quantum"]) == {"p50", "p90", "p99"}
+    trips = data["round_trip_ms"]  # update out to report in, on the coordinator's clock
+    assert trips["count"] >= 6 * 10 and 0 < trips["p50"] <= trips["p99"]
     assert data["time"]["setup_s"] > 0
     assert data["strategy"] == "cptp"
     from qswarm_net.recording import iter_frames

@@ -52,6 +52,7 @@ async def test_a_mission_across_four_hosts_converges(lab, process_swarm):
     assert result["converged"] and result["final"]["members"] == [1, 2, 3, 4]
     assert result["config"]["endpoints"] == [hosts[0].endpoint()]
     assert all(r["reports"] == 4 for r in result["rounds"])
+    assert result["round_trip_ms"]["count"] >= 4 * (len(result["rounds"]) - 1)
     assert [await procs.wait_exit(a) for a in agents] == [0, 0]
 
 
