@@ -87,8 +87,9 @@ class Coordinator:
     `await run()` waits for the robots, sends MissionStart, runs rounds until the tolerance
     or the iteration limit, sends MissionComplete and returns a CoordinatorResult.
     `rounds` grows as rounds finish; `wait_round(k, timeout)` waits for one; `on_round`, if
-    set, is called with each record as a dict; `done` is set when `run` ends, however it
-    ends. Bad input is counted in `counters`, never raised.
+    set, is called with each record as a dict; `on_report`, if set, with (robot id, round)
+    of each fresh report taken; `done` is set when `run` ends, however it ends. Bad input is
+    counted in `counters`, never raised.
     """
 
     def __init__(self, bus: Bus, config: CoordinatorConfig) -> None:
@@ -107,6 +108,7 @@ class Coordinator:
         self.rho_swarm: NDArray[np.complex128] | None = None
         self.result: CoordinatorResult | None = None
         self.on_round: Callable[[dict], None] | None = None
+        self.on_report: Callable[[int, int], None] | None = None
         self._all_in = asyncio.Event()
         self._progress = asyncio.Event()
         self._collecting = False
@@ -207,6 +209,8 @@ class Coordinator:
                            report.proximity):
             self.counters["duplicate"] += 1
             return
+        if self.on_report is not None:
+            self.on_report(sender, report.round)
         if table.waiting <= 0:
             self._all_in.set()
 

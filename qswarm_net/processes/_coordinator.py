@@ -189,7 +189,8 @@ async def run_coordinator(
         ))
         if resume is not None:
             coordinator.resume(resume.round, resume.reports)
-        trips = RoundTrips(session)
+        trips = RoundTrips()
+        coordinator.on_report = trips.on_report
 
         def each_round(record: dict) -> None:
             trips.on_round(record)
@@ -224,7 +225,6 @@ async def run_coordinator(
         data["resumed_at"] = None if resume is None else resume.round
         data["latency_histograms"] = stats["latency_histograms"]
         data["round_trip_ms"] = trips.as_dict()
-        await trips.aclose()
         data["time"]["mission_start_unix"] = mission_start_unix
         data["time"]["setup_s"] = setup_s
         await bus.aclose()
