@@ -97,6 +97,111 @@ def describe_exit(child: Child) -> str:
     return f"{child.name} (pid {child.pid}) exited with code {code}{how}"
 
 
+class _Launch:
+    """The children of one launch and how to (re)start the router and the coordinator."""
+
+    def __init__(self, cfg: LaunchConfig, supervisor: Supervisor) -> None:
+        self.cfg = cfg
+        self.supervisor = supervisor
+        self.common = [] if cfg.zenoh_config is None else ["-c", cfg.zenoh_config]
+        self.connect = ["-e", cfg.router, *self.common]
+        self.router: Child | None = None
+        self.coordinator: Child | None = None
+        self.agents: list[Child] = []
+        self.restarts = {"router": 0, "coordinator": 0}
+
+    def _name(self, role: str) -> str:
+        n = self.restarts[role]
+        return role if n == 0 else f"{role}-{n + 1}"
+
+    async def start_router(self) -> None:
+        cfg = self.cfg
+        upstream = [flag for endpoint in cfg.upstream for flag in ("-e", endpoint)]
+        self.router = await self.supervisor.start(
+            "router", self._name("router"),
+            ["router", "-l", cfg.router, *upstream, "--swarm", cfg.swarm.swarm, *self.common])
+        await _wait_listening(cfg.router, self.router, READY_TIMEOUT_S)
+
+    async def start_coordinator(self) -> None:
+        cfg = self.cfg
+        name = self._name("coordinator")
+        out = cfg.log_dir / f"{name}.json"
+        args = ["coordinator", *self.connect, *mission_flags(cfg.swarm, robot_side=False),
+                "--quiet", "--json", str(out)]
+        if cfg.record:
+            record = cfg.record if self.restarts["coordinator"] == 0 else _numbered(
+                cfg.record, self.restarts["coordinator"] + 1)
+            args += ["--record", record, *(["--force"] if cfg.record_overwrite else [])]
+        self.coordinator = await self.supervisor.start("coordinator", name, args, json=out)
+
+    async def start_agents(self) -> None:
+        cfg = self.cfg
+        for k, ids in enumerate(split_ids(cfg.swarm.robots, cfg.processes), start=1):
+            out = cfg.log_dir / f"agents-{k}.json"
+            self.agents.append(await self.supervisor.start(
+                "agents", f"agents-{k}",
+                ["agents", *self.connect, "--ids", format_ids(ids),
+                 *mission_flags(cfg.swarm, robot_side=True), "--json", str(out)],
+                robots=ids, json=out))
+
+    def write_listing(self) -> None:
+        from qswarm_net.files import write_json_atomic
+
+        write_json_atomic(self.cfg.log_dir / "processes.json",
+                          [c.entry() for c in self.supervisor.children], field="logs")
+
+    def may_restart(self, child: Child) -> bool:
+        """A router or coordinator that crashed (a signal, or an unexpected error), while
+        restarts are left: 2 and 3 are refusals that a restart would only repeat."""
+        crashed = child.exit_code is not None and (child.exit_code < 0 or child.exit_code == 1)
+        return crashed and not child.expected_end and self.restarts[child.role] < MAX_RESTARTS
+
+    async def supervise(self, stop: asyncio.Event, say: Callable[[str], None]) -> bool:
+        """Until the coordinator ends for good or `stop` is set; True if interrupted.
+
+        A router that crashes is started again on its endpoint (the nodes reconnect on their
+        own); a coordinator that crashes is started again and resumes the mission from the
+        swarm (docs/distributed.md).
+        """
+        stopper = asyncio.ensure_future(stop.wait())
+        try:
+            while True:
+                assert self.router is not None and self.coordinator is not None
+                waits = [stopper, self.coordinator.waiter, self.router.waiter]
+                await asyncio.wait([w for w in waits if w is not None],
+                                   return_when=asyncio.FIRST_COMPLETED)
+                if stop.is_set():
+                    return True
+                if self.router.exit_code is not None and self.may_restart(self.router):
+                    self.restarts["router"] += 1
+                    say(f"restarting the router on {self.cfg.router}")
+                    await self.start_router()
+                    self.write_listing()
+                    continue
+                if self.coordinator.exit_code is None:
+                    if self.router.exit_code is not None:  # a router that will not restart
+                        return False
+                    continue
+                if self.may_restart(self.coordinator):
+                    self.restarts["coordinator"] += 1
+                    say("restarting the coordinator: it resumes the mission from the swarm")
+                    await self.start_coordinator()
+                    self.write_listing()
+                    continue
+                return False
+        finally:
+            stopper.cancel()
+
+
+MAX_RESTARTS = 3
+
+
+def _numbered(path: str, n: int) -> str:
+    """'run.mcap' -> 'run-2.mcap'."""
+    p = Path(path)
+    return str(p.with_name(f"{p.stem}-{n}{p.suffix}"))
+
+
 async def launch(
     cfg: LaunchConfig,
     *,
@@ -114,46 +219,19 @@ async def launch(
         say(describe_exit(child) + "; last lines of its log:\n  " + "\n  ".join(lines))
 
     supervisor = Supervisor(cfg.log_dir, on_exit=on_exit)
-    swarm = cfg.swarm
+    run = _Launch(cfg, supervisor)
     interrupted = False
-    coordinator: Child | None = None
-    agents: list[Child] = []
     try:
-        common = [] if cfg.zenoh_config is None else ["-c", cfg.zenoh_config]
-        upstream = [flag for endpoint in cfg.upstream for flag in ("-e", endpoint)]
-        router = await supervisor.start(
-            "router", "router",
-            ["router", "-l", cfg.router, *upstream, "--swarm", swarm.swarm, *common])
-        await _wait_listening(cfg.router, router, READY_TIMEOUT_S)
-        connect = ["-e", cfg.router, *common]
-        coordinator_json = cfg.log_dir / "coordinator.json"
-        args = ["coordinator", *connect, *mission_flags(swarm, robot_side=False), "--quiet",
-                "--json", str(coordinator_json)]
-        if cfg.record:
-            args += ["--record", cfg.record, *(["--force"] if cfg.record_overwrite else [])]
-        coordinator = await supervisor.start("coordinator", "coordinator", args,
-                                             json=coordinator_json)
-        for k, ids in enumerate(split_ids(swarm.robots, cfg.processes), start=1):
-            out = cfg.log_dir / f"agents-{k}.json"
-            agents.append(await supervisor.start(
-                "agents", f"agents-{k}",
-                ["agents", *connect, "--ids", format_ids(ids),
-                 *mission_flags(swarm, robot_side=True), "--json", str(out)],
-                robots=ids, json=out))
-        from qswarm_net.files import write_json_atomic
-
-        write_json_atomic(cfg.log_dir / "processes.json",
-                          [c.entry() for c in supervisor.children], field="logs")
-        say(f"swarm {swarm.swarm}: router on {cfg.router}, a coordinator and "
+        await run.start_router()
+        await run.start_coordinator()
+        await run.start_agents()
+        run.write_listing()
+        say(f"swarm {cfg.swarm.swarm}: router on {cfg.router}, a coordinator and "
             f"{cfg.processes} agents processes; logs in {cfg.log_dir}")
-        stopper = asyncio.ensure_future(stop.wait())
-        try:
-            await asyncio.wait([coordinator.waiter, stopper],  # type: ignore[list-item]
-                               return_when=asyncio.FIRST_COMPLETED)
-        finally:
-            stopper.cancel()
-        if coordinator.exit_code is None:  # interrupted: the coordinator reports first
-            interrupted = True
+        interrupted = await run.supervise(stop, say)
+        coordinator, agents = run.coordinator, run.agents
+        assert coordinator is not None
+        if interrupted:  # the coordinator reports first, then the agents stop
             await supervisor.stop([coordinator], sig=signal.SIGINT, grace_s=AGENTS_GRACE_S)
             await supervisor.stop(agents, grace_s=AGENTS_GRACE_S)
         else:
@@ -163,17 +241,18 @@ async def launch(
                 await asyncio.wait(waits, timeout=AGENTS_GRACE_S)
     finally:
         await supervisor.aclose()
+    coordinator = run.coordinator
     code = _exit_code(coordinator, interrupted)
     processes = [c.entry() for c in supervisor.children]
     merged = None
     if coordinator is not None and coordinator.json is not None and coordinator.json.is_file():
         coordinator_data = json.loads(coordinator.json.read_text())
-        agents_data = [json.loads(a.json.read_text()) for a in agents
+        agents_data = [json.loads(a.json.read_text()) for a in run.agents
                        if a.json is not None and a.json.is_file()]
         merged = merge_results(coordinator_data, agents_data, processes)
         merged["logs"] = str(cfg.log_dir)
         start_unix = coordinator_data.get("time", {}).get("mission_start_unix")
-        if start_unix is not None:
+        if start_unix is not None and coordinator_data.get("resumed_at") is None:
             merged["time"]["setup_s"] = start_unix - started
     return merged, code
 

@@ -154,3 +154,20 @@ def _coordinator_round(router: str) -> int:
         return asyncio.run(ask())
     except Exception:  # the router is not up yet
         return -1
+
+
+def test_a_crashed_router_and_coordinator_are_restarted_and_the_mission_goes_on(tmp_path):
+    with _launch_at_round_2(tmp_path, "--iterations", "40") as (proc, out, children):
+        os.kill(children["router"], signal.SIGKILL)
+        endpoint = proc.args[proc.args.index("-l") + 1]
+        _wait_for(lambda: _coordinator_round(endpoint) >= 5, "round 5 after the restart", proc)
+        os.kill(children["coordinator"], signal.SIGKILL)
+        _, stderr = proc.communicate(timeout=TIMEOUT)
+    assert proc.returncode == 0, stderr
+    assert "restarting the router" in stderr and "restarting the coordinator" in stderr
+    data = json.loads(out.read_text())
+    codes = {p["name"]: p["exit_code"] for p in data["processes"]}
+    assert codes["router"] == -9 and codes["coordinator"] == -9
+    assert codes["coordinator-2"] == 0 and codes["agents-1"] == codes["agents-2"] == 0
+    assert data["resumed_at"] >= 5 and data["rounds"][-1]["round"] == 40
+    assert data["final"]["members"] == [1, 2, 3, 4]
