@@ -121,8 +121,10 @@ class Swarm:
         cfg = self.config
         robot_id = self._next_id
         self._next_id += 1
-        ids = sorted([*self.agents, robot_id])
-        swarm_size = max(cfg.robots, len(ids))  # the whole swarm, not those started so far
+        # the whole swarm's ring (1..robots and any late joiner), not those started so far:
+        # a robot's neighbours are the same whichever process hosts it (qswarm agents)
+        ids = sorted({*range(1, cfg.robots + 1), *self.agents, robot_id})
+        swarm_size = len(ids)
         session = await self._session_for_node()
         bus = self._bus(session, robot_id, "robot")
         params = strategy_params(cfg.strategy, **dict(cfg.strategy_params))
