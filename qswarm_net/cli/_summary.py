@@ -14,8 +14,9 @@ def _fmt(value: float | None, spec: str = ".6f") -> str:
 
 
 def print_summary(console: Console, result: Any) -> None:
-    """Rounds, distances, final rho_swarm, message counters, latency, time."""
-    data = result.as_dict()
+    """Rounds, distances, final rho_swarm, message counters, latency, time (of a result, or
+    of its `as_dict()` as a swarm of processes writes it)."""
+    data = result if isinstance(result, dict) else result.as_dict()
     overview = Table(title="run", show_header=False)
     overview.add_row("robots / link / strategy",
                      f"{data['robots']} / {data['link']} / {data['strategy']}")

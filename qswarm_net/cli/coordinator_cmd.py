@@ -61,22 +61,12 @@ async def _main(config, args: argparse.Namespace) -> int:
                 progress.stop()
         if run.interrupted:
             console.print("[yellow]interrupted: the summary covers the rounds run so far[/]")
-        print_summary(Console(), _AsDict(run.result))
+        print_summary(Console(), run.result)
         if args.json:
             write_json(args.json, run.result)
         return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
 
     return await until_signal(work)
-
-
-class _AsDict:
-    """A result dict where `print_summary` expects an object with `as_dict()`."""
-
-    def __init__(self, data: dict) -> None:
-        self._data = data
-
-    def as_dict(self) -> dict:
-        return self._data
 
 
 __all__ = ["add_arguments", "run"]

@@ -139,9 +139,8 @@ async def _main(cfg, args: argparse.Namespace) -> int:
                 from rich.console import Console
 
                 from qswarm_net.cli._summary import print_summary
-                from qswarm_net.cli.coordinator_cmd import _AsDict
 
-                print_summary(Console(), _AsDict(merged))
+                print_summary(Console(), merged)
             rows = [f"  {p['name']:<12} pid {p['pid']:<8} robots {p['robots']:<6} exit "
                     f"{p['exit_code']}" for p in merged["processes"]]
             say("processes:\n" + "\n".join(rows))
