@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import swarm_config
     from qswarm_net.errors import ConfigError
     from qswarm_net.links import profile
-    from qswarm_net.processes._launch import LaunchConfig, default_log_dir
+    from qswarm_net.processes._launch import LaunchConfig, check_processes, default_log_dir
     from qswarm_net.processes._router import router_config
     from qswarm_net.transport import SessionConfig, free_port
     from qswarm_net.transport import run as run_loop
@@ -106,9 +106,10 @@ def run(args: argparse.Namespace) -> int:
     link = config.link
     if Path(link).suffix == ".toml":  # the children run elsewhere: give them the full path
         config = _replace_link(config, str(Path(link).resolve()))
-    log_dir = Path(args.logs).resolve() if args.logs else default_log_dir()
     if args.config and not Path(args.config).is_file():
         raise ConfigError("config", f"no such Zenoh config file: {args.config}")
+    check_processes(config.robots, args.processes)  # before any folder is made
+    log_dir = Path(args.logs).resolve() if args.logs else default_log_dir()
     launch_config = LaunchConfig(swarm=config, processes=args.processes, router=router,
                                  log_dir=log_dir, upstream=tuple(args.connect),
                                  zenoh_config=None if not args.config

@@ -66,8 +66,13 @@ def test_a_swarm_that_does_not_assemble_in_time_is_exit_code_3():
     (["launch", "--robots", "2", "--processes", "3"], ["processes", "one process per robot"]),
     (["launch", "--file", "no-such.toml"], ["file", "no such file"]),
 ])
-def test_bad_arguments_are_exit_code_2_and_name_the_flag(args, words):
-    proc = _qswarm(*args)
+def test_bad_arguments_are_exit_code_2_and_name_the_flag(args, words, tmp_path):
+    import os
+
+    env = {**os.environ, "TMPDIR": str(tmp_path)}
+    proc = subprocess.run([sys.executable, "-m", "qswarm_net", *args], capture_output=True,
+                          text=True, timeout=TIMEOUT, env=env)
     assert proc.returncode == 2, proc.stderr
     for word in words:
         assert word in proc.stderr
+    assert list(tmp_path.iterdir()) == []  # nothing left on disk: no log folder
