@@ -13,7 +13,7 @@ import sys
 from collections.abc import Sequence
 
 from qswarm_net.errors import QswarmError
-from qswarm_net.processes._errors import EXIT_CONFIG, EXIT_CONNECT, EXIT_INTERRUPTED, JoinError
+from qswarm_net.processes._errors import EXIT_CONFIG, EXIT_INTERRUPTED
 
 # (subcommand, module, one-line help). The order is the order of `qswarm --help`.
 COMMANDS: tuple[tuple[str, str, str], ...] = (
@@ -30,6 +30,13 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("replay", "replay_cmd", "re-publish a recording on Zenoh with its recorded timing"),
     ("analyze", "analyze_cmd", "latency, delivery and convergence from a recording alone"),
     ("experiment", "experiment_cmd", "sweeps over link profiles, swarm sizes and strategies"),
+    ("nodes", "nodes_cmd", "the coordinator and robots of a running swarm, with their status"),
+    ("echo", "echo_cmd", "print a running swarm's messages, decoded"),
+    ("hz", "hz_cmd", "message rates of a running swarm, per key and in all"),
+    ("bw", "bw_cmd", "bandwidth of a running swarm's traffic, per key and in all"),
+    ("state", "state_cmd", "the coordinator's state: round, members, trace distance, rho_swarm"),
+    ("interface", "interface_cmd", "the fields, units and JSON Schema of the message kinds"),
+    ("pub", "pub_cmd", "publish one typed message into a running swarm"),
 )
 
 
@@ -64,12 +71,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args._run(args) or 0)
-    except JoinError as err:
-        print(f"qswarm {args.command}: error: {err}", file=sys.stderr)
-        return EXIT_CONNECT
     except QswarmError as err:
         print(f"qswarm {args.command}: error: {err}", file=sys.stderr)
-        return EXIT_CONFIG
+        return int(getattr(err, "exit_code", EXIT_CONFIG))  # e.g. 3 for JoinError
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED
 

@@ -66,6 +66,8 @@ def add_output_flags(parser: argparse.ArgumentParser, *, record: bool = True) ->
         parser.add_argument("-f", "--force", action="store_true",
                             help="overwrite the --record file if it exists")
     parser.add_argument("--quiet", action="store_true", help="no progress bar, only the summary")
+    parser.add_argument("--matrix", action="store_true",
+                        help="print the whole final rho_swarm, not only its populations")
 
 
 def add_swarm_flags(parser: argparse.ArgumentParser, *, joining: str) -> None:

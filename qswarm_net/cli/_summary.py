@@ -9,13 +9,19 @@ from rich.console import Console
 from rich.table import Table
 
 
-def _fmt(value: float | None, spec: str = ".6f") -> str:
-    return "-" if value is None else format(value, spec)
+def _fmt(value: float | None) -> str:
+    """A distance: six decimals, or scientific notation below 1e-3 (never 0.000000 for 4e-7)."""
+    if value is None:
+        return "-"
+    if value != 0 and abs(value) < 1e-3:
+        return f"{value:.3e}"
+    return f"{value:.6f}"
 
 
-def print_summary(console: Console, result: Any) -> None:
-    """Rounds, distances, final rho_swarm, message counters, latency, time (of a result, or
-    of its `as_dict()` as a swarm of processes writes it)."""
+def print_summary(console: Console, result: Any, *, matrix: bool = False) -> None:
+    """Rounds, distances, final rho_swarm (its populations, or all of it with `matrix`),
+    message counters, latency, time; of a result, or of the JSON dict a swarm of processes
+    writes."""
     data = result if isinstance(result, dict) else result.as_dict()
     overview = Table(title="run", show_header=False)
     overview.add_row("robots / link / strategy",
@@ -25,16 +31,28 @@ def print_summary(console: Console, result: Any) -> None:
     overview.add_row("final trace distance", _fmt(data["final"]["trace_distance"]))
     overview.add_row("converged", "yes" if data["converged"] else "no")
     t = data["time"]
+    scale = data.get("config", {}).get("time_scale")
     overview.add_row("modelled / wall time", f"{t['modelled_s']:.3f} s / {t['wall_s']:.3f} s")
+    if scale is not None:
+        overview.add_row("time scale", f"{scale:g} (modelled delays run {scale:g}x faster)"
+                         if scale != 1 else "1 (real time)")
     console.print(overview)
 
     rho = data["final"]["rho_swarm"]
     if rho is not None:
-        matrix = np.array([[complex(re, im) for re, im in row] for row in rho])
-        table = Table(title="final rho_swarm", show_header=False)
-        for row in matrix:
-            table.add_row(*(_complex(z) for z in row))
-        console.print(table)
+        from qswarm_net.cli._matrix import matrix_lines, population_lines
+
+        pairs = np.asarray(rho, dtype=np.float64)
+        density = pairs[..., 0] + 1j * pairs[..., 1]
+        if matrix:
+            console.print("final rho_swarm:", markup=False, highlight=False)
+            lines = matrix_lines(density)
+        else:
+            console.print("final rho_swarm populations (the whole matrix with --matrix):",
+                          markup=False, highlight=False)
+            lines = population_lines(density)
+        for line in lines:
+            console.print(line, markup=False, highlight=False, overflow="ignore", crop=False)
 
     msg = data["messages"]
     counters = Table(title="messages")
@@ -52,9 +70,3 @@ def print_summary(console: Console, result: Any) -> None:
         for family, pct in data["latency_ms"].items():
             lat.add_row(family, *(f"{pct.get(p, float('nan')):.3f}" for p in ("p50", "p90", "p99")))
         console.print(lat)
-
-
-def _complex(z: complex) -> str:
-    if abs(z.imag) < 5e-5:
-        return f"{z.real:+.4f}"
-    return f"{z.real:+.4f}{z.imag:+.4f}j"

@@ -61,7 +61,7 @@ async def _main(config, args: argparse.Namespace) -> int:
                 progress.stop()
         if run.interrupted:
             console.print("[yellow]interrupted: the summary covers the rounds run so far[/]")
-        print_summary(Console(), run.result)
+        print_summary(Console(), run.result, matrix=args.matrix)
         if args.json:
             write_json(args.json, run.result)
         return EXIT_INTERRUPTED if run.interrupted else EXIT_OK

@@ -141,7 +141,7 @@ async def _main(cfg, args: argparse.Namespace) -> int:
 
                 from qswarm_net.cli._summary import print_summary
 
-                print_summary(Console(), merged)
+                print_summary(Console(), merged, matrix=args.matrix)
             rows = [f"  {p['name']:<12} pid {p['pid']:<8} robots {p['robots']:<6} exit "
                     f"{p['exit_code']}" for p in merged["processes"]]
             say("processes:\n" + "\n".join(rows))

@@ -18,6 +18,8 @@ EXIT_INTERRUPTED = 130
 class JoinError(TransportError):
     """A process could not connect to the swarm, or the swarm did not assemble in time."""
 
+    exit_code = EXIT_CONNECT
+
 
 class MissionMismatchError(ConfigError):
     """A process whose flags differ from the mission the coordinator announced."""
