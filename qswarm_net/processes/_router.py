@@ -22,7 +22,6 @@ def router_config(config: SessionConfig) -> SessionConfig:
     """`config` as a router's: router mode, shared memory off, session limits raised."""
     extra = dict(config.extra)
     extra.setdefault("transport/unicast/accept_pending", json.dumps(ROUTER_SESSIONS))
-    extra.setdefault("transport/unicast/max_links", json.dumps(1))
     return dataclasses.replace(
         config, mode="router", shared_memory=False,
         max_sessions=max(config.max_sessions, ROUTER_SESSIONS), extra=tuple(extra.items()),
