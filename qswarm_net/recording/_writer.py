@@ -90,7 +90,7 @@ class Recorder:
         self.incomplete = 0
         self.on_written: Callable[[str, Envelope], None] | None = None
         """Called on the loop with (key, envelope) after each frame is written."""
-        session.add_receiver(keyexpr, self)
+        session.add_receiver(keyexpr, self, batched=True)  # a recorder takes every sample
         self._timer = self._loop.call_later(flush_interval, self._tick)
 
     # -- intake (event loop) -----------------------------------------------------------------
