@@ -46,7 +46,7 @@ async def _main(config, args: argparse.Namespace) -> int:
 
     from qswarm_net.cli._flags import until_signal, write_json
     from qswarm_net.processes._agents import run_agents
-    from qswarm_net.processes._errors import EXIT_INTERRUPTED, EXIT_OK
+    from qswarm_net.processes._errors import EXIT_INTERRUPTED, EXIT_OK, JoinError
     from qswarm_net.processes._ids import format_ids
 
     ready = asyncio.Event()
@@ -66,18 +66,26 @@ async def _main(config, args: argparse.Namespace) -> int:
             ready_wait.cancel()
             stopper.cancel()
         interrupted = not task.done()
+        failure: JoinError | None = None
         if interrupted:
             report = hosts[0].report() if hosts and hosts[0].agents else None
             task.cancel()
             await asyncio.gather(task, return_exceptions=True)
         else:
-            report = task.result()  # raises the process's error, if any
+            try:
+                report = task.result()  # raises the process's error, if any
+            except JoinError as err:  # the robots ran, then the coordinator did not come back
+                if not (hosts and hosts[0].agents):
+                    raise
+                report, failure = hosts[0].report(), err
         if report is not None:
             counters = ", ".join(f"{k} {v}" for k, v in sorted(report.counters.items()))
             print(f"{len(report.ids)} robots, {report.completed} completed; {counters}",
                   flush=True)
             if args.json:
                 write_json(args.json, report.as_dict())
+        if failure is not None:
+            raise failure
         return EXIT_INTERRUPTED if interrupted else EXIT_OK
 
     return await until_signal(work)

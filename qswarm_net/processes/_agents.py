@@ -22,6 +22,7 @@ import numpy as np
 
 from protocol import PositionUpdate, StatusUpdate, keys
 from qswarm_net.errors import ConfigError
+from qswarm_net.processes._errors import JoinError
 from qswarm_net.processes._join import alive_robots, join_session, wait_for_mission
 from qswarm_net.processes._mission import MissionParams
 from qswarm_net.processes._stats import process_stats
@@ -188,7 +189,14 @@ class AgentsHost:
         return self._snapshot
 
     async def run(self) -> None:
-        """Until every robot has finished (MissionComplete), refreshing the snapshot."""
+        """Until every robot has finished (MissionComplete), refreshing the snapshot.
+
+        Raises JoinError when the coordinator has been gone for `join_timeout_s` with robots
+        still waiting (a lost MissionComplete, or a coordinator that is not coming back).
+        """
+        loop = asyncio.get_running_loop()
+        membership = self.session.membership
+        gone_since: float | None = None if membership.coordinator_alive else loop.time()
         pending = set(self.tasks.values())
         while pending:
             done, pending = await asyncio.wait(pending, timeout=SNAPSHOT_PERIOD_S)
@@ -196,6 +204,15 @@ class AgentsHost:
                 if not task.cancelled() and task.exception() is not None:
                     raise task.exception()  # type: ignore[misc]
             self._refresh()
+            if membership.coordinator_alive:
+                gone_since = None
+            elif gone_since is None:
+                gone_since = loop.time()
+            elif pending and loop.time() - gone_since > self.config.join_timeout_s:
+                raise JoinError(
+                    f"the coordinator left and none came back within "
+                    f"{self.config.join_timeout_s:g} s; {len(pending)} of "
+                    f"{len(self.tasks)} robots had not finished")
 
     def report(self) -> AgentsReport:
         counters: Counter = Counter()

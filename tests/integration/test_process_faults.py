@@ -54,6 +54,20 @@ async def test_sigkill_of_an_agents_process_the_others_converge(process_swarm):
     assert survivors["counters"]["completed"] == 2
 
 
+async def test_agents_give_up_when_no_coordinator_comes_back(process_swarm):
+    procs = await process_swarm()
+    await procs.start_router()
+    coordinator = await procs.start_coordinator(*ROBOT, "--iterations", "100000",
+                                                "--tolerance", "0", robots=2)
+    agents = await procs.start_agents("1-2", *ROBOT, "--join-timeout", "1")
+    await procs.wait_round(1)
+    procs.kill(coordinator)
+    assert await procs.wait_exit(agents, timeout=20) == 3
+    assert "the coordinator left and none came back within 1 s" in procs.log(agents)
+    report = procs.result(agents)  # its robots' counters are still written
+    assert report["robots"] == [1, 2] and report["counters"]["applied"] >= 2
+
+
 async def test_a_new_coordinator_resumes_the_mission_from_the_swarm(process_swarm):
     procs, coordinator, agents = await _swarm(process_swarm, iterations=30)
     seen = await procs.wait_round(3)
