@@ -154,10 +154,11 @@ class AgentsHost:
         """Start every robot; each announces itself once it listens."""
         for robot_id, agent in self.agents.items():
             self.tasks[robot_id] = asyncio.create_task(agent.run(), name=f"robot-{robot_id}")
-        waits = [asyncio.ensure_future(a.started.wait()) for a in self.agents.values()]
-        await asyncio.wait(
-            [asyncio.gather(*waits), *self.tasks.values()], return_when=asyncio.FIRST_COMPLETED
-        )
+        started = asyncio.gather(*(a.started.wait() for a in self.agents.values()))
+        await asyncio.wait([started, *self.tasks.values()], return_when=asyncio.FIRST_COMPLETED)
+        if not started.done():
+            started.cancel()
+            await asyncio.gather(started, return_exceptions=True)
         for task in self.tasks.values():
             if task.done() and task.exception() is not None:
                 raise task.exception()  # type: ignore[misc]

@@ -80,7 +80,6 @@ class Supervisor:
         self.children: list[Child] = []
         self.on_exit = on_exit
         self.env = env
-        self.exited = asyncio.Event()
 
     async def start(self, role: str, name: str, args: Sequence[str], *,
                     robots: tuple[int, ...] = (), json: Path | None = None,
@@ -104,7 +103,6 @@ class Supervisor:
     async def _watch(self, child: Child) -> None:
         assert child.process is not None
         child.exit_code = await child.process.wait()
-        self.exited.set()
         if self.on_exit is not None:
             self.on_exit(child)
 
