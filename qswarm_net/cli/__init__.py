@@ -13,7 +13,6 @@ import sys
 from collections.abc import Sequence
 
 from qswarm_net.errors import QswarmError
-from qswarm_net.processes._errors import EXIT_CONFIG, EXIT_INTERRUPTED
 
 # (subcommand, module, one-line help). The order is the order of `qswarm --help`.
 COMMANDS: tuple[tuple[str, str, str], ...] = (
@@ -73,9 +72,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args._run(args) or 0)
     except QswarmError as err:
         print(f"qswarm {args.command}: error: {err}", file=sys.stderr)
-        return int(getattr(err, "exit_code", EXIT_CONFIG))  # e.g. 3 for JoinError
+        return int(getattr(err, "exit_code", 2))  # 2 bad input; 3 could not join (JoinError)
     except KeyboardInterrupt:
-        return EXIT_INTERRUPTED
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover
