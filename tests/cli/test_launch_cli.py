@@ -25,11 +25,12 @@ def _qswarm(*args: str) -> list[str]:
 
 
 def _gone(pid: int) -> bool:
+    """The process has ended (a zombie that nobody reaped yet counts as ended)."""
     try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except (FileNotFoundError, ProcessLookupError):
         return True
-    return False
+    return stat.rsplit(")", 1)[1].split()[0] in ("Z", "X")
 
 
 def _wait_for(predicate, what: str, proc: subprocess.Popen, timeout: float = 60.0):
@@ -106,7 +107,7 @@ def _launch_at_round_2(tmp_path: Path, *extra: str):
     finally:
         if proc.poll() is None:
             proc.kill()
-            proc.wait(TIMEOUT)
+        proc.communicate(timeout=TIMEOUT)  # reaps it and closes its pipes
 
 
 def test_sigint_stops_every_process_and_leaves_no_orphan(tmp_path):
@@ -171,3 +172,13 @@ def test_a_crashed_router_and_coordinator_are_restarted_and_the_mission_goes_on(
     assert codes["coordinator-2"] == 0 and codes["agents-1"] == codes["agents-2"] == 0
     assert data["resumed_at"] >= 5 and data["rounds"][-1]["round"] == 40
     assert data["final"]["members"] == [1, 2, 3, 4]
+
+
+def test_children_die_with_a_killed_launcher(tmp_path):
+    with _launch_at_round_2(tmp_path, "--iterations", "100000") as (proc, _, children):
+        proc.kill()  # SIGKILL: the launcher cannot stop anyone itself
+        proc.communicate(timeout=TIMEOUT)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and not all(map(_gone, children.values())):
+            time.sleep(0.05)
+        assert all(map(_gone, children.values())), children
