@@ -77,3 +77,22 @@ async def test_a_partitioned_host_rejoins_and_reports_again(lab, process_swarm):
     assert any(r["reports"] == 2 for r in rounds.values())
     assert max(rounds) >= later["round"]
     assert rounds[later["round"]]["reports"] == 4
+
+
+async def test_a_router_per_site(lab, process_swarm):
+    """Two sites, each with its router; the second router connects to the first. The
+    coordinator is a client of site A's router, the robots of site B's."""
+    router_a, router_b, coord_host, robots_host = (lab.add(n) for n in
+                                                   ("router-a", "router-b", "coord", "robots"))
+    procs = await process_swarm(router=router_a.endpoint(), observer_prefix=coord_host.prefix)
+    await procs.start_router(prefix=router_a.prefix)
+    await procs.start_router("-e", router_a.endpoint(), listen=router_b.endpoint(),
+                             prefix=router_b.prefix)
+    coordinator = await procs.start_coordinator(
+        *ROBOT, "--iterations", "200", "--tolerance", "1e-3", robots=4, prefix=coord_host.prefix)
+    agents = await procs.start_agents("1-4", *ROBOT, connect=[router_b.endpoint()],
+                                      prefix=robots_host.prefix)
+    assert await procs.wait_exit(coordinator) == 0
+    result = procs.result(coordinator)
+    assert result["converged"] and result["final"]["members"] == [1, 2, 3, 4]
+    assert await procs.wait_exit(agents) == 0
