@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import json
 
@@ -47,5 +48,10 @@ async def test_three_hundred_client_sessions_on_one_router(process_swarm):
             session = await stack.enter_async_context(open_session(config))
             tokens.append(session.declare_token(keys.alive_robot_key(procs.swarm, robot_id)))
             sessions.append(session)
-        alive = await alive_robots(sessions[0], timeout=5.0)
-        assert alive == set(range(1, CLIENTS + 1))
+        # every token reaches the router in its own time: ask until all are there
+        wanted, alive = set(range(1, CLIENTS + 1)), set()
+        with contextlib.suppress(TimeoutError):
+            async with asyncio.timeout(60.0):
+                while alive != wanted:
+                    alive = await alive_robots(sessions[0], timeout=2.0)
+        assert alive == wanted, sorted(wanted - alive)[:10]
