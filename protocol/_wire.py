@@ -1,7 +1,8 @@
-"""Message bodies <-> msgpack values: one precompiled (encoder, decoder) pair per class.
+"""Message bodies <-> msgpack: msgspec encoders and decoders, and the vector bins.
 
-A body is the tuple of a message's fields in declared order. Scalars go as msgpack ints,
-floats (float64), bools, str and nil; enums as their int code. Vectors go as `bin`:
+A body is the msgpack array of a message's fields in declared order (the messages are
+array-like msgspec Structs). Scalars go as msgpack ints, floats (float64), bools, str and
+nil; enums as their int code. Vectors go as `bin`:
 
 - amplitudes and target: one tag byte, then little-endian data: tag 0 = float32 real parts
   (used when every imaginary part is exactly 0), tag 1 = complex64 (re, im float32 pairs);
@@ -10,25 +11,23 @@ floats (float64), bools, str and nil; enums as their int code. Vectors go as `bi
 - covariance and gammas: little-endian float32, no tag;
 - cells: the int8 occupancy bytes as they are.
 
-A decoder accepts a body with at least the required fields (those without a default) and
-ignores fields past the ones it knows.
+A message's vectors are numpy arrays whose dtype says their layout (complex128 amplitudes,
+uint32 ids, float64 reals), so one encoder hook packs them all. A class with vectors is
+decoded through a twin Struct that has `bytes` where the class has an array (same names,
+same constraints), whose bins are then unpacked here.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
-from enum import IntEnum
-from operator import attrgetter
-from typing import Any, get_type_hints
+from typing import Annotated, Any, get_args, get_origin, get_type_hints
 
+import msgspec
 import numpy as np
 
 from protocol.errors import ProtocolError
+from protocol.messages._base import build, field_error
 from protocol.registry import MESSAGE_CLASSES, Message
-
-Encoder = Callable[[Any], tuple]
-Decoder = Callable[[tuple], Any]
 
 AMP_REAL = 0
 """Amplitude tag: float32 real parts follow."""
@@ -36,12 +35,17 @@ AMP_COMPLEX = 1
 """Amplitude tag: complex64 values follow."""
 
 _F4 = np.dtype("<f4")
+_F8 = np.dtype(np.float64)
 _C8 = np.dtype("<c8")
+_C16 = np.dtype(np.complex128)
 _U2 = np.dtype("<u2")
 _U4 = np.dtype("<u4")
+_U4N = np.dtype(np.uint32)
 _AMP_DTYPES = {AMP_REAL: _F4, AMP_COMPLEX: _C8}
 _ID_DTYPES = {2: _U2, 4: _U4}
 
+
+# --- arrays -> bins ----------------------------------------------------------------------
 
 def amplitudes_to_bin(a: np.ndarray) -> bytes:
     """Tagged bytes of an amplitude vector: float32 if it is real, else complex64."""
@@ -57,176 +61,156 @@ def ids_to_bin(ids: np.ndarray) -> bytes:
     return b"\x04" + ids.astype(_U4).tobytes()
 
 
-def _bin(owner: str, name: str, v: object) -> bytes:
-    if type(v) is not bytes:
-        raise ProtocolError(f"{owner}.{name}", f"expected bin, got {type(v).__name__}")
-    return v
-
-
-def _tagged(owner: str, name: str, v: object, dtypes: dict[int, np.dtype]) -> np.ndarray:
-    b = _bin(owner, name, v)
-    if not b:
-        raise ProtocolError(f"{owner}.{name}", "empty bin, expected a tag byte")
-    dt = dtypes.get(b[0])
-    if dt is None:
-        raise ProtocolError(f"{owner}.{name}", f"unknown tag {b[0]}; allowed: {sorted(dtypes)}")
-    if (len(b) - 1) % dt.itemsize:
-        raise ProtocolError(
-            f"{owner}.{name}", f"{len(b) - 1} data bytes, not a multiple of {dt.itemsize}"
-        )
-    return np.frombuffer(b, dtype=dt, offset=1)
-
-
-def _plain(owner: str, name: str, v: object, dt: np.dtype) -> np.ndarray:
-    b = _bin(owner, name, v)
-    if len(b) % dt.itemsize:
-        raise ProtocolError(f"{owner}.{name}", f"{len(b)} bytes, not a multiple of {dt.itemsize}")
-    return np.frombuffer(b, dtype=dt)
-
-
-def _f32(a: np.ndarray) -> bytes:
+def _f32_to_bin(a: np.ndarray) -> bytes:
     return a.astype(_F4).tobytes()
 
 
-# --- per-class vector encoders and decoders ---------------------------------------------
-
-def _enc_position(m: Any) -> tuple:
-    c = m.covariance
-    return (m.x, m.y, m.heading, None if c is None else _f32(c))
-
-
-def _dec_position(body: tuple) -> tuple:
-    x, y, heading, cov = body
-    if cov is not None:
-        cov = _plain("PositionUpdate", "covariance", cov, _F4)
-    return (x, y, heading, cov)
-
-
-def _enc_state(m: Any) -> tuple:
-    return (m.round, m.encoding, amplitudes_to_bin(m.amplitudes), m.x, m.y, m.proximity)
-
-
-def _dec_state(body: tuple) -> tuple:
-    rnd, enc, amps, x, y, s = body
-    return (rnd, enc, _tagged("StateReport", "amplitudes", amps, _AMP_DTYPES), x, y, s)
-
-
-def _enc_mixing(m: Any) -> tuple:
-    return (m.round, amplitudes_to_bin(m.target), ids_to_bin(m.robot_ids), _f32(m.gammas))
-
-
-def _dec_mixing(body: tuple) -> tuple:
-    rnd, target, robot_ids, gammas = body
-    return (
-        rnd,
-        _tagged("MixingUpdate", "target", target, _AMP_DTYPES),
-        _tagged("MixingUpdate", "robot_ids", robot_ids, _ID_DTYPES),
-        _plain("MixingUpdate", "gammas", gammas, _F4),
-    )
-
-
-# (encoder, bins -> arrays on a full-length body)
-_VECTOR_CODECS: dict[str, tuple[Encoder, Callable[[tuple], tuple]]] = {
-    "PositionUpdate": (_enc_position, _dec_position),
-    "StateReport": (_enc_state, _dec_state),
-    "MixingUpdate": (_enc_mixing, _dec_mixing),
+_PACK_BY_DTYPE: dict[np.dtype, Callable[[np.ndarray], bytes]] = {
+    _C16: amplitudes_to_bin,
+    _U4N: ids_to_bin,
+    _F8: _f32_to_bin,
 }
 
 
-# --- compilation ---------------------------------------------------------------------
+def pack_vector(obj: Any) -> bytes:
+    """msgspec's encoder hook: a message's vector as its bin (the dtype tells which)."""
+    if type(obj) is np.ndarray:
+        pack = _PACK_BY_DTYPE.get(obj.dtype)
+        if pack is not None:
+            return pack(obj)
+    raise TypeError(f"cannot encode {type(obj).__name__}")
 
-def _scalar_encoder(names: tuple[str, ...]) -> Encoder:
-    if len(names) == 1:
-        get = attrgetter(names[0])
-        return lambda m: (get(m),)
-    return attrgetter(*names)
 
+# --- bins -> arrays ----------------------------------------------------------------------
 
-def _enum_fields(cls: type) -> dict[str, type[IntEnum]]:
-    hints = get_type_hints(cls)
-    out = {}
-    for f in dataclasses.fields(cls):
-        hint = hints[f.name]
-        if isinstance(hint, type) and issubclass(hint, IntEnum):
-            out[f.name] = hint
+def _owned(a: np.ndarray, dtype: np.dtype) -> np.ndarray:
+    out = a.astype(dtype)  # a fresh array that owns its data: the message keeps it as is
+    out.setflags(write=False)
     return out
 
 
-def _fitter(cls: type, names: tuple[str, ...], required: int) -> Callable[[tuple], tuple]:
-    """`body -> body` of exactly len(names) fields: extra fields dropped, defaults added."""
-    n = len(names)
-    owner = cls.__name__
-    defaults = tuple(f.default for f in dataclasses.fields(cls)[required:])
-
-    def fit(body: tuple) -> tuple:
-        nb = len(body)
-        if nb > n:
-            return body[:n]  # fields of a newer minor version: ignored
-        if nb < required:
-            reason = f"missing: body has {nb} fields, {owner} needs {required}"
-            raise ProtocolError(f"{owner}.{names[nb]}", reason)
-        return body + defaults[nb - required :]  # trailing fields with defaults left out
-
-    return fit
+def _tagged(field: str, b: bytes, dtypes: dict[int, np.dtype], dtype: np.dtype) -> np.ndarray:
+    if not b:
+        raise ProtocolError(field, "empty bin, expected a tag byte")
+    dt = dtypes.get(b[0])
+    if dt is None:
+        raise ProtocolError(field, f"unknown tag {b[0]}; allowed: {sorted(dtypes)}")
+    if (len(b) - 1) % dt.itemsize:
+        raise ProtocolError(field, f"{len(b) - 1} data bytes, not a multiple of {dt.itemsize}")
+    return _owned(np.frombuffer(b, dtype=dt, offset=1), dtype)
 
 
-def _body_decoder(cls: type, arrays: Callable[[tuple], tuple] | None) -> Decoder:
-    """The `body -> message` decoder of `cls`: generated straight-line code.
+def amplitudes_from_bin(field: str, b: bytes) -> np.ndarray:
+    """The complex128 amplitudes of a tagged bin; ProtocolError(field, ...) if malformed."""
+    return _tagged(field, b, _AMP_DTYPES, _C16)
 
-    It does what `cls(*body)` does, faster: fit the body to the field count, turn vector
-    bins into arrays (`arrays`), make a bare instance, set each slot through its descriptor
-    (an int enum code swapped for its member; a bool is left for the check to reject), then
-    run the class's own `__post_init__`, which validates. Source is generated the way
-    dataclasses generates `__init__`, from the field names only.
-    """
-    fields = dataclasses.fields(cls)
-    names = tuple(f.name for f in fields)
-    required = sum(f.default is dataclasses.MISSING for f in fields)
-    enums = _enum_fields(cls)
-    env: dict[str, Any] = {
-        "_new": object.__new__,
-        "_cls": cls,
-        "_post": cls.__post_init__,
-        "_fit": _fitter(cls, names, required),
-        "_arrays": arrays,
-    }
-    args = ", ".join(f"v{i}" for i in range(len(names)))
-    lines = [
-        "def decode_body(body):",
-        f"    if len(body) != {len(names)}:",
-        "        body = _fit(body)",
-        f"    {args}, = {'body' if arrays is None else '_arrays(body)'}",
-        "    o = _new(_cls)",
+
+def ids_from_bin(field: str, b: bytes) -> np.ndarray:
+    """The uint32 ids of a tagged bin; ProtocolError(field, ...) if malformed."""
+    return _tagged(field, b, _ID_DTYPES, _U4N)
+
+
+def reals_from_bin(field: str, b: bytes | None) -> np.ndarray | None:
+    """The float64 values of a float32 bin (None stays None)."""
+    if b is None:
+        return None
+    if len(b) % 4:
+        raise ProtocolError(field, f"{len(b)} bytes, not a multiple of 4")
+    return _owned(np.frombuffer(b, dtype=_F4), _F8)
+
+
+_UNPACK_BY_FIELD: dict[str, Callable[[str, Any], Any]] = {
+    "amplitudes": amplitudes_from_bin,
+    "target": amplitudes_from_bin,
+    "robot_ids": ids_from_bin,
+    "gammas": reals_from_bin,
+    "covariance": reals_from_bin,
+}
+
+
+# --- per-class body decoders -------------------------------------------------------------
+
+BodyDecoder = Callable[[Any], Message]
+"""msgpack bytes (or msgspec.Raw) of a body -> the validated message."""
+BodyConverter = Callable[[tuple], Message]
+"""The Python values of a body (as plain msgpack decodes them) -> the validated message."""
+
+
+def _bare(hint: Any) -> Any:
+    return get_args(hint)[0] if get_origin(hint) is Annotated else hint
+
+
+def _is_vector(hint: Any) -> bool:
+    bare = _bare(hint)
+    return bare is np.ndarray or np.ndarray in get_args(bare)
+
+
+def _wire_twin(cls: Any) -> type:
+    """The Struct that decodes `cls`'s body: `bytes` (or `bytes | None`) for every vector."""
+    hints = get_type_hints(cls, include_extras=True)
+    names = cls.__struct_fields__
+    defaults = dict(zip(names[len(names) - len(cls.__struct_defaults__):],
+                        cls.__struct_defaults__, strict=True))
+    fields: list[tuple] = []
+    for name in names:
+        hint = hints[name]
+        if _is_vector(hint):
+            hint = bytes | None if type(None) in get_args(_bare(hint)) else bytes
+        fields.append((name, hint, defaults[name]) if name in defaults else (name, hint))
+    return msgspec.defstruct(
+        f"{cls.__name__}Body", fields, array_like=True, frozen=True,
+        forbid_unknown_fields=True, gc=False,
+    )
+
+
+def _compile(cls: Any) -> tuple[BodyDecoder, BodyConverter]:
+    hints = get_type_hints(cls)
+    vectors = [
+        (i, f"{cls.__name__}.{name}", _UNPACK_BY_FIELD[name])
+        for i, name in enumerate(cls.__struct_fields__)
+        if _is_vector(hints[name])
     ]
-    for i, name in enumerate(names):
-        env[f"_s{i}"] = getattr(cls, name).__set__
-        if name in enums:
-            env[f"_e{i}"] = dict(enumerate(enums[name]))
-            lines.append(f"    if type(v{i}) is int: v{i} = _e{i}.get(v{i}, v{i})")
-        lines.append(f"    _s{i}(o, v{i})")
-    lines += ["    _post(o)", "    return o"]
-    exec("\n".join(lines), env)
-    return env["decode_body"]
+    if not vectors:
+        decoder = msgspec.msgpack.Decoder(cls)
+
+        def convert(body: tuple) -> Message:
+            try:
+                return msgspec.convert(body, cls)
+            except msgspec.ValidationError as err:
+                raise field_error(cls, err, body) from None
+
+        return decoder.decode, convert
+
+    twin = _wire_twin(cls)
+    twin_decoder = msgspec.msgpack.Decoder(twin)
+    astuple = msgspec.structs.astuple
+
+    def unpack(wire: Any) -> Message:
+        values = list(astuple(wire))
+        for i, field, unpack_bin in vectors:
+            values[i] = unpack_bin(field, values[i])
+        return build(cls, tuple(values))
+
+    def decode(data: Any) -> Message:
+        return unpack(twin_decoder.decode(data))
+
+    def convert_twin(body: tuple) -> Message:
+        try:
+            wire = msgspec.convert(body, twin)
+        except msgspec.ValidationError as err:
+            raise field_error(cls, err, body) from None
+        return unpack(wire)
+
+    return decode, convert_twin
 
 
-def _compile(cls: type) -> tuple[Encoder, Decoder]:
-    special = _VECTOR_CODECS.get(cls.__name__)
-    if special is None:
-        names = tuple(f.name for f in dataclasses.fields(cls))
-        return _scalar_encoder(names), _body_decoder(cls, None)
-    enc, arrays = special
-    return enc, _body_decoder(cls, arrays)
+_COMPILED = {kind: _compile(cls) for kind, cls in MESSAGE_CLASSES.items()}
 
-
-CODECS: dict[int, tuple[type[Message], Encoder, Decoder]] = {
-    kind: (cls, *_compile(cls)) for kind, cls in MESSAGE_CLASSES.items()
+DECODERS: dict[int, BodyDecoder] = {kind: dec for kind, (dec, _) in _COMPILED.items()}
+"""Kind code -> body decoder: msgpack of exactly the known fields -> validated message."""
+CONVERTERS: dict[int, BodyConverter] = {kind: conv for kind, (_, conv) in _COMPILED.items()}
+"""Kind code -> body converter: plain msgpack values of the body -> validated message."""
+FIELD_COUNTS: dict[int, int] = {
+    kind: len(cls.__struct_fields__) for kind, cls in MESSAGE_CLASSES.items()
 }
-"""Kind code -> (class, body encoder, body decoder)."""
-
-ENCODERS: dict[type, tuple[int, Encoder]] = {
-    cls: (kind, enc) for kind, (cls, enc, _) in CODECS.items()
-}
-"""Message class -> (kind code, body encoder)."""
-
-DECODERS: dict[int, Decoder] = {kind: dec for kind, (_, _, dec) in CODECS.items()}
-"""Kind code -> body decoder (validates and builds the message)."""
+"""Kind code -> number of fields this version knows (more on the wire are ignored)."""

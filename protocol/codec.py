@@ -1,19 +1,27 @@
 """Frames: a message in its envelope, as msgpack bytes.
 
 A frame is the msgpack array `[version, kind, sender, seq, stamp_ns, body]` (docs/protocol.md).
+
+`decode` takes the fast path first: msgspec decodes a frame of exactly the known shape (six
+envelope slots, a body of at most the known fields) into typed Structs, validating in C. Any
+frame it does not accept, valid or not, goes through the checked path, which reads it with
+plain msgpack under the documented limits, ignores what a newer minor version added, and
+names the first thing wrong. So the fast path decides nothing on its own: it only accepts
+frames the checked path would accept the same way.
 """
 
 from __future__ import annotations
 
-import threading
-from dataclasses import dataclass
+from typing import Annotated, Any
 
 import msgpack
+import msgspec
+from msgspec import Meta
 
-from protocol._wire import DECODERS, ENCODERS
+from protocol._wire import CONVERTERS, DECODERS, FIELD_COUNTS, pack_vector
 from protocol.errors import ProtocolError
-from protocol.messages._checks import U32_MAX
-from protocol.registry import Message, kind_of, message_class
+from protocol.messages._fields import U32, U32_MAX
+from protocol.registry import MESSAGE_CLASSES, Message, kind_of, message_class
 
 __all__ = [
     "MAX_FRAME_BYTES",
@@ -36,19 +44,14 @@ _U64_MAX = 2**64 - 1
 _MAX_ITEMS = 64  # longest msgpack array or map in a frame (vectors travel as bin)
 _MAX_STR = 4096  # longest str anywhere in a frame, bytes (text fields allow 64)
 
-_unpackb = msgpack.unpackb
-_ExtraData = msgpack.ExtraData
-
 
 def version_parts(version: int) -> tuple[int, int]:
     """(major, minor) of a wire version number (version = major | minor << 8)."""
     return version & 0xFF, version >> 8
 
 
-@dataclass(frozen=True)
-class Envelope:
-    """A decoded frame (frozen; not slotted, so that `decode` can build it through its
-    `__dict__`, 2.5x faster than through `__init__`).
+class Envelope(msgspec.Struct, frozen=True, gc=False):
+    """A decoded frame (frozen).
 
     version: the sender's protocol version (same major as ours). kind: the message's kind
     code. sender: robot id of the sender, 0 = the coordinator. seq: the sender's sequence
@@ -64,13 +67,20 @@ class Envelope:
     message: Message
 
 
-_new = object.__new__
-_local = threading.local()  # one reusable msgpack.Packer per thread (Packer is not thread-safe)
+class _Frame(msgspec.Struct, array_like=True, frozen=True, forbid_unknown_fields=True, gc=False):
+    """The envelope as the fast path reads it: the body left as raw msgpack."""
+
+    version: Annotated[int, Meta(ge=0)]
+    kind: Annotated[int, Meta(ge=0)]
+    sender: U32
+    seq: U32
+    stamp_ns: Annotated[int, Meta(ge=0)]
+    body: msgspec.Raw
 
 
-def _packer() -> msgpack.Packer:
-    pk = _local.packer = msgpack.Packer(autoreset=True)
-    return pk
+_KINDS: dict[type, int] = {cls: kind for kind, cls in MESSAGE_CLASSES.items()}
+_encode = msgspec.msgpack.Encoder(enc_hook=pack_vector).encode
+_decode_frame = msgspec.msgpack.Decoder(_Frame).decode
 
 
 def _id(name: str, v: object, hi: int = U32_MAX) -> None:
@@ -87,10 +97,9 @@ def encode(msg: Message, sender: int, seq: int, stamp_ns: int) -> bytes:
     Raises ProtocolError for a non-message, an out-of-range envelope value, or a frame over
     MAX_FRAME_BYTES.
     """
-    try:
-        kind, body_of = ENCODERS[type(msg)]
-    except KeyError:
-        raise ProtocolError("message", f"{type(msg).__name__} is not a protocol message") from None
+    kind = _KINDS.get(type(msg))
+    if kind is None:
+        raise ProtocolError("message", f"{type(msg).__name__} is not a protocol message")
     if type(sender) is not int or not 0 <= sender <= U32_MAX:
         _id("sender", sender)
     if type(seq) is not int or not 0 <= seq <= U32_MAX:
@@ -98,12 +107,8 @@ def encode(msg: Message, sender: int, seq: int, stamp_ns: int) -> bytes:
     if type(stamp_ns) is not int or not 0 <= stamp_ns <= _U64_MAX:
         _id("stamp_ns", stamp_ns, _U64_MAX)
     try:
-        pack = _local.packer.pack
-    except AttributeError:
-        pack = _packer().pack
-    try:
-        data = pack((PROTOCOL_VERSION, kind, sender, seq, stamp_ns, body_of(msg)))
-    except (TypeError, ValueError, OverflowError) as err:
+        data = _encode((PROTOCOL_VERSION, kind, sender, seq, stamp_ns, msg))
+    except (TypeError, ValueError, OverflowError, msgspec.EncodeError) as err:
         raise ProtocolError("message", f"cannot pack {type(msg).__name__}: {err}") from err
     if len(data) > MAX_FRAME_BYTES:
         raise ProtocolError("frame", f"{len(data)} bytes, at most {MAX_FRAME_BYTES}")
@@ -123,8 +128,21 @@ def decode(data: bytes) -> Envelope:
     if len(data) > MAX_FRAME_BYTES:
         raise ProtocolError("frame", f"{len(data)} bytes, at most {MAX_FRAME_BYTES}")
     try:
+        f = _decode_frame(data)
+        if f.version & 0xFF == _MAJOR:
+            message = DECODERS[f.kind](f.body)
+            return Envelope(f.version, f.kind, f.sender, f.seq, f.stamp_ns, message)
+    except Exception:  # anything the fast path does not take is judged by the checked path
+        pass
+    return _decode_checked(data)
+
+
+def _decode_checked(data: bytes) -> Envelope:
+    """`decode` for any frame: plain msgpack under the documented limits, then the checks
+    slot by slot; raises the ProtocolError of the first thing wrong."""
+    try:
         # raw=False and strict_map_key=True are the defaults
-        frame = _unpackb(
+        frame = msgpack.unpackb(
             data,
             use_list=False,
             max_bin_len=MAX_FRAME_BYTES,
@@ -133,48 +151,37 @@ def decode(data: bytes) -> Envelope:
             max_map_len=_MAX_ITEMS,
             max_ext_len=0,  # no ext type, not even the msgpack timestamp
         )
-    except _ExtraData:
+    except msgpack.ExtraData:
         raise ProtocolError("frame", "trailing bytes after the frame") from None
     except Exception as err:  # msgpack raises ValueError, TypeError, StackError, ...
         reason = str(err) or type(err).__name__
         raise ProtocolError("frame", f"not a msgpack frame: {reason}") from err
-    if type(frame) is not tuple:
+    if type(frame) is not tuple or len(frame) < 6:
         raise ProtocolError("frame", "expected [version, kind, sender, seq, stamp_ns, body]")
-    if len(frame) != 6:
-        if len(frame) < 6:
-            raise ProtocolError("frame", "expected [version, kind, sender, seq, stamp_ns, body]")
-        frame = frame[:6]  # envelope slots of a newer minor version: ignored
-    version, kind, sender, seq, stamp_ns, body = frame
+    version, kind, sender, seq, stamp_ns, body = frame[:6]  # later slots: a newer minor's
     if type(version) is not int or version < 0 or version & 0xFF != _MAJOR:
         _version(version)
     if type(kind) is not int:
         raise ProtocolError("kind", f"expected an int, got {type(kind).__name__}")
-    decode_body = DECODERS.get(kind)
-    if decode_body is None:
+    convert = CONVERTERS.get(kind)
+    if convert is None:
         raise ProtocolError("kind", f"unknown kind {kind}")
-    if type(sender) is not int or not 0 <= sender <= U32_MAX:
-        _id("sender", sender)
-    if type(seq) is not int or not 0 <= seq <= U32_MAX:
-        _id("seq", seq)
-    if type(stamp_ns) is not int or stamp_ns < 0:
-        _id("stamp_ns", stamp_ns, _U64_MAX)
+    _id("sender", sender)
+    _id("seq", seq)
+    _id("stamp_ns", stamp_ns, _U64_MAX)
     if type(body) is not tuple:
         raise ProtocolError("body", f"expected an array, got {type(body).__name__}")
+    message = _convert(kind, convert, body[: FIELD_COUNTS[kind]])  # later fields: ignored
+    return Envelope(version, kind, sender, seq, stamp_ns, message)
+
+
+def _convert(kind: int, convert: Any, body: tuple) -> Message:
     try:
-        msg = decode_body(body)
+        return convert(body)
     except ProtocolError:
         raise
     except Exception as err:  # a check that met a value of an unexpected type
         raise ProtocolError("body", f"invalid {message_class(kind).__name__}: {err}") from err
-    env = _new(Envelope)  # six object.__setattr__ calls through __init__ cost 2.5x more
-    d = env.__dict__
-    d["version"] = version
-    d["kind"] = kind
-    d["sender"] = sender
-    d["seq"] = seq
-    d["stamp_ns"] = stamp_ns
-    d["message"] = msg
-    return env
 
 
 def _version(version: object) -> None:

@@ -1,60 +1,39 @@
-"""The one map from kind codes to message classes."""
+"""The one map from kind codes to message classes, built from the classes themselves."""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from types import MappingProxyType
 
+from protocol.enums import Family
 from protocol.errors import ProtocolError
-from protocol.messages import (
-    ConsensusValue,
-    Decision,
-    ErrorAlert,
-    FormationUpdate,
-    GlobalAlert,
-    LandmarkDetected,
-    LoadTransfer,
-    LowBattery,
-    MapFragment,
-    MissionComplete,
-    MissionPause,
-    MissionResume,
-    MissionStart,
-    MixingUpdate,
-    MoveIntent,
-    ObstacleDetected,
-    PositionUpdate,
-    ResourceAvailable,
-    RoleAssignment,
-    RoundSummary,
-    StateReport,
-    StatusUpdate,
-    TargetCloud,
-    TaskAnnounce,
-    TaskClaim,
-    TaskComplete,
-    TaskStatus,
-)
+from protocol.messages import FAMILY_MODULES, Message
 
-Message = (
-    StatusUpdate | ErrorAlert | LowBattery
-    | PositionUpdate | MapFragment | LandmarkDetected
-    | TaskAnnounce | TaskClaim | TaskStatus | TaskComplete
-    | MoveIntent | ObstacleDetected | FormationUpdate
-    | ConsensusValue | Decision
-    | ResourceAvailable | RoleAssignment | LoadTransfer
-    | MissionStart | MissionPause | MissionResume | MissionComplete | GlobalAlert
-    | StateReport | MixingUpdate | TargetCloud | RoundSummary
-)  # fmt: skip
-"""Any message of the protocol."""
+__all__ = ["FAMILY_OF_KIND", "MESSAGE_CLASSES", "Message", "kind_of", "message_class"]
+
+
+def _classes() -> list[type[Message]]:
+    found = [
+        obj
+        for module in FAMILY_MODULES
+        for obj in (getattr(module, name) for name in module.__all__)
+        if isinstance(obj, type) and issubclass(obj, Message)
+    ]
+    kinds = [cls.KIND for cls in found]
+    if len(set(kinds)) != len(kinds):
+        raise RuntimeError("two message classes share a kind code")
+    return sorted(found, key=lambda cls: cls.KIND)
+
 
 MESSAGE_CLASSES: Mapping[int, type[Message]] = MappingProxyType(
-    {cls.KIND: cls for cls in Message.__args__}  # type: ignore[attr-defined]
+    {cls.KIND: cls for cls in _classes()}
 )
 """Kind code -> message class, in kind order."""
 
-if len(MESSAGE_CLASSES) != len(Message.__args__):  # type: ignore[attr-defined]
-    raise RuntimeError("two message classes share a kind code")
+FAMILY_OF_KIND: Mapping[int, Family] = MappingProxyType(
+    {kind: cls.FAMILY for kind, cls in MESSAGE_CLASSES.items()}
+)
+"""Kind code -> the family of its class (the key chunk it travels under)."""
 
 
 def message_class(kind: int) -> type[Message]:

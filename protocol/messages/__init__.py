@@ -1,65 +1,23 @@
-"""The message classes, one per kind, grouped by family."""
+"""The message classes, one per kind, grouped by family (each module lists its own)."""
 
-from protocol.messages._checks import MAX_TEXT_BYTES, U32_MAX
-from protocol.messages.info import ConsensusValue, Decision
-from protocol.messages.localization import (
-    MAX_MAP_CELLS,
-    LandmarkDetected,
-    MapFragment,
-    PositionUpdate,
-)
-from protocol.messages.mission import (
-    GlobalAlert,
-    MissionComplete,
-    MissionPause,
-    MissionResume,
-    MissionStart,
-)
-from protocol.messages.motion import FORMATIONS, FormationUpdate, MoveIntent, ObstacleDetected
-from protocol.messages.quantum import (
-    MAX_MIXING_ROBOTS,
-    NORM_TOLERANCE,
-    MixingUpdate,
-    RoundSummary,
-    StateReport,
-    TargetCloud,
-)
-from protocol.messages.roles import LoadTransfer, ResourceAvailable, RoleAssignment
-from protocol.messages.status import ErrorAlert, LowBattery, StatusUpdate
-from protocol.messages.task import TaskAnnounce, TaskClaim, TaskComplete, TaskStatus
+from protocol.messages import info, localization, mission, motion, quantum, roles, status, task
+from protocol.messages._base import Message
+from protocol.messages._fields import MAX_TEXT_BYTES, U32_MAX
+from protocol.messages.info import *  # noqa: F403
+from protocol.messages.localization import *  # noqa: F403
+from protocol.messages.mission import *  # noqa: F403
+from protocol.messages.motion import *  # noqa: F403
+from protocol.messages.quantum import *  # noqa: F403
+from protocol.messages.roles import *  # noqa: F403
+from protocol.messages.status import *  # noqa: F403
+from protocol.messages.task import *  # noqa: F403
+
+FAMILY_MODULES = (status, localization, task, motion, info, roles, mission, quantum)
+"""The modules of the message families; each one's `__all__` names its classes and limits."""
 
 __all__ = [
-    "FORMATIONS",
-    "MAX_MAP_CELLS",
-    "MAX_MIXING_ROBOTS",
     "MAX_TEXT_BYTES",
-    "NORM_TOLERANCE",
     "U32_MAX",
-    "ConsensusValue",
-    "Decision",
-    "ErrorAlert",
-    "FormationUpdate",
-    "GlobalAlert",
-    "LandmarkDetected",
-    "LoadTransfer",
-    "LowBattery",
-    "MapFragment",
-    "MissionComplete",
-    "MissionPause",
-    "MissionResume",
-    "MissionStart",
-    "MixingUpdate",
-    "MoveIntent",
-    "ObstacleDetected",
-    "PositionUpdate",
-    "ResourceAvailable",
-    "RoleAssignment",
-    "RoundSummary",
-    "StateReport",
-    "StatusUpdate",
-    "TargetCloud",
-    "TaskAnnounce",
-    "TaskClaim",
-    "TaskComplete",
-    "TaskStatus",
+    "Message",
+    *(name for module in FAMILY_MODULES for name in module.__all__),
 ]

@@ -1,174 +1,121 @@
-"""Field checks shared by the message classes.
+"""The checks no field constraint can say, one function each.
 
-Each message's `__post_init__` tests the common case inline (exact type and range, a few
-nanoseconds) and calls one of these only when that test fails: they coerce what may be coerced
-(an int or numpy scalar for a float field, an int for an enum field, a list for a vector) and
-store it, or raise ProtocolError("<Class>.<field>", reason). They never raise anything else.
+A message's `__post_init__` calls these after msgspec has checked every field's type and
+range: UTF-8 length of text, vectors (dtype, shape, a read-only copy), robot ids, unit norm.
+Each raises ProtocolError("<Class>.<field>", reason) and nothing else.
 """
 
 from __future__ import annotations
 
 import math
-import operator
-from enum import IntEnum
-from typing import Any
 
 import numpy as np
+from msgspec.structs import force_setattr
 
-from protocol.enums import Encoding, RobotMode, Role, TaskState
 from protocol.errors import ProtocolError
+from protocol.messages._fields import MAX_TEXT_BYTES, U32_MAX
 
-U32_MAX = 2**32 - 1
-"""Largest robot id, sequence number or counter: every integer field is 0 <= v <= U32_MAX."""
-INF = math.inf
-POSITIVE = math.ulp(0.0)
-"""The smallest float above zero: a lower bound of POSITIVE means "> 0"."""
-MAX_TEXT_BYTES = 64
-"""Longest `text` field, in bytes of UTF-8."""
-F32_MAX = float(np.finfo(np.float32).max)
-
-_set = object.__setattr__
-_MEMBERS: dict[type[IntEnum], tuple[IntEnum, ...]] = {
-    e: tuple(e) for e in (Encoding, RobotMode, Role, TaskState)
-}
-
-
-def _fail(obj: object, name: str, reason: str) -> ProtocolError:
-    return ProtocolError(f"{type(obj).__name__}.{name}", reason)
-
-
-def real(obj: Any, name: str, lo: float = -INF, hi: float = INF) -> None:
-    """Coerce `obj.name` to a finite float in [lo, hi] and store it, or raise ProtocolError."""
-    v = getattr(obj, name)
-    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise _fail(obj, name, f"expected a number, got {type(v).__name__}")
-    try:
-        f = float(v)
-    except OverflowError:
-        raise _fail(obj, name, "out of the float range") from None
-    if not math.isfinite(f):
-        raise _fail(obj, name, f"must be finite, got {f!r}")
-    if not lo <= f <= hi:
-        raise _fail(obj, name, f"{f!r} outside [{_bound(lo)}, {_bound(hi)}]")
-    _set(obj, name, f)
-
-
-def _bound(b: float) -> str:
-    return "0+" if b == POSITIVE else repr(b)
-
-
-def integer(obj: Any, name: str, lo: int = 0, hi: int = U32_MAX) -> None:
-    """Coerce `obj.name` to an int in [lo, hi] and store it, or raise ProtocolError.
-
-    A bool is not an int here.
-    """
-    v = getattr(obj, name)
-    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
-        raise _fail(obj, name, f"expected an int, got {type(v).__name__}")
-    i = operator.index(v)
-    if not lo <= i <= hi:
-        raise _fail(obj, name, f"{i} outside [{lo}, {hi}]")
-    _set(obj, name, i)
-
-
-def member(obj: Any, name: str, enum: type[IntEnum]) -> None:
-    """Coerce `obj.name` (an int) to a member of `enum` and store it, or raise ProtocolError."""
-    v = getattr(obj, name)
-    members = _MEMBERS[enum]  # each enum of ours is coded 0..n-1
-    if type(v) is int and 0 <= v < len(members):  # the wire's case
-        _set(obj, name, members[v])
-        return
-    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
-        raise _fail(obj, name, f"expected a {enum.__name__} code, got {type(v).__name__}")
-    try:
-        _set(obj, name, enum(operator.index(v)))
-    except ValueError:
-        allowed = ", ".join(f"{m.value} {m.name}" for m in enum)
-        reason = f"unknown {enum.__name__} code {int(v)}; allowed: {allowed}"
-        raise _fail(obj, name, reason) from None
-
-
-def boolean(obj: Any, name: str) -> None:
-    """Coerce `obj.name` (a bool or numpy bool) to bool and store it, or raise ProtocolError."""
-    v = getattr(obj, name)
-    if not isinstance(v, (bool, np.bool_)):
-        raise _fail(obj, name, f"expected a bool, got {type(v).__name__}")
-    _set(obj, name, bool(v))
-
-
-def text(obj: Any, name: str, max_bytes: int = MAX_TEXT_BYTES) -> None:
-    """Check that `obj.name` is a str of at most `max_bytes` bytes of UTF-8, or raise."""
-    v = getattr(obj, name)
-    if type(v) is not str:
-        raise _fail(obj, name, f"expected a str, got {type(v).__name__}")
-    try:
-        n = len(v.encode("utf-8"))
-    except UnicodeEncodeError:
-        raise _fail(obj, name, "not encodable as UTF-8") from None
-    if n > max_bytes:
-        raise _fail(obj, name, f"{n} bytes of UTF-8, at most {max_bytes}")
-
-
-def blob(obj: Any, name: str) -> None:
-    """Coerce `obj.name` (bytes, bytearray or memoryview) to bytes and store it, or raise."""
-    v = getattr(obj, name)
-    if not isinstance(v, (bytes, bytearray, memoryview)):
-        raise _fail(obj, name, f"expected bytes, got {type(v).__name__}")
-    _set(obj, name, bytes(v))
-
-
-def vector(
-    obj: Any, name: str, dtype: type, *, length: int | None = None, finite: bool = True
-) -> np.ndarray:
-    """Store a read-only 1-D copy of `obj.name` with `dtype`; check its length and, if
-    `finite`, that every value is finite (callers whose own check rejects NaN and inf skip it).
-
-    Accepts anything numpy turns into a 1-D numeric array (complex only for a complex dtype).
-    Returns the stored array.
-    """
-    v = getattr(obj, name)
-    try:
-        raw = v if type(v) is np.ndarray else np.asarray(v)
-        kind = raw.dtype.kind
-        if raw.ndim != 1 or kind not in "iufc" or (kind == "c" and np.dtype(dtype).kind != "c"):
-            want = "real or complex" if np.dtype(dtype).kind == "c" else "real"
-            got = f"dtype {raw.dtype} ndim {raw.ndim}"
-            raise _fail(obj, name, f"expected a 1-D {want} vector, got {got}")
-        a = raw.astype(dtype)
-    except ProtocolError:
-        raise
-    except (TypeError, ValueError, OverflowError) as err:
-        raise _fail(obj, name, f"not a numeric vector ({err})") from err
-    if length is not None and a.shape[0] != length:
-        raise _fail(obj, name, f"length {a.shape[0]}, expected {length}")
-    if finite and not np.isfinite(a).all():
-        raise _fail(obj, name, "values must be finite")
-    a.setflags(write=False)
-    _set(obj, name, a)
-    return a
-
-
-def ids(obj: Any, name: str, max_len: int) -> np.ndarray:
-    """Store a read-only uint32 copy of `obj.name`, robot ids 0 <= id <= U32_MAX; returns it."""
-    v = getattr(obj, name)
-    try:
-        raw = v if type(v) is np.ndarray else np.asarray(v)
-    except (TypeError, ValueError) as err:
-        raise _fail(obj, name, f"not an id vector ({err})") from err
-    if raw.ndim != 1 or (raw.dtype.kind not in "iu" and raw.size):
-        got = f"dtype {raw.dtype} ndim {raw.ndim}"
-        raise _fail(obj, name, f"expected a 1-D integer vector, got {got}")
-    if raw.shape[0] > max_len:
-        raise _fail(obj, name, f"{raw.shape[0]} ids, at most {max_len}")
-    fits = raw.dtype.kind == "u" and raw.dtype.itemsize <= 4  # the decoder's case: no scan
-    if raw.size and not fits and (int(raw.min()) < 0 or int(raw.max()) > U32_MAX):
-        raise _fail(obj, name, f"ids must be in [0, {U32_MAX}]")
-    a = raw.astype(np.uint32)
-    a.setflags(write=False)
-    _set(obj, name, a)
-    return a
+NORM_TOLERANCE = 1e-3
+"""Largest accepted | ||psi|| - 1 | of an amplitude vector."""
+_LO = 1.0 - NORM_TOLERANCE
+_HI = 1.0 + NORM_TOLERANCE
+_F8 = np.dtype(np.float64)
 
 
 def fail(obj: object, name: str, reason: str) -> ProtocolError:
     """The ProtocolError for field `name` of message `obj` (to be raised by the caller)."""
-    return _fail(obj, name, reason)
+    return ProtocolError(f"{type(obj).__name__}.{name}", reason)
+
+
+def text(obj: object, name: str, max_bytes: int = MAX_TEXT_BYTES) -> None:
+    """Check that the str `obj.name` is at most `max_bytes` bytes of UTF-8."""
+    t = getattr(obj, name)
+    if t.isascii():  # one byte a character, and the length constraint already held
+        return
+    try:
+        n = len(t.encode("utf-8"))
+    except UnicodeEncodeError:
+        raise fail(obj, name, "not encodable as UTF-8") from None
+    if n > max_bytes:
+        raise fail(obj, name, f"{n} bytes of UTF-8, at most {max_bytes}")
+
+
+def _owned(v: object, dtype: np.dtype) -> bool:
+    """True for a 1-D read-only array of `dtype` that owns its data (a message's own vector,
+    or one the decoder made): it cannot change, so it is kept without a copy."""
+    return (
+        type(v) is np.ndarray
+        and v.dtype == dtype
+        and v.base is None
+        and v.ndim == 1
+        and not v.flags.writeable
+    )
+
+
+def vector(obj: object, name: str, dtype: np.dtype, *, length: int | None = None) -> np.ndarray:
+    """Store `obj.name` as a read-only 1-D array of `dtype` (a copy, unless it is already an
+    owned read-only one) and check its length; returns it.
+
+    Accepts anything numpy turns into a 1-D numeric array (complex only for a complex dtype).
+    """
+    v = getattr(obj, name)
+    if not _owned(v, dtype):
+        try:
+            raw = v if type(v) is np.ndarray else np.asarray(v)
+            kind = raw.dtype.kind
+            if raw.ndim != 1 or kind not in "iufc" or (kind == "c" and dtype.kind != "c"):
+                want = "real or complex" if dtype.kind == "c" else "real"
+                got = f"dtype {raw.dtype} ndim {raw.ndim}"
+                raise fail(obj, name, f"expected a 1-D {want} vector, got {got}")
+            v = raw.astype(dtype)
+        except ProtocolError:
+            raise
+        except (TypeError, ValueError, OverflowError) as err:
+            raise fail(obj, name, f"not a numeric vector ({err})") from err
+        v.setflags(write=False)
+        force_setattr(obj, name, v)
+    if length is not None and v.shape[0] != length:
+        raise fail(obj, name, f"length {v.shape[0]}, expected {length}")
+    return v
+
+
+def ids(obj: object, name: str, max_len: int) -> np.ndarray:
+    """Store `obj.name` as a read-only uint32 vector of robot ids 0..U32_MAX; returns it."""
+    v = getattr(obj, name)
+    u4 = np.dtype(np.uint32)
+    if _owned(v, u4):
+        a = v
+    else:
+        try:
+            raw = v if type(v) is np.ndarray else np.asarray(v)
+        except (TypeError, ValueError) as err:
+            raise fail(obj, name, f"not an id vector ({err})") from err
+        if raw.ndim != 1 or (raw.dtype.kind not in "iu" and raw.size):
+            got = f"dtype {raw.dtype} ndim {raw.ndim}"
+            raise fail(obj, name, f"expected a 1-D integer vector, got {got}")
+        fits = raw.dtype.kind == "u" and raw.dtype.itemsize <= 4
+        if raw.size and not fits and (int(raw.min()) < 0 or int(raw.max()) > U32_MAX):
+            raise fail(obj, name, f"ids must be in [0, {U32_MAX}]")
+        a = raw.astype(u4)
+        a.setflags(write=False)
+        force_setattr(obj, name, a)
+    if a.shape[0] > max_len:
+        raise fail(obj, name, f"{a.shape[0]} ids, at most {max_len}")
+    return a
+
+
+def unit_norm(obj: object, name: str, a: np.ndarray) -> None:
+    """Check | ||a|| - 1 | <= NORM_TOLERANCE of a complex128 vector; NaN or inf fails too."""
+    n = math.hypot(*a.view(_F8).tolist())
+    if not _LO <= n <= _HI:
+        raise fail(obj, name, f"norm {n:.6g}, expected 1 within {NORM_TOLERANCE}")
+
+
+def fractions(obj: object, name: str, a: np.ndarray) -> None:
+    """Check that every value of the float vector `a` is in [0, 1] (NaN is not)."""
+    if a.shape[0] <= 32:
+        ok = all(0.0 <= x <= 1.0 for x in a.tolist())
+    else:
+        ok = bool(a.min() >= 0.0 and a.max() <= 1.0)  # also false for NaN
+    if not ok:
+        raise fail(obj, name, "each value must be in [0, 1]")

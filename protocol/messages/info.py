@@ -2,60 +2,32 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
+from typing import Annotated, ClassVar
+
+from msgspec import Meta
 
 from protocol.enums import Family
-from protocol.messages._checks import INF, U32_MAX, integer, real
+from protocol.messages._base import Message
+from protocol.messages._fields import U32, Finite
+
+__all__ = ["ConsensusValue", "Decision"]
 
 
-@dataclass(frozen=True, slots=True)
-class ConsensusValue:
-    """One robot's current estimate in an iterative consensus.
-
-    topic: what is agreed on, 0..2**32-1. value: the estimate (unit set by the topic).
-    iteration: the consensus step, 0..2**32-1.
-    """
+class ConsensusValue(Message):
+    """One robot's current estimate in an iterative consensus."""
 
     KIND: ClassVar[int] = 40
     FAMILY: ClassVar[Family] = Family.INFO
-    topic: int
-    value: float
-    iteration: int
-
-    def __post_init__(self) -> None:
-        v = self.topic
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "topic")
-        v = self.value
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "value")
-        v = self.iteration
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "iteration")
+    topic: Annotated[U32, Meta(description="what is agreed on")]
+    value: Annotated[Finite, Meta(description="the estimate (unit set by the topic)")]
+    iteration: Annotated[U32, Meta(description="the consensus step")]
 
 
-@dataclass(frozen=True, slots=True)
-class Decision:
-    """The value a consensus settled on.
-
-    topic: 0..2**32-1. value: the agreed value (unit set by the topic). support: how many
-    robots agreed, 0..2**32-1.
-    """
+class Decision(Message):
+    """The value a consensus settled on."""
 
     KIND: ClassVar[int] = 41
     FAMILY: ClassVar[Family] = Family.INFO
-    topic: int
-    value: float
-    support: int
-
-    def __post_init__(self) -> None:
-        v = self.topic
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "topic")
-        v = self.value
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "value")
-        v = self.support
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "support")
+    topic: Annotated[U32, Meta(description="what was agreed on")]
+    value: Annotated[Finite, Meta(description="the agreed value (unit set by the topic)")]
+    support: Annotated[U32, Meta(description="how many robots agreed")]

@@ -2,66 +2,59 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import numpy as np
+from msgspec import Meta
+from msgspec.structs import force_setattr
 
 from protocol.enums import Family
-from protocol.messages._checks import (
-    F32_MAX,
-    INF,
-    POSITIVE,
-    U32_MAX,
-    blob,
-    fail,
-    integer,
-    real,
-    vector,
-)
+from protocol.messages._base import Message
+from protocol.messages._checks import fail, vector
+from protocol.messages._fields import U32, Finite, Fraction, Positive
+
+__all__ = ["MAX_MAP_CELLS", "LandmarkDetected", "MapFragment", "PositionUpdate"]
 
 MAX_MAP_CELLS = 131_072
 """Most cells in one MapFragment (width * height), e.g. 362 x 362."""
 
+_F32_MAX = float(np.finfo(np.float32).max)
+_F8 = np.dtype(np.float64)
+_OCCUPANCY = bytes([*range(101), 0xFF])  # the valid int8 cells: 0..100 and -1
 
-@dataclass(frozen=True, slots=True, eq=False)
-class PositionUpdate:
+
+class PositionUpdate(Message, eq=False):
     """A robot's pose estimate, published on a timer.
 
-    x, y: position, m (any finite value; the arena frame). heading: yaw, rad (any finite
-    value, not wrapped). covariance: None, or the 3x3 covariance of (x, y, heading) in
-    row-major order as 9 values (m^2, m*rad, rad^2); given as 9 values or a 3x3 array, kept as
-    a read-only float64 vector of 9, sent as float32 (so each value must fit float32).
+    covariance: None, or the 3x3 covariance of (x, y, heading) in row-major order as 9
+    values (m^2, m*rad, rad^2); given as 9 values or a 3x3 array, kept as a read-only
+    float64 vector of 9, sent as float32 (so each value must fit float32).
 
     Equality compares the covariance with np.array_equal; instances are unhashable.
     """
 
     KIND: ClassVar[int] = 10
     FAMILY: ClassVar[Family] = Family.LOCALIZATION
-    x: float
-    y: float
-    heading: float
-    covariance: np.ndarray | None = None
+    x: Annotated[Finite, Meta(description="position, x, m (the arena frame)")]
+    y: Annotated[Finite, Meta(description="position, y, m (the arena frame)")]
+    heading: Annotated[Finite, Meta(description="yaw, rad (not wrapped)")]
+    covariance: Annotated[
+        np.ndarray | None,
+        Meta(description="None, or the 3x3 covariance of (x, y, heading), row-major: "
+             "9 float32 (m^2, m*rad, rad^2)"),
+    ] = None
 
     __hash__ = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
-        v = self.x
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "x")
-        v = self.y
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "y")
-        v = self.heading
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "heading")
         c = self.covariance
-        if c is not None:
-            if isinstance(c, np.ndarray) and c.shape == (3, 3):
-                object.__setattr__(self, "covariance", c.reshape(9))
-            a = vector(self, "covariance", np.float64, length=9, finite=False)
-            if not np.abs(a).max() <= F32_MAX:  # also false for NaN
-                raise fail(self, "covariance", "values must be finite and fit float32")
+        if c is None:
+            return
+        if type(c) is np.ndarray and c.shape == (3, 3):
+            force_setattr(self, "covariance", c.reshape(9))  # a view: copied by `vector`
+        a = vector(self, "covariance", _F8, length=9)
+        if not np.abs(a).max() <= _F32_MAX:  # also false for NaN
+            raise fail(self, "covariance", "values must be finite and fit float32")
 
     def __eq__(self, other: object) -> bool:
         if type(other) is not PositionUpdate:
@@ -74,76 +67,38 @@ class PositionUpdate:
         return bool(np.array_equal(a, b))
 
 
-@dataclass(frozen=True, slots=True)
-class MapFragment:
-    """A rectangle of an occupancy grid.
-
-    origin_x, origin_y: position of cell (0, 0)'s corner, m. resolution: cell side, m, > 0.
-    width, height: cells, each >= 1, width * height <= MAX_MAP_CELLS. cells: width * height
-    bytes, row-major from the origin, each an int8 occupancy: -1 unknown, 0..100 percent.
-    """
+class MapFragment(Message):
+    """A rectangle of an occupancy grid (width * height <= MAX_MAP_CELLS)."""
 
     KIND: ClassVar[int] = 11
     FAMILY: ClassVar[Family] = Family.LOCALIZATION
-    origin_x: float
-    origin_y: float
-    resolution: float
-    width: int
-    height: int
-    cells: bytes
+    origin_x: Annotated[Finite, Meta(description="corner of cell (0, 0), x, m")]
+    origin_y: Annotated[Finite, Meta(description="corner of cell (0, 0), y, m")]
+    resolution: Annotated[Positive, Meta(description="cell side, m")]
+    width: Annotated[int, Meta(ge=1, le=MAX_MAP_CELLS, description="cells along x")]
+    height: Annotated[int, Meta(ge=1, le=MAX_MAP_CELLS, description="cells along y")]
+    cells: Annotated[
+        bytes,
+        Meta(max_length=MAX_MAP_CELLS, description="width * height int8 occupancies, "
+             "row-major from the origin: -1 unknown, 0..100 percent"),
+    ]
 
     def __post_init__(self) -> None:
-        v = self.origin_x
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "origin_x")
-        v = self.origin_y
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "origin_y")
-        v = self.resolution
-        if type(v) is not float or not 0.0 < v < INF:
-            real(self, "resolution", POSITIVE)
-        v = self.width
-        if type(v) is not int or not 1 <= v <= MAX_MAP_CELLS:
-            integer(self, "width", 1, MAX_MAP_CELLS)
-        v = self.height
-        if type(v) is not int or not 1 <= v <= MAX_MAP_CELLS:
-            integer(self, "height", 1, MAX_MAP_CELLS)
-        if type(self.cells) is not bytes:
-            blob(self, "cells")
         n = self.width * self.height
         if n > MAX_MAP_CELLS:
             raise fail(self, "width", f"width * height = {n}, at most {MAX_MAP_CELLS}")
         if len(self.cells) != n:
             raise fail(self, "cells", f"{len(self.cells)} bytes, expected width * height = {n}")
-        a = np.frombuffer(self.cells, dtype=np.int8)
-        if a.min() < -1 or a.max() > 100:
+        if self.cells.translate(None, _OCCUPANCY):
             raise fail(self, "cells", "occupancy values must be -1 (unknown) or 0..100")
 
 
-@dataclass(frozen=True, slots=True)
-class LandmarkDetected:
-    """A landmark a robot has seen.
-
-    landmark_id: 0..2**32-1. x, y: its position, m. confidence: 0..1.
-    """
+class LandmarkDetected(Message):
+    """A landmark a robot has seen."""
 
     KIND: ClassVar[int] = 12
     FAMILY: ClassVar[Family] = Family.LOCALIZATION
-    landmark_id: int
-    x: float
-    y: float
-    confidence: float
-
-    def __post_init__(self) -> None:
-        v = self.landmark_id
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "landmark_id")
-        v = self.x
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "x")
-        v = self.y
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "y")
-        v = self.confidence
-        if type(v) is not float or not 0.0 <= v <= 1.0:
-            real(self, "confidence", 0.0, 1.0)
+    landmark_id: Annotated[U32, Meta(description="the landmark")]
+    x: Annotated[Finite, Meta(description="its position, x, m")]
+    y: Annotated[Finite, Meta(description="its position, y, m")]
+    confidence: Annotated[Fraction, Meta(description="0..1")]

@@ -2,107 +2,63 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
+from typing import Annotated, ClassVar
+
+from msgspec import Meta
 
 from protocol.enums import Family
-from protocol.messages._checks import INF, MAX_TEXT_BYTES, U32_MAX, boolean, integer, real, text
+from protocol.messages._base import Message
+from protocol.messages._checks import text
+from protocol.messages._fields import U32, Finite, Level, Text
+
+__all__ = ["GlobalAlert", "MissionComplete", "MissionPause", "MissionResume", "MissionStart"]
+
+_MISSION = Meta(description="the mission")
 
 
-@dataclass(frozen=True, slots=True)
-class MissionStart:
-    """The coordinator starts a mission.
-
-    mission_id: 0..2**32-1. target_x, target_y: where the target is believed to be, m.
-    """
+class MissionStart(Message):
+    """The coordinator starts a mission."""
 
     KIND: ClassVar[int] = 60
     FAMILY: ClassVar[Family] = Family.GLOBAL
-    mission_id: int
-    target_x: float
-    target_y: float
-
-    def __post_init__(self) -> None:
-        v = self.mission_id
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "mission_id")
-        v = self.target_x
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "target_x")
-        v = self.target_y
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "target_y")
+    mission_id: Annotated[U32, _MISSION]
+    target_x: Annotated[Finite, Meta(description="where the target is believed to be, x, m")]
+    target_y: Annotated[Finite, Meta(description="where the target is believed to be, y, m")]
 
 
-@dataclass(frozen=True, slots=True)
-class MissionPause:
-    """The coordinator pauses a mission. mission_id: 0..2**32-1."""
+class MissionPause(Message):
+    """The coordinator pauses a mission."""
 
     KIND: ClassVar[int] = 61
     FAMILY: ClassVar[Family] = Family.GLOBAL
-    mission_id: int
-
-    def __post_init__(self) -> None:
-        v = self.mission_id
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "mission_id")
+    mission_id: Annotated[U32, _MISSION]
 
 
-@dataclass(frozen=True, slots=True)
-class MissionResume:
-    """The coordinator resumes a paused mission. mission_id: 0..2**32-1."""
+class MissionResume(Message):
+    """The coordinator resumes a paused mission."""
 
     KIND: ClassVar[int] = 62
     FAMILY: ClassVar[Family] = Family.GLOBAL
-    mission_id: int
-
-    def __post_init__(self) -> None:
-        v = self.mission_id
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "mission_id")
+    mission_id: Annotated[U32, _MISSION]
 
 
-@dataclass(frozen=True, slots=True)
-class MissionComplete:
-    """The coordinator ends a mission.
-
-    mission_id: 0..2**32-1. success: True if the swarm converged on the target.
-    """
+class MissionComplete(Message):
+    """The coordinator ends a mission."""
 
     KIND: ClassVar[int] = 63
     FAMILY: ClassVar[Family] = Family.GLOBAL
-    mission_id: int
-    success: bool
-
-    def __post_init__(self) -> None:
-        v = self.mission_id
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "mission_id")
-        if type(self.success) is not bool:
-            boolean(self, "success")
+    mission_id: Annotated[U32, _MISSION]
+    success: Annotated[bool, Meta(description="True if the swarm converged on the target")]
 
 
-@dataclass(frozen=True, slots=True)
-class GlobalAlert:
-    """An alert to the whole swarm.
-
-    level: 0 info, 1 warning, 2 error, 3 critical. code: 0..2**32-1. text: at most 64
-    bytes of UTF-8.
-    """
+class GlobalAlert(Message):
+    """An alert to the whole swarm."""
 
     KIND: ClassVar[int] = 64
     FAMILY: ClassVar[Family] = Family.GLOBAL
-    level: int
-    code: int
-    text: str
+    level: Annotated[Level, Meta(description="0 info, 1 warning, 2 error, 3 critical")]
+    code: Annotated[U32, Meta(description="alert code")]
+    text: Annotated[Text, Meta(description="human-readable, at most 64 bytes of UTF-8")]
 
     def __post_init__(self) -> None:
-        v = self.level
-        if type(v) is not int or not 0 <= v <= 3:
-            integer(self, "level", 0, 3)
-        v = self.code
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "code")
-        t = self.text
-        if type(t) is not str or len(t) > MAX_TEXT_BYTES or not t.isascii():
-            text(self, "text")
+        text(self, "text")

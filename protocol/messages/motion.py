@@ -2,97 +2,50 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
+from typing import Annotated, ClassVar
+
+from msgspec import Meta
 
 from protocol.enums import Family
-from protocol.messages._checks import INF, U32_MAX, integer, real
+from protocol.messages._base import Message
+from protocol.messages._fields import U32, Finite, NonNegative
+
+__all__ = ["FORMATIONS", "FormationUpdate", "MoveIntent", "ObstacleDetected"]
 
 
-@dataclass(frozen=True, slots=True)
-class MoveIntent:
-    """Where a robot is about to go, for neighbours to avoid it.
-
-    x, y: next waypoint, m. vx, vy: planned velocity, m/s. horizon_s: how long the intent
-    holds, s, >= 0.
-    """
+class MoveIntent(Message):
+    """Where a robot is about to go, for neighbours to avoid it."""
 
     KIND: ClassVar[int] = 30
     FAMILY: ClassVar[Family] = Family.MOTION
-    x: float
-    y: float
-    vx: float
-    vy: float
-    horizon_s: float
-
-    def __post_init__(self) -> None:
-        v = self.x
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "x")
-        v = self.y
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "y")
-        v = self.vx
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "vx")
-        v = self.vy
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "vy")
-        v = self.horizon_s
-        if type(v) is not float or not 0.0 <= v < INF:
-            real(self, "horizon_s", 0.0)
+    x: Annotated[Finite, Meta(description="next waypoint, x, m")]
+    y: Annotated[Finite, Meta(description="next waypoint, y, m")]
+    vx: Annotated[Finite, Meta(description="planned velocity, x, m/s")]
+    vy: Annotated[Finite, Meta(description="planned velocity, y, m/s")]
+    horizon_s: Annotated[NonNegative, Meta(description="how long the intent holds, s")]
 
 
-@dataclass(frozen=True, slots=True)
-class ObstacleDetected:
-    """An obstacle a robot has seen, as a disc.
-
-    x, y: centre, m. radius: m, >= 0.
-    """
+class ObstacleDetected(Message):
+    """An obstacle a robot has seen, as a disc."""
 
     KIND: ClassVar[int] = 31
     FAMILY: ClassVar[Family] = Family.MOTION
-    x: float
-    y: float
-    radius: float
-
-    def __post_init__(self) -> None:
-        v = self.x
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "x")
-        v = self.y
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "y")
-        v = self.radius
-        if type(v) is not float or not 0.0 <= v < INF:
-            real(self, "radius", 0.0)
+    x: Annotated[Finite, Meta(description="centre, x, m")]
+    y: Annotated[Finite, Meta(description="centre, y, m")]
+    radius: Annotated[NonNegative, Meta(description="radius, m")]
 
 
 FORMATIONS = {0: "none", 1: "line", 2: "wedge", 3: "circle", 4: "grid"}
 """The `FormationUpdate.formation` codes."""
 
 
-@dataclass(frozen=True, slots=True)
-class FormationUpdate:
-    """A robot's place in a formation.
-
-    formation: 0 none, 1 line, 2 wedge, 3 circle, 4 grid (FORMATIONS). slot: the robot's
-    index in it, 0..2**32-1. spacing: distance between neighbours, m, >= 0.
-    """
+class FormationUpdate(Message):
+    """A robot's place in a formation."""
 
     KIND: ClassVar[int] = 32
     FAMILY: ClassVar[Family] = Family.MOTION
-    formation: int
-    slot: int
-    spacing: float
-
-    def __post_init__(self) -> None:
-        v = self.formation
-        if type(v) is not int or not 0 <= v <= 4:
-            integer(self, "formation", 0, 4)
-        v = self.slot
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "slot")
-        v = self.spacing
-        if type(v) is not float or not 0.0 <= v < INF:
-            real(self, "spacing", 0.0)
+    formation: Annotated[
+        int, Meta(ge=0, le=4, description="0 none, 1 line, 2 wedge, 3 circle, 4 grid")
+    ]
+    slot: Annotated[U32, Meta(description="the robot's index in the formation")]
+    spacing: Annotated[NonNegative, Meta(description="distance between neighbours, m")]

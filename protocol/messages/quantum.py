@@ -7,40 +7,33 @@ before use.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import numpy as np
+from msgspec import Meta
 
 from protocol.enums import Encoding, Family
-from protocol.messages._checks import (
-    INF,
-    POSITIVE,
-    U32_MAX,
-    fail,
-    ids,
-    integer,
-    member,
-    real,
-    vector,
-)
+from protocol.messages._base import Message
+from protocol.messages._checks import NORM_TOLERANCE, fail, fractions, ids, unit_norm, vector
+from protocol.messages._fields import U32, Finite, Fraction, Positive
 
-NORM_TOLERANCE = 1e-3
-"""Largest accepted | ||psi|| - 1 | of an amplitude vector."""
+__all__ = [
+    "MAX_MIXING_ROBOTS",
+    "NORM_TOLERANCE",
+    "MixingUpdate",
+    "RoundSummary",
+    "StateReport",
+    "TargetCloud",
+]
+
 MAX_MIXING_ROBOTS = 16_384
 """Most robots in one MixingUpdate (a 16 384-robot broadcast is about 131 KB on the wire)."""
 STATE_DIMS = frozenset(e.dim for e in Encoding)
 """The amplitude counts a state may have: the `dim` of some Encoding."""
 
-_LO2 = (1.0 - NORM_TOLERANCE) ** 2
-_HI2 = (1.0 + NORM_TOLERANCE) ** 2
-
-
-def _unit_norm(obj: object, name: str, a: np.ndarray) -> None:
-    """Check | ||a|| - 1 | <= NORM_TOLERANCE; a NaN or inf anywhere fails it too."""
-    n2 = float(np.vdot(a, a).real)
-    if not _LO2 <= n2 <= _HI2:
-        raise fail(obj, name, f"norm {n2 ** 0.5:.6g}, expected 1 within {NORM_TOLERANCE}")
+_C16 = np.dtype(np.complex128)
+_F8 = np.dtype(np.float64)
+_ROUND = Meta(description="the round of the algorithm")
 
 
 def _same_arrays(a: object, b: object, scalars: tuple[str, ...], arrays: tuple[str, ...]) -> bool:
@@ -49,46 +42,31 @@ def _same_arrays(a: object, b: object, scalars: tuple[str, ...], arrays: tuple[s
     return all(np.array_equal(getattr(a, n), getattr(b, n)) for n in arrays)
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class StateReport:
+class StateReport(Message, eq=False):
     """A robot's quantum state at the start of a round, sent to the coordinator.
-
-    round: the round it answers, 0..2**32-1. encoding: Encoding. amplitudes: encoding.dim
-    amplitudes of psi_i, kept as a read-only complex128 vector, unit norm within
-    NORM_TOLERANCE (float32 on the wire when all imaginary parts are 0, else complex64).
-    x, y: the robot's position, m. proximity: s, 0..1.
 
     Equality compares the amplitudes with np.array_equal; instances are unhashable.
     """
 
     KIND: ClassVar[int] = 70
     FAMILY: ClassVar[Family] = Family.QUANTUM
-    round: int
-    encoding: Encoding
-    amplitudes: np.ndarray
-    x: float
-    y: float
-    proximity: float
+    round: Annotated[U32, Meta(description="the round it answers")]
+    encoding: Annotated[Encoding, Meta(description="how the position became a state")]
+    amplitudes: Annotated[
+        np.ndarray,
+        Meta(description="psi_i: encoding.dim amplitudes, unit norm within NORM_TOLERANCE; "
+             "a read-only complex128 vector (float32 on the wire when all imaginary parts "
+             "are 0, else complex64)"),
+    ]
+    x: Annotated[Finite, Meta(description="the robot's position, x, m")]
+    y: Annotated[Finite, Meta(description="the robot's position, y, m")]
+    proximity: Annotated[Fraction, Meta(description="s, success in target finding, 0..1")]
 
     __hash__ = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
-        v = self.round
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "round")
-        if type(self.encoding) is not Encoding:
-            member(self, "encoding", Encoding)
-        a = vector(self, "amplitudes", np.complex128, length=self.encoding.dim, finite=False)
-        _unit_norm(self, "amplitudes", a)
-        v = self.x
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "x")
-        v = self.y
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "y")
-        v = self.proximity
-        if type(v) is not float or not 0.0 <= v <= 1.0:
-            real(self, "proximity", 0.0, 1.0)
+        a = vector(self, "amplitudes", _C16, length=self.encoding.dim)
+        unit_norm(self, "amplitudes", a)
 
     def __eq__(self, other: object) -> bool:
         if type(other) is not StateReport:
@@ -97,40 +75,41 @@ class StateReport:
         return _same_arrays(self, other, scalars, ("amplitudes",))
 
 
-@dataclass(frozen=True, slots=True, eq=False)
-class MixingUpdate:
+class MixingUpdate(Message, eq=False):
     """The coordinator's update for round `round`: psi <- normalize(psi + gamma (psi_T - psi)).
 
-    round: 0..2**32-1. target: psi_T, a read-only complex128 vector whose length is the dim
-    of an Encoding (4 or 8), unit norm within NORM_TOLERANCE. robot_ids: read-only uint32
-    vector of the robots addressed, at most MAX_MIXING_ROBOTS (one id for a per-robot update).
-    gammas: each robot's mixing factor, 0..1, same length as robot_ids, kept as float64 and
-    sent as float32. A robot listed twice applies its first entry.
-
-    Equality compares the vectors with np.array_equal; instances are unhashable.
+    A robot listed twice applies its first entry. Equality compares the vectors with
+    np.array_equal; instances are unhashable.
     """
 
     KIND: ClassVar[int] = 71
     FAMILY: ClassVar[Family] = Family.UPDATE
-    round: int
-    target: np.ndarray
-    robot_ids: np.ndarray
-    gammas: np.ndarray
+    round: Annotated[U32, _ROUND]
+    target: Annotated[
+        np.ndarray,
+        Meta(description="psi_T: the dim of an Encoding (4 or 8) amplitudes, unit norm "
+             "within NORM_TOLERANCE; a read-only complex128 vector"),
+    ]
+    robot_ids: Annotated[
+        np.ndarray,
+        Meta(description="the robots addressed, at most MAX_MIXING_ROBOTS (one for a "
+             "per-robot update); a read-only uint32 vector"),
+    ]
+    gammas: Annotated[
+        np.ndarray,
+        Meta(description="each robot's mixing factor, 0..1, one per id; a read-only "
+             "float64 vector, sent as float32"),
+    ]
 
     __hash__ = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
-        v = self.round
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "round")
-        t = vector(self, "target", np.complex128, finite=False)
+        t = vector(self, "target", _C16)
         if t.shape[0] not in STATE_DIMS:
             raise fail(self, "target", f"length {t.shape[0]}, expected one of {sorted(STATE_DIMS)}")
-        _unit_norm(self, "target", t)
+        unit_norm(self, "target", t)
         r = ids(self, "robot_ids", MAX_MIXING_ROBOTS)
-        g = vector(self, "gammas", np.float64, length=r.shape[0], finite=False)
-        if g.size and not (g.min() >= 0.0 and g.max() <= 1.0):  # also false for NaN
-            raise fail(self, "gammas", "each gamma must be in [0, 1]")
+        fractions(self, "gammas", vector(self, "gammas", _F8, length=r.shape[0]))
 
     def __eq__(self, other: object) -> bool:
         if type(other) is not MixingUpdate:
@@ -143,60 +122,25 @@ class MixingUpdate:
         return float(self.gammas[hits[0]]) if hits.size else None
 
 
-@dataclass(frozen=True, slots=True)
-class TargetCloud:
-    """The coordinator's estimate of the target, a Gaussian cloud that steers motion.
-
-    round: 0..2**32-1. x, y: centre, m. sigma: standard deviation, m, > 0.
-    """
+class TargetCloud(Message):
+    """The coordinator's estimate of the target, a Gaussian cloud that steers motion."""
 
     KIND: ClassVar[int] = 72
     FAMILY: ClassVar[Family] = Family.UPDATE
-    round: int
-    x: float
-    y: float
-    sigma: float
-
-    def __post_init__(self) -> None:
-        v = self.round
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "round")
-        v = self.x
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "x")
-        v = self.y
-        if type(v) is not float or not -INF < v < INF:
-            real(self, "y")
-        v = self.sigma
-        if type(v) is not float or not 0.0 < v < INF:
-            real(self, "sigma", POSITIVE)
+    round: Annotated[U32, _ROUND]
+    x: Annotated[Finite, Meta(description="centre, x, m")]
+    y: Annotated[Finite, Meta(description="centre, y, m")]
+    sigma: Annotated[Positive, Meta(description="standard deviation, m")]
 
 
-@dataclass(frozen=True, slots=True)
-class RoundSummary:
-    """The coordinator's account of a finished round.
-
-    round: 0..2**32-1. trace_distance: D_k = 1/2 ||rho_swarm - rho_target||_1, 0..1.
-    reports: fresh StateReports used. missing: members that did not report in time.
-    """
+class RoundSummary(Message):
+    """The coordinator's account of a finished round."""
 
     KIND: ClassVar[int] = 73
     FAMILY: ClassVar[Family] = Family.QUANTUM
-    round: int
-    trace_distance: float
-    reports: int
-    missing: int
-
-    def __post_init__(self) -> None:
-        v = self.round
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "round")
-        v = self.trace_distance
-        if type(v) is not float or not 0.0 <= v <= 1.0:
-            real(self, "trace_distance", 0.0, 1.0)
-        v = self.reports
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "reports")
-        v = self.missing
-        if type(v) is not int or not 0 <= v <= U32_MAX:
-            integer(self, "missing")
+    round: Annotated[U32, _ROUND]
+    trace_distance: Annotated[
+        Fraction, Meta(description="D_k = 1/2 ||rho_swarm - rho_target||_1, 0..1")
+    ]
+    reports: Annotated[U32, Meta(description="fresh StateReports used")]
+    missing: Annotated[U32, Meta(description="members that did not report in time")]

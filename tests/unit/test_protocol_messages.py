@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import dataclasses
-
+import msgspec
 import numpy as np
 import pytest
 
@@ -51,8 +50,8 @@ def test_kind_table() -> None:
         cls = p.MESSAGE_CLASSES[kind]
         assert cls.__name__ == name and kind == cls.KIND and getattr(p, name) is cls
         assert cls.FAMILY is p.Family(family)
-        assert [f.name for f in dataclasses.fields(cls)] == fields
-        assert cls.__dataclass_params__.frozen and "__slots__" in cls.__dict__
+        assert [f.name for f in msgspec.structs.fields(cls)] == fields
+        assert cls.__struct_config__.frozen and cls.__struct_config__.array_like
         assert p.kind_of(cls) == kind and p.message_class(kind) is cls
 
 
@@ -82,7 +81,7 @@ def test_registry_errors() -> None:
 
 def test_messages_are_frozen() -> None:
     m = p.StatusUpdate(0.5, p.RobotMode.IDLE, 0)
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    with pytest.raises(AttributeError):
         m.battery = 0.1  # type: ignore[misc]
 
 

@@ -1,0 +1,36 @@
+"""The constrained field types of the messages, declared once and validated by msgspec in C.
+
+A message field is `Annotated[<one of these>, Meta(description=...)]`: the type carries the
+range, the field its own unit and meaning. msgspec checks the range when it decodes a frame
+and when a message is built in code (`protocol.messages._base`).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Annotated
+
+from msgspec import Meta
+
+U32_MAX = 2**32 - 1
+"""Largest robot id, sequence number or counter: every integer field is 0 <= v <= U32_MAX."""
+MAX_TEXT_BYTES = 64
+"""Longest `text` field, in bytes of UTF-8."""
+F64_MAX = sys.float_info.max
+"""Largest finite float: a bound of +-F64_MAX means "finite" (NaN fails every bound)."""
+
+U32 = Annotated[int, Meta(ge=0, le=U32_MAX)]
+"""An id, counter or code, 0..2**32-1."""
+Level = Annotated[int, Meta(ge=0, le=3)]
+"""A severity: 0 info, 1 warning, 2 error, 3 critical."""
+Finite = Annotated[float, Meta(ge=-F64_MAX, le=F64_MAX)]
+"""Any finite float (an int is accepted and becomes a float)."""
+NonNegative = Annotated[float, Meta(ge=0.0, le=F64_MAX)]
+"""A finite float >= 0."""
+Positive = Annotated[float, Meta(gt=0.0, le=F64_MAX)]
+"""A finite float > 0."""
+Fraction = Annotated[float, Meta(ge=0.0, le=1.0)]
+"""A float in [0, 1]."""
+Text = Annotated[str, Meta(max_length=MAX_TEXT_BYTES)]
+"""Human-readable text; at most MAX_TEXT_BYTES bytes of UTF-8 (the byte count is checked by
+`_checks.text`, since a length constraint counts characters)."""
