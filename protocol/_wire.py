@@ -41,6 +41,7 @@ _C16 = np.dtype(np.complex128)
 _U2 = np.dtype("<u2")
 _U4 = np.dtype("<u4")
 _U4N = np.dtype(np.uint32)
+_frombuffer = np.frombuffer
 _AMP_DTYPES = {AMP_REAL: _F4, AMP_COMPLEX: _C8}
 _ID_DTYPES = {2: _U2, 4: _U4}
 
@@ -83,12 +84,6 @@ def pack_vector(obj: Any) -> bytes:
 
 # --- bins -> arrays ----------------------------------------------------------------------
 
-def _owned(a: np.ndarray, dtype: np.dtype) -> np.ndarray:
-    out = a.astype(dtype)  # a fresh array that owns its data: the message keeps it as is
-    out.setflags(write=False)
-    return out
-
-
 def _tagged(field: str, b: bytes, dtypes: dict[int, np.dtype], dtype: np.dtype) -> np.ndarray:
     if not b:
         raise ProtocolError(field, "empty bin, expected a tag byte")
@@ -97,7 +92,9 @@ def _tagged(field: str, b: bytes, dtypes: dict[int, np.dtype], dtype: np.dtype) 
         raise ProtocolError(field, f"unknown tag {b[0]}; allowed: {sorted(dtypes)}")
     if (len(b) - 1) % dt.itemsize:
         raise ProtocolError(field, f"{len(b) - 1} data bytes, not a multiple of {dt.itemsize}")
-    return _owned(np.frombuffer(b, dtype=dt, offset=1), dtype)
+    out = _frombuffer(b, dt, -1, 1).astype(dtype)  # owns its data: the message keeps it
+    out.flags.writeable = False
+    return out
 
 
 def amplitudes_from_bin(field: str, b: bytes) -> np.ndarray:
@@ -116,7 +113,9 @@ def reals_from_bin(field: str, b: bytes | None) -> np.ndarray | None:
         return None
     if len(b) % 4:
         raise ProtocolError(field, f"{len(b)} bytes, not a multiple of 4")
-    return _owned(np.frombuffer(b, dtype=_F4), _F8)
+    out = _frombuffer(b, _F4).astype(_F8)
+    out.flags.writeable = False
+    return out
 
 
 _UNPACK_BY_FIELD: dict[str, Callable[[str, Any], Any]] = {
@@ -164,18 +163,30 @@ def _wire_twin(cls: Any) -> type:
 
 
 def _compile(cls: Any) -> tuple[BodyDecoder, BodyConverter]:
+    """The body decoder and converter of `cls`: msgspec straight into the class when it has
+    at most one vector (a decoder hook turns that field's bin into its array), else through
+    the class's twin with `bytes` fields."""
     hints = get_type_hints(cls)
     vectors = [
         (i, f"{cls.__name__}.{name}", _UNPACK_BY_FIELD[name])
         for i, name in enumerate(cls.__struct_fields__)
         if _is_vector(hints[name])
     ]
-    if not vectors:
-        decoder = msgspec.msgpack.Decoder(cls)
+    if len(vectors) <= 1:
+        hook = None
+        if vectors:
+            _, field, unpack_bin = vectors[0]
+
+            def hook(kind: type, b: Any) -> Any:
+                if kind is np.ndarray and type(b) is bytes:
+                    return unpack_bin(field, b)
+                raise ProtocolError(field, f"expected bin, got {type(b).__name__}")
+
+        decoder = msgspec.msgpack.Decoder(cls, dec_hook=hook)
 
         def convert(body: tuple) -> Message:
             try:
-                return msgspec.convert(body, cls)
+                return msgspec.convert(body, cls, dec_hook=hook)
             except msgspec.ValidationError as err:
                 raise field_error(cls, err, body) from None
 

@@ -19,7 +19,6 @@ NORM_TOLERANCE = 1e-3
 """Largest accepted | ||psi|| - 1 | of an amplitude vector."""
 _LO = 1.0 - NORM_TOLERANCE
 _HI = 1.0 + NORM_TOLERANCE
-_F8 = np.dtype(np.float64)
 
 
 def fail(obj: object, name: str, reason: str) -> ProtocolError:
@@ -45,7 +44,7 @@ def _owned(v: object, dtype: np.dtype) -> bool:
     or one the decoder made): it cannot change, so it is kept without a copy."""
     return (
         type(v) is np.ndarray
-        and v.dtype == dtype
+        and v.dtype is dtype
         and v.base is None
         and v.ndim == 1
         and not v.flags.writeable
@@ -74,8 +73,8 @@ def vector(obj: object, name: str, dtype: np.dtype, *, length: int | None = None
             raise fail(obj, name, f"not a numeric vector ({err})") from err
         v.setflags(write=False)
         force_setattr(obj, name, v)
-    if length is not None and v.shape[0] != length:
-        raise fail(obj, name, f"length {v.shape[0]}, expected {length}")
+    if length is not None and len(v) != length:
+        raise fail(obj, name, f"length {len(v)}, expected {length}")
     return v
 
 
@@ -105,15 +104,15 @@ def ids(obj: object, name: str, max_len: int) -> np.ndarray:
 
 
 def unit_norm(obj: object, name: str, a: np.ndarray) -> None:
-    """Check | ||a|| - 1 | <= NORM_TOLERANCE of a complex128 vector; NaN or inf fails too."""
-    n = math.hypot(*a.view(_F8).tolist())
+    """Check | ||a|| - 1 | <= NORM_TOLERANCE of a complex vector; NaN or inf fails too."""
+    n = math.hypot(*map(abs, a.tolist()))  # for 4-8 amplitudes, 3x faster than numpy
     if not _LO <= n <= _HI:
         raise fail(obj, name, f"norm {n:.6g}, expected 1 within {NORM_TOLERANCE}")
 
 
 def fractions(obj: object, name: str, a: np.ndarray) -> None:
     """Check that every value of the float vector `a` is in [0, 1] (NaN is not)."""
-    if a.shape[0] <= 32:
+    if len(a) <= 32:
         ok = all(0.0 <= x <= 1.0 for x in a.tolist())
     else:
         ok = bool(a.min() >= 0.0 and a.max() <= 1.0)  # also false for NaN

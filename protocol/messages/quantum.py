@@ -33,6 +33,7 @@ STATE_DIMS = frozenset(e.dim for e in Encoding)
 
 _C16 = np.dtype(np.complex128)
 _F8 = np.dtype(np.float64)
+_DIM = {e: e.dim for e in Encoding}
 _ROUND = Meta(description="the round of the algorithm")
 
 
@@ -65,7 +66,7 @@ class StateReport(Message, eq=False):
     __hash__ = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
-        a = vector(self, "amplitudes", _C16, length=self.encoding.dim)
+        a = vector(self, "amplitudes", _C16, length=_DIM[self.encoding])
         unit_norm(self, "amplitudes", a)
 
     def __eq__(self, other: object) -> bool:

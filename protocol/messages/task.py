@@ -35,7 +35,9 @@ class TaskClaim(Message):
     KIND: ClassVar[int] = 21
     FAMILY: ClassVar[Family] = Family.TASK
     task_id: Annotated[U32, _TASK]
-    cost: Annotated[NonNegative, Meta(description="the robot's distance to the task, m (lowest wins)")]
+    cost: Annotated[
+        NonNegative, Meta(description="the robot's distance to the task, m (lowest wins)")
+    ]
 
 
 class TaskStatus(Message):

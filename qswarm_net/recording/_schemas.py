@@ -1,4 +1,4 @@
-"""JSON Schemas of the message kinds, generated from the protocol's dataclass fields.
+"""JSON Schemas of the message kinds, generated from the protocol's declared message fields.
 
 One schema per kind, named `qswarm.<Class>` (schema encoding `jsonschema`). It describes the
 message's fields as a JSON object; the recording stores the msgpack wire frame, and
@@ -7,7 +7,6 @@ message's fields as a JSON object; the recording stores the msgpack wire frame, 
 
 from __future__ import annotations
 
-import dataclasses
 import enum
 import inspect
 import json
@@ -16,6 +15,7 @@ import typing
 from functools import cache
 from typing import Any
 
+import msgspec
 import numpy as np
 
 from protocol import MESSAGE_CLASSES, U32_MAX, Message
@@ -28,7 +28,7 @@ WIRE_LAYOUT = (
     "x-qswarm.wire_order; vectors travel as bin (see the protocol's codec)"
 )
 
-# Element type of each vector field, by name: the dataclass annotation says only ndarray.
+# Element type of each vector field, by name: the annotation says only ndarray.
 _VECTOR_ELEMENTS: dict[str, str] = {
     "amplitudes": "complex",
     "target": "complex",
@@ -92,12 +92,9 @@ def _field_schema(name: str, annotation: Any) -> dict:
 def _schema_json(kind: int) -> str:
     cls = MESSAGE_CLASSES[kind]
     hints = typing.get_type_hints(cls)
-    fields = dataclasses.fields(cls)
+    fields = msgspec.structs.fields(cls)
     properties = {f.name: _field_schema(f.name, hints[f.name]) for f in fields}
-    required = [
-        f.name for f in fields
-        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
-    ]
+    required = [f.name for f in fields if f.required]
     schema = {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": schema_name(kind),
@@ -141,4 +138,4 @@ def _json_value(value: Any) -> Any:
 
 def message_to_json(message: Message) -> dict:
     """The JSON object of a message's fields, as its schema describes it."""
-    return {f.name: _json_value(getattr(message, f.name)) for f in dataclasses.fields(message)}
+    return {f.name: _json_value(getattr(message, f.name)) for f in msgspec.structs.fields(message)}

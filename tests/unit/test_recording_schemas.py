@@ -1,12 +1,12 @@
-"""The JSON Schemas of a recording, against the protocol's dataclass fields."""
+"""The JSON Schemas of a recording, against the protocol's declared message fields."""
 
 from __future__ import annotations
 
-import dataclasses
 import enum
 import json
 import typing
 
+import msgspec
 import numpy as np
 import pytest
 
@@ -56,14 +56,14 @@ def conforms(value: object, schema: dict) -> bool:
 def test_schema_lists_the_dataclass_fields_in_wire_order(kind):
     cls = MESSAGE_CLASSES[kind]
     schema = schema_for(kind)
-    fields = [f.name for f in dataclasses.fields(cls)]
+    fields = [f.name for f in msgspec.structs.fields(cls)]
     assert schema["title"] == f"qswarm.{cls.__name__}" == schema_name(kind)
     assert schema["type"] == "object"
     assert list(schema["properties"]) == fields
     assert schema["x-qswarm"]["wire_order"] == fields
     assert schema["x-qswarm"]["kind"] == kind
     assert schema["x-qswarm"]["family"] == cls.FAMILY.value
-    required = [f.name for f in dataclasses.fields(cls) if f.default is dataclasses.MISSING]
+    required = [f.name for f in msgspec.structs.fields(cls) if f.required]
     assert schema["required"] == required
     assert json.loads(schema_bytes(kind)) == schema
 
@@ -73,7 +73,7 @@ def test_scalar_field_types_follow_the_annotations(kind):
     cls = MESSAGE_CLASSES[kind]
     hints = typing.get_type_hints(cls)
     props = schema_for(kind)["properties"]
-    for f in dataclasses.fields(cls):
+    for f in msgspec.structs.fields(cls):
         hint = hints[f.name]
         if hint is bool:
             assert props[f.name]["type"] == "boolean"
