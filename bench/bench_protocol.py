@@ -6,9 +6,11 @@ frame's plain form x (envelope and body, as a plain msgpack reader sees it), mea
 alternating runs in the same process. A run's ratio is floor time / codec time (above 1 the
 codec is faster); the table shows the median over `--repeat` runs, so a busy machine slows
 both alike. Targets: median over kinds >= 1.0, vector kinds (StateReport, MixingUpdate)
->= 0.5. Also shows encode and decode alone, and building the message, in microseconds.
+>= 0.5. Also shows encode and decode alone, building the message, and, for messages with
+vectors, "numpy us": the least numpy work any array-valued field costs (per vector: one
+`tobytes` to encode, one `frombuffer` and one `astype` to decode), all in microseconds.
 
-    python bench/bench_protocol.py [--seconds 0.05] [--repeat 15]
+    python bench/bench_protocol.py [--seconds 0.05] [--repeat 15] [--only StateReport]
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import timeit
 from collections.abc import Callable
 
 import msgpack
+import msgspec
 import numpy as np
 
 import protocol as p
@@ -92,13 +95,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=0.05, help="length of one timing run")
     ap.add_argument("--repeat", type=int, default=15, help="alternating rounds per kind")
+    ap.add_argument("--only", default="", help="time only the messages whose label has this")
     args = ap.parse_args()
     rng = np.random.default_rng(7)
     stamp = time.time_ns()
     head = f"{'message':<29}{'bytes':>7}{'floor us':>10}{'ours us':>9}{'enc us':>8}{'dec us':>8}"
-    print(f"{head}{'build us':>10}{'ratio':>7}")
+    print(f"{head}{'build us':>10}{'ratio':>7}{'numpy us':>10}")
     ratios: dict[str, float] = {}
     for label, make in samples(rng):
+        if args.only not in label:
+            continue
         msg = make()
         data = p.encode(msg, SENDER, SEQ, stamp)
         plain = msgpack.unpackb(data)  # the frame as a plain msgpack reader sees it
@@ -116,16 +122,30 @@ def main() -> None:
         def dec(data: bytes = data) -> object:
             return p.decode(data)
 
-        rounds = alternate([floor, ours, enc, dec, make], args.seconds, args.repeat)
+        vectors = [v for v in msgspec.structs.astuple(msg) if isinstance(v, np.ndarray)]
+        bins = [v.astype(np.float32).tobytes() for v in vectors]
+
+        def numpy_minimum(vectors: list = vectors, bins: list = bins) -> object:
+            for v, b in zip(vectors, bins, strict=True):
+                v.tobytes()
+                np.frombuffer(b, np.float32).astype(v.dtype)
+            return None
+
+        fns = [floor, ours, enc, dec, make] + ([numpy_minimum] if vectors else [])
+        rounds = alternate(fns, args.seconds, args.repeat)
         ratio = statistics.median(r[0] / r[1] for r in rounds)
         ratios[label] = ratio
-        us = [statistics.median(r[i] for r in rounds) * 1e6 for i in range(5)]
-        cols = "".join(f"{u:>{w}.2f}" for u, w in zip(us, (10, 9, 8, 8, 10), strict=True))
-        print(f"{label:<29}{len(data):>7}{cols}{ratio:>7.2f}")
+        us = [statistics.median(r[i] for r in rounds) * 1e6 for i in range(len(fns))]
+        cols = "".join(f"{u:>{w}.2f}" for u, w in zip(us, (10, 9, 8, 8, 10), strict=False))
+        numpy_col = f"{us[5]:>10.2f}" if vectors else f"{'':>10}"
+        print(f"{label:<29}{len(data):>7}{cols}{ratio:>7.2f}{numpy_col}")
     vector = [r for k, r in ratios.items() if k.startswith(("StateReport", "MixingUpdate"))]
     print(f"ratio floor/ours: median over kinds {statistics.median(ratios.values()):.2f} "
-          f"(target >= 1.0), min {min(ratios.values()):.2f}; "
-          f"vector kinds min {min(vector):.2f} (target >= 0.5)")
+          f"(target >= 1.0), min {min(ratios.values()):.2f}", end="")
+    if vector:
+        print(f"; vector kinds median {statistics.median(vector):.2f}, min {min(vector):.2f} "
+              "(target >= 0.5)", end="")
+    print()
 
 
 if __name__ == "__main__":

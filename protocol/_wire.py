@@ -19,8 +19,10 @@ same constraints), whose bins are then unpacked here.
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Callable
-from typing import Annotated, Any, get_args, get_origin, get_type_hints
+from functools import cache
+from typing import Annotated, Any, NamedTuple, get_args, get_origin, get_type_hints
 
 import msgspec
 import numpy as np
@@ -48,8 +50,23 @@ _ID_DTYPES = {2: _U2, 4: _U4}
 
 # --- arrays -> bins ----------------------------------------------------------------------
 
+_SMALL = 64
+"""Vectors up to this length are packed with `struct` from a list: numpy's fixed cost of
+about a microsecond a call is more than the work on a few values."""
+
+
+@cache
+def _packer(code: str, n: int) -> Callable[..., bytes]:
+    return struct.Struct(f"<{n}{code}").pack
+
+
 def amplitudes_to_bin(a: np.ndarray) -> bytes:
-    """Tagged bytes of an amplitude vector: float32 if it is real, else complex64."""
+    """Tagged bytes of a complex128 amplitude vector: float32 if it is real, else complex64."""
+    if len(a) <= _SMALL:
+        v = a.view(_F8).tolist()  # re, im, re, im, ...
+        if any(v[1::2]):
+            return b"\x01" + _packer("f", len(v))(*v)
+        return b"\x00" + _packer("f", len(a))(*v[0::2])
     if np.count_nonzero(a.imag):
         return b"\x01" + a.astype(_C8).tobytes()
     return b"\x00" + a.real.astype(_F4).tobytes()
@@ -57,7 +74,12 @@ def amplitudes_to_bin(a: np.ndarray) -> bytes:
 
 def ids_to_bin(ids: np.ndarray) -> bytes:
     """Tagged bytes of a uint32 id vector: uint16 if every id fits, else uint32."""
-    if ids.size == 0 or int(ids.max()) < 65536:
+    if len(ids) <= _SMALL:
+        v = ids.tolist()
+        if not v or max(v) < 65536:
+            return b"\x02" + _packer("H", len(v))(*v)
+        return b"\x04" + _packer("I", len(v))(*v)
+    if int(ids.max()) < 65536:
         return b"\x02" + ids.astype(_U2).tobytes()
     return b"\x04" + ids.astype(_U4).tobytes()
 
@@ -93,7 +115,7 @@ def _tagged(field: str, b: bytes, dtypes: dict[int, np.dtype], dtype: np.dtype) 
     if (len(b) - 1) % dt.itemsize:
         raise ProtocolError(field, f"{len(b) - 1} data bytes, not a multiple of {dt.itemsize}")
     out = _frombuffer(b, dt, -1, 1).astype(dtype)  # owns its data: the message keeps it
-    out.flags.writeable = False
+    out.setflags(write=False)
     return out
 
 
@@ -114,7 +136,7 @@ def reals_from_bin(field: str, b: bytes | None) -> np.ndarray | None:
     if len(b) % 4:
         raise ProtocolError(field, f"{len(b)} bytes, not a multiple of 4")
     out = _frombuffer(b, _F4).astype(_F8)
-    out.flags.writeable = False
+    out.setflags(write=False)
     return out
 
 
@@ -133,6 +155,16 @@ BodyDecoder = Callable[[Any], Message]
 """msgpack bytes (or msgspec.Raw) of a body -> the validated message."""
 BodyConverter = Callable[[tuple], Message]
 """The Python values of a body (as plain msgpack decodes them) -> the validated message."""
+
+
+class BodyCodec(NamedTuple):
+    """How the codec reads the body of one kind."""
+
+    decode: BodyDecoder
+    convert: BodyConverter
+    straight: bool
+    """True if msgspec decodes the class itself (at most one vector), with `hook`."""
+    hook: Callable[[type, Any], Any] | None
 
 
 def _bare(hint: Any) -> Any:
@@ -162,10 +194,10 @@ def _wire_twin(cls: Any) -> type:
     )
 
 
-def _compile(cls: Any) -> tuple[BodyDecoder, BodyConverter]:
-    """The body decoder and converter of `cls`: msgspec straight into the class when it has
-    at most one vector (a decoder hook turns that field's bin into its array), else through
-    the class's twin with `bytes` fields."""
+def _compile(cls: Any) -> BodyCodec:
+    """The body codec of `cls`: msgspec straight into the class when it has at most one
+    vector (a decoder hook turns that field's bin into its array), else through the class's
+    twin with `bytes` fields."""
     hints = get_type_hints(cls)
     vectors = [
         (i, f"{cls.__name__}.{name}", _UNPACK_BY_FIELD[name])
@@ -190,7 +222,7 @@ def _compile(cls: Any) -> tuple[BodyDecoder, BodyConverter]:
             except msgspec.ValidationError as err:
                 raise field_error(cls, err, body) from None
 
-        return decoder.decode, convert
+        return BodyCodec(decoder.decode, convert, True, hook)
 
     twin = _wire_twin(cls)
     twin_decoder = msgspec.msgpack.Decoder(twin)
@@ -212,14 +244,14 @@ def _compile(cls: Any) -> tuple[BodyDecoder, BodyConverter]:
             raise field_error(cls, err, body) from None
         return unpack(wire)
 
-    return decode, convert_twin
+    return BodyCodec(decode, convert_twin, False, None)
 
 
-_COMPILED = {kind: _compile(cls) for kind, cls in MESSAGE_CLASSES.items()}
-
-DECODERS: dict[int, BodyDecoder] = {kind: dec for kind, (dec, _) in _COMPILED.items()}
-"""Kind code -> body decoder: msgpack of exactly the known fields -> validated message."""
-CONVERTERS: dict[int, BodyConverter] = {kind: conv for kind, (_, conv) in _COMPILED.items()}
+BODY_CODECS: dict[int, BodyCodec] = {kind: _compile(cls) for kind, cls in MESSAGE_CLASSES.items()}
+"""Kind code -> how to read its body."""
+DECODERS: dict[int, BodyDecoder] = {kind: c.decode for kind, c in BODY_CODECS.items()}
+"""Kind code -> body decoder: msgpack of at most the known fields -> validated message."""
+CONVERTERS: dict[int, BodyConverter] = {kind: c.convert for kind, c in BODY_CODECS.items()}
 """Kind code -> body converter: plain msgpack values of the body -> validated message."""
 FIELD_COUNTS: dict[int, int] = {
     kind: len(cls.__struct_fields__) for kind, cls in MESSAGE_CLASSES.items()

@@ -18,7 +18,7 @@ import msgpack
 import msgspec
 from msgspec import Meta
 
-from protocol._wire import CONVERTERS, DECODERS, FIELD_COUNTS, pack_vector
+from protocol._wire import BODY_CODECS, CONVERTERS, DECODERS, FIELD_COUNTS, pack_vector
 from protocol.errors import ProtocolError
 from protocol.messages._fields import U32, U32_MAX
 from protocol.registry import MESSAGE_CLASSES, Message, kind_of, message_class
@@ -67,20 +67,34 @@ class Envelope(msgspec.Struct, frozen=True, gc=False):
     message: Message
 
 
+_Count = Annotated[int, Meta(ge=0)]
+
+
 class _Frame(msgspec.Struct, array_like=True, frozen=True, forbid_unknown_fields=True, gc=False):
     """The envelope as the fast path reads it: the body left as raw msgpack."""
 
-    version: Annotated[int, Meta(ge=0)]
-    kind: Annotated[int, Meta(ge=0)]
+    version: _Count
+    kind: _Count
     sender: U32
     seq: U32
-    stamp_ns: Annotated[int, Meta(ge=0)]
+    stamp_ns: _Count
     body: msgspec.Raw
+
+
+def _whole_frame_decoder(cls: type, hook: Any) -> Any:
+    frame = tuple[_Count, _Count, U32, U32, _Count, cls]  # type: ignore[valid-type]
+    return msgspec.msgpack.Decoder(frame, dec_hook=hook).decode
 
 
 _KINDS: dict[type, int] = {cls: kind for kind, cls in MESSAGE_CLASSES.items()}
 _encode = msgspec.msgpack.Encoder(enc_hook=pack_vector).encode
 _decode_frame = msgspec.msgpack.Decoder(_Frame).decode
+_V1_FRAMES = {
+    kind: _whole_frame_decoder(MESSAGE_CLASSES[kind], c.hook)
+    for kind, c in BODY_CODECS.items()
+    if c.straight
+}
+"""Kind code -> decoder of a whole version-1.0 frame of that kind, in one msgspec call."""
 
 
 def _id(name: str, v: object, hi: int = U32_MAX) -> None:
@@ -128,11 +142,15 @@ def decode(data: bytes) -> Envelope:
     if len(data) > MAX_FRAME_BYTES:
         raise ProtocolError("frame", f"{len(data)} bytes, at most {MAX_FRAME_BYTES}")
     try:
+        # [1, kind, ...] of a kind below 128 starts with 0x96 0x01 <kind>: one msgspec call
+        whole = _V1_FRAMES.get(data[2]) if data[1] == 1 and data[0] == 0x96 else None
+        if whole is not None:
+            return Envelope(*whole(data))
         f = _decode_frame(data)
         if f.version & 0xFF == _MAJOR:
             message = DECODERS[f.kind](f.body)
             return Envelope(f.version, f.kind, f.sender, f.seq, f.stamp_ns, message)
-    except Exception:  # anything the fast path does not take is judged by the checked path
+    except Exception:  # anything the fast paths do not take is judged by the checked path
         pass
     return _decode_checked(data)
 

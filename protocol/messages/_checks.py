@@ -17,6 +17,7 @@ from protocol.messages._fields import MAX_TEXT_BYTES, U32_MAX
 
 NORM_TOLERANCE = 1e-3
 """Largest accepted | ||psi|| - 1 | of an amplitude vector."""
+_F8 = np.dtype(np.float64)
 _LO = 1.0 - NORM_TOLERANCE
 _HI = 1.0 + NORM_TOLERANCE
 
@@ -105,7 +106,7 @@ def ids(obj: object, name: str, max_len: int) -> np.ndarray:
 
 def unit_norm(obj: object, name: str, a: np.ndarray) -> None:
     """Check | ||a|| - 1 | <= NORM_TOLERANCE of a complex vector; NaN or inf fails too."""
-    n = math.hypot(*map(abs, a.tolist()))  # for 4-8 amplitudes, 3x faster than numpy
+    n = math.hypot(*a.view(_F8).tolist())  # for 4-8 amplitudes, faster than a numpy norm
     if not _LO <= n <= _HI:
         raise fail(obj, name, f"norm {n:.6g}, expected 1 within {NORM_TOLERANCE}")
 
