@@ -153,15 +153,12 @@ _UNPACK_BY_FIELD: dict[str, Callable[[str, Any], Any]] = {
 
 BodyDecoder = Callable[[Any], Message]
 """msgpack bytes (or msgspec.Raw) of a body -> the validated message."""
-BodyConverter = Callable[[tuple], Message]
-"""The Python values of a body (as plain msgpack decodes them) -> the validated message."""
 
 
 class BodyCodec(NamedTuple):
     """How the codec reads the body of one kind."""
 
     decode: BodyDecoder
-    convert: BodyConverter
     straight: bool
     """True if msgspec decodes the class itself (at most one vector), with `hook`."""
     hook: Callable[[type, Any], Any] | None
@@ -215,14 +212,7 @@ def _compile(cls: Any) -> BodyCodec:
                 raise ProtocolError(field, f"expected bin, got {type(b).__name__}")
 
         decoder = msgspec.msgpack.Decoder(cls, dec_hook=hook)
-
-        def convert(body: tuple) -> Message:
-            try:
-                return msgspec.convert(body, cls, dec_hook=hook)
-            except msgspec.ValidationError as err:
-                raise field_error(cls, err, body) from None
-
-        return BodyCodec(decoder.decode, convert, True, hook)
+        return BodyCodec(decoder.decode, True, hook)
 
     twin = _wire_twin(cls)
     twin_decoder = msgspec.msgpack.Decoder(twin)
@@ -237,22 +227,25 @@ def _compile(cls: Any) -> BodyCodec:
     def decode(data: Any) -> Message:
         return unpack(twin_decoder.decode(data))
 
-    def convert_twin(body: tuple) -> Message:
-        try:
-            wire = msgspec.convert(body, twin)
-        except msgspec.ValidationError as err:
-            raise field_error(cls, err, body) from None
-        return unpack(wire)
-
-    return BodyCodec(decode, convert_twin, False, None)
+    return BodyCodec(decode, False, None)
 
 
 BODY_CODECS: dict[int, BodyCodec] = {kind: _compile(cls) for kind, cls in MESSAGE_CLASSES.items()}
 """Kind code -> how to read its body."""
 DECODERS: dict[int, BodyDecoder] = {kind: c.decode for kind, c in BODY_CODECS.items()}
 """Kind code -> body decoder: msgpack of at most the known fields -> validated message."""
-CONVERTERS: dict[int, BodyConverter] = {kind: c.convert for kind, c in BODY_CODECS.items()}
-"""Kind code -> body converter: plain msgpack values of the body -> validated message."""
+_encode_plain = msgspec.msgpack.Encoder().encode
+
+
+def decode_values(kind: int, body: tuple) -> Message:
+    """The message of kind `kind` from the plain msgpack values of its body (at most its
+    known fields): they are packed again and read by the kind's own decoder, so that both
+    paths of the codec judge a body alike. Raises ProtocolError("<Class>.<field>", ...)."""
+    cls = MESSAGE_CLASSES[kind]
+    try:
+        return DECODERS[kind](_encode_plain(body))
+    except msgspec.ValidationError as err:
+        raise field_error(cls, err, body) from None
 FIELD_COUNTS: dict[int, int] = {
     kind: len(cls.__struct_fields__) for kind, cls in MESSAGE_CLASSES.items()
 }

@@ -18,7 +18,7 @@ import msgpack
 import msgspec
 from msgspec import Meta
 
-from protocol._wire import BODY_CODECS, CONVERTERS, DECODERS, FIELD_COUNTS, pack_vector
+from protocol._wire import BODY_CODECS, DECODERS, FIELD_COUNTS, decode_values, pack_vector
 from protocol.errors import ProtocolError
 from protocol.messages._fields import U32, U32_MAX
 from protocol.registry import MESSAGE_CLASSES, Message, kind_of, message_class
@@ -181,21 +181,20 @@ def _decode_checked(data: bytes) -> Envelope:
         _version(version)
     if type(kind) is not int:
         raise ProtocolError("kind", f"expected an int, got {type(kind).__name__}")
-    convert = CONVERTERS.get(kind)
-    if convert is None:
+    if kind not in FIELD_COUNTS:
         raise ProtocolError("kind", f"unknown kind {kind}")
     _id("sender", sender)
     _id("seq", seq)
     _id("stamp_ns", stamp_ns, _U64_MAX)
     if type(body) is not tuple:
         raise ProtocolError("body", f"expected an array, got {type(body).__name__}")
-    message = _convert(kind, convert, body[: FIELD_COUNTS[kind]])  # later fields: ignored
+    message = _checked_body(kind, body[: FIELD_COUNTS[kind]])  # later fields: ignored
     return Envelope(version, kind, sender, seq, stamp_ns, message)
 
 
-def _convert(kind: int, convert: Any, body: tuple) -> Message:
+def _checked_body(kind: int, body: tuple) -> Message:
     try:
-        return convert(body)
+        return decode_values(kind, body)
     except ProtocolError:
         raise
     except Exception as err:  # a check that met a value of an unexpected type

@@ -47,6 +47,10 @@ def field_error(cls: type, err: msgspec.ValidationError, values: tuple = ()) -> 
         if isinstance(enum, type) and issubclass(enum, IntEnum):
             allowed = ", ".join(f"{e.value} {e.name}" for e in enum)
             reason = f"unknown {enum.__name__} code {v!r}; allowed: {allowed}"
+    elif type(v) in (int, float) and any(op in reason for op in "<>"):
+        reason = f"{reason}, got {v!r}"
+    elif type(v) is str and "length" in reason:
+        reason = f"{reason}, got {len(v)}"
     return ProtocolError(f"{cls.__name__}.{name}", reason)
 
 
@@ -62,11 +66,24 @@ def _as_array(kind: type, v: object) -> object:
     raise NotImplementedError(kind)
 
 
+def _bytes_fields(cls: Any) -> tuple[int, ...]:
+    hints = get_type_hints(cls)
+    return tuple(i for i, name in enumerate(cls.__struct_fields__) if hints[name] is bytes)
+
+
 class MessageMeta(msgspec.StructMeta):
     """Metaclass of the messages: `Cls(...)` validates like the decoder does."""
 
+    def __init__(cls, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        cls.__bytes_fields__ = _bytes_fields(cls)
+
     def __call__(cls, *args: Any, **kwargs: Any) -> Any:
         values = _positional(cls, args, kwargs)
+        for i in cls.__bytes_fields__:  # msgspec.convert would read a str as base64
+            if isinstance(values[i], str):
+                name = cls.__struct_fields__[i]
+                raise ProtocolError(f"{cls.__name__}.{name}", "expected bytes, got str")
         try:
             return msgspec.convert(values, cls, dec_hook=_as_array)
         except msgspec.ValidationError as err:

@@ -173,3 +173,34 @@ def test_not_bytes(data: object) -> None:
 def test_bytes_like_inputs_decode() -> None:
     assert outcome(bytearray(FRAMES[0])) == "ok"
     assert outcome(memoryview(FRAMES[0])) == "ok"
+
+
+def nested(depth: int) -> bytes:
+    return b"\x91" * depth + b"\xc0"
+
+
+@pytest.mark.parametrize(
+    ("extra", "valid"),
+    [
+        (msgpack.packb([0] * 64), True),
+        (msgpack.packb([0] * 65), False),
+        (msgpack.packb({str(i): 0 for i in range(64)}), True),
+        (msgpack.packb({str(i): 0 for i in range(65)}), False),
+        (msgpack.packb("x" * 4096), True),
+        (msgpack.packb("x" * 4097), False),
+        (msgpack.packb(b"x" * 4097), True),
+        (msgpack.packb(msgpack.ExtType(1, b"z")), False),
+        (nested(100), True),
+        (nested(5000), False),
+    ],
+    ids=["array64", "array65", "map64", "map65", "str4096", "str4097", "bin", "ext", "deep100",
+         "deep5000"],
+)
+def test_limits_hold_where_a_newer_minor_adds_fields(extra: bytes, valid: bool) -> None:
+    # what a newer minor version may append is ignored, but read under the documented limits
+    body = msgpack.packb([0.5, 1, 0])
+    head = b"\x01\x01\x01\x02\x03"
+    as_slot = b"\x97" + head + body + extra  # a 7th envelope slot
+    as_field = b"\x96" + head + b"\x94" + body[1:] + extra  # a 4th body field
+    for data in (as_slot, as_field):
+        assert outcome(data) == ("ok" if valid else "error"), data[:16].hex()
