@@ -11,7 +11,7 @@ from protocol.codec import (
     message_class,
     version_parts,
 )
-from protocol.enums import Encoding, Family, RobotMode, Role, TaskState
+from protocol.enums import Encoding, Family, RobotMode, Role, Strategy, TaskState
 from protocol.errors import ProtocolError, QswarmError
 from protocol.messages import *  # noqa: F403
 from protocol.registry import FAMILY_OF_KIND, MESSAGE_CLASSES
@@ -28,6 +28,7 @@ __all__ = [
     "QswarmError",
     "RobotMode",
     "Role",
+    "Strategy",
     "TaskState",
     "decode",
     "encode",
