@@ -123,7 +123,7 @@ def main() -> None:
             return p.decode(data)
 
         vectors = [v for v in msgspec.structs.astuple(msg) if isinstance(v, np.ndarray)]
-        bins = [v.astype(np.float32).tobytes() for v in vectors]
+        bins = [np.zeros(len(v), np.float32).tobytes() for v in vectors]
 
         def numpy_minimum(vectors: list = vectors, bins: list = bins) -> object:
             for v, b in zip(vectors, bins, strict=True):

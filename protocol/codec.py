@@ -12,7 +12,7 @@ frames the checked path would accept the same way.
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Generic, TypeVar
 
 import msgpack
 import msgspec
@@ -50,8 +50,14 @@ def version_parts(version: int) -> tuple[int, int]:
     return version & 0xFF, version >> 8
 
 
-class Envelope(msgspec.Struct, frozen=True, gc=False):
-    """A decoded frame (frozen).
+_Count = Annotated[int, Meta(ge=0)]
+M = TypeVar("M", bound=Message)
+
+
+class Envelope(
+    msgspec.Struct, Generic[M], array_like=True, frozen=True, forbid_unknown_fields=True, gc=False
+):
+    """A decoded frame (frozen); on the wire, the frame array itself.
 
     version: the sender's protocol version (same major as ours). kind: the message's kind
     code. sender: robot id of the sender, 0 = the coordinator. seq: the sender's sequence
@@ -59,15 +65,12 @@ class Envelope(msgspec.Struct, frozen=True, gc=False):
     message: the decoded, validated message.
     """
 
-    version: int
-    kind: int
-    sender: int
-    seq: int
-    stamp_ns: int
-    message: Message
-
-
-_Count = Annotated[int, Meta(ge=0)]
+    version: _Count
+    kind: _Count
+    sender: U32
+    seq: U32
+    stamp_ns: _Count
+    message: M
 
 
 class _Frame(msgspec.Struct, array_like=True, frozen=True, forbid_unknown_fields=True, gc=False):
@@ -82,8 +85,8 @@ class _Frame(msgspec.Struct, array_like=True, frozen=True, forbid_unknown_fields
 
 
 def _whole_frame_decoder(cls: type, hook: Any) -> Any:
-    frame = tuple[_Count, _Count, U32, U32, _Count, cls]  # type: ignore[valid-type]
-    return msgspec.msgpack.Decoder(frame, dec_hook=hook).decode
+    """Decoder of a whole frame of message class `cls` straight into an Envelope."""
+    return msgspec.msgpack.Decoder(Envelope[cls], dec_hook=hook).decode  # type: ignore[valid-type]
 
 
 _KINDS: dict[type, int] = {cls: kind for kind, cls in MESSAGE_CLASSES.items()}
@@ -145,7 +148,7 @@ def decode(data: bytes) -> Envelope:
         # [1, kind, ...] of a kind below 128 starts with 0x96 0x01 <kind>: one msgspec call
         whole = _V1_FRAMES.get(data[2]) if data[1] == 1 and data[0] == 0x96 else None
         if whole is not None:
-            return Envelope(*whole(data))
+            return whole(data)
         f = _decode_frame(data)
         if f.version & 0xFF == _MAJOR:
             message = DECODERS[f.kind](f.body)
