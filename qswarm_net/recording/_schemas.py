@@ -10,6 +10,7 @@ from __future__ import annotations
 import enum
 import inspect
 import json
+import sys
 import types
 import typing
 from functools import cache
@@ -88,12 +89,34 @@ def _field_schema(name: str, annotation: Any) -> dict:
     return {}
 
 
+_BOUNDS = {"ge": "minimum", "le": "maximum", "gt": "exclusiveMinimum", "lt": "exclusiveMaximum"}
+
+
+def _declared(info: Any) -> dict:
+    """What a message field declares about itself (msgspec Meta): its description, and the
+    bounds of an int or float (a float bound of +-F64_MAX only says "finite": left out)."""
+    out: dict = {}
+    if isinstance(info, msgspec.inspect.Metadata):
+        out.update(info.extra_json_schema or {})
+        info = info.type
+    if isinstance(info, (msgspec.inspect.IntType, msgspec.inspect.FloatType)):
+        for attr, key in _BOUNDS.items():
+            bound = getattr(info, attr)
+            if bound is not None and abs(bound) < sys.float_info.max:
+                out[key] = bound
+    return out
+
+
 @cache
 def _schema_json(kind: int) -> str:
     cls = MESSAGE_CLASSES[kind]
     hints = typing.get_type_hints(cls)
     fields = msgspec.structs.fields(cls)
-    properties = {f.name: _field_schema(f.name, hints[f.name]) for f in fields}
+    declared = {f.name: f.type for f in msgspec.inspect.type_info(cls).fields}
+    properties = {
+        f.name: _field_schema(f.name, hints[f.name]) | _declared(declared[f.name])
+        for f in fields
+    }
     required = [f.name for f in fields if f.required]
     schema = {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
