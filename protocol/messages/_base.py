@@ -36,7 +36,7 @@ def field_error(cls: type, err: msgspec.ValidationError, values: tuple = ()) -> 
         short = _SHORT.match(reason)
         if short and int(short["got"]) < len(names):
             return ProtocolError(f"{cls.__name__}.{names[int(short['got'])]}", "missing")
-        return ProtocolError(cls.__name__, reason)
+        return ProtocolError("body", f"{cls.__name__}: {reason}")
     i = int(index)
     name = names[i] if i < len(names) else f"[{i}]"
     v = values[i] if i < len(values) else None

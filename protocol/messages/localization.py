@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, ClassVar
 
 import numpy as np
@@ -53,7 +54,8 @@ class PositionUpdate(Message, eq=False):
         if type(c) is np.ndarray and c.shape == (3, 3):
             force_setattr(self, "covariance", c.reshape(9))  # a view: copied by `vector`
         a = vector(self, "covariance", _F8, length=9)
-        if not np.abs(a).max() <= _F32_MAX:  # also false for NaN
+        # the norm bounds every value and is NaN or inf if one is: numpy only near the limit
+        if not math.hypot(*a.tolist()) <= _F32_MAX and not np.abs(a).max() <= _F32_MAX:
             raise fail(self, "covariance", "values must be finite and fit float32")
 
     def __eq__(self, other: object) -> bool:
