@@ -5,16 +5,15 @@ array-like msgspec Structs). Scalars go as msgpack ints, floats (float64), bools
 nil; enums as their int code. Vectors go as `bin`:
 
 - amplitudes and target: one tag byte, then little-endian data: tag 0 = float32 real parts
-  (used when every imaginary part is exactly 0), tag 1 = complex64 (re, im float32 pairs);
+  (used when every imaginary part is 0 in float32), tag 1 = complex64 (re, im float32 pairs);
 - robot_ids: one tag byte giving the width of an id, 2 (uint16, used when every id < 65536)
   or 4 (uint32), then the little-endian ids;
 - covariance and gammas: little-endian float32, no tag;
 - cells: the int8 occupancy bytes as they are.
 
-A message's vectors are numpy arrays whose dtype says their layout (complex128 amplitudes,
-uint32 ids, float64 reals), so one encoder hook packs them all. A class with vectors is
-decoded through a twin Struct that has `bytes` where the class has an array (same names,
-same constraints), whose bins are then unpacked here.
+A vector field's type (Amplitudes, RobotIds, Reals) names its layout, so one decoder hook
+unpacks them all; its value is a numpy array whose dtype says the same (complex128, uint32,
+float64), so one encoder hook packs them all.
 """
 
 from __future__ import annotations
@@ -22,13 +21,13 @@ from __future__ import annotations
 import struct
 from collections.abc import Callable
 from functools import cache
-from typing import Annotated, Any, NamedTuple, get_args, get_origin, get_type_hints
+from typing import Any
 
 import msgspec
 import numpy as np
 
-from protocol.errors import ProtocolError
-from protocol.messages._base import build, field_error
+from protocol.messages._base import field_error
+from protocol.messages._fields import Amplitudes, Reals, RobotIds
 from protocol.registry import MESSAGE_CLASSES, Message
 
 AMP_REAL = 0
@@ -60,14 +59,21 @@ def _packer(code: str, n: int) -> Callable[..., bytes]:
     return struct.Struct(f"<{n}{code}").pack
 
 
+_F32_HALF_TINY = 2.0**-150
+"""Half float32's smallest subnormal: a float of at most this magnitude becomes 0 in float32."""
+
+
 def amplitudes_to_bin(a: np.ndarray) -> bytes:
-    """Tagged bytes of a complex128 amplitude vector: float32 if it is real, else complex64."""
+    """Tagged bytes of a complex128 amplitude vector: float32 real parts if every imaginary
+    part is 0 in float32 (so that a decoded vector encodes to the same bytes), else complex64.
+    """
     if len(a) <= _SMALL:
         v = a.view(_F8).tolist()  # re, im, re, im, ...
-        if any(v[1::2]):
+        imag = v[1::2]
+        if any(imag) and max(map(abs, imag)) > _F32_HALF_TINY:
             return b"\x01" + _packer("f", len(v))(*v)
         return b"\x00" + _packer("f", len(a))(*v[0::2])
-    if np.count_nonzero(a.imag):
+    if np.count_nonzero(a.imag.astype(_F4)):
         return b"\x01" + a.astype(_C8).tobytes()
     return b"\x00" + a.real.astype(_F4).tobytes()
 
@@ -105,135 +111,75 @@ def pack_vector(obj: Any) -> bytes:
 
 
 # --- bins -> arrays ----------------------------------------------------------------------
+# These raise ValueError or TypeError: msgspec turns that into a ValidationError at the
+# field's path, which the codec names.
 
-def _tagged(field: str, b: bytes, dtypes: dict[int, np.dtype], dtype: np.dtype) -> np.ndarray:
+def _bin(b: object) -> bytes:
+    if type(b) is not bytes:
+        raise TypeError(f"expected bin, got {type(b).__name__}")
+    return b
+
+
+def _tagged(b: bytes, dtypes: dict[int, np.dtype], dtype: np.dtype) -> np.ndarray:
     if not b:
-        raise ProtocolError(field, "empty bin, expected a tag byte")
+        raise ValueError("empty bin, expected a tag byte")
     dt = dtypes.get(b[0])
     if dt is None:
-        raise ProtocolError(field, f"unknown tag {b[0]}; allowed: {sorted(dtypes)}")
+        raise ValueError(f"unknown tag {b[0]}; allowed: {sorted(dtypes)}")
     if (len(b) - 1) % dt.itemsize:
-        raise ProtocolError(field, f"{len(b) - 1} data bytes, not a multiple of {dt.itemsize}")
+        raise ValueError(f"{len(b) - 1} data bytes, not a multiple of {dt.itemsize}")
     out = _frombuffer(b, dt, -1, 1).astype(dtype)  # owns its data: the message keeps it
     out.setflags(write=False)
     return out
 
 
-def amplitudes_from_bin(field: str, b: bytes) -> np.ndarray:
-    """The complex128 amplitudes of a tagged bin; ProtocolError(field, ...) if malformed."""
-    return _tagged(field, b, _AMP_DTYPES, _C16)
+def amplitudes_from_bin(b: object) -> np.ndarray:
+    """The complex128 amplitudes of a tagged bin."""
+    return _tagged(_bin(b), _AMP_DTYPES, _C16)
 
 
-def ids_from_bin(field: str, b: bytes) -> np.ndarray:
-    """The uint32 ids of a tagged bin; ProtocolError(field, ...) if malformed."""
-    return _tagged(field, b, _ID_DTYPES, _U4N)
+def ids_from_bin(b: object) -> np.ndarray:
+    """The uint32 ids of a tagged bin."""
+    return _tagged(_bin(b), _ID_DTYPES, _U4N)
 
 
-def reals_from_bin(field: str, b: bytes | None) -> np.ndarray | None:
-    """The float64 values of a float32 bin (None stays None)."""
-    if b is None:
-        return None
-    if len(b) % 4:
-        raise ProtocolError(field, f"{len(b)} bytes, not a multiple of 4")
+def reals_from_bin(b: object) -> np.ndarray:
+    """The float64 values of a float32 bin."""
+    if len(_bin(b)) % 4:
+        raise ValueError(f"{len(b)} bytes, not a multiple of 4")  # type: ignore[arg-type]
     out = _frombuffer(b, _F4).astype(_F8)
     out.setflags(write=False)
     return out
 
 
-_UNPACK_BY_FIELD: dict[str, Callable[[str, Any], Any]] = {
-    "amplitudes": amplitudes_from_bin,
-    "target": amplitudes_from_bin,
-    "robot_ids": ids_from_bin,
-    "gammas": reals_from_bin,
-    "covariance": reals_from_bin,
+_UNPACK_BY_TYPE: dict[type, Callable[[object], np.ndarray]] = {
+    Amplitudes: amplitudes_from_bin,
+    RobotIds: ids_from_bin,
+    Reals: reals_from_bin,
 }
 
 
-# --- per-class body decoders -------------------------------------------------------------
-
-BodyDecoder = Callable[[Any], Message]
-"""msgpack bytes (or msgspec.Raw) of a body -> the validated message."""
-
-
-class BodyCodec(NamedTuple):
-    """How the codec reads the body of one kind."""
-
-    decode: BodyDecoder
-    straight: bool
-    """True if msgspec decodes the class itself (at most one vector), with `hook`."""
-    hook: Callable[[type, Any], Any] | None
+def unpack_vector(kind: type, b: object) -> np.ndarray:
+    """msgspec's decoder hook: a vector field's bin as its array (the field's type tells
+    the layout)."""
+    unpack = _UNPACK_BY_TYPE.get(kind)
+    if unpack is None:
+        raise NotImplementedError(kind)
+    return unpack(b)
 
 
-def _bare(hint: Any) -> Any:
-    return get_args(hint)[0] if get_origin(hint) is Annotated else hint
+# --- decoders ----------------------------------------------------------------------------
 
-
-def _is_vector(hint: Any) -> bool:
-    bare = _bare(hint)
-    return bare is np.ndarray or np.ndarray in get_args(bare)
-
-
-def _wire_twin(cls: Any) -> type:
-    """The Struct that decodes `cls`'s body: `bytes` (or `bytes | None`) for every vector."""
-    hints = get_type_hints(cls, include_extras=True)
-    names = cls.__struct_fields__
-    defaults = dict(zip(names[len(names) - len(cls.__struct_defaults__):],
-                        cls.__struct_defaults__, strict=True))
-    fields: list[tuple] = []
-    for name in names:
-        hint = hints[name]
-        if _is_vector(hint):
-            hint = bytes | None if type(None) in get_args(_bare(hint)) else bytes
-        fields.append((name, hint, defaults[name]) if name in defaults else (name, hint))
-    return msgspec.defstruct(
-        f"{cls.__name__}Body", fields, array_like=True, frozen=True,
-        forbid_unknown_fields=True, gc=False,
-    )
-
-
-def _compile(cls: Any) -> BodyCodec:
-    """The body codec of `cls`: msgspec straight into the class when it has at most one
-    vector (a decoder hook turns that field's bin into its array), else through the class's
-    twin with `bytes` fields."""
-    hints = get_type_hints(cls)
-    vectors = [
-        (i, f"{cls.__name__}.{name}", _UNPACK_BY_FIELD[name])
-        for i, name in enumerate(cls.__struct_fields__)
-        if _is_vector(hints[name])
-    ]
-    if len(vectors) <= 1:
-        hook = None
-        if vectors:
-            _, field, unpack_bin = vectors[0]
-
-            def hook(kind: type, b: Any) -> Any:
-                if kind is np.ndarray and type(b) is bytes:
-                    return unpack_bin(field, b)
-                raise ProtocolError(field, f"expected bin, got {type(b).__name__}")
-
-        decoder = msgspec.msgpack.Decoder(cls, dec_hook=hook)
-        return BodyCodec(decoder.decode, True, hook)
-
-    twin = _wire_twin(cls)
-    twin_decoder = msgspec.msgpack.Decoder(twin)
-    astuple = msgspec.structs.astuple
-
-    def unpack(wire: Any) -> Message:
-        values = list(astuple(wire))
-        for i, field, unpack_bin in vectors:
-            values[i] = unpack_bin(field, values[i])
-        return build(cls, tuple(values))
-
-    def decode(data: Any) -> Message:
-        return unpack(twin_decoder.decode(data))
-
-    return BodyCodec(decode, False, None)
-
-
-BODY_CODECS: dict[int, BodyCodec] = {kind: _compile(cls) for kind, cls in MESSAGE_CLASSES.items()}
-"""Kind code -> how to read its body."""
-DECODERS: dict[int, BodyDecoder] = {kind: c.decode for kind, c in BODY_CODECS.items()}
+DECODERS: dict[int, Callable[[Any], Message]] = {
+    kind: msgspec.msgpack.Decoder(cls, dec_hook=unpack_vector).decode
+    for kind, cls in MESSAGE_CLASSES.items()
+}
 """Kind code -> body decoder: msgpack of at most the known fields -> validated message."""
+FIELD_COUNTS: dict[int, int] = {
+    kind: len(cls.__struct_fields__) for kind, cls in MESSAGE_CLASSES.items()
+}
+"""Kind code -> number of fields this version knows (more on the wire are ignored)."""
+
 _encode_plain = msgspec.msgpack.Encoder().encode
 
 
@@ -241,12 +187,7 @@ def decode_values(kind: int, body: tuple) -> Message:
     """The message of kind `kind` from the plain msgpack values of its body (at most its
     known fields): they are packed again and read by the kind's own decoder, so that both
     paths of the codec judge a body alike. Raises ProtocolError("<Class>.<field>", ...)."""
-    cls = MESSAGE_CLASSES[kind]
     try:
         return DECODERS[kind](_encode_plain(body))
     except msgspec.ValidationError as err:
-        raise field_error(cls, err, body) from None
-FIELD_COUNTS: dict[int, int] = {
-    kind: len(cls.__struct_fields__) for kind, cls in MESSAGE_CLASSES.items()
-}
-"""Kind code -> number of fields this version knows (more on the wire are ignored)."""
+        raise field_error(MESSAGE_CLASSES[kind], err, body) from None

@@ -18,7 +18,7 @@ import msgpack
 import msgspec
 from msgspec import Meta
 
-from protocol._wire import BODY_CODECS, DECODERS, FIELD_COUNTS, decode_values, pack_vector
+from protocol._wire import DECODERS, FIELD_COUNTS, decode_values, pack_vector, unpack_vector
 from protocol.errors import ProtocolError
 from protocol.messages._fields import U32, U32_MAX
 from protocol.registry import MESSAGE_CLASSES, Message, kind_of, message_class
@@ -84,19 +84,16 @@ class _Frame(msgspec.Struct, array_like=True, frozen=True, forbid_unknown_fields
     body: msgspec.Raw
 
 
-def _whole_frame_decoder(cls: type, hook: Any) -> Any:
+def _whole_frame_decoder(cls: type) -> Any:
     """Decoder of a whole frame of message class `cls` straight into an Envelope."""
-    return msgspec.msgpack.Decoder(Envelope[cls], dec_hook=hook).decode  # type: ignore[valid-type]
+    frame = Envelope[cls]  # type: ignore[valid-type]
+    return msgspec.msgpack.Decoder(frame, dec_hook=unpack_vector).decode
 
 
 _KINDS: dict[type, int] = {cls: kind for kind, cls in MESSAGE_CLASSES.items()}
 _encode = msgspec.msgpack.Encoder(enc_hook=pack_vector).encode
 _decode_frame = msgspec.msgpack.Decoder(_Frame).decode
-_V1_FRAMES = {
-    kind: _whole_frame_decoder(MESSAGE_CLASSES[kind], c.hook)
-    for kind, c in BODY_CODECS.items()
-    if c.straight
-}
+_V1_FRAMES = {kind: _whole_frame_decoder(cls) for kind, cls in MESSAGE_CLASSES.items()}
 """Kind code -> decoder of a whole version-1.0 frame of that kind, in one msgspec call."""
 
 

@@ -2,7 +2,7 @@
 
 from protocol.messages import info, localization, mission, motion, quantum, roles, status, task
 from protocol.messages._base import Message
-from protocol.messages._fields import MAX_TEXT_BYTES, U32_MAX
+from protocol.messages._fields import MAX_TEXT_BYTES, U32_MAX, Amplitudes, Reals, RobotIds
 from protocol.messages.info import *  # noqa: F403
 from protocol.messages.localization import *  # noqa: F403
 from protocol.messages.mission import *  # noqa: F403
@@ -18,6 +18,9 @@ FAMILY_MODULES = (status, localization, task, motion, info, roles, mission, quan
 __all__ = [
     "MAX_TEXT_BYTES",
     "U32_MAX",
+    "Amplitudes",
     "Message",
+    "Reals",
+    "RobotIds",
     *(name for module in FAMILY_MODULES for name in module.__all__),
 ]

@@ -19,6 +19,7 @@ import numpy as np
 
 from protocol.enums import Family
 from protocol.errors import ProtocolError
+from protocol.messages._fields import is_vector_type
 
 _PATH = re.compile(r"^(?P<reason>.*?)(?: - at `\$(?:\[(?P<index>\d+)\])?[^`]*`)?$", re.DOTALL)
 _SHORT = re.compile(r"^Expected `array` of at least length \d+, got (?P<got>\d+)$")
@@ -61,7 +62,7 @@ def _plain(v: object) -> object:
 
 def _as_array(kind: type, v: object) -> object:
     """msgspec's hook for the vector fields: the class's `__post_init__` makes the array."""
-    if kind is np.ndarray:
+    if is_vector_type(kind):
         return v if type(v) is np.ndarray else np.asarray(v)
     raise NotImplementedError(kind)
 

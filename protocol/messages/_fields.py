@@ -1,15 +1,17 @@
 """The constrained field types of the messages, declared once and validated by msgspec in C.
 
 A message field is `Annotated[<one of these>, Meta(description=...)]`: the type carries the
-range, the field its own unit and meaning. msgspec checks the range when it decodes a frame
-and when a message is built in code (`protocol.messages._base`).
+range (or, for a vector, the wire layout), the field its own unit and meaning. msgspec checks
+the range when it decodes a frame and when a message is built in code
+(`protocol.messages._base`).
 """
 
 from __future__ import annotations
 
 import sys
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
+import numpy as np
 from msgspec import Meta
 
 U32_MAX = 2**32 - 1
@@ -34,3 +36,36 @@ Fraction = Annotated[float, Meta(ge=0.0, le=1.0)]
 Text = Annotated[str, Meta(max_length=MAX_TEXT_BYTES)]
 """Human-readable text; at most MAX_TEXT_BYTES bytes of UTF-8 (the byte count is checked by
 `_checks.text`, since a length constraint counts characters)."""
+
+
+class _VectorType(type):
+    """The type of a vector field: it names the field's wire layout, and its instances are
+    numpy arrays (so that msgspec, which checks what a decoder hook returns, accepts them)."""
+
+    def __instancecheck__(cls, obj: object) -> bool:
+        return type(obj) is np.ndarray
+
+
+if TYPE_CHECKING:
+    Amplitudes = RobotIds = Reals = np.ndarray
+else:
+
+    class Amplitudes(metaclass=_VectorType):
+        """A read-only complex128 vector of amplitudes; on the wire a tagged bin (tag 0:
+        float32 real parts, tag 1: complex64)."""
+
+    class RobotIds(metaclass=_VectorType):
+        """A read-only uint32 vector of robot ids; on the wire a tagged bin (tag 2: uint16,
+        tag 4: uint32)."""
+
+    class Reals(metaclass=_VectorType):
+        """A read-only float64 vector; on the wire a bin of float32."""
+
+
+VECTOR_TYPES: tuple[type, ...] = (Amplitudes, RobotIds, Reals)
+"""The vector field types: the value is a numpy array, the type names its wire layout."""
+
+
+def is_vector_type(hint: object) -> bool:
+    """True if `hint` (a field annotation, Annotated or not) is one of the VECTOR_TYPES."""
+    return isinstance(hint, _VectorType)

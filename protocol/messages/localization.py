@@ -12,7 +12,7 @@ from msgspec.structs import force_setattr
 from protocol.enums import Family
 from protocol.messages._base import Message
 from protocol.messages._checks import fail, vector
-from protocol.messages._fields import U32, Finite, Fraction, Positive
+from protocol.messages._fields import U32, Finite, Fraction, Positive, Reals
 
 __all__ = ["MAX_MAP_CELLS", "LandmarkDetected", "MapFragment", "PositionUpdate"]
 
@@ -40,7 +40,7 @@ class PositionUpdate(Message, eq=False):
     y: Annotated[Finite, Meta(description="position, y, m (the arena frame)")]
     heading: Annotated[Finite, Meta(description="yaw, rad (not wrapped)")]
     covariance: Annotated[
-        np.ndarray | None,
+        Reals | None,
         Meta(description="None, or the 3x3 covariance of (x, y, heading), row-major: "
              "9 float32 (m^2, m*rad, rad^2)"),
     ] = None

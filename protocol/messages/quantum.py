@@ -15,7 +15,7 @@ from msgspec import Meta
 from protocol.enums import Encoding, Family
 from protocol.messages._base import Message
 from protocol.messages._checks import NORM_TOLERANCE, fail, fractions, ids, unit_norm, vector
-from protocol.messages._fields import U32, Finite, Fraction, Positive
+from protocol.messages._fields import U32, Amplitudes, Finite, Fraction, Positive, Reals, RobotIds
 
 __all__ = [
     "MAX_MIXING_ROBOTS",
@@ -54,7 +54,7 @@ class StateReport(Message, eq=False):
     round: Annotated[U32, Meta(description="the round it answers")]
     encoding: Annotated[Encoding, Meta(description="how the position became a state")]
     amplitudes: Annotated[
-        np.ndarray,
+        Amplitudes,
         Meta(description="psi_i: encoding.dim amplitudes, unit norm within NORM_TOLERANCE; "
              "a read-only complex128 vector (float32 on the wire when all imaginary parts "
              "are 0, else complex64)"),
@@ -87,17 +87,17 @@ class MixingUpdate(Message, eq=False):
     FAMILY: ClassVar[Family] = Family.UPDATE
     round: Annotated[U32, _ROUND]
     target: Annotated[
-        np.ndarray,
+        Amplitudes,
         Meta(description="psi_T: the dim of an Encoding (4 or 8) amplitudes, unit norm "
              "within NORM_TOLERANCE; a read-only complex128 vector"),
     ]
     robot_ids: Annotated[
-        np.ndarray,
+        RobotIds,
         Meta(description="the robots addressed, at most MAX_MIXING_ROBOTS (one for a "
              "per-robot update); a read-only uint32 vector"),
     ]
     gammas: Annotated[
-        np.ndarray,
+        Reals,
         Meta(description="each robot's mixing factor, 0..1, one per id; a read-only "
              "float64 vector, sent as float32"),
     ]

@@ -19,7 +19,7 @@ from typing import Any
 import msgspec
 import numpy as np
 
-from protocol import MESSAGE_CLASSES, U32_MAX, Message
+from protocol import MESSAGE_CLASSES, U32_MAX, Amplitudes, Message, Reals, RobotIds
 
 SCHEMA_ENCODING = "jsonschema"
 MESSAGE_ENCODING = "msgpack"
@@ -29,14 +29,8 @@ WIRE_LAYOUT = (
     "x-qswarm.wire_order; vectors travel as bin (see the protocol's codec)"
 )
 
-# Element type of each vector field, by name: the annotation says only ndarray.
-_VECTOR_ELEMENTS: dict[str, str] = {
-    "amplitudes": "complex",
-    "target": "complex",
-    "robot_ids": "uint32",
-    "gammas": "float",
-    "covariance": "float",
-}
+# Element type of each vector field type (the value is a numpy array).
+_VECTOR_ELEMENTS: dict[Any, str] = {Amplitudes: "complex", RobotIds: "uint32", Reals: "float"}
 
 _NUMBER = {"type": "number"}
 _COMPLEX_VECTOR = {
@@ -79,8 +73,8 @@ def _field_schema(name: str, annotation: Any) -> dict:
         return {"type": "string"}
     if annotation is bytes:
         return {"type": "string", "contentEncoding": "base64"}
-    if annotation is np.ndarray:
-        element = _VECTOR_ELEMENTS.get(name, "float")
+    if annotation in _VECTOR_ELEMENTS:
+        element = _VECTOR_ELEMENTS[annotation]
         if element == "complex":
             return json.loads(json.dumps(_COMPLEX_VECTOR))
         uint32 = {"type": "integer", "minimum": 0, "maximum": U32_MAX}

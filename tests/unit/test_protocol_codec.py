@@ -166,3 +166,17 @@ def test_real_plane_s_state_report_fits_a_lora_sf9_frame() -> None:
     psi = np.sqrt(np.array([0.1, 0.2, 0.05, 0.15, 0.1, 0.1, 0.2, 0.1]))
     report = p.StateReport(10**5, p.Encoding.PLANE_S, psi, 0.42, 0.58, 0.3)
     assert len(p.encode(report, **REALISTIC)) <= 115
+
+
+@pytest.mark.parametrize("n", [4, 8])
+def test_imaginary_parts_below_float32_travel_as_real(n: int) -> None:
+    # 1e-300j is not 0 in float64 but is 0 in float32: the real tag, so a decoded message
+    # (whose imaginary parts are then exactly 0) encodes to the same bytes
+    psi = np.eye(n)[0] + 1e-300j * np.ones(n)
+    enc = p.Encoding.PLANE if n == 4 else p.Encoding.PLANE_S
+    data = p.encode(p.StateReport(1, enc, psi, 0.0, 0.0, 0.0), 1, 2, 3)
+    amps = msgpack.unpackb(data)[5][2]
+    assert amps[0] == 0 and len(amps) == 1 + 4 * n
+    assert p.encode(p.decode(data).message, 1, 2, 3) == data
+    big = p.MixingUpdate(1, psi, np.arange(100), np.zeros(100))
+    assert msgpack.unpackb(p.encode(big, 1, 2, 3))[5][1][0] == 0
