@@ -33,7 +33,7 @@ MESSAGE_CLASSES: Mapping[int, type[Message]] = MappingProxyType(
 FAMILY_OF_KIND: Mapping[int, Family] = MappingProxyType(
     {kind: cls.FAMILY for kind, cls in MESSAGE_CLASSES.items()}
 )
-"""Kind code -> the family of its class (the key chunk it travels under)."""
+"""Kind code -> the family its class declares (fixed: derived from the classes once)."""
 
 
 def message_class(kind: int) -> type[Message]:
