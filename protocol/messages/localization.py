@@ -36,8 +36,8 @@ class PositionUpdate(Message, eq=False):
 
     KIND: ClassVar[int] = 10
     FAMILY: ClassVar[Family] = Family.LOCALIZATION
-    x: Annotated[Finite, Meta(description="position, x, m (the arena frame)")]
-    y: Annotated[Finite, Meta(description="position, y, m (the arena frame)")]
+    x: Annotated[Finite, Meta(description="position, m, along x (the arena frame)")]
+    y: Annotated[Finite, Meta(description="position, m, along y (the arena frame)")]
     heading: Annotated[Finite, Meta(description="yaw, rad (not wrapped)")]
     covariance: Annotated[
         Reals | None,
@@ -74,8 +74,8 @@ class MapFragment(Message):
 
     KIND: ClassVar[int] = 11
     FAMILY: ClassVar[Family] = Family.LOCALIZATION
-    origin_x: Annotated[Finite, Meta(description="corner of cell (0, 0), x, m")]
-    origin_y: Annotated[Finite, Meta(description="corner of cell (0, 0), y, m")]
+    origin_x: Annotated[Finite, Meta(description="corner of cell (0, 0), m, along x")]
+    origin_y: Annotated[Finite, Meta(description="corner of cell (0, 0), m, along y")]
     resolution: Annotated[Positive, Meta(description="cell side, m")]
     width: Annotated[int, Meta(ge=1, le=MAX_MAP_CELLS, description="cells along x")]
     height: Annotated[int, Meta(ge=1, le=MAX_MAP_CELLS, description="cells along y")]
@@ -101,6 +101,6 @@ class LandmarkDetected(Message):
     KIND: ClassVar[int] = 12
     FAMILY: ClassVar[Family] = Family.LOCALIZATION
     landmark_id: Annotated[U32, Meta(description="the landmark")]
-    x: Annotated[Finite, Meta(description="its position, x, m")]
-    y: Annotated[Finite, Meta(description="its position, y, m")]
+    x: Annotated[Finite, Meta(description="its position, m, along x")]
+    y: Annotated[Finite, Meta(description="its position, m, along y")]
     confidence: Annotated[Fraction, Meta(description="0..1")]

@@ -22,8 +22,8 @@ class MissionStart(Message):
     KIND: ClassVar[int] = 60
     FAMILY: ClassVar[Family] = Family.GLOBAL
     mission_id: Annotated[U32, _MISSION]
-    target_x: Annotated[Finite, Meta(description="where the target is believed to be, x, m")]
-    target_y: Annotated[Finite, Meta(description="where the target is believed to be, y, m")]
+    target_x: Annotated[Finite, Meta(description="where the target is believed to be, m, along x")]
+    target_y: Annotated[Finite, Meta(description="where the target is believed to be, m, along y")]
 
 
 class MissionPause(Message):

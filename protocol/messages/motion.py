@@ -18,10 +18,10 @@ class MoveIntent(Message):
 
     KIND: ClassVar[int] = 30
     FAMILY: ClassVar[Family] = Family.MOTION
-    x: Annotated[Finite, Meta(description="next waypoint, x, m")]
-    y: Annotated[Finite, Meta(description="next waypoint, y, m")]
-    vx: Annotated[Finite, Meta(description="planned velocity, x, m/s")]
-    vy: Annotated[Finite, Meta(description="planned velocity, y, m/s")]
+    x: Annotated[Finite, Meta(description="next waypoint, m, along x")]
+    y: Annotated[Finite, Meta(description="next waypoint, m, along y")]
+    vx: Annotated[Finite, Meta(description="planned velocity, m/s, along x")]
+    vy: Annotated[Finite, Meta(description="planned velocity, m/s, along y")]
     horizon_s: Annotated[NonNegative, Meta(description="how long the intent holds, s")]
 
 
@@ -30,8 +30,8 @@ class ObstacleDetected(Message):
 
     KIND: ClassVar[int] = 31
     FAMILY: ClassVar[Family] = Family.MOTION
-    x: Annotated[Finite, Meta(description="centre, x, m")]
-    y: Annotated[Finite, Meta(description="centre, y, m")]
+    x: Annotated[Finite, Meta(description="centre, m, along x")]
+    y: Annotated[Finite, Meta(description="centre, m, along y")]
     radius: Annotated[NonNegative, Meta(description="radius, m")]
 
 

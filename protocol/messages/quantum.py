@@ -59,8 +59,8 @@ class StateReport(Message, eq=False):
              "a read-only complex128 vector (float32 on the wire when all imaginary parts "
              "are 0, else complex64)"),
     ]
-    x: Annotated[Finite, Meta(description="the robot's position, x, m")]
-    y: Annotated[Finite, Meta(description="the robot's position, y, m")]
+    x: Annotated[Finite, Meta(description="the robot's position, m, along x")]
+    y: Annotated[Finite, Meta(description="the robot's position, m, along y")]
     proximity: Annotated[Fraction, Meta(description="s, success in target finding, 0..1")]
 
     __hash__ = None  # type: ignore[assignment]
@@ -129,8 +129,8 @@ class TargetCloud(Message):
     KIND: ClassVar[int] = 72
     FAMILY: ClassVar[Family] = Family.UPDATE
     round: Annotated[U32, _ROUND]
-    x: Annotated[Finite, Meta(description="centre, x, m")]
-    y: Annotated[Finite, Meta(description="centre, y, m")]
+    x: Annotated[Finite, Meta(description="centre, m, along x")]
+    y: Annotated[Finite, Meta(description="centre, m, along y")]
     sigma: Annotated[Positive, Meta(description="standard deviation, m")]
 
 

@@ -21,8 +21,8 @@ class TaskAnnounce(Message):
     KIND: ClassVar[int] = 20
     FAMILY: ClassVar[Family] = Family.TASK
     task_id: Annotated[U32, _TASK]
-    x: Annotated[Finite, Meta(description="where the task is, x, m")]
-    y: Annotated[Finite, Meta(description="where the task is, y, m")]
+    x: Annotated[Finite, Meta(description="where the task is, m, along x")]
+    y: Annotated[Finite, Meta(description="where the task is, m, along y")]
     priority: Annotated[U32, Meta(description="larger is more urgent")]
     deadline_s: Annotated[
         NonNegative, Meta(description="time allowed from the announcement, s; 0 = none")
