@@ -48,8 +48,6 @@ COORDINATOR = "coordinator"
 ALL = "all"
 
 _SWARM = re.compile(r"[A-Za-z0-9_-]{1,64}")
-_GLOBAL_KINDS = frozenset({60, 61, 62, 63, 64})
-_UPDATE_KINDS = frozenset({71, 72})
 _ROBOT_FAMILIES = frozenset(f.value for f in Family) - {Family.UPDATE.value, Family.GLOBAL.value}
 
 
@@ -142,9 +140,11 @@ def family_pattern(swarm: str, family: Family | str) -> str:
 
 
 def _route(cls: type) -> str | None:
-    if cls.KIND in _UPDATE_KINDS:
+    """The key chunk after the swarm that a class travels on: its family's, with the
+    sender's id after it; `global` alone; None for an update (addressed, see update_key)."""
+    if cls.FAMILY is Family.UPDATE:
         return None
-    if cls.KIND in _GLOBAL_KINDS:
+    if cls.FAMILY is Family.GLOBAL:
         return "global"
     return f"{cls.FAMILY.value}/"
 
