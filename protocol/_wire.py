@@ -94,19 +94,22 @@ def _f32_to_bin(a: np.ndarray) -> bytes:
     return a.astype(_F4).tobytes()
 
 
-_PACK_BY_DTYPE: dict[np.dtype, Callable[[np.ndarray], bytes]] = {
-    _C16: amplitudes_to_bin,
-    _U4N: ids_to_bin,
-    _F8: _f32_to_bin,
-}
+_PACKS = ((_C16, amplitudes_to_bin), (_F8, _f32_to_bin), (_U4N, ids_to_bin))
 
 
 def pack_vector(obj: Any) -> bytes:
     """msgspec's encoder hook: a message's vector as its bin (the dtype tells which)."""
     if type(obj) is np.ndarray:
-        pack = _PACK_BY_DTYPE.get(obj.dtype)
-        if pack is not None:
-            return pack(obj)
+        dt = obj.dtype  # a message's vectors have these very dtype objects: no hashing
+        if dt is _C16:
+            return amplitudes_to_bin(obj)
+        if dt is _F8:
+            return _f32_to_bin(obj)
+        if dt is _U4N:
+            return ids_to_bin(obj)
+        for dtype, pack in _PACKS:  # an equal dtype that is another object
+            if dt == dtype:
+                return pack(obj)
     raise TypeError(f"cannot encode {type(obj).__name__}")
 
 
