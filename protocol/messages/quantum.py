@@ -56,8 +56,8 @@ class StateReport(Message, eq=False):
     amplitudes: Annotated[
         Amplitudes,
         Meta(description="psi_i: encoding.dim amplitudes, unit norm within NORM_TOLERANCE; "
-             "a read-only complex128 vector (float32 on the wire when all imaginary parts "
-             "are 0, else complex64)"),
+             "a read-only complex128 vector (float32 on the wire when every imaginary "
+             "part is 0 in float32, else complex64)"),
     ]
     x: Annotated[Finite, Meta(description="the robot's position, m, along x")]
     y: Annotated[Finite, Meta(description="the robot's position, m, along y")]
