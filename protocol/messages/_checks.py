@@ -94,8 +94,14 @@ def ids(obj: object, name: str, max_len: int) -> np.ndarray:
             got = f"dtype {raw.dtype} ndim {raw.ndim}"
             raise fail(obj, name, f"expected a 1-D integer vector, got {got}")
         fits = raw.dtype.kind == "u" and raw.dtype.itemsize <= 4
-        if raw.size and not fits and (int(raw.min()) < 0 or int(raw.max()) > U32_MAX):
-            raise fail(obj, name, f"ids must be in [0, {U32_MAX}]")
+        if raw.size and not fits:
+            if raw.size <= 64:  # Python's min and max cost less than two numpy reductions
+                values = raw.tolist()
+                lo, hi = min(values), max(values)
+            else:
+                lo, hi = int(raw.min()), int(raw.max())
+            if lo < 0 or hi > U32_MAX:
+                raise fail(obj, name, f"ids must be in [0, {U32_MAX}]")
         a = raw.astype(u4)
         a.setflags(write=False)
         force_setattr(obj, name, a)
