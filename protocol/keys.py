@@ -9,6 +9,8 @@ Layout (`<s>` a swarm name, `<id>` a robot id in decimal, 0 = the coordinator):
     qswarm/<s>/alive/robot/<id>     a robot's liveliness token
     qswarm/<s>/alive/coordinator    the coordinator's liveliness token
     qswarm/<s>/coordinator/state    the coordinator's state (queryable)
+    qswarm/<s>/coordinator/mission  the mission's parameters (queryable, JSON)
+    qswarm/<s>/host/<name>          a process hosting robots: their last reports (queryable)
 
 A swarm name is 1 to 64 of `A-Z a-z 0-9 _ -`, so it is one key chunk with no wildcard or
 special character. A robot id is written in canonical decimal (no sign, no leading zero).
@@ -22,7 +24,7 @@ from functools import lru_cache
 
 from protocol.enums import Family
 from protocol.errors import ProtocolError
-from protocol.messages._checks import U32_MAX
+from protocol.messages._fields import U32_MAX
 from protocol.registry import MESSAGE_CLASSES, Message
 
 __all__ = [
@@ -33,7 +35,10 @@ __all__ = [
     "alive_robot_key",
     "family_pattern",
     "global_key",
+    "host_key",
+    "host_pattern",
     "key_for",
+    "mission_key",
     "parse_key",
     "robot_key",
     "state_key",
@@ -48,8 +53,6 @@ COORDINATOR = "coordinator"
 ALL = "all"
 
 _SWARM = re.compile(r"[A-Za-z0-9_-]{1,64}")
-_GLOBAL_KINDS = frozenset({60, 61, 62, 63, 64})
-_UPDATE_KINDS = frozenset({71, 72})
 _ROBOT_FAMILIES = frozenset(f.value for f in Family) - {Family.UPDATE.value, Family.GLOBAL.value}
 
 
@@ -125,6 +128,26 @@ def state_key(swarm: str) -> str:
     return f"{_prefix(swarm)}{COORDINATOR}/state"
 
 
+def mission_key(swarm: str) -> str:
+    """`qswarm/<swarm>/coordinator/mission`, the queryable of the mission's parameters."""
+    return f"{_prefix(swarm)}{COORDINATOR}/mission"
+
+
+def host_key(swarm: str, name: str) -> str:
+    """`qswarm/<swarm>/host/<name>`, the queryable of a process that hosts robots.
+
+    `name` is one key chunk of A-Z a-z 0-9 _ - (as a swarm name). Raises ProtocolError.
+    """
+    if type(name) is not str or _SWARM.fullmatch(name) is None:
+        raise ProtocolError("host", f"{name!r} is not 1 to 64 of A-Z a-z 0-9 _ -")
+    return f"{_prefix(swarm)}host/{name}"
+
+
+def host_pattern(swarm: str) -> str:
+    """`qswarm/<swarm>/host/*`: every robot-hosting process of the swarm."""
+    return f"{_prefix(swarm)}host/*"
+
+
 def swarm_pattern(swarm: str) -> str:
     """`qswarm/<swarm>/**`: all of a swarm's traffic."""
     return f"{_prefix(swarm)}**"
@@ -142,9 +165,11 @@ def family_pattern(swarm: str, family: Family | str) -> str:
 
 
 def _route(cls: type) -> str | None:
-    if cls.KIND in _UPDATE_KINDS:
+    """The key chunk after the swarm that a class travels on: its family's, with the
+    sender's id after it; `global` alone; None for an update (addressed, see update_key)."""
+    if cls.FAMILY is Family.UPDATE:
         return None
-    if cls.KIND in _GLOBAL_KINDS:
+    if cls.FAMILY is Family.GLOBAL:
         return "global"
     return f"{cls.FAMILY.value}/"
 

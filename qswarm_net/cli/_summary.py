@@ -20,8 +20,9 @@ def _fmt(value: float | None) -> str:
 
 def print_summary(console: Console, result: Any, *, matrix: bool = False) -> None:
     """Rounds, distances, final rho_swarm (its populations, or all of it with `matrix`),
-    message counters, latency, time."""
-    data = result.as_dict()
+    message counters, latency, time; of a result, or of the JSON dict a swarm of processes
+    writes."""
+    data = result if isinstance(result, dict) else result.as_dict()
     overview = Table(title="run", show_header=False)
     overview.add_row("robots / link / strategy",
                      f"{data['robots']} / {data['link']} / {data['strategy']}")

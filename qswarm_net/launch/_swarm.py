@@ -63,7 +63,6 @@ class Swarm:
         self._next_id = 1
         self._background: set[asyncio.Future] = set()
         self.recorder: Any = None
-        self._rng = np.random.default_rng(config.seed)
         self.started_wall = time.perf_counter()
 
     # -- building -------------------------------------------------------------------------
@@ -124,21 +123,20 @@ class Swarm:
         cfg = self.config
         robot_id = self._next_id
         self._next_id += 1
-        # the whole swarm's ids (consecutive from 1), not only those started so far
+        # the whole swarm's ring (1..robots and any late joiner), not those started so far:
+        # a robot's neighbours are the same whichever process hosts it (qswarm agents). Ids
+        # are consecutive from 1, so a range: O(k) per robot, not a sort of the swarm
         ids = range(1, max(cfg.robots, robot_id) + 1)
         swarm_size = len(ids)
         session = await self._session_for_node()
         bus = self._bus(session, robot_id, "robot")
         params = strategy_params(cfg.strategy, **dict(cfg.strategy_params))
-        w, h = cfg.arena
-        start = (float(self._rng.uniform(0, w)), float(self._rng.uniform(0, h)))
         agent = RobotAgent(
             bus,
             AgentConfig(
                 robot_id=robot_id,
                 encoding=cfg.encoding,
-                arena=cfg.arena,
-                start=start,
+                arena=cfg.arena,  # start: drawn by the agent from (seed, robot id) alone
                 initial_state=(
                     None if initial_state is None else tuple(complex(a) for a in initial_state)
                 ),

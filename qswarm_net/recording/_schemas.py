@@ -1,4 +1,4 @@
-"""JSON Schemas of the message kinds, generated from the protocol's dataclass fields.
+"""JSON Schemas of the message kinds, generated from the protocol's declared message fields.
 
 One schema per kind, named `qswarm.<Class>` (schema encoding `jsonschema`). It describes the
 message's fields as a JSON object; the recording stores the msgpack wire frame, and
@@ -7,18 +7,19 @@ message's fields as a JSON object; the recording stores the msgpack wire frame, 
 
 from __future__ import annotations
 
-import dataclasses
 import enum
 import inspect
 import json
+import sys
 import types
 import typing
 from functools import cache
 from typing import Any
 
+import msgspec
 import numpy as np
 
-from protocol import MESSAGE_CLASSES, U32_MAX, Message
+from protocol import MESSAGE_CLASSES, U32_MAX, Amplitudes, Message, Reals, RobotIds
 
 SCHEMA_ENCODING = "jsonschema"
 MESSAGE_ENCODING = "msgpack"
@@ -28,14 +29,8 @@ WIRE_LAYOUT = (
     "x-qswarm.wire_order; vectors travel as bin (see the protocol's codec)"
 )
 
-# Element type of each vector field, by name: the dataclass annotation says only ndarray.
-_VECTOR_ELEMENTS: dict[str, str] = {
-    "amplitudes": "complex",
-    "target": "complex",
-    "robot_ids": "uint32",
-    "gammas": "float",
-    "covariance": "float",
-}
+# Element type of each vector field type (the value is a numpy array).
+_VECTOR_ELEMENTS: dict[Any, str] = {Amplitudes: "complex", RobotIds: "uint32", Reals: "float"}
 
 _NUMBER = {"type": "number"}
 _COMPLEX_VECTOR = {
@@ -78,8 +73,8 @@ def _field_schema(name: str, annotation: Any) -> dict:
         return {"type": "string"}
     if annotation is bytes:
         return {"type": "string", "contentEncoding": "base64"}
-    if annotation is np.ndarray:
-        element = _VECTOR_ELEMENTS.get(name, "float")
+    if annotation in _VECTOR_ELEMENTS:
+        element = _VECTOR_ELEMENTS[annotation]
         if element == "complex":
             return json.loads(json.dumps(_COMPLEX_VECTOR))
         uint32 = {"type": "integer", "minimum": 0, "maximum": U32_MAX}
@@ -88,16 +83,35 @@ def _field_schema(name: str, annotation: Any) -> dict:
     return {}
 
 
+_BOUNDS = {"ge": "minimum", "le": "maximum", "gt": "exclusiveMinimum", "lt": "exclusiveMaximum"}
+
+
+def _declared(info: Any) -> dict:
+    """What a message field declares about itself (msgspec Meta): its description, and the
+    bounds of an int or float (a float bound of +-F64_MAX only says "finite": left out)."""
+    out: dict = {}
+    if isinstance(info, msgspec.inspect.Metadata):
+        out.update(info.extra_json_schema or {})
+        info = info.type
+    if isinstance(info, (msgspec.inspect.IntType, msgspec.inspect.FloatType)):
+        for attr, key in _BOUNDS.items():
+            bound = getattr(info, attr)
+            if bound is not None and abs(bound) < sys.float_info.max:
+                out[key] = bound
+    return out
+
+
 @cache
 def _schema_json(kind: int) -> str:
     cls = MESSAGE_CLASSES[kind]
     hints = typing.get_type_hints(cls)
-    fields = dataclasses.fields(cls)
-    properties = {f.name: _field_schema(f.name, hints[f.name]) for f in fields}
-    required = [
-        f.name for f in fields
-        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
-    ]
+    fields = msgspec.structs.fields(cls)
+    declared = {f.name: f.type for f in msgspec.inspect.type_info(cls).fields}
+    properties = {
+        f.name: _field_schema(f.name, hints[f.name]) | _declared(declared[f.name])
+        for f in fields
+    }
+    required = [f.name for f in fields if f.required]
     schema = {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": schema_name(kind),
@@ -141,4 +155,4 @@ def _json_value(value: Any) -> Any:
 
 def message_to_json(message: Message) -> dict:
     """The JSON object of a message's fields, as its schema describes it."""
-    return {f.name: _json_value(getattr(message, f.name)) for f in dataclasses.fields(message)}
+    return {f.name: _json_value(getattr(message, f.name)) for f in msgspec.structs.fields(message)}
