@@ -1,7 +1,7 @@
 """A whole swarm's round against the raw-zenoh floor of the same traffic, by size.
 
 Run by hand: `python bench/bench_swarm.py [--sizes 100,1000,10000] [--links ideal]
-[--rounds 20] [--repeats 2] [--modes run]`.
+[--rounds 20] [--repeats 2] [--modes run,launch] [--processes 8]`.
 
 For each size the script alternates, `--repeats` times, two measurements:
 
@@ -12,7 +12,8 @@ For each size the script alternates, `--repeats` times, two measurements:
   frames. A floor round is from the broadcast until the N-th frame is in.
 - ours: a real `qswarm run`-style swarm (coordinator + N agents in one process, over
   Zenoh on loopback; `--modes run`), in a child process of its own so that its RSS is its
-  own, with the tolerance at 0 so that every round is measured. A round is the
+  own; or `qswarm launch` over `--processes` agents processes (`--modes launch`; its RSS is
+  the largest process's, and since RUSAGE_CHILDREN only grows, of every launch so far), with the tolerance at 0 so that every round is measured. A round is the
   coordinator's wall time from the start of its collection until its updates are sent,
   i.e. until every robot has reported. Round 0 (the mission start) is left out. Setup is
   the wall time before round 0 (sessions, agents, joining).
@@ -20,8 +21,8 @@ For each size the script alternates, `--repeats` times, two measurements:
 It prints, per size and link: the floor's round p50, ours p50 and p99, the ratio of the
 p50s (medians over the repeats), p99/p50, setup, the child's peak RSS and the fewest
 reports in a round. Other traffic of the swarm (move intents, periodic status) is part of
-ours, not of the floor. A new mode (e.g. agents spread over processes) is one more entry
-in MODES: a function (robots, link, rounds) -> the same dict as `measure_run`.
+ours, not of the floor. A mode is one entry in MODES: a function (robots, link, rounds) ->
+the same dict as `measure_run`.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -141,8 +143,42 @@ def measure_run(robots: int, link: str, rounds: int) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-MODES: dict[str, Callable[[int, str, int], dict]] = {"run": measure_run}
-"""How each mode runs a swarm of N robots; agents over several processes plug in here."""
+PROCESSES = [8]  # agents processes of `launch` (set by --processes)
+
+
+def measure_launch(robots: int, link: str, rounds: int) -> dict:
+    """Ours over processes: `qswarm launch` (a router, a coordinator and K agents
+    processes). RSS is the largest of the processes (the children's peak)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        out_json = f"{folder}/launch.json"
+        t0 = time.perf_counter()
+        proc = subprocess.run(
+            [sys.executable, "-m", "qswarm_net", "launch", "--robots", str(robots),
+             "--processes", str(PROCESSES[0]), "--iterations", str(rounds), "--tolerance", "0",
+             "--link", link, "--strategy", "cptp", "--quiet", "--join-timeout", "300",
+             "--json", out_json],
+            capture_output=True, text=True, timeout=900 + robots * 0.1,
+        )
+        total = time.perf_counter() - t0
+        if proc.returncode != 0:
+            raise RuntimeError(f"the launch of {robots} robots failed:\n{proc.stderr[-2000:]}")
+        data = json.loads(Path(out_json).read_text())
+    walls = np.array([r["wall_s"] for r in data["rounds"][1:]])
+    reports = [r["reports"] for r in data["rounds"]]
+    return {
+        "p50_ms": float(np.median(walls) * 1e3),
+        "p99_ms": float(np.percentile(walls, 99) * 1e3),
+        "setup_s": total - float(sum(r["wall_s"] for r in data["rounds"])),
+        "rss_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
+        "reports_min": min(reports),
+        "rounds": len(reports),
+    }
+
+
+MODES: dict[str, Callable[[int, str, int], dict]] = {"run": measure_run, "launch": measure_launch}
+"""How each mode runs a swarm of N robots: in one process, or over processes."""
 
 
 def child(robots: int, link: str, rounds: int) -> None:
@@ -184,8 +220,10 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--modes", default="run", help=f"of {', '.join(MODES)}")
+    parser.add_argument("--processes", type=int, default=8, help="agents processes of launch")
     parser.add_argument("--child", type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    PROCESSES[0] = args.processes
     if args.child:
         child(args.child, args.links, args.rounds)
         return

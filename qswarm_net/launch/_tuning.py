@@ -13,11 +13,13 @@ if TYPE_CHECKING:
 PERIODIC_SHARE = 0.05
 """The most each periodic message kind may use of a robot's own link capacity, and of the
 shared channel's capacity (all robots together)."""
-PERIODIC_HOST_RATE = 1000.0
+PERIODIC_HOST_RATE = 250.0
 """The most frames per wall second that one periodic kind may take, from all the robots of
-a launch together: the host's share, on any link. 1 000 robots keep their 1 s period; 10 000
-in one process send every 10 s, since at 1 Hz their positions alone (to 6 neighbours each)
-would be 60 000 deliveries a second, more than the process can take next to its rounds."""
+a launch together: the host's share, on any link. Up to 250 robots keep their 1 s period;
+1 000 send every 4 s, 10 000 every 40 s. At 1 Hz, 1 000 robots' positions (to 6 neighbours
+each) and status took a fifth of the process next to its rounds; 10 000 robots' positions
+alone would be 60 000 deliveries a second. Moving robots are heard through their intents
+every round all the same."""
 PERIODIC_FRAME_BYTES = {StatusUpdate: 32, PositionUpdate: 49}
 """Typical frame sizes of the periodic kinds (docs/protocol.md), bytes."""
 REPORT_FRAME_BYTES = 89

@@ -9,6 +9,7 @@ import pytest
 from protocol import Encoding, PositionUpdate, RobotMode, StateReport, StatusUpdate, encode
 from qswarm_net.launch._tuning import (
     PERIODIC_FRAME_BYTES,
+    PERIODIC_HOST_RATE,
     REPORT_FRAME_BYTES,
     answer_window,
     periodic_period,
@@ -31,12 +32,14 @@ def test_the_frame_sizes_are_those_of_real_frames():
 
 @pytest.mark.parametrize("name", ["ideal", "wifi", "zigbee", "ble", "lora-sf7", "lora-sf12"])
 def test_a_periodic_kind_uses_at_most_five_percent_of_the_radio_and_the_channel(name):
+    # ... and, from all robots together, at most the host's share of frames per second
     link = profile(name)
     for robots in (1, 10, 100, 1000):
         period = periodic_period(link, 1.0, StatusUpdate, robots=robots)
         assert period >= 1.0
+        assert robots / period <= PERIODIC_HOST_RATE * (1 + 1e-12)  # the host's share
         if link.is_ideal:
-            assert period == 1.0
+            assert period == max(1.0, robots / PERIODIC_HOST_RATE)
             continue
         size = PERIODIC_FRAME_BYTES[StatusUpdate]
         assert (1.0 / period) <= 0.05 * link.max_rate(size) * (1 + 1e-12)

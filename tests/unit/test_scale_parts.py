@@ -89,7 +89,7 @@ def test_ring_neighbours_of_a_range_are_those_of_the_list(k):
 
 def test_periodic_messages_keep_to_the_host_budget_on_any_link():
     ideal = profile("ideal")
-    assert periodic_period(ideal, 1.0, StatusUpdate, robots=1000) == 1.0
+    assert periodic_period(ideal, 1.0, StatusUpdate, robots=250) == 1.0
     for robots in (2000, 10_000):
         period = periodic_period(ideal, 1.0, PositionUpdate, robots=robots)
         assert robots / period == pytest.approx(PERIODIC_HOST_RATE)
