@@ -115,6 +115,8 @@ class Coordinator:
         self.tasks = TaskBook(config.tasks)
         self.snapshot = StateSnapshot(config.mission_id)
         self.done = asyncio.Event()
+        self.listening = asyncio.Event()
+        """Set once `run()` has subscribed to the reports and the task traffic."""
         self.rho_swarm: NDArray[np.complex128] | None = None
         self.result: CoordinatorResult | None = None
         self.on_round: Callable[[dict], None] | None = None
@@ -148,6 +150,7 @@ class Coordinator:
                           kinds=(TaskClaim, TaskComplete)),
         ]
         bus.declare_queryable(keys.state_key(swarm), self.snapshot.provide)
+        self.listening.set()
         try:
             self.result = await self._mission()
             return self.result

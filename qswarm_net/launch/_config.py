@@ -27,8 +27,9 @@ class SwarmConfig:
     (None: the embedded default, tcp/127.0.0.1:7447 or the next free port).
     `target` is in metres inside `arena` (None: 80 % of the way to the top right corner).
     `initial_states` (N, d) overrides the robots' initial psi (e.g. the paper's examples).
-    `join_timeout_s`: wall seconds, from the coordinator's start, for all `robots` to become
-    members; the mission fails (JoinTimeoutError) rather than start with part of the swarm.
+    `join_timeout_s`: wall seconds, from the coordinator's start (after the agents'), for
+    all `robots` to become members; the mission fails (JoinTimeoutError) rather than start
+    with part of the swarm.
     """
 
     robots: int = 10
@@ -48,7 +49,7 @@ class SwarmConfig:
     neighbours: int = 6
     initial_states: np.ndarray | None = field(default=None, compare=False)
     strategy_params: tuple[tuple[str, Any], ...] = ()
-    join_timeout_s: float = 60.0
+    join_timeout_s: float = 30.0
     status_period_s: float = 1.0
     position_period_s: float = 1.0
 

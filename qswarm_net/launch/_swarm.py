@@ -113,7 +113,13 @@ class Swarm:
             ),
         )
         self._coordinator_bus = bus
-        self._coordinator_task = asyncio.create_task(self.coordinator.run(), name="coordinator")
+        task = self._coordinator_task = asyncio.create_task(self.coordinator.run(),
+                                                            name="coordinator")
+        listening = asyncio.ensure_future(self.coordinator.listening.wait())
+        await asyncio.wait([listening, task], return_when=asyncio.FIRST_COMPLETED)
+        if not listening.done():
+            listening.cancel()
+            await task  # run() ended before it subscribed: raise its error
 
     async def add_agent(self, *, initial_state: np.ndarray | None = None) -> Any:
         """Start one more robot agent (a late joiner when the run is under way)."""
@@ -287,7 +293,7 @@ async def open_swarm(
     record: str | os.PathLike | None = None,
     record_overwrite: bool = False,
 ) -> AsyncIterator[Swarm]:
-    """Start a coordinator and `config.robots` agents; tear everything down on exit.
+    """Start `config.robots` agents, then a coordinator; tear everything down on exit.
 
     `record` names an MCAP file: the recorder starts on the hub session before any node,
     so the recording holds the whole run, and is finished after the last node is closed
@@ -309,10 +315,13 @@ async def open_swarm(
             )
             stack.push_async_callback(swarm.recorder.aclose)
         stack.push_async_callback(swarm.aclose)
-        await swarm.start_coordinator()
         states = None if config.initial_states is None else np.asarray(config.initial_states)
         for i in range(config.robots):
             await swarm.add_agent(initial_state=None if states is None else states[i])
+        # The coordinator last: its join timeout is then about joining, not about creating
+        # the agents (10 000 of them take longer than the default 30 s); the robots have
+        # subscribed and announced, so it finds them all in the liveliness history.
+        await swarm.start_coordinator()
         yield swarm
 
 
