@@ -19,8 +19,9 @@ For each size the script alternates, `--repeats` times, two measurements:
   the wall time before round 0 (sessions, agents, joining).
 
 It prints, per size and link: the floor's round p50, ours p50 and p99, the ratio of the
-p50s (medians over the repeats), p99/p50, setup, the child's peak RSS and the fewest
-reports in a round. Other traffic of the swarm (move intents, periodic status) is part of
+p50s (medians over the repeats), p99/p50, the ratio of the CPU time per round (the whole
+process, every thread: less sensitive than wall time to other jobs on the machine), setup,
+the child's peak RSS and the fewest reports in a round. Other traffic of the swarm (move intents, periodic status) is part of
 ours, not of the floor. A mode is one entry in MODES: a function (robots, link, rounds) ->
 the same dict as `measure_run`.
 """
@@ -85,6 +86,7 @@ def measure_floor(robots: int, rounds: int, port: int) -> dict:
     update_pub = coordinator_side.declare_publisher(
         "floor/update/all", congestion_control=zenoh.CongestionControl.BLOCK)
     times: list[float] = []
+    cpu: list[float] = []  # the process's CPU time (every thread) at each round's end
     state = {"count": 0, "t0": 0.0}
     done, ready = threading.Event(), threading.Event()
 
@@ -98,6 +100,7 @@ def measure_floor(robots: int, rounds: int, port: int) -> dict:
             return
         state["count"] = 0
         now = time.perf_counter()
+        cpu.append(time.process_time())
         if state["t0"]:
             times.append(now - state["t0"])
         else:
@@ -128,7 +131,9 @@ def measure_floor(robots: int, rounds: int, port: int) -> dict:
         coordinator_side.close()
         robots_side.close()
     walls = np.array(times)
-    return {"p50_ms": float(np.median(walls) * 1e3), "p99_ms": float(np.percentile(walls, 99) * 1e3)}
+    return {"p50_ms": float(np.median(walls) * 1e3),
+            "p99_ms": float(np.percentile(walls, 99) * 1e3),
+            "cpu_ms": float(np.median(np.diff(cpu)) * 1e3)}
 
 
 def measure_run(robots: int, link: str, rounds: int) -> dict:
@@ -174,6 +179,7 @@ def measure_launch(robots: int, link: str, rounds: int) -> dict:
         "rss_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
         "reports_min": min(reports),
         "rounds": len(reports),
+        "cpu_ms": float("nan"),  # spread over processes: not measured
     }
 
 
@@ -188,11 +194,13 @@ def child(robots: int, link: str, rounds: int) -> None:
     from qswarm_net.launch import SwarmConfig, open_swarm
     from qswarm_net.transport import SessionConfig, free_port, run
 
+    cpu: list[float] = []  # the process's CPU time (every thread) at each round's end
+
     async def run_swarm(config: SwarmConfig):  # as `qswarm run` does it
         async with open_swarm(config) as swarm:
             gc.collect()
             gc.freeze()
-            return await swarm.run()
+            return await swarm.run(on_round=lambda record: cpu.append(time.process_time()))
 
     swarm = f"bench{robots}{link.replace('-', '')}"
     session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(24000)}",))
@@ -210,6 +218,7 @@ def child(robots: int, link: str, rounds: int) -> None:
         "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "reports_min": min(reports),
         "rounds": len(reports),
+        "cpu_ms": float(np.median(np.diff(cpu)) * 1e3),  # from round 0's end: rounds 1..
     }))
 
 
@@ -230,7 +239,8 @@ def main() -> None:
     from qswarm_net.transport import free_port
 
     print(f"{'mode':>5} {'robots':>7} {'link':>8} {'floor ms':>9} {'p50 ms':>9} {'p99 ms':>9} "
-          f"{'p50/floor':>9} {'p99/p50':>8} {'setup s':>8} {'RSS MB':>7}  reports")
+          f"{'p50/floor':>9} {'p99/p50':>8} {'cpu/floor':>9} {'setup s':>8} {'RSS MB':>7}  "
+          "reports")
     for mode in args.modes.split(","):
         for link in args.links.split(","):
             for robots in (int(n) for n in args.sizes.split(",")):
@@ -245,12 +255,17 @@ def main() -> None:
                 setup = float(np.median([o["setup_s"] for o in ours]))
                 rss = max(o["rss_mb"] for o in ours)
                 fewest = min(o["reports_min"] for o in ours)
+                cpu_ratio = float(np.median([o["cpu_ms"] for o in ours])
+                                  / np.median([f["cpu_ms"] for f in floors]))
                 print(f"{mode:>5} {robots:>7} {link:>8} {floor:>9.1f} {p50:>9.1f} {p99:>9.1f} "
-                      f"{p50 / floor:>9.1f} {p99 / p50:>8.2f} {setup:>8.1f} {rss:>7.0f}  "
-                      f"{'all' if fewest == robots else f'fewest {fewest}'}", flush=True)
+                      f"{p50 / floor:>9.1f} {p99 / p50:>8.2f} {cpu_ratio:>9.1f} {setup:>8.1f} "
+                      f"{rss:>7.0f}  {'all' if fewest == robots else f'fewest {fewest}'}",
+                      flush=True)
                 for f, o in zip(floors, ours, strict=True):
-                    print(f"{'':>23} repeat: floor {f['p50_ms']:.1f}, ours {o['p50_ms']:.1f} / "
-                          f"{o['p99_ms']:.1f} ms, setup {o['setup_s']:.1f} s", flush=True)
+                    print(f"{'':>23} repeat: floor {f['p50_ms']:.1f} ms ({f['cpu_ms']:.1f} ms "
+                          f"CPU), ours {o['p50_ms']:.1f} / {o['p99_ms']:.1f} ms "
+                          f"({o['cpu_ms']:.1f} ms CPU), ratio {o['p50_ms'] / f['p50_ms']:.1f}, "
+                          f"setup {o['setup_s']:.1f} s", flush=True)
 
 
 if __name__ == "__main__":
