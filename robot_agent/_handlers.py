@@ -32,6 +32,7 @@ from protocol import (
 )
 from qswarm_net.errors import InvalidStateError
 from qswarm_net.quantum import mix_states
+from robot_agent._follow import Verdict
 from robot_agent._round import MOVING, RoundStep
 from robot_agent._state import RobotState
 
@@ -40,6 +41,9 @@ __all__ = ["Handlers"]
 log = logging.getLogger("robot_agent")
 
 Handler = Callable[[Envelope, str], None]
+
+COORDINATOR = 0
+"""The coordinator's node id: mission control, updates, tasks and roles come from it only."""
 
 
 class Handlers:
@@ -91,19 +95,33 @@ class Handlers:
     def on_role(self, env: Envelope, key: str) -> None:
         s = self._s
         m = env.message
+        if env.sender != COORDINATOR:
+            s.counters["not_coordinator"] += 1
+            return
         if m.robot_id == s.robot_id:
             s.role = m.role
             s.counters["role_assigned"] += 1
             self._notify()
 
     def on_update(self, env: Envelope) -> None:
-        mode = self._s.mode
+        s = self._s
+        mode = s.mode
         if mode is RobotMode.DONE:
             return
         if mode is RobotMode.PAUSED:
-            self._s.counters["paused_update"] += 1
+            s.counters["paused_update"] += 1
+            return
+        if env.sender != COORDINATOR:
+            s.counters["not_coordinator"] += 1
             return
         m = env.message
+        verdict = s.rounds.judge(m.round)
+        if verdict is Verdict.REJECT:
+            s.counters["round_out_of_window"] += 1
+            return
+        if verdict is Verdict.JUMP:  # the coordinator is elsewhere: follow it from here
+            s.last_round, s.cloud_round = -1, -1
+            s.counters["round_jump"] += 1
         if type(m) is TargetCloud:
             self._apply_cloud(m)
         else:
@@ -111,6 +129,9 @@ class Handlers:
 
     def on_global(self, env: Envelope) -> None:
         m = env.message
+        if env.sender != COORDINATOR:
+            self._s.counters["not_coordinator"] += 1
+            return
         match m:
             case MissionStart():
                 self._start(m)
@@ -131,6 +152,8 @@ class Handlers:
             return
         m, board = env.message, s.tasks
         match m:
+            case TaskAnnounce() if env.sender != COORDINATOR:
+                s.counters["not_coordinator"] += 1
             case TaskAnnounce():
                 now = s.modelled(asyncio.get_running_loop().time())
                 board.announce(m.task_id, m.x, m.y, m.deadline_s, now=now)
@@ -201,7 +224,10 @@ class Handlers:
             s.counters["after_done"] += 1
             return
         if m.mission_id == s.mission_id:
+            # the mission's coordinator started again: follow its rounds from its start
             s.counters["duplicate_start"] += 1
+            s.rounds.reset()
+            s.last_round, s.cloud_round = -1, -1
             return
         s.target = np.array([m.target_x, m.target_y])
         if s.mission_id is None and s.mode is not RobotMode.IDLE:
@@ -212,6 +238,7 @@ class Handlers:
         s.mission_id = m.mission_id
         s.cloud, s.cloud_round = None, -1
         s.last_round = -1
+        s.rounds.reset()
         s.mode = RobotMode.ACTIVE
         s.counters["mission_start"] += 1
         out: list[Any] = []
@@ -257,7 +284,13 @@ class Handlers:
 
     def _complete(self, mission_id: int) -> None:
         s = self._s
-        if s.mode is RobotMode.DONE or not self._mission_matches(mission_id):
+        if s.mode is RobotMode.DONE:
+            return
+        # only the mission it runs ends it (a late joiner that missed MissionStart runs
+        # the one under way; an idle robot runs none)
+        if (mission_id != s.mission_id
+                if s.mission_id is not None else s.mode is RobotMode.IDLE):
+            s.counters["foreign_mission"] += 1
             return
         s.mode = RobotMode.DONE
         s.counters["completed"] += 1

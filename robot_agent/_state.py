@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from protocol import Encoding, RobotMode, Role
 from qswarm_net.quantum import state_from_position
+from robot_agent._follow import RoundFollower
 from robot_agent.config import AgentConfig
 from robot_agent.sensors import Battery, ProximitySensor, SensorFaults
 from robot_agent.tasks import TaskBoard
@@ -82,6 +83,8 @@ class RobotState:
     cloud: tuple[NDArray[np.float64], float] | None = None
     """The last TargetCloud applied: centre (x, y) and sigma, m."""
     cloud_round: int = -1
+    rounds: RoundFollower = field(default_factory=RoundFollower)
+    """The window of round numbers the robot believes (`robot_agent._follow`)."""
     heard: dict[int, Sighting] = field(default_factory=dict)
     """Neighbour id -> its last PositionUpdate or MoveIntent."""
     intents: dict[int, Sighting] = field(default_factory=dict)
@@ -129,6 +132,8 @@ class RobotState:
             timer_phase=float(phase_rng.random()),
             tie_angle=(config.robot_id * _GOLDEN_ANGLE) % (2.0 * math.pi),
             max_step=config.max_speed * config.step_s,
+            rounds=RoundFollower(window=config.round_window,
+                                 confirmations=config.round_confirmations),
         )
         state.psi = state.initial_psi(0.0)
         return state

@@ -71,6 +71,10 @@ class AgentConfig:
         every robot answering the same broadcast at once would collide; the launcher
         spreads them over a window of a few airtimes per robot.
     seed: seed of every random draw of this robot, combined with robot_id, >= 0; default 0.
+    round_window: a MixingUpdate or TargetCloud is believed only when its round lies within
+        this many rounds of the latest one heard from the coordinator, 1..2**31; default
+        100. round_confirmations: that many consecutive, consistent rounds outside the
+        window move it (a long partition, a restarted coordinator), 1..1000; default 3.
     """
 
     robot_id: int
@@ -102,6 +106,8 @@ class AgentConfig:
     task_rate: float = 0.25
     report_spread_s: float = 0.0
     seed: int = 0
+    round_window: int = 100
+    round_confirmations: int = 3
 
     def __post_init__(self) -> None:
         self._whole("robot_id", 1, U32_MAX)
@@ -149,6 +155,8 @@ class AgentConfig:
         self._number("task_rate", lo=0.0, hi=1.0, lo_open=True)
         self._number("report_spread_s", lo=0.0)
         self._whole("seed", 0, 2**63 - 1)
+        self._whole("round_window", 1, 2**31)
+        self._whole("round_confirmations", 1, 1000)
         try:
             ids = tuple(int(j) for j in self.neighbours)
         except (TypeError, ValueError):

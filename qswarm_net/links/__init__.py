@@ -17,6 +17,7 @@ from qswarm_net.links._config import (
 from qswarm_net.links._fragment import (
     FRAGMENT_HEADER_BYTES,
     Reassembler,
+    check_fragment,
     pack_header,
     split,
     unpack_header,
@@ -46,6 +47,7 @@ __all__ = [
     "Medium",
     "MediumConfig",
     "Reassembler",
+    "check_fragment",
     "RxShaper",
     "TimerSlack",
     "TxShaper",

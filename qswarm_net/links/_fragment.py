@@ -5,9 +5,17 @@ from __future__ import annotations
 import struct
 from collections.abc import Hashable
 
+from protocol import MAX_FRAME_BYTES
 from qswarm_net.errors import LinkError, ProtocolError
 
-__all__ = ["FRAGMENT_HEADER_BYTES", "Reassembler", "pack_header", "split", "unpack_header"]
+__all__ = [
+    "FRAGMENT_HEADER_BYTES",
+    "Reassembler",
+    "check_fragment",
+    "pack_header",
+    "split",
+    "unpack_header",
+]
 
 # tag (1 B), message id (u32), fragment index (u16), fragment count (u16), little endian.
 _HEADER = struct.Struct("<BIHH")
@@ -54,44 +62,104 @@ def unpack_header(attachment: bytes) -> tuple[int, int, int]:
 
 
 class _Partial:
-    __slots__ = ("chunks", "count", "have", "last", "timer")
+    __slots__ = ("chunks", "count", "last", "size", "timer", "width")
 
     def __init__(self, count: int) -> None:
         self.count = count
-        self.chunks: list[bytes | None] = [None] * count
-        self.have = 0
+        self.chunks: dict[int, bytes] = {}  # index -> chunk: memory follows what arrived
+        self.size = 0
+        self.width = 0  # the length of every fragment but the last, once one is in
         self.last = 0.0
         self.timer: object = None
+
+    @property
+    def have(self) -> int:
+        return len(self.chunks)
+
+
+def check_fragment(index: int, count: int, chunk: bytes, *, mtu: int | None = None,
+                   limit: int = MAX_FRAME_BYTES) -> None:
+    """Refuse a fragment that cannot belong to a frame of at most `limit` bytes on a link
+    of MTU `mtu` (None: unknown): empty, longer than the MTU, or one of more fragments than
+    such a frame has. Raises ProtocolError("attachment", ...); nothing is allocated first."""
+    n = len(chunk)
+    if n == 0 or n > limit or (mtu is not None and n > mtu):
+        raise ProtocolError("attachment", f"a fragment of {n} bytes (MTU {mtu}, frame limit {limit})")
+    width = mtu if mtu is not None else (n if index < count - 1 else 1)
+    if (count - 1) * width >= limit:
+        raise ProtocolError(
+            "attachment", f"{count} fragments of {width} bytes exceed the frame limit of {limit}"
+        )
 
 
 class Reassembler:
     """Collects fragments by key (source, message id); knows nothing of time.
 
     `add` returns the whole frame once every fragment is in, else None. The caller expires
-    incomplete messages with `pop`.
+    incomplete messages with `pop`. Bounded: a fragment is checked (`check_fragment`)
+    before anything is stored, one message never holds more than `limit` bytes, and at
+    most `max_partials` incomplete messages of at most `max_bytes` in all are kept; beyond
+    that the oldest is forgotten (counted in `evicted`).
     """
 
-    __slots__ = ("_partials",)
+    __slots__ = ("_partials", "bytes", "evicted", "limit", "max_bytes", "max_partials", "mtu")
 
-    def __init__(self) -> None:
+    def __init__(self, *, mtu: int | None = None, limit: int = MAX_FRAME_BYTES,
+                 max_partials: int = 1024, max_bytes: int = 4 * MAX_FRAME_BYTES) -> None:
         self._partials: dict[Hashable, _Partial] = {}
+        self.mtu = mtu
+        self.limit = limit
+        self.max_partials = max_partials
+        self.max_bytes = max_bytes
+        self.bytes = 0
+        self.evicted = 0
 
     def __len__(self) -> int:
         return len(self._partials)
 
     def add(self, key: Hashable, index: int, count: int, chunk: bytes) -> bytes | None:
-        """Store one fragment; the reassembled frame when it completes the message."""
+        """Store one fragment; the reassembled frame when it completes the message.
+
+        Raises ProtocolError("attachment", ...) for a fragment no frame within the limit
+        has (the message it claimed to belong to is forgotten).
+        """
+        check_fragment(index, count, chunk, mtu=self.mtu, limit=self.limit)
         partial = self._partials.get(key)
-        if partial is None or partial.count != count:
+        if partial is not None and partial.count != count:
+            self.pop(key)
+            partial = None
+        if partial is None:
+            while len(self._partials) >= self.max_partials:
+                self._evict_oldest()
             partial = _Partial(count)
             self._partials[key] = partial
-        if partial.chunks[index] is None:
+        n = len(chunk)
+        if index < count - 1:
+            if partial.width and n != partial.width:
+                self.pop(key)
+                raise ProtocolError("attachment", f"fragment of {n} bytes, its message's are "
+                                                  f"{partial.width}")
+            partial.width = n
+        if index not in partial.chunks:
+            if partial.size + n > self.limit:
+                self.pop(key)
+                raise ProtocolError("attachment", f"a message over the frame limit {self.limit}")
             partial.chunks[index] = chunk
-            partial.have += 1
+            partial.size += n
+            self.bytes += n
+            while self.bytes > self.max_bytes and len(self._partials) > 1:
+                self._evict_oldest(keep=key)
         if partial.have < count:
             return None
-        del self._partials[key]
-        return b"".join(partial.chunks)  # type: ignore[arg-type]
+        self.pop(key)
+        return b"".join(partial.chunks[i] for i in range(count))
+
+    def _evict_oldest(self, keep: Hashable = None) -> None:
+        for key in self._partials:
+            if key != keep:
+                self.pop(key)
+                self.evicted += 1
+                return
 
     def get(self, key: Hashable) -> _Partial | None:
         """The incomplete message under `key`, if any (for its timer and last arrival)."""
@@ -99,7 +167,11 @@ class Reassembler:
 
     def pop(self, key: Hashable) -> bool:
         """Forget an incomplete message; True if there was one."""
-        return self._partials.pop(key, None) is not None
+        partial = self._partials.pop(key, None)
+        if partial is None:
+            return False
+        self.bytes -= partial.size
+        return True
 
     def keys(self) -> list[Hashable]:
         """Keys of the incomplete messages."""

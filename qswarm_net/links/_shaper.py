@@ -8,6 +8,7 @@ Every delay is modelled seconds; the real wait is modelled / profile.time_scale.
 from __future__ import annotations
 
 import asyncio
+from collections import OrderedDict
 from collections.abc import Callable
 
 import numpy as np
@@ -21,6 +22,9 @@ from qswarm_net.links._profile import LinkProfile
 from qswarm_net.links._random import ROLE_RX, ROLE_TX, SourceStream, node_rng, stream_key
 from qswarm_net.links._stats import LinkStats
 from qswarm_net.links._timer import TimerSlack
+
+MAX_SOURCES = 16_384
+"""Sources one receiver keeps loss state for; the least recently heard is forgotten first."""
 
 __all__ = ["RxShaper", "TxShaper"]
 
@@ -230,7 +234,7 @@ class RxShaper:
     def __init__(self, profile: LinkProfile, *, node_id: int, stats: LinkStats,
                  rng: np.random.Generator | None = None,
                  loop: asyncio.AbstractEventLoop | None = None,
-                 slack: TimerSlack | None = None) -> None:
+                 slack: TimerSlack | None = None, max_sources: int = MAX_SOURCES) -> None:
         self.profile = profile
         self.node_id = node_id
         self.stats = stats
@@ -240,12 +244,14 @@ class RxShaper:
             if rng is None:
                 rng = node_rng(profile.seed, node_id, ROLE_RX)
             self._base_key = int(rng.integers(0, 2**63))
-        self._peers: dict[str, _Peer] = {}
+        self._peers: OrderedDict[str, _Peer] = OrderedDict()  # least recently heard first
+        self.max_sources = max_sources
         self._loop = loop
         self._loss = LossModel(profile.loss)
         self._lossy = self._loss.active
         self._latency = LatencySampler(profile.latency, interval_s=profile.medium.interval_s)
-        self._reassembler = Reassembler()
+        self._reassembler = Reassembler(mtu=profile.max_payload_bytes,
+                                        max_partials=min(max_sources, 1024))
         self._timeout = profile.reassembly_timeout()
         self._timers: dict[object, asyncio.TimerHandle] = {}
         self._next_timer = 0
@@ -273,9 +279,14 @@ class RxShaper:
             stats.frames_delivered += 1
             deliver(payload)
             return
-        peer = self._peers.get(source)
+        peers = self._peers
+        peer = peers.get(source)
         if peer is None:
-            peer = self._peers[source] = _Peer(SourceStream(stream_key(self._base_key, source)))
+            if len(peers) >= self.max_sources:
+                peers.popitem(last=False)  # a source heard again starts a fresh stream
+            peer = peers[source] = _Peer(SourceStream(stream_key(self._base_key, source)))
+        else:
+            peers.move_to_end(source)
         if self._lossy:
             lost, peer.bad = self._loss.lost(peer.stream, peer.bad)
             if lost:
@@ -313,7 +324,11 @@ class RxShaper:
     def _reassemble(self, key: tuple[str, int], index: int, count: int,
                     chunk: bytes) -> bytes | None:
         loop = self._get_loop()
-        frame = self._reassembler.add(key, index, count, chunk)
+        reassembler = self._reassembler
+        evicted = reassembler.evicted
+        frame = reassembler.add(key, index, count, chunk)
+        if reassembler.evicted != evicted:
+            self.stats.drops["reassembly_evicted"] += reassembler.evicted - evicted
         if frame is not None:
             partial_timer = self._timers.pop(_timer_key(key), None)
             if partial_timer is not None:

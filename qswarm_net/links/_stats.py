@@ -14,6 +14,7 @@ DROP_CAUSES: tuple[str, ...] = (
     "duty_cycle",
     "queue_full",
     "reassembly_timeout",
+    "reassembly_evicted",
     "channel_busy",
 )
 

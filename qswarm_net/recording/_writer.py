@@ -69,7 +69,8 @@ class Recorder:
         self._loop = asyncio.get_running_loop()
         self._pending: deque[tuple[int, str, bytes]] = deque()
         self._scheduled = False
-        self._reassembler = Reassembler()
+        # Bounded: every robot of a large swarm may have a message in flight at once.
+        self._reassembler = Reassembler(max_partials=16_384, max_bytes=16 * 2**20)
         self._fragment_timeout = fragment_timeout
         self._flush_interval = flush_interval
         self._waiters: list[tuple[int, asyncio.Future]] = []
@@ -108,7 +109,15 @@ class Recorder:
         except ProtocolError:
             return chunk  # not a fragment header: a whole frame with someone's attachment
         self.fragments += 1
-        frame = self._reassembler.add((key, message_id), index, count, chunk)
+        reassembler = self._reassembler
+        evicted = reassembler.evicted
+        try:
+            frame = reassembler.add((key, message_id), index, count, chunk)
+        except ProtocolError:  # a fragment no frame within the limit has
+            self.rejected += 1
+            return None
+        finally:
+            self.incomplete += reassembler.evicted - evicted
         if frame is None:
             partial = self._reassembler.get((key, message_id))
             if partial is not None:

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 
 from protocol import Envelope, ProtocolError, encode, keys
 from qswarm_net.errors import TransportError
+from qswarm_net.transport._freshness import FrameOrder
 from qswarm_net.transport._membership import MembershipEvent
 from qswarm_net.transport._stats import BusStats
 
@@ -30,17 +31,21 @@ class Subscription:
     decided for it alone, and it rejects malformed and stale frames on its own. Stale
     means not newer, by (stamp_ns, seq), than the last frame of the same kind from the same
     sender on the same key: a replay, or a frame overtaken by a newer one of its kind
-    (link jitter may reorder frames; one kind never vetoes another).
+    (link jitter may reorder frames; one kind never vetoes another). `FrameOrder` also
+    refuses stamps beyond the session's freshness window and senders their key does not
+    name, and bounds what it remembers.
     """
 
-    __slots__ = ("_bus", "_handler", "_last", "_rx", "keyexpr", "kinds")
+    __slots__ = ("_bus", "_handler", "_order", "_rx", "keyexpr", "kinds")
 
     def __init__(self, bus: Bus, keyexpr: str, handler: Handler, kinds: frozenset[int] | None):
         self._bus = bus
         self.keyexpr = keyexpr
         self._handler = handler
         self.kinds = kinds
-        self._last: dict[tuple[str, int, int], tuple[int, int]] = {}
+        cfg = bus._session.config
+        self._order = FrameOrder(ahead_s=cfg.stamp_ahead_s, max_age_s=cfg.stamp_max_age_s,
+                                 capacity=cfg.max_sources)
         self._rx = bus._new_rx()
 
     def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
@@ -67,19 +72,17 @@ class Subscription:
             return
         if self.kinds is not None and env.kind not in self.kinds:
             return
-        order = (env.stamp_ns, env.seq)
-        source = (key, env.sender, env.kind)
-        last = self._last.get(source)
-        if last is not None and order <= last:
-            stats.rejected["stale"] += 1
+        now_ns = time.time_ns()
+        refused = self._order.admit(key, env.sender, env.kind, env.stamp_ns, env.seq, now_ns)
+        if refused is not None:
+            stats.rejected[refused] += 1
             return
-        self._last[source] = order
         families = bus._session.family_of_kind
         family = families.get(env.kind)
         if family is None:
             family = families[env.kind] = env.message.FAMILY.value
         stats.delivered[family] += 1
-        stats.record_latency(family, (time.time_ns() - env.stamp_ns) * bus._ms_per_ns)
+        stats.record_latency(family, (now_ns - env.stamp_ns) * bus._ms_per_ns)
         try:
             result = self._handler(env, key)
         except Exception:
@@ -225,7 +228,8 @@ class Bus:
         from qswarm_net.links import RxShaper
 
         return RxShaper(self.link, node_id=self.node_id, stats=self.link_stats,
-                        slack=self._session.timer_slack)
+                        slack=self._session.timer_slack,
+                        max_sources=self._session.config.max_sources)
 
     def _track(self, awaitable: Any) -> None:
         task = asyncio.ensure_future(awaitable)

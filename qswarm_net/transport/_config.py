@@ -9,8 +9,13 @@ import socket
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from qswarm_net.checks import check_one_of, check_whole
+from qswarm_net.checks import check_number, check_one_of, check_whole
 from qswarm_net.errors import ConfigError
+from qswarm_net.transport._freshness import (
+    DEFAULT_AHEAD_S,
+    DEFAULT_MAX_AGE_S,
+    DEFAULT_MAX_SOURCES,
+)
 
 DEFAULT_PORT = 7447
 MODES = ("peer", "client", "router")
@@ -23,6 +28,10 @@ class SessionConfig:
     The defaults are the embedded, single-process setup: a peer that listens on loopback,
     with multicast scouting and shared memory off, so that no router and no config file
     are needed and a second process can join with `--connect`.
+
+    Every receiver refuses frames stamped more than `stamp_ahead_s` ahead of this host's
+    clock or more than `stamp_max_age_s` behind it (None: no age limit), and remembers the
+    order of at most `max_sources` senders (docs/transport.md, "Bad input").
     """
 
     swarm: str = "default"
@@ -34,6 +43,9 @@ class SessionConfig:
     shared_memory: bool = False
     max_sessions: int = 10_000
     queue_capacity: int = 65_536
+    stamp_ahead_s: float = DEFAULT_AHEAD_S
+    stamp_max_age_s: float | None = DEFAULT_MAX_AGE_S
+    max_sources: int = DEFAULT_MAX_SOURCES
     extra: tuple[tuple[str, str], ...] = field(default=())  # (json5 key, json5 value)
 
     def __post_init__(self) -> None:
@@ -42,6 +54,11 @@ class SessionConfig:
             for endpoint in getattr(self, name):
                 _check_endpoint(name, endpoint)
         check_whole("queue_capacity", self.queue_capacity, 1)
+        check_number("stamp_ahead_s", self.stamp_ahead_s, lo=0.0)
+        if self.stamp_max_age_s is not None:
+            check_number("stamp_max_age_s", self.stamp_max_age_s, lo=0.0, lo_open=True,
+                         alternative="None for no age limit")
+        check_whole("max_sources", self.max_sources, 1)
         if self.config_file is not None and not Path(self.config_file).is_file():
             raise ConfigError("config", f"no such Zenoh config file: {self.config_file}")
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import random
+import time
 
 import pytest
 
@@ -76,7 +77,7 @@ async def test_message_crosses_two_sessions_and_keeps_its_fields():
 async def test_nodes_sharing_a_session_hear_each_other():
     listen, _ = _configs("shared")
     async with open_session(listen) as session:
-        a = session.open_bus(1)
+        a = session.open_bus(0, role="coordinator")  # the global key is the coordinator's
         b = session.open_bus(2)
         got = Collector()
         b.subscribe(keys.global_key("shared"), got)
@@ -117,7 +118,7 @@ async def test_garbage_flood_is_counted_and_the_bus_keeps_working():
         # A valid frame after the flood, on the same key and publisher: once it is delivered,
         # every garbage frame before it has been judged.
         valid = StatusUpdate(battery=0.5, mode=RobotMode.ACTIVE, error_code=0)
-        session.put_raw(key, encode(valid, 9, 1, 1))
+        session.put_raw(key, encode(valid, 9, 1, time.time_ns()))
         items = await got.wait()
         assert robot.stats.rejected["malformed"] == sum(1 for g in garbage if not _decodes(g)) > 400
         assert items[-1].message.battery == 0.5
@@ -143,9 +144,10 @@ async def test_replayed_and_reordered_frames_are_rejected_as_stale():
         robot.subscribe(keys.family_pattern("replay", Family.STATUS), got)
         key = keys.robot_key("replay", Family.STATUS, 9)
         msg = StatusUpdate(battery=0.9, mode=RobotMode.IDLE, error_code=0)
-        newer = encode(msg, 9, 2, 2_000)
-        older = encode(msg, 9, 1, 1_000)
-        barrier = encode(msg, 9, 3, 3_000)
+        now = time.time_ns()
+        newer = encode(msg, 9, 2, now + 2_000)
+        older = encode(msg, 9, 1, now + 1_000)
+        barrier = encode(msg, 9, 3, now + 3_000)
         for frame in (newer, newer, older, barrier):
             session.put_raw(key, frame)
         items = await got.wait(2)

@@ -67,6 +67,7 @@ def test_as_dict_is_json_and_names_every_drop_cause() -> None:
     s.tx_delay.add(1e-3)
     d = json.loads(json.dumps(s.as_dict()))
     assert set(d["drops"]) == set(DROP_CAUSES) == {
-        "loss", "collision", "duty_cycle", "queue_full", "reassembly_timeout", "channel_busy"}
+        "loss", "collision", "duty_cycle", "queue_full", "reassembly_timeout",
+        "reassembly_evicted", "channel_busy"}
     assert d["tx_delay"]["count"] == 1 and d["tx_delay"]["max_s"] == 1e-3
     assert d["rx_delay"]["count"] == 0 and d["rx_delay"]["p50_s"] is None
