@@ -84,7 +84,8 @@ def check_fragment(index: int, count: int, chunk: bytes, *, mtu: int | None = No
     such a frame has. Raises ProtocolError("attachment", ...); nothing is allocated first."""
     n = len(chunk)
     if n == 0 or n > limit or (mtu is not None and n > mtu):
-        raise ProtocolError("attachment", f"a fragment of {n} bytes (MTU {mtu}, frame limit {limit})")
+        raise ProtocolError("attachment",
+                            f"a fragment of {n} bytes (MTU {mtu}, frame limit {limit})")
     width = mtu if mtu is not None else (n if index < count - 1 else 1)
     if (count - 1) * width >= limit:
         raise ProtocolError(
