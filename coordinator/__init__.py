@@ -3,8 +3,9 @@
 Also the offline model of the loop, `simulate`.
 """
 
+from coordinator.admission import Admission
 from coordinator.config import CoordinatorConfig
-from coordinator.coordinator import Coordinator, CoordinatorResult
+from coordinator.coordinator import REJECTED_INPUT, Coordinator, CoordinatorResult
 from coordinator.rounds import DEADLINE_MARGIN, ReportTable, RoundRecord, round_deadline
 from coordinator.simulate import SimulatedRound, simulate
 from coordinator.state import StateSnapshot, decode_state, encode_state
@@ -22,7 +23,9 @@ from qswarm_net.strategies import (
 
 __all__ = [
     "DEADLINE_MARGIN",
+    "REJECTED_INPUT",
     "STRATEGIES",
+    "Admission",
     "Coordinator",
     "CoordinatorConfig",
     "CoordinatorResult",

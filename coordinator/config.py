@@ -44,6 +44,8 @@ class CoordinatorConfig:
         0..1; default 0.95.
     target_prior_weight: how many sightings the mission target is worth when the cloud
         centre is estimated, >= 0; default 10.
+    admission_rounds: rounds a member that has never reported is waited for, 1..1000;
+        default 3. After that it is sent updates but not waited for (coordinator.admission).
     """
 
     strategy: str = "hybrid"
@@ -65,6 +67,7 @@ class CoordinatorConfig:
     roles: tuple[tuple[int, Role], ...] = ()
     sighting: float = 0.95
     target_prior_weight: float = 10.0
+    admission_rounds: int = 3
 
     def __post_init__(self) -> None:
         check_one_of("strategy", self.strategy, STRATEGIES)
@@ -112,6 +115,7 @@ class CoordinatorConfig:
         object.__setattr__(self, "roles", tuple(roles))
         check_number("sighting", self.sighting, lo=0.0, hi=1.0)
         check_number("target_prior_weight", self.target_prior_weight, lo=0.0)
+        check_whole("admission_rounds", self.admission_rounds, 1, 1000)
 
     @property
     def strategy_params(self) -> StrategyParams:

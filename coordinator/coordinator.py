@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from coordinator.admission import Admission
 from coordinator.config import CoordinatorConfig
 from coordinator.planning import plan_round
 from coordinator.rounds import ReportTable, RoundRecord, round_deadline
@@ -34,13 +35,19 @@ from protocol import (
     encode,
     keys,
 )
-from qswarm_net.errors import InvalidStateError
+from qswarm_net.errors import ConfigError, InvalidStateError
 
 if TYPE_CHECKING:
     from protocol import Envelope
     from qswarm_net.transport import Bus, MembershipEvent
 
-__all__ = ["Coordinator", "CoordinatorResult"]
+__all__ = ["REJECTED_INPUT", "Coordinator", "CoordinatorResult"]
+
+REJECTED_INPUT: tuple[str, ...] = (
+    "stale", "wrong_encoding", "non_member", "duplicate", "sender_mismatch", "unadmitted",
+)
+"""The coordinator's counters of input it refused, by reason (`unadmitted`: tokens that
+never reported, no longer waited for)."""
 
 log = logging.getLogger("coordinator")
 
@@ -53,7 +60,8 @@ class CoordinatorResult:
     and D of the last round (None if no round ran). final_rho: the last rho_swarm (d, d).
     converged: the last round's D fell below the tolerance. members: robot ids alive at
     the end. counters: reports refused by the coordinator, by cause ("stale",
-    "wrong_encoding", "non_member", "duplicate", "sender_mismatch", "update_dropped").
+    "wrong_encoding", "non_member", "duplicate", "sender_mismatch"), "unadmitted" (members
+    no longer waited for: a token that never reported) and "update_dropped".
     tasks: the announced tasks' tallies by id.
     """
 
@@ -84,8 +92,9 @@ class _Round:
 class Coordinator:
     """Runs one mission of the A/B/C loop on `bus` (a bus opened with role "coordinator").
 
-    `await run()` waits for the robots, sends MissionStart, runs rounds until the tolerance
-    or the iteration limit, sends MissionComplete and returns a CoordinatorResult.
+    `await run()` declares the coordinator's liveliness token (`announce`, unless the bus
+    was opened announced), waits for the robots, sends MissionStart, runs rounds until the
+    tolerance or the iteration limit, sends MissionComplete and returns a CoordinatorResult.
     `rounds` grows as rounds finish; `wait_round(k, timeout)` waits for one; `on_round`, if
     set, is called with each record as a dict; `done` is set when `run` ends, however it
     ends. Bad input is counted in `counters`, never raised.
@@ -99,6 +108,7 @@ class Coordinator:
         self.target_psi = target_state(config.encoding, config.target, config.arena)
         self.rho_target = np.outer(self.target_psi, self.target_psi.conj())
         self.table = ReportTable(self.encoding.dim)
+        self.admission = Admission(config.admission_rounds)
         self.rounds: list[RoundRecord] = []
         self.counters: Counter[str] = Counter()
         self.tasks = TaskBook(config.tasks)
@@ -118,12 +128,33 @@ class Coordinator:
 
     # -- public ---------------------------------------------------------------------------
 
+    async def announce(self, *, timeout: float = 1.0) -> None:
+        """Declare the coordinator's token, unless another coordinator is alive on the swarm.
+
+        Idempotent. Raises ConfigError("swarm", ...) naming the swarm when another
+        coordinator's token is alive (two coordinators on one swarm corrupt each other's
+        rounds); `timeout` bounds the liveliness query, s.
+        """
+        bus = self.bus
+        if bus.announced:
+            return
+        from qswarm_net.transport import live_tokens
+
+        key = keys.alive_coordinator_key(bus.swarm)
+        if await live_tokens(bus.session, key, timeout=timeout):
+            raise ConfigError(
+                "swarm", f"another coordinator is alive on swarm {bus.swarm!r} ({key}); "
+                "stop it or choose another --swarm name")
+        bus.announce()
+
     async def run(self) -> CoordinatorResult:
-        """Run the mission; returns its result. Raises InvalidStateError if run twice."""
+        """Run the mission; returns its result. Raises InvalidStateError if run twice,
+        ConfigError if another coordinator is alive on the swarm (see `announce`)."""
         if self._started:
             raise InvalidStateError("a Coordinator runs one mission; make a new one")
         self._started = True
         bus = self.bus
+        await self.announce()
         swarm = bus.swarm
         unwatch = bus.watch_members(self._on_member)
         for robot_id in bus.members():
@@ -226,6 +257,9 @@ class Coordinator:
             self._collecting = False
             result = self._aggregate()
             missing = self.table.missing()
+            unadmitted = self.admission.end_round(self.table)
+            if unadmitted:  # tokens without a report: no longer waited for
+                self.counters["unadmitted"] += unadmitted
             now = loop.time()
             wall = now - t_prev
             t_prev = now
@@ -280,11 +314,7 @@ class Coordinator:
         return True
 
     def _start_round(self, k: int, addressed: NDArray[np.bool_] | None) -> None:
-        expected = None
-        if addressed is not None:
-            expected = np.zeros(self.table.capacity, dtype=bool)
-            expected[: addressed.shape[0]] = addressed
-        self.table.start_round(k, expected)
+        self.table.start_round(k, self.admission.expected(self.table, addressed))
         self._all_in.clear()
         self._collecting = True
 

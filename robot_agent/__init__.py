@@ -1,5 +1,6 @@
 """One asyncio robot: state, motion, sensors, tasks and message handling."""
 
+from robot_agent._handlers import REJECTED_INPUT
 from robot_agent._io import FLUSH_TIMEOUT_S
 from robot_agent._state import RobotState
 from robot_agent.agent import RobotAgent
@@ -26,6 +27,7 @@ __all__ = [
     "ENCODINGS",
     "FLUSH_TIMEOUT_S",
     "MAX_TIME_LEFT_S",
+    "REJECTED_INPUT",
     "SENSOR_FAULT_CODE",
     "STRATEGIES",
     "AgentConfig",

@@ -36,7 +36,7 @@ from robot_agent._follow import Verdict
 from robot_agent._round import MOVING, RoundStep
 from robot_agent._state import RobotState
 
-__all__ = ["Handlers"]
+__all__ = ["COORDINATOR", "REJECTED_INPUT", "Handlers"]
 
 log = logging.getLogger("robot_agent")
 
@@ -44,6 +44,24 @@ Handler = Callable[[Envelope, str], None]
 
 COORDINATOR = 0
 """The coordinator's node id: mission control, updates, tasks and roles come from it only."""
+
+REJECTED_INPUT: tuple[str, ...] = (
+    "not_coordinator",
+    "round_out_of_window",
+    "stale_update",
+    "duplicate_update",
+    "wrong_dimension",
+    "paused_update",
+    "bad_update",
+    "round_overflow",
+    "stale_cloud",
+    "foreign_mission",
+    "after_done",
+    "unexpected_pause",
+    "unexpected_resume",
+    "unexpected_kind",
+)
+"""The counters of input a robot refused, by reason (docs/agents.md)."""
 
 
 class Handlers:

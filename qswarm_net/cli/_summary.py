@@ -44,6 +44,16 @@ def print_summary(console: Console, result: Any) -> None:
     counters.add_row(str(msg["sent"]), str(msg["delivered"]), str(msg["rejected"]), dropped)
     console.print(counters)
 
+    refused = data.get("rejected_input") or {}
+    if refused:
+        table = Table(title=f"rejected input: {refused.get('total', 0)}")
+        for col in ("by", "reasons (non-zero)"):
+            table.add_column(col)
+        for who in ("bus", "coordinator", "robots"):
+            reasons = ", ".join(f"{k} {v}" for k, v in refused.get(who, {}).items() if v)
+            table.add_row(who, reasons or "none")
+        console.print(table)
+
     if data["latency_ms"]:
         lat = Table(title="latency per family (ms, modelled)")
         for col in ("family", "p50", "p90", "p99"):

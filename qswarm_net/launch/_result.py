@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from collections import Counter
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -16,7 +18,9 @@ from qswarm_net.launch._description import RunDescription
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""2: `rejected_input` (every refused input by reason, of the buses, the coordinator and the
+robots) was added."""
 
 
 def _record(obj: Any) -> dict:
@@ -47,6 +51,7 @@ class SwarmResult:
     wall_s: float
     modelled_s: float
     members: list[int] = field(default_factory=list)
+    rejected_input: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         return {
@@ -65,6 +70,7 @@ class SwarmResult:
                 "members": self.members,
             },
             "messages": self.messages,
+            "rejected_input": self.rejected_input,
             "latency_ms": self.latency_ms,
             "link_stats": self.link,
             "time": {"wall_s": self.wall_s, "modelled_s": self.modelled_s},
@@ -73,6 +79,29 @@ class SwarmResult:
     def write_json(self, path: str | os.PathLike) -> Path:
         """Write `as_dict()` to `path` atomically (temp file + rename: never half-written)."""
         return write_json_atomic(path, self.as_dict(), field="json")
+
+
+def rejected_input(
+    bus: Mapping[str, int], coordinator: Mapping[str, int], robots: Iterable[Mapping[str, int]]
+) -> dict:
+    """Every input refused, by reason: `bus` (frames the nodes' buses refused), `coordinator`
+    (reports it refused) and `robots` (commands and updates they refused, summed), each
+    with every known reason (zeros included); `total` adds them up."""
+    from coordinator import REJECTED_INPUT as COORDINATOR_REASONS
+    from qswarm_net.transport import REJECTION_CAUSES
+    from robot_agent import REJECTED_INPUT as ROBOT_REASONS
+
+    summed: Counter[str] = Counter()
+    for counters in robots:
+        summed.update({name: counters.get(name, 0) for name in ROBOT_REASONS})
+    blocks = {
+        "bus": {name: int(bus.get(name, 0)) for name in REJECTION_CAUSES}
+        | {k: int(v) for k, v in bus.items() if k not in REJECTION_CAUSES},
+        "coordinator": {name: int(coordinator.get(name, 0)) for name in COORDINATOR_REASONS},
+        "robots": {name: int(summed.get(name, 0)) for name in ROBOT_REASONS},
+    }
+    total = sum(sum(block.values()) for block in blocks.values())
+    return {**blocks, "total": total}
 
 
 def message_counters(stats: dict) -> dict:
@@ -112,4 +141,5 @@ def build_result(
         wall_s=wall_s,
         modelled_s=modelled,
         members=sorted(coordinator_result.members),
+        rejected_input=stats.get("rejected_input", {}),
     )

@@ -16,7 +16,12 @@ from protocol import PositionUpdate, StatusUpdate
 from qswarm_net.errors import ConfigError, TransportError
 from qswarm_net.launch._config import SwarmConfig, ring_neighbours
 from qswarm_net.launch._description import RunDescription
-from qswarm_net.launch._result import SwarmResult, build_result, message_counters
+from qswarm_net.launch._result import (
+    SwarmResult,
+    build_result,
+    message_counters,
+    rejected_input,
+)
 from qswarm_net.launch._tuning import answer_window, periodic_period
 from qswarm_net.transport import (
     Bus,
@@ -58,6 +63,7 @@ class Swarm:
         self._agent_sessions: dict[int, SwarmSession] = {}
         self._closed_stats: list[BusStats] = []
         self._closed_link_stats: list[Any] = []
+        self._closed_counters: list[Any] = []  # the counters of agents that were killed
         self._coordinator_bus: Bus | None = None
         self._coordinator_task: asyncio.Task | None = None
         self._next_id = 1
@@ -83,9 +89,9 @@ class Swarm:
     def _bus(self, session: SwarmSession, node_id: int, role: str) -> Bus:
         # A robot announces itself (liveliness) only once it has subscribed, so that the
         # coordinator, which starts the mission when the robots are there, is never heard
-        # before the robot listens.
+        # before the robot listens; the coordinator once no other is alive on the swarm.
         return session.open_bus(
-            node_id, link=self.link, medium=self.medium, role=role, announce=role != "robot"
+            node_id, link=self.link, medium=self.medium, role=role, announce=False
         )
 
     async def start_coordinator(self) -> None:
@@ -112,6 +118,7 @@ class Swarm:
             ),
         )
         self._coordinator_bus = bus
+        await self.coordinator.announce()  # refuses a swarm another coordinator runs
         self._coordinator_task = asyncio.create_task(self.coordinator.run(), name="coordinator")
 
     async def add_agent(self, *, initial_state: np.ndarray | None = None) -> Any:
@@ -192,7 +199,9 @@ class Swarm:
             )
         task.cancel()
         bus = self._agent_buses.pop(robot_id)
-        self.agents.pop(robot_id, None)
+        agent = self.agents.pop(robot_id, None)
+        if agent is not None:
+            self._closed_counters.append(agent.counters)
 
         async def expire() -> None:
             try:
@@ -227,12 +236,17 @@ class Swarm:
             merged.dropped["bridge_full"] += bridge
         out = merged.as_dict()
         out["link"] = links.as_dict()
+        coordinator = self.coordinator.counters if self.coordinator is not None else {}
+        robots = [agent.counters for agent in self.agents.values()] + self._closed_counters
+        out["rejected_input"] = rejected_input(merged.rejected, coordinator, robots)
         return out
 
     def messages(self) -> dict:
-        """The `messages` and `latency_ms` blocks of `qswarm run --json`, so far."""
+        """The `messages`, `rejected_input` and `latency_ms` blocks of `qswarm run --json`,
+        so far."""
         stats = self.stats()
-        return {"messages": message_counters(stats), "latency_ms": stats["latency_ms"]}
+        return {"messages": message_counters(stats), "rejected_input": stats["rejected_input"],
+                "latency_ms": stats["latency_ms"]}
 
     def description(self) -> RunDescription:
         """What this run was asked to do, as plain data."""

@@ -10,18 +10,22 @@ from qswarm_net.transport._config import (
     embedded_config,
     free_port,
 )
+from qswarm_net.transport._freshness import FrameOrder, expected_sender
 from qswarm_net.transport._loop import PreciseEventLoopPolicy, new_event_loop, run
 from qswarm_net.transport._membership import Membership, MembershipEvent
+from qswarm_net.transport._presence import live_tokens
 from qswarm_net.transport._qos import FAMILY_QOS, FamilyQos
 from qswarm_net.transport._session import SwarmSession, open_bus, open_session
-from qswarm_net.transport._stats import BusStats, LatencySamples
+from qswarm_net.transport._stats import REJECTION_CAUSES, BusStats, LatencySamples
 
 __all__ = [
     "DEFAULT_PORT",
     "FAMILY_QOS",
+    "REJECTION_CAUSES",
     "Bus",
     "BusStats",
     "FamilyQos",
+    "FrameOrder",
     "LatencySamples",
     "Listener",
     "Membership",
@@ -34,7 +38,9 @@ __all__ = [
     "add_zenoh_arguments",
     "config_from_args",
     "embedded_config",
+    "expected_sender",
     "free_port",
+    "live_tokens",
     "new_event_loop",
     "open_bus",
     "open_session",

@@ -11,6 +11,11 @@ import numpy as np
 
 LATENCY_RESERVOIR = 50_000  # samples kept per family; beyond that, reservoir sampling
 
+REJECTION_CAUSES: tuple[str, ...] = (
+    "malformed", "future_stamp", "expired_stamp", "sender_mismatch", "stale", "handler_error",
+)
+"""Why a bus refuses a frame that arrived (docs/transport.md, "Bad input")."""
+
 
 @dataclass(slots=True)
 class LatencySamples:
@@ -41,8 +46,10 @@ class LatencySamples:
 class BusStats:
     """What one node's bus saw: frames sent and delivered per family, rejections, drops.
 
-    `rejected` counts frames that arrived and were refused (`malformed`: not a valid
-    frame; `stale`: a replayed or out-of-order frame). `dropped` counts frames lost on the
+    `rejected` counts frames that arrived and were refused, by `REJECTION_CAUSES`
+    (`malformed`: not a valid frame; `future_stamp` / `expired_stamp`: a stamp outside the
+    freshness window; `sender_mismatch`: a sender its key does not name; `stale`: a
+    replayed or out-of-order frame; `handler_error`: the handler raised). `dropped` counts frames lost on the
     way, by cause; the link's own causes are merged in by `snapshot`.
     """
 

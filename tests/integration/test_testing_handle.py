@@ -124,9 +124,13 @@ async def test_stats_have_the_shape_of_the_run_json():
     async with SwarmHandle(2) as swarm:
         await swarm.run_rounds(2)
         stats = swarm.stats()
-    assert set(stats) == {"messages", "latency_ms"}
+    assert set(stats) == {"messages", "rejected_input", "latency_ms"}
     assert set(stats["messages"]) == set(reference["messages"])
+    assert stats["rejected_input"].keys() == reference["rejected_input"].keys()
+    for who in ("bus", "coordinator", "robots"):
+        assert set(stats["rejected_input"][who]) == set(reference["rejected_input"][who])
     assert stats["messages"]["sent"] > 0 and stats["messages"]["rejected"] == 0
+    assert stats["rejected_input"]["total"] == 0
     assert set(stats["latency_ms"]) <= set(stats["messages"]["delivered_by_family"])
 
 
