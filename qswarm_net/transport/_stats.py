@@ -49,8 +49,8 @@ class BusStats:
     `rejected` counts frames that arrived and were refused, by `REJECTION_CAUSES`
     (`malformed`: not a valid frame; `future_stamp` / `expired_stamp`: a stamp outside the
     freshness window; `sender_mismatch`: a sender its key does not name; `stale`: a
-    replayed or out-of-order frame; `handler_error`: the handler raised). `dropped` counts frames lost on the
-    way, by cause; the link's own causes are merged in by `snapshot`.
+    replayed or out-of-order frame; `handler_error`: the handler raised). `dropped` counts
+    frames lost on the way, by cause; the link's own causes are merged in by `snapshot`.
     """
 
     sent: Counter = field(default_factory=Counter)
