@@ -15,6 +15,11 @@ from protocol import TaskClaim, TaskComplete, TaskState, TaskStatus
 
 Message = TaskClaim | TaskStatus | TaskComplete
 
+MAX_UNANNOUNCED = 1024
+"""Tasks a robot remembers only from bids or completions heard before their announcement;
+beyond that the oldest is forgotten, so that a flood of claims for made-up tasks costs a
+bounded table."""
+
 
 @dataclass(slots=True)
 class _Task:
@@ -31,18 +36,38 @@ class TaskBoard:
     """The tasks one robot knows of, and the one it holds (`current`, done to `progress`).
 
     `rate` is the fraction of a task done per `step()` (one step per round). Times `now`
-    are modelled seconds on any monotonic clock the caller keeps.
+    are modelled seconds on any monotonic clock the caller keeps. At most
+    `max_unannounced` tasks known only from bids are kept (the oldest is forgotten).
     """
 
-    __slots__ = ("_bid", "_tasks", "current", "progress", "rate", "robot_id")
+    __slots__ = ("_bid", "_heard_only", "_tasks", "current", "max_unannounced", "progress",
+                 "rate", "robot_id")
 
-    def __init__(self, robot_id: int, *, rate: float = 0.25) -> None:
+    def __init__(self, robot_id: int, *, rate: float = 0.25,
+                 max_unannounced: int = MAX_UNANNOUNCED) -> None:
         self.robot_id = robot_id
         self.rate = rate
         self.current: int | None = None
         self.progress = 0.0
         self._bid: tuple[float, int] | None = None
         self._tasks: dict[int, _Task] = {}
+        self._heard_only: dict[int, None] = {}  # unannounced task ids, oldest first
+        self.max_unannounced = max_unannounced
+
+    def __len__(self) -> int:
+        """Tasks in the table (announced or only heard of)."""
+        return len(self._tasks)
+
+    def _heard_of(self, task: _Task) -> _Task:
+        """Remember a task known only from a bid or a completion (bounded)."""
+        heard = self._heard_only
+        while len(heard) >= self.max_unannounced:
+            oldest = next(iter(heard))
+            del heard[oldest]
+            self._tasks.pop(oldest, None)
+        heard[task.task_id] = None
+        self._tasks[task.task_id] = task
+        return task
 
     @property
     def known(self) -> frozenset[int]:
@@ -59,6 +84,7 @@ class TaskBoard:
             self._tasks[task_id] = _Task(task_id, x, y, expires)
         else:  # bids arrived before the announcement
             task.x, task.y, task.expires_at, task.announced = x, y, expires, True
+            self._heard_only.pop(task_id, None)
 
     def choose(self, x: float, y: float, *, now: float) -> TaskClaim | None:
         """Bid for the nearest open task this robot would win, if it holds none.
@@ -89,9 +115,7 @@ class TaskBoard:
             return False
         task = self._tasks.get(task_id)
         if task is None:  # a bid before (or without) the announcement: remember it
-            task = self._tasks[task_id] = _Task(
-                task_id, math.nan, math.nan, math.inf, announced=False
-            )
+            task = self._heard_of(_Task(task_id, math.nan, math.nan, math.inf, announced=False))
         bid = (cost, robot_id)
         if task.best_other is None or bid < task.best_other:
             task.best_other = bid
@@ -104,7 +128,8 @@ class TaskBoard:
         """Record that someone finished `task_id`; returns True if it was this robot's."""
         task = self._tasks.get(task_id)
         if task is None:  # finished before we heard of it: a late announcement stays closed
-            self._tasks[task_id] = _Task(task_id, math.nan, math.nan, math.inf, closed=True)
+            self._heard_of(_Task(task_id, math.nan, math.nan, math.inf, closed=True,
+                                 announced=False))
         else:
             task.closed = True
         if self.current == task_id:

@@ -48,6 +48,8 @@ class SwarmHandle:
     `options` are further `SwarmConfig` fields (`topology`, `broadcast`, `target`,
     `arena`, `neighbours`, `initial_states`, `strategy_params`, ...). `swarm` and
     `endpoint` override the generated name and endpoint (a given endpoint is not retried).
+    `session_options` are further `SessionConfig` fields of the swarm's session (e.g.
+    `max_sources`, `stamp_ahead_s`).
 
     Timeouts: every `timeout` of the waits below is multiplied by `timeout_scale`, and with
     `modelled_timeouts` also divided by the link's `time_scale` (the timeout is then in
@@ -73,6 +75,7 @@ class SwarmHandle:
         modelled_timeouts: bool = False,
         start_timeout: float = 30.0,
         close_timeout: float = 10.0,
+        session_options: dict[str, Any] | None = None,
         **options: Any,
     ) -> None:
         allowed = sorted(f.name for f in dataclasses.fields(SwarmConfig) if f.name not in _MANAGED)
@@ -89,6 +92,8 @@ class SwarmHandle:
         if endpoint is not None:
             SessionConfig(listen=(endpoint,))  # raises ConfigError for a malformed endpoint
         self._endpoint = endpoint
+        self._session_options = dict(session_options or {})
+        SessionConfig(**self._session_options)  # raises ConfigError for a bad option
         self.config = SwarmConfig(
             robots=robots, link=link, strategy=strategy, seed=seed, encoding=encoding,
             time_scale=time_scale, iterations=iterations, tolerance=tolerance, swarm=self.name,
@@ -125,7 +130,7 @@ class SwarmHandle:
         wait = self.start_timeout * self.timeout_scale
         for attempt in range(tries):
             endpoint = self._endpoint or free_endpoint()
-            session = SessionConfig(swarm=self.name, listen=(endpoint,))
+            session = SessionConfig(swarm=self.name, listen=(endpoint,), **self._session_options)
             config = dataclasses.replace(self.config, session=session)
             stack = AsyncExitStack()
             try:
