@@ -36,7 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                          help="a run stops when its trace distance is below D (default 1e-3)")
     latency.add_argument("--time-scale", default=None, metavar="F|LINK=F,...",
                          help="divide modelled link delays by F in every run, or per link "
-                              "(e.g. 10,lora-sf7=100); default: the profile's own, 1")
+                              "(e.g. 10,lora-sf7=100), F within [1e-3, 1e4]; default: the "
+                              "profile's own, 1")
     latency.add_argument("--out", required=True, metavar="DIR",
                          help="folder for results.csv, results.json and the PNGs (created)")
     latency.add_argument("--resume", action="store_true",

@@ -20,7 +20,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--payload", type=int, metavar="BYTES",
                         help="add airtime, fragments, delay and max messages/s for this size")
     parser.add_argument("--time-scale", type=float, metavar="X",
-                        help="divide every modelled delay by X (shown in the real-time column)")
+                        help="divide every modelled delay by X, within [1e-3, 1e4] (shown in "
+                             "the real-time column)")
     parser.add_argument("--seed", type=int, help="the profiles' random seed")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
 

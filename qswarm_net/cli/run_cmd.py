@@ -23,7 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.transport import add_zenoh_arguments
 
     parser.add_argument("--robots", type=int, default=10,
-                        help="number of robot agents (default 10)")
+                        help="number of robot agents, 1..16384 (up to 65535 with --per-robot; "
+                             "default 10)")
     parser.add_argument("--link", default="ideal",
                         help="link profile name or TOML file (default ideal; see `qswarm links`)")
     parser.add_argument("--strategy", default=Strategy.HYBRID.value,
@@ -44,7 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     mode.add_argument("--per-robot", dest="broadcast", action="store_false",
                       help="one MixingUpdate per robot per round")
     parser.add_argument("--time-scale", type=float, default=None,
-                        help="divide every modelled link delay by this (default: the profile's, 1)")
+                        help="divide every modelled link delay by this, within [1e-3, 1e4] "
+                             "(default: the profile's, 1)")
     parser.add_argument("--topology", default="shared",
                         help="shared (one Zenoh session for all nodes, default) or clients "
                              "(a client session per node, of one router session)")

@@ -7,12 +7,17 @@ from typing import Any
 
 import numpy as np
 
-from protocol import Encoding, Strategy
+from protocol import MAX_MIXING_ROBOTS, Encoding, Strategy
 from qswarm_net.checks import check_number, check_one_of, check_pair, check_whole
 from qswarm_net.errors import ConfigError
+from qswarm_net.links import TIME_SCALE_RANGE
 from qswarm_net.transport import SessionConfig
 
 TOPOLOGIES = ("shared", "clients")
+
+MAX_PER_ROBOT_ROBOTS = 65_535
+"""Most robots of a swarm with per-robot updates (ids fit the 16-bit form of the wire);
+with broadcast updates the limit is what one MixingUpdate carries, `MAX_MIXING_ROBOTS`."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,14 +55,20 @@ class SwarmConfig:
     position_period_s: float = 1.0
 
     def __post_init__(self) -> None:
-        check_whole("robots", self.robots, 1)
+        if self.broadcast:
+            check_whole("robots", self.robots, 1, MAX_MIXING_ROBOTS,
+                        alternative=f"up to {MAX_PER_ROBOT_ROBOTS} with per-robot updates "
+                                    f"(one broadcast MixingUpdate carries {MAX_MIXING_ROBOTS})")
+        else:
+            check_whole("robots", self.robots, 1, MAX_PER_ROBOT_ROBOTS)
         check_one_of("strategy", self.strategy, Strategy.names())
         check_one_of("encoding", self.encoding, Encoding.labels())
         check_one_of("topology", self.topology, TOPOLOGIES)
         check_whole("iterations", self.iterations, 1)
         check_number("tolerance", self.tolerance, lo=0.0)
         if self.time_scale is not None:
-            check_number("time_scale", self.time_scale, lo=0.0, lo_open=True)
+            check_number("time_scale", self.time_scale, lo=TIME_SCALE_RANGE[0],
+                         hi=TIME_SCALE_RANGE[1])
         w, h = check_pair("arena", self.arena)
         if not (w > 0 and h > 0):
             raise ConfigError("arena", f"{self.arena!r}: width and height must be > 0 m")

@@ -24,7 +24,12 @@ from qswarm_net.links._fragment import (
 )
 from qswarm_net.links._loading import load_profile, profile, profile_from_dict, profile_names
 from qswarm_net.links._medium import Access, Medium
-from qswarm_net.links._profile import LinkProfile, with_options
+from qswarm_net.links._profile import (
+    MIN_DUTY_CYCLE,
+    TIME_SCALE_RANGE,
+    LinkProfile,
+    with_options,
+)
 from qswarm_net.links._shaper import RxShaper, TxShaper
 from qswarm_net.links._stats import DROP_CAUSES, DelayHistogram, LinkStats
 from qswarm_net.links._timer import TimerSlack
@@ -37,6 +42,8 @@ __all__ = [
     "LORA_EU868_MAX_PAYLOAD",
     "LOSS_KINDS",
     "MEDIUM_KINDS",
+    "MIN_DUTY_CYCLE",
+    "TIME_SCALE_RANGE",
     "Access",
     "DelayHistogram",
     "LatencyConfig",

@@ -65,6 +65,10 @@ def load_profile(path: str | os.PathLike[str]) -> LinkProfile:
         raise ConfigError("link", f"cannot read {str(path)!r}: {err.strerror or err}") from err
     except tomllib.TOMLDecodeError as err:
         raise ConfigError("link", f"{str(path)!r} is not valid TOML: {err}") from err
+    except UnicodeDecodeError as err:
+        raise ConfigError(
+            "link", f"{str(path)!r} is not UTF-8 text (byte {err.start}): TOML files are UTF-8"
+        ) from err
     return profile_from_dict(data, name=path.stem)
 
 
@@ -102,7 +106,13 @@ def profile_from_dict(data: dict[str, Any], *, name: str) -> LinkProfile:
         changes["max_payload_bytes"] = LORA_EU868_MAX_PAYLOAD[changes["lora"].sf]
     if not isinstance(changes["name"], str):
         raise ConfigError("name", f"{changes['name']!r} must be a string")
-    return dataclasses.replace(base, **changes)
+    made = dataclasses.replace(base, **changes)
+    if base_name is None and made.is_ideal:
+        raise ConfigError(
+            "base", "the file describes no link (no base, and nothing that delays, limits or "
+            "loses a frame): set base = one of " + ", ".join(builtins)
+            + ", or the link's fields (bitrate_bps, latency, ...); --link ideal is the ideal one")
+    return made
 
 
 def _nested(key: str, value: Any, current: Any) -> Any:

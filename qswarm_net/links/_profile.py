@@ -11,10 +11,17 @@ from qswarm_net.errors import ConfigError
 from qswarm_net.links._airtime import frame_airtime, lora_time_on_air
 from qswarm_net.links._config import LatencyConfig, LoraConfig, LossConfig, MediumConfig
 
-__all__ = ["LinkProfile", "with_options"]
+__all__ = ["MIN_DUTY_CYCLE", "TIME_SCALE_RANGE", "LinkProfile", "with_options"]
 
 # Every fragment's header travels as a Zenoh attachment; a fragment count must fit in 16 bits.
 MAX_FRAGMENTS = 65_535
+
+TIME_SCALE_RANGE = (1e-3, 1e4)
+"""Allowed `time_scale`: beyond 1e4 the real waits fall below the event loop's timer
+resolution (a busy loop), below 1e-3 a one-second round takes longer than a quarter hour."""
+
+MIN_DUTY_CYCLE = 1e-3
+"""The smallest duty cycle a profile may have: 0.1 %, the strictest EU868 sub-band."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,14 +69,15 @@ class LinkProfile:
                         alternative="none for no MTU")
         check_number("preamble_s", self.preamble_s, lo=0.0)
         if self.duty_cycle is not None:
-            check_number("duty_cycle", self.duty_cycle, lo=0.0, hi=1.0, lo_open=True,
-                         alternative="none for no duty cycle")
+            check_number("duty_cycle", self.duty_cycle, lo=MIN_DUTY_CYCLE, hi=1.0,
+                         what="fraction", alternative="none for no duty cycle")
         check_number("duty_cycle_max_wait_s", self.duty_cycle_max_wait_s, lo=0.0)
         check_whole("retries", self.retries, 0)
         if self.reassembly_timeout_s is not None:
             check_number("reassembly_timeout_s", self.reassembly_timeout_s, lo=0.0, lo_open=True,
                          alternative="none for automatic")
-        check_number("time_scale", self.time_scale, lo=0.0, lo_open=True)
+        check_number("time_scale", self.time_scale, lo=TIME_SCALE_RANGE[0],
+                     hi=TIME_SCALE_RANGE[1])
         check_whole("seed", self.seed, 0)
 
     @property

@@ -91,6 +91,12 @@ class McapFile:
             )
         if not self.path.parent.is_dir():
             raise RecordingError(f"cannot record to {self.path}: no folder {self.path.parent}")
+        if self.part.exists() and not overwrite:
+            raise RecordingError(
+                f"cannot record to {self.path}: {self.part} is left from a recording that did "
+                "not finish (read it with `qswarm info`, move it away, or overwrite it "
+                "explicitly)"
+            )
         try:
             self._stream = _Unbuffered(open(self.part, "wb", buffering=0))  # noqa: SIM115
         except OSError as err:

@@ -45,6 +45,15 @@ def test_run_writes_the_documented_json_schema(tmp_path):
         assert set(pct) == {"p50", "p90", "p99"}, family
         assert 0 <= pct["p50"] <= pct["p90"] <= pct["p99"]
     assert "final trace distance" in proc.stdout  # the summary table
+    assert data["schema"] == 2
+    refused = data["rejected_input"]
+    assert set(refused) == {"bus", "coordinator", "robots", "total"}
+    assert {"future_stamp", "expired_stamp", "sender_mismatch", "stale", "malformed"} <= set(
+        refused["bus"])
+    assert {"round_out_of_window", "not_coordinator", "foreign_mission"} <= set(refused["robots"])
+    assert {"unadmitted", "stale", "duplicate"} <= set(refused["coordinator"])
+    assert refused["total"] == 0
+    assert "rejected input: 0" in proc.stdout
 
 
 def test_a_bad_argument_names_the_field_and_the_allowed_values():
@@ -103,3 +112,34 @@ def test_sigint_stops_the_run_cleanly_with_a_summary(tmp_path):
     data = json.loads(out.read_text())
     assert data["rounds"], "the rounds run before the interrupt are kept"
     assert "Traceback" not in stderr
+
+
+BAD_NUMBERS = [
+    (["--time-scale", "1e6"], "time_scale", "<= 10000"),
+    (["--time-scale", "1e-300"], "time_scale", ">= 0.001"),
+    (["--robots", "1000000000"], "robots", "1..16384"),
+    (["--robots", "1000000000", "--per-robot"], "robots", "1..65535"),
+    (["--link", "{tmp}/latin1.toml"], "link", "not UTF-8"),
+    (["--link", "{tmp}/duty.toml"], "duty_cycle", ">= 0.001"),
+    (["--link", "{tmp}/empty.toml"], "base", "describes no link"),
+]
+
+
+def test_bad_numbers_are_refused_in_one_line_naming_the_field_and_range(tmp_path, capsys):
+    from qswarm_net.cli import main
+
+    (tmp_path / "latin1.toml").write_bytes(b'base = "wifi"\nname = "caf\xe9"\n')
+    (tmp_path / "duty.toml").write_text('base = "lora"\nduty_cycle = 1e-300\n')
+    (tmp_path / "empty.toml").write_text("")
+    for args, field, allowed in BAD_NUMBERS:
+        argv = ["run", "--quiet", *(a.format(tmp=tmp_path) for a in args)]
+        assert main(argv) == 2, args
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"error: {field}: " in err[0] and allowed in err[0], (args, err)
+
+
+def test_help_states_the_allowed_ranges():
+    proc = subprocess.run(_qswarm("run", "--help"), capture_output=True, text=True,
+                          timeout=TIMEOUT)
+    text = " ".join(proc.stdout.split())
+    assert "[1e-3, 1e4]" in text and "1..16384" in text and "65535 with --per-robot" in text

@@ -121,6 +121,14 @@ def test_toml_lora_spreading_factor_brings_its_eu868_payload(tmp_path: Path) -> 
     assert explicit.max_payload_bytes == 30
 
 
+def test_a_file_that_is_not_utf8_is_refused_naming_the_link(tmp_path: Path) -> None:
+    path = tmp_path / "latin1.toml"
+    path.write_bytes(b'base = "wifi"\nname = "caf\xe9"\n')
+    with pytest.raises(ConfigError) as info:
+        profile(path)
+    assert info.value.field == "link" and "not UTF-8" in info.value.reason
+
+
 @pytest.mark.parametrize(
     ("text", "field", "words"),
     [
@@ -131,7 +139,11 @@ def test_toml_lora_spreading_factor_brings_its_eu868_payload(tmp_path: Path) -> 
         ('base = "wifi"\n[loss]\np = 1.5\n', "loss.p", ["probability"]),
         ('base = "wifi"\n[medium]\nkind = "tdma"\n', "medium.kind",
          ["'tdma'", "csma", "csma-ca", "aloha", "ble"]),
-        ('base = "wifi"\ntime_scale = 0\n', "time_scale", ["> 0"]),
+        ('base = "wifi"\ntime_scale = 0\n', "time_scale", [">= 0.001", "<= 10000"]),
+        ('base = "wifi"\ntime_scale = 1e6\n', "time_scale", [">= 0.001", "<= 10000"]),
+        ('base = "lora"\nduty_cycle = 1e-300\n', "duty_cycle", [">= 0.001", "<= 1", "none"]),
+        ("", "base", ["describes no link", "wifi", "--link ideal"]),
+        ('name = "fast"\nseed = 3\n', "base", ["describes no link"]),
         ('base = "lora"\n[lora]\nsf = 13\n', "lora.sf", ["7..12"]),
         ('base = "lora"\nbitrate_bps = 1000\n', "bitrate_bps", ["LoRa"]),
         ('base = "nope"\n', "base", ["ideal", "wifi", "lora-sf12"]),
