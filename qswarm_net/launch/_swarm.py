@@ -311,6 +311,9 @@ async def open_swarm(
         session_config = dataclasses.replace(session_config, swarm=config.swarm)
     if config.topology == "clients" and session_config.mode == "peer":
         session_config = dataclasses.replace(session_config, mode="router")
+    if session_config.max_sources < 2 * config.robots + 64:
+        # every robot is a source of the coordinator's reports and of everyone's task bids
+        session_config = dataclasses.replace(session_config, max_sources=2 * config.robots + 64)
     async with AsyncExitStack() as stack:
         hub = await stack.enter_async_context(open_session(session_config))
         swarm = Swarm(config, stack, hub)

@@ -176,6 +176,19 @@ def test_existing_file_is_not_overwritten_unless_asked(tmp_path):
     assert summarize(path)["messages"] == 5
 
 
+def test_a_crashed_recordings_part_file_is_not_deleted_by_a_rerun(tmp_path):
+    path = tmp_path / "run.mcap"
+    part = part_path(path)
+    crashed = write(path, traffic(5))  # never finished: what a crash leaves
+    crashed.abort()
+    left = part.read_bytes()
+    with pytest.raises(RecordingError, match="did not finish"):
+        McapFile(path, metadata={})
+    assert part.read_bytes() == left and not path.exists()
+    write(path, traffic(3), overwrite=True).finish()
+    assert summarize(path)["messages"] == 3
+
+
 @pytest.mark.parametrize("where", ["missing_folder", "parent_is_a_file", "a_folder"])
 def test_unwritable_path_raises_recording_error_and_leaves_nothing(tmp_path, where):
     if where == "missing_folder":
