@@ -20,6 +20,7 @@ first, so a flood of new senders costs a bounded table, not memory without end.
 from __future__ import annotations
 
 from collections import OrderedDict
+from dataclasses import dataclass
 from functools import lru_cache
 
 __all__ = [
@@ -27,6 +28,7 @@ __all__ = [
     "DEFAULT_MAX_AGE_S",
     "DEFAULT_MAX_SOURCES",
     "FrameOrder",
+    "Freshness",
     "expected_sender",
 ]
 
@@ -60,6 +62,21 @@ def expected_sender(key: str) -> int | None:
     if len(parts) == 4 and parts[3].isdigit() and parts[3].isascii():
         return int(parts[3])
     return None
+
+
+@dataclass(frozen=True, slots=True)
+class Freshness:
+    """The freshness rules of a session's receivers (`SessionConfig` fields of these names:
+    `stamp_ahead_s`, `stamp_max_age_s`, `max_sources`)."""
+
+    ahead_s: float = DEFAULT_AHEAD_S
+    max_age_s: float | None = DEFAULT_MAX_AGE_S
+    max_sources: int = DEFAULT_MAX_SOURCES
+
+    def order(self) -> FrameOrder:
+        """A new receiver's `FrameOrder`."""
+        return FrameOrder(ahead_s=self.ahead_s, max_age_s=self.max_age_s,
+                          capacity=self.max_sources)
 
 
 class FrameOrder:
