@@ -80,7 +80,8 @@ async def test_a_batched_subscription_gets_a_burst_in_order_and_still_rejects_ba
         assert all(t is threading.main_thread() for _, _, t in items)  # handlers on the loop
         # A malformed frame and a replayed old one: counted, not delivered.
         a.put_raw(key, b"\xc1 not a frame")
-        replay = encode(TaskClaim(task_id=1999, cost=1.0), 1, 0, 1)  # older than all of them
+        oldest = items[0][0].stamp_ns - 1  # older than all of them, within the age window
+        replay = encode(TaskClaim(task_id=1999, cost=1.0), 1, 0, oldest)
         a.put_raw(key, replay)
         sender.send(TaskClaim(task_id=5000, cost=1.0))
         inbox.count, inbox.full = 2001, asyncio.Event()
@@ -120,7 +121,8 @@ async def test_a_threadsafe_handler_runs_off_the_loop_and_can_answer():
         # Bad input is still counted off the loop; a fresh frame behind it still answers.
         key = keys.robot_key(swarm, Family.LOCALIZATION, 1)
         a.put_raw(key, b"garbage")
-        a.put_raw(key, encode(PositionUpdate(x=0.0, y=0.0, heading=0.0), 1, 0, 1))
+        older = seen.items[0][0].stamp_ns - 1  # a replay: older than what ping sent
+        a.put_raw(key, encode(PositionUpdate(x=0.0, y=0.0, heading=0.0), 1, 0, older))
         back.count, back.full = 2, asyncio.Event()
         ping.send(PositionUpdate(x=5.0, y=0.0, heading=0.0))
         items = await back.wait()
