@@ -46,6 +46,9 @@ class CoordinatorConfig:
         centre is estimated, >= 0; default 10.
     admission_rounds: rounds a member that has never reported is waited for, 1..1000;
         default 3. After that it is sent updates but not waited for (coordinator.admission).
+    max_members: most robots the coordinator keeps a slot for, >= 1; default 65 535 (what
+        per-robot updates address). Tokens of further new robots are counted
+        `members_refused` and ignored, so a flood of tokens costs a bounded table.
     """
 
     strategy: str = "hybrid"
@@ -68,6 +71,7 @@ class CoordinatorConfig:
     sighting: float = 0.95
     target_prior_weight: float = 10.0
     admission_rounds: int = 3
+    max_members: int = 65_535
 
     def __post_init__(self) -> None:
         check_one_of("strategy", self.strategy, STRATEGIES)
@@ -116,6 +120,7 @@ class CoordinatorConfig:
         check_number("sighting", self.sighting, lo=0.0, hi=1.0)
         check_number("target_prior_weight", self.target_prior_weight, lo=0.0)
         check_whole("admission_rounds", self.admission_rounds, 1, 1000)
+        check_whole("max_members", self.max_members, 1, U32_MAX)
 
     @property
     def strategy_params(self) -> StrategyParams:

@@ -45,9 +45,10 @@ __all__ = ["REJECTED_INPUT", "Coordinator", "CoordinatorResult"]
 
 REJECTED_INPUT: tuple[str, ...] = (
     "stale", "wrong_encoding", "non_member", "duplicate", "sender_mismatch", "unadmitted",
+    "members_refused",
 )
 """The coordinator's counters of input it refused, by reason (`unadmitted`: tokens that
-never reported, no longer waited for)."""
+never reported, no longer waited for; `members_refused`: tokens beyond `max_members`)."""
 
 log = logging.getLogger("coordinator")
 
@@ -157,7 +158,7 @@ class Coordinator:
         await self.announce()
         swarm = bus.swarm
         unwatch = bus.watch_members(self._on_member)
-        for robot_id in bus.members():
+        for robot_id in sorted(bus.members())[: self.config.max_members]:
             self.table.join(robot_id)
         subs = [
             bus.subscribe(keys.family_pattern(swarm, "quantum"), self._on_report,
@@ -200,7 +201,11 @@ class Coordinator:
         if event.role != "robot":
             return
         if event.joined:
-            self.table.join(event.node_id)
+            table = self.table
+            if table.slot_of(event.node_id) is None and table.size >= self.config.max_members:
+                self.counters["members_refused"] += 1  # a flood of tokens: the table is full
+                return
+            table.join(event.node_id)
         else:
             self.table.leave(event.node_id)
         if self._collecting and self.table.waiting <= 0:

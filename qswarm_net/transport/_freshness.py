@@ -21,7 +21,6 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass
-from functools import lru_cache
 
 __all__ = [
     "DEFAULT_AHEAD_S",
@@ -48,11 +47,10 @@ _NS = 1_000_000_000
 _COORDINATOR_FAMILIES = frozenset({"update", "global"})
 
 
-@lru_cache(maxsize=65_536)
 def expected_sender(key: str) -> int | None:
     """The sender a frame on `key` must carry: the id its robot key ends with, 0 on the
     coordinator's keys (`update/...`, `global`), None when the key does not say (a key
-    that is not one of the swarm's data keys). Cached: keys repeat."""
+    that is not one of the swarm's data keys)."""
     parts = key.split("/")
     if len(parts) < 3 or parts[0] != "qswarm":
         return None
@@ -119,19 +117,20 @@ class FrameOrder:
             return "future_stamp"
         if self._max_age_ns is not None and stamp_ns < now_ns - self._max_age_ns:
             return "expired_stamp"
-        want = expected_sender(key)
-        if want is not None and want != sender:
-            return "sender_mismatch"
         source = (key, sender, kind)
         order = (stamp_ns, seq)
         table = self._last
         last = table.get(source)
-        if last is not None:
+        if last is not None:  # a known source: its key and sender were checked already
             if order <= last:
                 return "stale"
             table.move_to_end(source)
-        elif len(table) >= self.capacity:
-            table.popitem(last=False)
-            self.evicted += 1
+        else:
+            want = expected_sender(key)
+            if want is not None and want != sender:
+                return "sender_mismatch"
+            if len(table) >= self.capacity:
+                table.popitem(last=False)
+                self.evicted += 1
         table[source] = order
         return None

@@ -172,3 +172,17 @@ def test_a_robot_remembers_a_bounded_number_of_tasks_it_only_heard_of():
     for task in range(1_000, 1_100):
         board.hear_claim(task, 1.0, 2)
     assert 5_000 in board.known and len(board) == 17
+
+
+def test_a_flood_of_tokens_costs_the_coordinator_a_bounded_table():
+    from coordinator import Coordinator, CoordinatorConfig
+    from qswarm_net.transport import MembershipEvent
+
+    coordinator = Coordinator(None, CoordinatorConfig(max_members=4))  # no bus needed here
+    for robot in range(1, 101):
+        coordinator._on_member(MembershipEvent("robot", robot, True))
+    assert coordinator.table.size == 4 and coordinator.members() == {1, 2, 3, 4}
+    assert coordinator.counters["members_refused"] == 96
+    coordinator._on_member(MembershipEvent("robot", 2, False))
+    coordinator._on_member(MembershipEvent("robot", 2, True))  # a member coming back keeps its slot
+    assert coordinator.members() == {1, 2, 3, 4}
