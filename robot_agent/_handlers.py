@@ -56,6 +56,7 @@ REJECTED_INPUT: tuple[str, ...] = (
     "round_overflow",
     "stale_cloud",
     "foreign_mission",
+    "before_start",
     "after_done",
     "unexpected_pause",
     "unexpected_resume",
@@ -146,13 +147,19 @@ class Handlers:
             self._apply_mixing(m)
 
     def on_global(self, env: Envelope) -> None:
+        s = self._s
         m = env.message
         if env.sender != COORDINATOR:
-            self._s.counters["not_coordinator"] += 1
+            s.counters["not_coordinator"] += 1
+            return
+        if type(m) is not MissionStart and env.stamp_ns < s.started_ns:
+            s.counters["before_start"] += 1  # older than the start it follows: a replay
             return
         match m:
             case MissionStart():
                 self._start(m)
+                if m.mission_id == s.mission_id:
+                    s.started_ns = max(s.started_ns, env.stamp_ns)
             case MissionPause():
                 self._pause(m.mission_id)
             case MissionResume():

@@ -71,6 +71,8 @@ class RobotState:
     """The mode a MissionResume returns to."""
     role: Role = Role.WORKER
     mission_id: int | None = None
+    started_ns: int = 0
+    """The stamp of the MissionStart the robot follows: older mission control is a replay."""
     last_round: int = -1
     """The round of the last MixingUpdate applied (-1 before any)."""
     report_round: int = -1

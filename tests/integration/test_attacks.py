@@ -148,14 +148,17 @@ async def test_commands_from_a_robot_key_or_an_old_run_or_another_mission_are_re
                 (key, encode(MissionComplete(mission, True), 3, 0, now), None),
                 # a replay of an older run: the same mission, stamped an hour ago
                 (key, encode(MissionComplete(mission, True), 0, 0, now - 3600 * 10**9), None),
-                # another mission's end, fresh
+                # a run of a minute ago replayed: within the age window, before our start
+                (key, encode(MissionComplete(mission, True), 0, 9, now - 60 * 10**9), None),
+                # another mission's end, fresh (after the replay: else that one is stale)
                 (key, encode(MissionComplete(mission + 1, True), 0, 5, now), None),
             ]
 
         await _attack(swarm, puts,
                       lambda: (_rejected(swarm, "bus", "sender_mismatch") >= ROBOTS
                                and _rejected(swarm, "bus", "expired_stamp") >= ROBOTS
-                               and _rejected(swarm, "robots", "foreign_mission") >= ROBOTS),
+                               and _rejected(swarm, "robots", "foreign_mission") >= ROBOTS
+                               and _rejected(swarm, "robots", "before_start") >= ROBOTS),
                       "the refusals")
         assert await _finish(swarm) == pytest.approx(clean, abs=1e-12)
 
