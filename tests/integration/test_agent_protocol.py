@@ -346,6 +346,33 @@ async def test_garbage_on_its_keys_only_counts_as_rejected_and_it_keeps_working(
         assert set(agent.counters) <= {"mission_start", "applied", "reports", "moves"}
 
 
+async def test_a_restarted_coordinator_is_followed_from_its_start_and_a_far_one_on_proof():
+    cfg = AgentConfig(robot_id=6, start=(5.0, 5.0), initial_state=PSI0, round_window=10,
+                      round_confirmations=3, **QUIET)
+    async with swarm("ag-follow", cfg) as (coord, (agent,), _):
+        await coord.start()
+        await coord.report(6, 0)
+        for k in range(5):
+            await coord.update(k, T8, {6: 0.1})
+        await coord.report(6, 5)
+        # the coordinator starts again (same mission) and counts its rounds from 0
+        await coord.start()
+        await coord.update(0, T8, {6: 0.1})
+        await agent.wait_until(lambda a: a.last_round == 0, timeout=5)
+        assert agent.counters["duplicate_start"] == 1 and agent.counters["applied"] == 6
+        # it is now far ahead (the robot was cut off): believed after 3 consistent rounds
+        for k in (500, 501, 502):
+            await coord.update(k, T8, {6: 0.1})
+        await agent.wait_until(lambda a: a.last_round == 502, timeout=5)
+        assert agent.counters["round_out_of_window"] == 2 and agent.counters["round_jump"] == 1
+        await coord.report(6, 503)
+        # and a lone far round after that is not
+        await coord.update(90_000, T8, {6: 0.1})
+        await coord.update(503, T8, {6: 0.1})
+        await agent.wait_until(lambda a: a.last_round == 503, timeout=5)
+        assert agent.counters["round_out_of_window"] == 3
+
+
 async def test_a_robot_that_missed_mission_start_joins_on_its_first_update():
     cfg = AgentConfig(robot_id=12, start=(5.0, 5.0), initial_state=PSI0, **QUIET)
     async with swarm("ag-late", cfg) as (coord, (agent,), _):
