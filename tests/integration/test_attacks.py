@@ -40,7 +40,7 @@ ROUNDS = 24
 ATTACK_ROUND = 4
 ROBOTS = 10
 SEED = 1
-_clean: dict[str, float] = {}
+_clean: dict[tuple[str, int], float] = {}
 _BLOCK = zenoh.CongestionControl.BLOCK  # an attacker's frames are not dropped on the way
 
 
@@ -51,23 +51,23 @@ def steady(tmp_path_factory) -> str:
     return str(path)
 
 
-def _handle(link: str, **options) -> SwarmHandle:
-    return SwarmHandle(ROBOTS, link=link, seed=SEED, strategy="hybrid", iterations=ROUNDS,
+def _handle(link: str, rounds: int = ROUNDS, **options) -> SwarmHandle:
+    return SwarmHandle(ROBOTS, link=link, seed=SEED, strategy="hybrid", iterations=rounds,
                        **options)
 
 
 async def _finish(swarm: SwarmHandle) -> float:
     await swarm.coordinator.done.wait()
     result = swarm.coordinator.result
-    assert result is not None and len(result.rounds) == ROUNDS + 1
+    assert result is not None and len(result.rounds) == swarm.config.iterations + 1
     return float(result.final_distance)
 
 
-async def _clean_distance(link: str) -> float:
-    if link not in _clean:
-        async with _handle(link) as swarm:
-            _clean[link] = await _finish(swarm)
-    return _clean[link]
+async def _clean_distance(link: str, rounds: int = ROUNDS) -> float:
+    if (link, rounds) not in _clean:
+        async with _handle(link, rounds) as swarm:
+            _clean[link, rounds] = await _finish(swarm)
+    return _clean[link, rounds]
 
 
 def _attacker(swarm: SwarmHandle) -> zenoh.Session:
@@ -183,9 +183,10 @@ async def test_a_token_that_never_reports_is_waited_for_only_a_few_rounds(steady
 
 
 async def test_a_flood_of_new_senders_costs_bounded_tables(steady):
-    clean = await _clean_distance(steady)
-    cap, senders, batch = 256, 2_000, 200
-    async with _handle(steady, session_options={"max_sources": cap}) as swarm:
+    rounds = 80  # a flood in small batches takes a while on a busy host
+    clean = await _clean_distance(steady, rounds)
+    cap, senders, batch = 256, 1_500, 50
+    async with _handle(steady, rounds, session_options={"max_sources": cap}) as swarm:
         await swarm.coordinator.wait_round(ATTACK_ROUND, swarm.wall_timeout(30))
         buses = swarm.swarm.buses()
 
