@@ -10,6 +10,7 @@ well-formed forgeries with fresh fields are beyond this (they need authenticatio
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import struct
 import time
@@ -40,7 +41,7 @@ ROUNDS = 24
 ATTACK_ROUND = 4
 ROBOTS = 10
 SEED = 1
-_clean: dict[tuple[str, int], float] = {}
+_clean: dict[tuple[str, int, bool], float] = {}
 _BLOCK = zenoh.CongestionControl.BLOCK  # an attacker's frames are not dropped on the way
 
 
@@ -63,11 +64,21 @@ async def _finish(swarm: SwarmHandle) -> float:
     return float(result.final_distance)
 
 
-async def _clean_distance(link: str, rounds: int = ROUNDS) -> float:
-    if (link, rounds) not in _clean:
+async def _clean_distance(link: str, rounds: int = ROUNDS, *, patient: bool = True) -> float:
+    if (link, rounds, patient) not in _clean:
         async with _handle(link, rounds) as swarm:
-            _clean[link, rounds] = await _finish(swarm)
-    return _clean[link, rounds]
+            if patient:
+                _be_patient(swarm)
+            _clean[link, rounds, patient] = await _finish(swarm)
+    return _clean[link, rounds, patient]
+
+
+def _be_patient(swarm: SwarmHandle) -> None:
+    """Let every round wait seconds for its reports: the coordinator still goes on as soon
+    as all are in, but a host busy with a flood (or other work) never makes one miss its
+    round, which would change D for a reason that is not the attack's."""
+    coordinator = swarm.coordinator
+    coordinator.config = dataclasses.replace(coordinator.config, slack_s=5.0)
 
 
 def _attacker(swarm: SwarmHandle) -> zenoh.Session:
@@ -107,6 +118,7 @@ def _rejected(swarm: SwarmHandle, who: str, reason: str) -> int:
 async def test_a_stamp_far_in_the_future_is_rejected_and_does_not_freeze_the_swarm(steady):
     clean = await _clean_distance(steady)
     async with _handle(steady) as swarm:
+        _be_patient(swarm)
         # built by hand as docs/protocol.md lays out a frame: [version, kind, sender, seq,
         # stamp_ns, body]; a MixingUpdate for no robot, stamped 2**64 - 1
         target = _target(swarm)
@@ -122,6 +134,7 @@ async def test_a_stamp_far_in_the_future_is_rejected_and_does_not_freeze_the_swa
 async def test_rounds_far_from_the_coordinators_are_not_believed(steady):
     clean = await _clean_distance(steady)
     async with _handle(steady) as swarm:
+        _be_patient(swarm)
         target = _target(swarm)
         ids = np.arange(1, ROBOTS + 1, dtype=np.uint32)
         key = keys.update_key(swarm.name, None)
@@ -139,6 +152,7 @@ async def test_rounds_far_from_the_coordinators_are_not_believed(steady):
 async def test_commands_from_a_robot_key_or_an_old_run_or_another_mission_are_refused(steady):
     clean = await _clean_distance(steady)
     async with _handle(steady) as swarm:
+        _be_patient(swarm)
         key = keys.global_key(swarm.name)
         mission = swarm.coordinator.config.mission_id
 
@@ -164,7 +178,7 @@ async def test_commands_from_a_robot_key_or_an_old_run_or_another_mission_are_re
 
 
 async def test_a_token_that_never_reports_is_waited_for_only_a_few_rounds(steady):
-    clean = await _clean_distance(steady)
+    clean = await _clean_distance(steady, patient=False)  # its waits are the point
     async with _handle(steady) as swarm:
         await swarm.coordinator.wait_round(ATTACK_ROUND, swarm.wall_timeout(30))
         with _attacker(swarm) as z:
@@ -187,6 +201,7 @@ async def test_a_flood_of_new_senders_costs_bounded_tables(steady):
     clean = await _clean_distance(steady, rounds)
     cap, senders, batch = 256, 1_500, 50
     async with _handle(steady, rounds, session_options={"max_sources": cap}) as swarm:
+        _be_patient(swarm)
         await swarm.coordinator.wait_round(ATTACK_ROUND, swarm.wall_timeout(30))
         buses = swarm.swarm.buses()
 
@@ -220,6 +235,7 @@ async def test_fragment_headers_claiming_huge_frames_allocate_nothing(steady, tm
 
     clean = await _clean_distance(steady)
     async with _handle(steady) as swarm:
+        _be_patient(swarm)
         recorder = await start_recorder(swarm.swarm.hub, tmp_path / "r.mcap")
         try:
             key = f"qswarm/{swarm.name}/quantum/5"
@@ -243,6 +259,7 @@ async def test_fragment_headers_claiming_huge_frames_allocate_nothing(steady, tm
 async def test_a_second_coordinator_on_the_same_swarm_is_refused(steady):
     clean = await _clean_distance(steady)
     async with _handle(steady) as swarm:
+        _be_patient(swarm)
         await swarm.coordinator.wait_round(ATTACK_ROUND, swarm.wall_timeout(30))
         second = SwarmConfig(
             robots=3, link=steady, seed=2, iterations=ROUNDS, swarm=swarm.name,
