@@ -1,34 +1,34 @@
-"""Message bodies <-> msgpack values: one precompiled (encoder, decoder) pair per class.
+"""Message bodies <-> msgpack: msgspec encoders and decoders, and the vector bins.
 
-A body is the tuple of a message's fields in declared order. Scalars go as msgpack ints,
-floats (float64), bools, str and nil; enums as their int code. Vectors go as `bin`:
+A body is the msgpack array of a message's fields in declared order (the messages are
+array-like msgspec Structs). Scalars go as msgpack ints, floats (float64), bools, str and
+nil; enums as their int code. Vectors go as `bin`:
 
 - amplitudes and target: one tag byte, then little-endian data: tag 0 = float32 real parts
-  (used when every imaginary part is exactly 0), tag 1 = complex64 (re, im float32 pairs);
+  (used when every imaginary part is 0 in float32), tag 1 = complex64 (re, im float32 pairs);
 - robot_ids: one tag byte giving the width of an id, 2 (uint16, used when every id < 65536)
   or 4 (uint32), then the little-endian ids;
 - covariance and gammas: little-endian float32, no tag;
 - cells: the int8 occupancy bytes as they are.
 
-A decoder accepts a body with at least the required fields (those without a default) and
-ignores fields past the ones it knows.
+A vector field's type (Amplitudes, RobotIds, Reals) names its layout, so one decoder hook
+unpacks them all; its value is a numpy array whose dtype says the same (complex128, uint32,
+float64), so one encoder hook packs them all.
 """
 
 from __future__ import annotations
 
-import dataclasses
+import struct
 from collections.abc import Callable
-from enum import IntEnum
-from operator import attrgetter
-from typing import Any, get_type_hints
+from functools import cache
+from typing import Any
 
+import msgspec
 import numpy as np
 
-from protocol.errors import ProtocolError
+from protocol.messages._base import field_error
+from protocol.messages._fields import Amplitudes, Reals, RobotIds
 from protocol.registry import MESSAGE_CLASSES, Message
-
-Encoder = Callable[[Any], tuple]
-Decoder = Callable[[tuple], Any]
 
 AMP_REAL = 0
 """Amplitude tag: float32 real parts follow."""
@@ -36,197 +36,161 @@ AMP_COMPLEX = 1
 """Amplitude tag: complex64 values follow."""
 
 _F4 = np.dtype("<f4")
+_F8 = np.dtype(np.float64)
 _C8 = np.dtype("<c8")
+_C16 = np.dtype(np.complex128)
 _U2 = np.dtype("<u2")
 _U4 = np.dtype("<u4")
+_U4N = np.dtype(np.uint32)
+_frombuffer = np.frombuffer
 _AMP_DTYPES = {AMP_REAL: _F4, AMP_COMPLEX: _C8}
 _ID_DTYPES = {2: _U2, 4: _U4}
 
 
+# --- arrays -> bins ----------------------------------------------------------------------
+
+_SMALL = 64
+"""Vectors up to this length are packed with `struct` from a list: numpy's fixed cost of
+about a microsecond a call is more than the work on a few values."""
+
+
+@cache
+def _packer(code: str, n: int) -> Callable[..., bytes]:
+    return struct.Struct(f"<{n}{code}").pack
+
+
+_F32_HALF_TINY = 2.0**-150
+"""Half float32's smallest subnormal: a float of at most this magnitude becomes 0 in float32."""
+
+
 def amplitudes_to_bin(a: np.ndarray) -> bytes:
-    """Tagged bytes of an amplitude vector: float32 if it is real, else complex64."""
-    if np.count_nonzero(a.imag):
+    """Tagged bytes of a complex128 amplitude vector: float32 real parts if every imaginary
+    part is 0 in float32 (so that a decoded vector encodes to the same bytes), else complex64.
+    """
+    if len(a) <= _SMALL:
+        v = a.view(_F8).tolist()  # re, im, re, im, ...
+        imag = v[1::2]
+        if any(imag) and max(map(abs, imag)) > _F32_HALF_TINY:
+            return b"\x01" + _packer("f", len(v))(*v)
+        return b"\x00" + _packer("f", len(a))(*v[0::2])
+    if np.count_nonzero(a.imag.astype(_F4)):
         return b"\x01" + a.astype(_C8).tobytes()
     return b"\x00" + a.real.astype(_F4).tobytes()
 
 
 def ids_to_bin(ids: np.ndarray) -> bytes:
     """Tagged bytes of a uint32 id vector: uint16 if every id fits, else uint32."""
-    if ids.size == 0 or int(ids.max()) < 65536:
+    if len(ids) <= _SMALL:
+        v = ids.tolist()
+        if not v or max(v) < 65536:
+            return b"\x02" + _packer("H", len(v))(*v)
+        return b"\x04" + _packer("I", len(v))(*v)
+    if int(ids.max()) < 65536:
         return b"\x02" + ids.astype(_U2).tobytes()
     return b"\x04" + ids.astype(_U4).tobytes()
 
 
-def _bin(owner: str, name: str, v: object) -> bytes:
-    if type(v) is not bytes:
-        raise ProtocolError(f"{owner}.{name}", f"expected bin, got {type(v).__name__}")
-    return v
-
-
-def _tagged(owner: str, name: str, v: object, dtypes: dict[int, np.dtype]) -> np.ndarray:
-    b = _bin(owner, name, v)
-    if not b:
-        raise ProtocolError(f"{owner}.{name}", "empty bin, expected a tag byte")
-    dt = dtypes.get(b[0])
-    if dt is None:
-        raise ProtocolError(f"{owner}.{name}", f"unknown tag {b[0]}; allowed: {sorted(dtypes)}")
-    if (len(b) - 1) % dt.itemsize:
-        raise ProtocolError(
-            f"{owner}.{name}", f"{len(b) - 1} data bytes, not a multiple of {dt.itemsize}"
-        )
-    return np.frombuffer(b, dtype=dt, offset=1)
-
-
-def _plain(owner: str, name: str, v: object, dt: np.dtype) -> np.ndarray:
-    b = _bin(owner, name, v)
-    if len(b) % dt.itemsize:
-        raise ProtocolError(f"{owner}.{name}", f"{len(b)} bytes, not a multiple of {dt.itemsize}")
-    return np.frombuffer(b, dtype=dt)
-
-
-def _f32(a: np.ndarray) -> bytes:
+def _f32_to_bin(a: np.ndarray) -> bytes:
     return a.astype(_F4).tobytes()
 
 
-# --- per-class vector encoders and decoders ---------------------------------------------
-
-def _enc_position(m: Any) -> tuple:
-    c = m.covariance
-    return (m.x, m.y, m.heading, None if c is None else _f32(c))
+_PACKS = ((_C16, amplitudes_to_bin), (_F8, _f32_to_bin), (_U4N, ids_to_bin))
 
 
-def _dec_position(body: tuple) -> tuple:
-    x, y, heading, cov = body
-    if cov is not None:
-        cov = _plain("PositionUpdate", "covariance", cov, _F4)
-    return (x, y, heading, cov)
+def pack_vector(obj: Any) -> bytes:
+    """msgspec's encoder hook: a message's vector as its bin (the dtype tells which)."""
+    if type(obj) is np.ndarray:
+        dt = obj.dtype  # a message's vectors have these very dtype objects: no hashing
+        if dt is _C16:
+            return amplitudes_to_bin(obj)
+        if dt is _F8:
+            return _f32_to_bin(obj)
+        if dt is _U4N:
+            return ids_to_bin(obj)
+        for dtype, pack in _PACKS:  # an equal dtype that is another object
+            if dt == dtype:
+                return pack(obj)
+    raise TypeError(f"cannot encode {type(obj).__name__}")
 
 
-def _enc_state(m: Any) -> tuple:
-    return (m.round, m.encoding, amplitudes_to_bin(m.amplitudes), m.x, m.y, m.proximity)
+# --- bins -> arrays ----------------------------------------------------------------------
+# These raise ValueError or TypeError: msgspec turns that into a ValidationError at the
+# field's path, which the codec names.
+
+def _bin(b: object) -> bytes:
+    if type(b) is not bytes:
+        raise TypeError(f"expected bin, got {type(b).__name__}")
+    return b
 
 
-def _dec_state(body: tuple) -> tuple:
-    rnd, enc, amps, x, y, s = body
-    return (rnd, enc, _tagged("StateReport", "amplitudes", amps, _AMP_DTYPES), x, y, s)
-
-
-def _enc_mixing(m: Any) -> tuple:
-    return (m.round, amplitudes_to_bin(m.target), ids_to_bin(m.robot_ids), _f32(m.gammas))
-
-
-def _dec_mixing(body: tuple) -> tuple:
-    rnd, target, robot_ids, gammas = body
-    return (
-        rnd,
-        _tagged("MixingUpdate", "target", target, _AMP_DTYPES),
-        _tagged("MixingUpdate", "robot_ids", robot_ids, _ID_DTYPES),
-        _plain("MixingUpdate", "gammas", gammas, _F4),
-    )
-
-
-# (encoder, bins -> arrays on a full-length body)
-_VECTOR_CODECS: dict[str, tuple[Encoder, Callable[[tuple], tuple]]] = {
-    "PositionUpdate": (_enc_position, _dec_position),
-    "StateReport": (_enc_state, _dec_state),
-    "MixingUpdate": (_enc_mixing, _dec_mixing),
-}
-
-
-# --- compilation ---------------------------------------------------------------------
-
-def _scalar_encoder(names: tuple[str, ...]) -> Encoder:
-    if len(names) == 1:
-        get = attrgetter(names[0])
-        return lambda m: (get(m),)
-    return attrgetter(*names)
-
-
-def _enum_fields(cls: type) -> dict[str, type[IntEnum]]:
-    hints = get_type_hints(cls)
-    out = {}
-    for f in dataclasses.fields(cls):
-        hint = hints[f.name]
-        if isinstance(hint, type) and issubclass(hint, IntEnum):
-            out[f.name] = hint
+def _tagged(b: bytes, dtypes: dict[int, np.dtype], dtype: np.dtype) -> np.ndarray:
+    if not b:
+        raise ValueError("empty bin, expected a tag byte")
+    dt = dtypes.get(b[0])
+    if dt is None:
+        raise ValueError(f"unknown tag {b[0]}; allowed: {sorted(dtypes)}")
+    if (len(b) - 1) % dt.itemsize:
+        raise ValueError(f"{len(b) - 1} data bytes, not a multiple of {dt.itemsize}")
+    out = _frombuffer(b, dt, -1, 1).astype(dtype)  # owns its data: the message keeps it
+    out.setflags(write=False)
     return out
 
 
-def _fitter(cls: type, names: tuple[str, ...], required: int) -> Callable[[tuple], tuple]:
-    """`body -> body` of exactly len(names) fields: extra fields dropped, defaults added."""
-    n = len(names)
-    owner = cls.__name__
-    defaults = tuple(f.default for f in dataclasses.fields(cls)[required:])
-
-    def fit(body: tuple) -> tuple:
-        nb = len(body)
-        if nb > n:
-            return body[:n]  # fields of a newer minor version: ignored
-        if nb < required:
-            reason = f"missing: body has {nb} fields, {owner} needs {required}"
-            raise ProtocolError(f"{owner}.{names[nb]}", reason)
-        return body + defaults[nb - required :]  # trailing fields with defaults left out
-
-    return fit
+def amplitudes_from_bin(b: object) -> np.ndarray:
+    """The complex128 amplitudes of a tagged bin."""
+    return _tagged(_bin(b), _AMP_DTYPES, _C16)
 
 
-def _body_decoder(cls: type, arrays: Callable[[tuple], tuple] | None) -> Decoder:
-    """The `body -> message` decoder of `cls`: generated straight-line code.
-
-    It does what `cls(*body)` does, faster: fit the body to the field count, turn vector
-    bins into arrays (`arrays`), make a bare instance, set each slot through its descriptor
-    (an int enum code swapped for its member; a bool is left for the check to reject), then
-    run the class's own `__post_init__`, which validates. Source is generated the way
-    dataclasses generates `__init__`, from the field names only.
-    """
-    fields = dataclasses.fields(cls)
-    names = tuple(f.name for f in fields)
-    required = sum(f.default is dataclasses.MISSING for f in fields)
-    enums = _enum_fields(cls)
-    env: dict[str, Any] = {
-        "_new": object.__new__,
-        "_cls": cls,
-        "_post": cls.__post_init__,
-        "_fit": _fitter(cls, names, required),
-        "_arrays": arrays,
-    }
-    args = ", ".join(f"v{i}" for i in range(len(names)))
-    lines = [
-        "def decode_body(body):",
-        f"    if len(body) != {len(names)}:",
-        "        body = _fit(body)",
-        f"    {args}, = {'body' if arrays is None else '_arrays(body)'}",
-        "    o = _new(_cls)",
-    ]
-    for i, name in enumerate(names):
-        env[f"_s{i}"] = getattr(cls, name).__set__
-        if name in enums:
-            env[f"_e{i}"] = dict(enumerate(enums[name]))
-            lines.append(f"    if type(v{i}) is int: v{i} = _e{i}.get(v{i}, v{i})")
-        lines.append(f"    _s{i}(o, v{i})")
-    lines += ["    _post(o)", "    return o"]
-    exec("\n".join(lines), env)
-    return env["decode_body"]
+def ids_from_bin(b: object) -> np.ndarray:
+    """The uint32 ids of a tagged bin."""
+    return _tagged(_bin(b), _ID_DTYPES, _U4N)
 
 
-def _compile(cls: type) -> tuple[Encoder, Decoder]:
-    special = _VECTOR_CODECS.get(cls.__name__)
-    if special is None:
-        names = tuple(f.name for f in dataclasses.fields(cls))
-        return _scalar_encoder(names), _body_decoder(cls, None)
-    enc, arrays = special
-    return enc, _body_decoder(cls, arrays)
+def reals_from_bin(b: object) -> np.ndarray:
+    """The float64 values of a float32 bin."""
+    if len(_bin(b)) % 4:
+        raise ValueError(f"{len(b)} bytes, not a multiple of 4")  # type: ignore[arg-type]
+    out = _frombuffer(b, _F4).astype(_F8)
+    out.setflags(write=False)
+    return out
 
 
-CODECS: dict[int, tuple[type[Message], Encoder, Decoder]] = {
-    kind: (cls, *_compile(cls)) for kind, cls in MESSAGE_CLASSES.items()
+_UNPACK_BY_TYPE: dict[type, Callable[[object], np.ndarray]] = {
+    Amplitudes: amplitudes_from_bin,
+    RobotIds: ids_from_bin,
+    Reals: reals_from_bin,
 }
-"""Kind code -> (class, body encoder, body decoder)."""
 
-ENCODERS: dict[type, tuple[int, Encoder]] = {
-    cls: (kind, enc) for kind, (cls, enc, _) in CODECS.items()
+
+def unpack_vector(kind: type, b: object) -> np.ndarray:
+    """msgspec's decoder hook: a vector field's bin as its array (the field's type tells
+    the layout)."""
+    unpack = _UNPACK_BY_TYPE.get(kind)
+    if unpack is None:
+        raise NotImplementedError(kind)
+    return unpack(b)
+
+
+# --- decoders ----------------------------------------------------------------------------
+
+DECODERS: dict[int, Callable[[Any], Message]] = {
+    kind: msgspec.msgpack.Decoder(cls, dec_hook=unpack_vector).decode
+    for kind, cls in MESSAGE_CLASSES.items()
 }
-"""Message class -> (kind code, body encoder)."""
+"""Kind code -> body decoder: msgpack of at most the known fields -> validated message."""
+FIELD_COUNTS: dict[int, int] = {
+    kind: len(cls.__struct_fields__) for kind, cls in MESSAGE_CLASSES.items()
+}
+"""Kind code -> number of fields this version knows (more on the wire are ignored)."""
 
-DECODERS: dict[int, Decoder] = {kind: dec for kind, (_, _, dec) in CODECS.items()}
-"""Kind code -> body decoder (validates and builds the message)."""
+_encode_plain = msgspec.msgpack.Encoder().encode
+
+
+def decode_values(kind: int, body: tuple) -> Message:
+    """The message of kind `kind` from the plain msgpack values of its body (at most its
+    known fields): they are packed again and read by the kind's own decoder, so that both
+    paths of the codec judge a body alike. Raises ProtocolError("<Class>.<field>", ...)."""
+    try:
+        return DECODERS[kind](_encode_plain(body))
+    except msgspec.ValidationError as err:
+        raise field_error(MESSAGE_CLASSES[kind], err, body) from None
