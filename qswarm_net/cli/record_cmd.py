@@ -31,7 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="with --until-complete, go on for S seconds after MissionComplete "
                              "for what it overtook: it travels at the highest priority "
                              "(default 1)")
-    parser.add_argument("-f", "--force", action="store_true", help="overwrite FILE if it exists")
+    parser.add_argument("-f", "--force", action="store_true",
+                        help="overwrite FILE, or the .FILE.part an unfinished recording left, "
+                             "if it exists")
     add_zenoh_arguments(parser)
     add_connect_timeout(parser)
 

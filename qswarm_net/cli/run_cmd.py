@@ -54,7 +54,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--record", default=None, metavar="FILE",
                         help="record the swarm's traffic to an MCAP file")
     parser.add_argument("-f", "--force", action="store_true",
-                        help="overwrite the --record file if it exists")
+                        help="overwrite the --record file, or the .FILE.part an unfinished "
+                             "recording left, if it exists")
     parser.add_argument("--quiet", action="store_true", help="no progress bar, only the summary")
     parser.add_argument("--matrix", action="store_true",
                         help="print the whole final rho_swarm, not only its populations")
