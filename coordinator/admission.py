@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 
 __all__ = ["DEFAULT_ADMISSION_ROUNDS", "Admission"]
 
-DEFAULT_ADMISSION_ROUNDS = 3
+DEFAULT_ADMISSION_ROUNDS = 5
 """Rounds a member that has never reported is waited for."""
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from coordinator.admission import DEFAULT_ADMISSION_ROUNDS
 from protocol import U32_MAX, Encoding, Role
 from qswarm_net.checks import check_number, check_one_of, check_pair, check_whole
 from qswarm_net.errors import ConfigError
@@ -45,7 +46,7 @@ class CoordinatorConfig:
     target_prior_weight: how many sightings the mission target is worth when the cloud
         centre is estimated, >= 0; default 10.
     admission_rounds: rounds a member that has never reported is waited for, 1..1000;
-        default 3. After that it is sent updates but not waited for (coordinator.admission).
+        default 5. After that it is sent updates but not waited for (coordinator.admission).
     max_members: most robots the coordinator keeps a slot for, >= 1; default 65 535 (what
         per-robot updates address). Tokens of further new robots are counted
         `members_refused` and ignored, so a flood of tokens costs a bounded table.
@@ -70,7 +71,7 @@ class CoordinatorConfig:
     roles: tuple[tuple[int, Role], ...] = ()
     sighting: float = 0.95
     target_prior_weight: float = 10.0
-    admission_rounds: int = 3
+    admission_rounds: int = DEFAULT_ADMISSION_ROUNDS
     max_members: int = 65_535
 
     def __post_init__(self) -> None:
