@@ -18,9 +18,9 @@ from qswarm_net.launch._description import RunDescription
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult
 
-SCHEMA_VERSION = 2
-"""2: `rejected_input` (every refused input by reason, of the buses, the coordinator and the
-robots) was added."""
+SCHEMA_VERSION = 3
+"""3: `rejected_input` (every refused input by reason, of the buses, the coordinator and the
+robots) in every writer; 2: what the processes write (docs/cli.md); 1: `qswarm run` before."""
 
 
 def _record(obj: Any) -> dict:
@@ -102,6 +102,20 @@ def rejected_input(
     }
     total = sum(sum(block.values()) for block in blocks.values())
     return {**blocks, "total": total}
+
+
+def merge_rejected_input(blocks: Iterable[Mapping]) -> dict:
+    """The `rejected_input` blocks of several processes added up (reason by reason)."""
+    out: dict = {}
+    for block in blocks:
+        for who, reasons in block.items():
+            if who == "total":
+                continue
+            mine = out.setdefault(who, {})
+            for reason, n in reasons.items():
+                mine[reason] = mine.get(reason, 0) + int(n)
+    out["total"] = sum(sum(reasons.values()) for who, reasons in out.items())
+    return out
 
 
 def message_counters(stats: dict) -> dict:
