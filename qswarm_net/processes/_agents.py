@@ -63,7 +63,10 @@ class AgentsConfig:
         check_one_of("strategy", self.strategy, Strategy.names())
         check_one_of("encoding", self.encoding, Encoding.labels())
         if self.time_scale is not None:
-            check_number("time-scale", self.time_scale, lo=0.0, lo_open=True)
+            from qswarm_net.links import TIME_SCALE_RANGE
+
+            check_number("time-scale", self.time_scale, lo=TIME_SCALE_RANGE[0],
+                         hi=TIME_SCALE_RANGE[1])
         check_number("join-timeout", self.join_timeout_s, lo=0.0, lo_open=True)
         check_whole("seed", self.seed, 0)
 
