@@ -63,7 +63,10 @@ class AgentsConfig:
         check_one_of("strategy", self.strategy, Strategy.names())
         check_one_of("encoding", self.encoding, Encoding.labels())
         if self.time_scale is not None:
-            check_number("time-scale", self.time_scale, lo=0.0, lo_open=True)
+            from qswarm_net.links import TIME_SCALE_RANGE
+
+            check_number("time-scale", self.time_scale, lo=TIME_SCALE_RANGE[0],
+                         hi=TIME_SCALE_RANGE[1])
         check_number("join-timeout", self.join_timeout_s, lo=0.0, lo_open=True)
         check_whole("seed", self.seed, 0)
 
@@ -79,11 +82,11 @@ class AgentsReport:
     stats: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
-        from qswarm_net.launch._result import message_counters
+        from qswarm_net.launch._result import SCHEMA_VERSION, message_counters, rejected_input
 
         stats = self.stats
         return {
-            "schema": 2,
+            "schema": SCHEMA_VERSION,
             "role": "agents",
             "robots": list(self.ids),
             "completed": self.completed,
@@ -94,6 +97,7 @@ class AgentsReport:
             },
             "counters": dict(sorted(self.counters.items())),
             "messages": message_counters(stats) if stats else {},
+            "rejected_input": rejected_input(stats.get("rejected", {}), {}, [self.counters]),
             "latency_ms": stats.get("latency_ms", {}),
             "latency_histograms": stats.get("latency_histograms", {}),
             "link_stats": stats.get("link", {}),
