@@ -93,7 +93,9 @@ class Swarm:
             node_id, link=self.link, medium=self.medium, role=role, announce=False
         )
 
-    async def start_coordinator(self) -> None:
+    async def start_coordinator(self, *, run: bool = True) -> None:
+        """Make the coordinator and declare it (ConfigError if another coordinator is alive
+        on the swarm); with `run`, start its mission too (`run_coordinator`)."""
         from coordinator import Coordinator, CoordinatorConfig
         from qswarm_net.strategies import strategy_params
 
@@ -120,6 +122,11 @@ class Swarm:
         )
         self._coordinator_bus = bus
         await self.coordinator.announce()  # refuses a swarm another coordinator runs
+        if run:
+            await self.run_coordinator()
+
+    async def run_coordinator(self) -> None:
+        """Start the coordinator's mission; returns once it listens to the reports."""
         task = self._coordinator_task = asyncio.create_task(self.coordinator.run(),
                                                             name="coordinator")
         listening = asyncio.ensure_future(self.coordinator.listening.wait())
@@ -332,13 +339,15 @@ async def open_swarm(
             )
             stack.push_async_callback(swarm.recorder.aclose)
         stack.push_async_callback(swarm.aclose)
+        # The coordinator is declared first (a swarm that has one already is refused before
+        # any agent of ours joins it) but runs last: its join timeout is then about joining,
+        # not about creating the agents (10 000 of them take longer than the default 30 s);
+        # the robots have subscribed and announced, so it finds them all at once.
+        await swarm.start_coordinator(run=False)
         states = None if config.initial_states is None else np.asarray(config.initial_states)
         for i in range(config.robots):
             await swarm.add_agent(initial_state=None if states is None else states[i])
-        # The coordinator last: its join timeout is then about joining, not about creating
-        # the agents (10 000 of them take longer than the default 30 s); the robots have
-        # subscribed and announced, so it finds them all in the liveliness history.
-        await swarm.start_coordinator()
+        await swarm.run_coordinator()
         yield swarm
 
 
