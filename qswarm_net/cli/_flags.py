@@ -64,7 +64,7 @@ def add_output_flags(parser: argparse.ArgumentParser, *, record: bool = True) ->
         parser.add_argument("--record", default=None, metavar="FILE",
                             help="record the swarm's traffic to an MCAP file")
         parser.add_argument("-f", "--force", action="store_true",
-                            help="overwrite the --record file if it exists")
+                            help="overwrite the --record and --json files if they exist")
     parser.add_argument("--quiet", action="store_true", help="no progress bar, only the summary")
     parser.add_argument("--matrix", action="store_true",
                         help="print the whole final rho_swarm, not only its populations")
@@ -93,6 +93,26 @@ def swarm_config(args: argparse.Namespace, session, **extra):  # -> SwarmConfig
         time_scale=args.time_scale, swarm=session.swarm, session=session,
         join_timeout_s=args.join_timeout, **extra,
     )
+
+
+def check_json_target(args: argparse.Namespace) -> None:
+    """Refuse, before anything runs, a `--json` FILE that exists unless `-f/--force` (as
+    `--record` does): a run must not overwrite an earlier result by accident."""
+    from pathlib import Path
+
+    from qswarm_net.errors import ConfigError
+
+    path = getattr(args, "json", None)
+    if path and path != "-" and Path(path).exists() and not getattr(args, "force", False):
+        raise ConfigError("json", f"{path} exists (overwrite it with -f/--force)")
+
+
+def summary_console(args: argparse.Namespace):  # -> rich.console.Console
+    """Where the summary goes: standard output, or standard error when `--json -` has
+    standard output for the JSON alone."""
+    from rich.console import Console
+
+    return Console(stderr=getattr(args, "json", None) == "-")
 
 
 def write_json(path: str, data: dict) -> None:

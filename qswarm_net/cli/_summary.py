@@ -56,11 +56,12 @@ def print_summary(console: Console, result: Any, *, matrix: bool = False) -> Non
 
     msg = data["messages"]
     counters = Table(title="messages")
-    for name in ("sent", "delivered", "rejected"):
+    for name in ("sent", "delivered", "stale", "rejected"):
         counters.add_column(name, justify="right")
     counters.add_column("dropped by cause")
     dropped = ", ".join(f"{k} {v}" for k, v in msg["dropped"].items()) or "none"
-    counters.add_row(str(msg["sent"]), str(msg["delivered"]), str(msg["rejected"]), dropped)
+    counters.add_row(str(msg["sent"]), str(msg["delivered"]), str(msg.get("stale", 0)),
+                     str(msg["rejected"]), dropped)
     console.print(counters)
 
     if data["latency_ms"]:

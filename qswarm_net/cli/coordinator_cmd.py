@@ -19,13 +19,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from qswarm_net.cli._flags import swarm_config
+    from qswarm_net.cli._flags import check_json_target, swarm_config
     from qswarm_net.links import profile
     from qswarm_net.transport import config_from_args
     from qswarm_net.transport import run as run_loop
 
     session = config_from_args(args, embedded=True)
     config = swarm_config(args, session)
+    check_json_target(args)
     profile(config.link)  # a bad --link fails here, before any session opens
     return run_loop(_main(config, args))
 
@@ -33,14 +34,15 @@ def run(args: argparse.Namespace) -> int:
 async def _main(config, args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from qswarm_net.cli._flags import until_signal, write_json
+    from qswarm_net.cli._flags import summary_console, until_signal, write_json
     from qswarm_net.cli._progress import RoundProgress
     from qswarm_net.cli._summary import print_summary
     from qswarm_net.processes._coordinator import run_coordinator
     from qswarm_net.processes._errors import EXIT_INTERRUPTED, EXIT_OK
 
     console = Console(stderr=True)
-    endpoints = ", ".join(config.session.listen or config.session.connect)
+    endpoints = ", ".join(config.session.listen_endpoints()
+                          or config.session.connect_endpoints())
     progress = None if args.quiet else RoundProgress(console, config.iterations + 1)
 
     def on_start(text: str) -> None:
@@ -61,7 +63,7 @@ async def _main(config, args: argparse.Namespace) -> int:
                 progress.stop()
         if run.interrupted:
             console.print("[yellow]interrupted: the summary covers the rounds run so far[/]")
-        print_summary(Console(), run.result, matrix=args.matrix)
+        print_summary(summary_console(args), run.result, matrix=args.matrix)
         if args.json:
             write_json(args.json, run.result)
         return EXIT_INTERRUPTED if run.interrupted else EXIT_OK

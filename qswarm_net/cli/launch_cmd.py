@@ -77,7 +77,7 @@ def _defaults() -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from qswarm_net.cli._flags import swarm_config
+    from qswarm_net.cli._flags import check_json_target, swarm_config
     from qswarm_net.errors import ConfigError
     from qswarm_net.links import profile
     from qswarm_net.processes._launch import LaunchConfig, check_processes, default_log_dir
@@ -102,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
         router = f"tcp/127.0.0.1:{free_port()}"
     session = router_config(SessionConfig(swarm=args.swarm, listen=(router,)))
     config = swarm_config(args, session)
+    check_json_target(args)
     profile(config.link)
     link = config.link
     if Path(link).suffix == ".toml":  # the children run elsewhere: give them the full path
@@ -137,11 +138,10 @@ async def _main(cfg, args: argparse.Namespace) -> int:
         merged, code = await launch(cfg, stop=stop, say=say)
         if merged is not None:
             if not args.quiet:
-                from rich.console import Console
-
+                from qswarm_net.cli._flags import summary_console
                 from qswarm_net.cli._summary import print_summary
 
-                print_summary(Console(), merged, matrix=args.matrix)
+                print_summary(summary_console(args), merged, matrix=args.matrix)
             rows = [f"  {p['name']:<12} pid {p['pid']:<8} robots {p['robots']:<6} exit "
                     f"{p['exit_code']}" for p in merged["processes"]]
             say("processes:\n" + "\n".join(rows))

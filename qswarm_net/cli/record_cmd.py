@@ -37,11 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _metadata(args: argparse.Namespace, config: Any) -> dict[str, str]:
-    from qswarm_net.provenance import provenance
-
-    entries = {
+    entries = {  # the recorder adds the provenance (versions, commit, host, command line)
         "source": "qswarm record",
-        **provenance(),
         "zenoh_mode": config.mode,
         "connect": ",".join(config.connect),
         "listen": ",".join(config.listen),

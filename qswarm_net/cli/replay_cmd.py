@@ -49,7 +49,8 @@ async def _main(args: argparse.Namespace, config: Any) -> int:
     interrupted = False
     stats = ReplayStats()
     async with open_session_retrying(config, args.connect_timeout) as session:
-        where = ", ".join(config.listen or config.connect) or "the configured endpoints"
+        where = (", ".join(config.listen_endpoints() or config.connect_endpoints())
+                 or "the configured endpoints")
         print(f"replaying {args.file} at rate {args.rate:g} on {where} (Ctrl-C to stop)",
               file=sys.stderr, flush=True)
         task = asyncio.ensure_future(replay(

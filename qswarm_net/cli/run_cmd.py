@@ -6,7 +6,6 @@ import argparse
 import asyncio
 import gc
 import signal
-import sys
 from typing import Any
 
 
@@ -33,10 +32,12 @@ def swarm_config_from_args(args: argparse.Namespace):  # -> SwarmConfig
 
 
 def run(args: argparse.Namespace) -> int:
+    from qswarm_net.cli._flags import check_json_target
     from qswarm_net.links import profile
     from qswarm_net.transport import run as run_precise
 
     config = swarm_config_from_args(args)
+    check_json_target(args)
     profile(config.link)  # a bad --link fails here, before any session opens
     return run_precise(_main(config, args))
 
@@ -44,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
 async def _main(config: Any, args: argparse.Namespace) -> int:
     from rich.console import Console
 
+    from qswarm_net.cli._flags import summary_console, write_json
     from qswarm_net.cli._progress import RoundProgress
     from qswarm_net.cli._summary import print_summary
     from qswarm_net.launch import open_swarm
@@ -52,7 +54,8 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     loop = asyncio.get_running_loop()
     interrupted = False
-    where = ", ".join(config.session.connect or config.session.listen) or "the endpoints"
+    where = ", ".join(config.session.connect_endpoints() or config.session.listen_endpoints()
+                      ) or "the endpoints"
     opened = open_swarm(config, record=args.record, record_overwrite=args.force)
     async with joining(opened, where) as swarm:
         # The agents' long-lived objects exist now: move them out of the collector's way,
@@ -69,7 +72,7 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
 
         loop.add_signal_handler(signal.SIGINT, on_sigint)
         loop.add_signal_handler(signal.SIGTERM, on_sigint)
-        listen = ", ".join(swarm.hub.config.listen) or "connect-only"
+        listen = ", ".join(swarm.hub.config.listen_endpoints()) or "connect-only"
         console.print(
             f"swarm [bold]{swarm.swarm}[/] on {listen}: "
             f"{config.robots} robots, link {swarm.link.name}, strategy {config.strategy}"
@@ -93,15 +96,9 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
             loop.remove_signal_handler(signal.SIGTERM)
     if interrupted:
         console.print("[yellow]interrupted: the summary covers the rounds run so far[/]")
-    print_summary(Console(), result, matrix=args.matrix)
+    print_summary(summary_console(args), result, matrix=args.matrix)
     if args.json:
-        if args.json == "-":
-            import json
-
-            json.dump(result.as_dict(), sys.stdout, indent=2)
-            sys.stdout.write("\n")
-        else:
-            result.write_json(args.json)
+        write_json(args.json, result.as_dict())
     return 130 if interrupted else 0
 
 

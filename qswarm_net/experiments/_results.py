@@ -32,7 +32,10 @@ __all__ = [
     "write_results",
 ]
 
-RESULTS_SCHEMA = 1
+RESULTS_SCHEMA = 2
+"""2: `provenance` (what produced the file: versions, commit, host, command line);
+1: before it. `load_results` reads both."""
+READABLE_SCHEMAS = (1, 2)
 CSV_FILE = "results.csv"
 JSON_FILE = "results.json"
 
@@ -191,8 +194,11 @@ def write_results(out: str | os.PathLike, rows: Sequence[Mapping], *,
         writer.writerow(csv_row(row))
     csv_path = folder / CSV_FILE
     json_path = folder / JSON_FILE
+    from qswarm_net.provenance import provenance
+
     document = {"schema": RESULTS_SCHEMA, "experiment": "latency",
-                "sweep": dict(sweep or {}), "runs": [dict(r) for r in rows]}
+                "sweep": dict(sweep or {}), "provenance": provenance(),
+                "runs": [dict(r) for r in rows]}
     write_json_atomic(json_path, document, field="out")
     write_text_atomic(csv_path, buffer.getvalue(), field="out")
     return csv_path, json_path
@@ -215,8 +221,9 @@ def load_results(path: str | os.PathLike) -> dict[str, Any]:
     if not isinstance(document, dict) or document.get("experiment") != "latency" \
             or not isinstance(document.get("runs"), list):
         raise ConfigError("results", f"{str(p)!r} is not the results.json of a latency sweep")
-    if document.get("schema") != RESULTS_SCHEMA:
+    if document.get("schema") not in READABLE_SCHEMAS:
         raise ConfigError(
-            "results", f"schema {document.get('schema')!r} of {str(p)!r} is not {RESULTS_SCHEMA}"
+            "results", f"schema {document.get('schema')!r} of {str(p)!r} is not one of "
+                       f"{', '.join(map(str, READABLE_SCHEMAS))}"
         )
     return document

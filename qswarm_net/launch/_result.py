@@ -16,7 +16,14 @@ from qswarm_net.launch._description import RunDescription
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 3
+"""3: `messages.stale` (frames overtaken by a newer one of their kind, normal reordering)
+counted apart from `messages.rejected` (bad input), and `provenance`; 2: what the processes
+wrote (docs/cli.md); 1: `qswarm run` before."""
+
+NOT_REJECTED = ("stale",)
+"""Bus causes that are not bad input: a frame overtaken by a newer frame of its kind (link
+jitter reorders frames) is dropped as stale, counted in `messages.stale`."""
 
 
 def _record(obj: Any) -> dict:
@@ -49,8 +56,11 @@ class SwarmResult:
     members: list[int] = field(default_factory=list)
 
     def as_dict(self) -> dict:
+        from qswarm_net.provenance import provenance
+
         return {
             "schema": SCHEMA_VERSION,
+            "provenance": provenance(),
             "robots": self.config["robots"],
             "link": self.config["link"],
             "strategy": self.config["strategy"],
@@ -77,11 +87,13 @@ class SwarmResult:
 
 def message_counters(stats: dict) -> dict:
     """The `messages` block of the JSON schema from `Swarm.stats()`."""
+    refused = {cause: n for cause, n in stats["rejected"].items() if cause not in NOT_REJECTED}
     return {
         "sent": stats["sent"],
         "delivered": stats["delivered"],
-        "rejected": sum(stats["rejected"].values()),
-        "rejected_by_cause": stats["rejected"],
+        "stale": int(stats["rejected"].get("stale", 0)),
+        "rejected": sum(refused.values()),
+        "rejected_by_cause": refused,
         "dropped": stats["dropped"],
         "sent_by_family": stats["sent_by_family"],
         "delivered_by_family": stats["delivered_by_family"],

@@ -71,7 +71,7 @@ class Swarm:
         """The shared hub, or a client session of the hub for the `clients` topology."""
         if self.config.topology == "shared":
             return self.hub
-        endpoints = self.hub.config.listen
+        endpoints = self.hub.config.listen_endpoints()
         if not endpoints:
             raise ConfigError("topology", "'clients' needs a listening hub session")
         client = SessionConfig(
@@ -249,7 +249,7 @@ class Swarm:
             time_scale=self.link.time_scale,
             topology=cfg.topology,
             swarm=self.swarm,
-            endpoints=tuple(self.hub.config.listen or self.hub.config.connect),
+            endpoints=self.hub.config.listen_endpoints() or self.hub.config.connect_endpoints(),
         )
 
     def metadata(self) -> dict[str, str]:

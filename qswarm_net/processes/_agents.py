@@ -79,11 +79,13 @@ class AgentsReport:
     stats: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
-        from qswarm_net.launch._result import message_counters
+        from qswarm_net.launch._result import SCHEMA_VERSION, message_counters
+        from qswarm_net.provenance import provenance
 
         stats = self.stats
         return {
-            "schema": 2,
+            "schema": SCHEMA_VERSION,
+            "provenance": provenance(),
             "role": "agents",
             "robots": list(self.ids),
             "completed": self.completed,

@@ -99,7 +99,7 @@ def _description(config: SwarmConfig, session: Any, link: Any) -> Any:
         target=tuple(config.target_xy), arena=tuple(config.arena),
         broadcast=config.broadcast, time_scale=link.time_scale, topology="processes",
         swarm=session.swarm,
-        endpoints=tuple(session.config.listen or session.config.connect),
+        endpoints=session.config.listen_endpoints() or session.config.connect_endpoints(),
     )
 
 
@@ -220,7 +220,6 @@ async def run_coordinator(
         result = build_result(_description(config, session, link), outcome, stats,
                               wall_s=time.perf_counter() - started)
         data = result.as_dict()
-        data["schema"] = 2
         data["role"] = "coordinator"
         data["resumed_at"] = None if resume is None else resume.round
         data["latency_histograms"] = stats["latency_histograms"]

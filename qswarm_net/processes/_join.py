@@ -64,7 +64,8 @@ def join_session(config: SessionConfig) -> contextlib.AbstractAsyncContextManage
     """`open_session`, with a busy --listen port as ConfigError and a failure to connect as
     JoinError (exit code 3)."""
     check_listen_ports(config)
-    where = ", ".join(config.connect or config.listen) or "the configured endpoints"
+    where = (", ".join(config.connect_endpoints() or config.listen_endpoints())
+             or "the configured endpoints")
     return joining(open_session(config), where)
 
 

@@ -126,6 +126,7 @@ class _Launch:
         cfg = self.cfg
         name = self._name("coordinator")
         out = cfg.log_dir / f"{name}.json"
+        out.unlink(missing_ok=True)  # a result of an earlier launch in the same --logs folder
         args = ["coordinator", *self.connect, *mission_flags(cfg.swarm, robot_side=False),
                 "--quiet", "--json", str(out)]
         if cfg.record:
@@ -138,6 +139,7 @@ class _Launch:
         cfg = self.cfg
         for k, ids in enumerate(split_ids(cfg.swarm.robots, cfg.processes), start=1):
             out = cfg.log_dir / f"agents-{k}.json"
+            out.unlink(missing_ok=True)
             self.agents.append(await self.supervisor.start(
                 "agents", f"agents-{k}",
                 ["agents", *self.connect, "--ids", format_ids(ids),

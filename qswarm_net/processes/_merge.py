@@ -7,7 +7,7 @@ from collections.abc import Iterable
 
 from qswarm_net.processes import _histogram
 
-_COUNTS = ("sent", "delivered", "rejected")
+_COUNTS = ("sent", "delivered", "stale", "rejected")
 _MAPS = ("rejected_by_cause", "dropped", "sent_by_family", "delivered_by_family")
 _LINK_COUNTS = ("frames_sent", "fragments_sent", "bytes_sent", "airtime_s", "frames_received",
                 "frames_delivered", "collisions", "busy_s")
@@ -58,9 +58,11 @@ def merge_results(coordinator: dict, agents: list[dict], processes: list[dict]) 
     counters summed, latency percentiles read off the summed histograms."""
     parts = [coordinator, *agents]
     hists = _histogram.merge(p.get("latency_histograms", {}) for p in parts)
+    from qswarm_net.provenance import provenance
+
     out = dict(coordinator)
-    out["schema"] = 2
     out.pop("role", None)
+    out["provenance"] = provenance()  # the launcher's: its command line describes the run
     out["messages"] = merge_messages(p.get("messages", {}) for p in parts)
     out["link_stats"] = merge_link_stats(p.get("link_stats", {}) for p in parts)
     out["latency_ms"] = {family: _histogram.percentiles(counts)

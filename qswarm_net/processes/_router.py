@@ -33,5 +33,5 @@ async def run_router(config: SessionConfig, stop: asyncio.Event,
     """Route for the swarm until `stop` is set; `on_ready` gets the listening endpoints."""
     async with join_session(router_config(config)) as session:
         if on_ready is not None:
-            on_ready(list(session.config.listen))
+            on_ready(list(session.config.listen_endpoints()))
         await stop.wait()

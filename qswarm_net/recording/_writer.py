@@ -283,9 +283,11 @@ class Recorder:
 
 def _run_metadata(session: SwarmSession, keyexpr: str, started_ns: int) -> dict[str, str]:
     from qswarm_net import __version__
+    from qswarm_net.provenance import provenance
 
     started = datetime.datetime.fromtimestamp(started_ns / 1e9, tz=datetime.UTC)
     return {
+        **provenance(),
         "swarm": session.swarm,
         "keys": keyexpr,
         "recorder": f"qswarm-net {__version__}",

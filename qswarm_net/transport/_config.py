@@ -45,6 +45,29 @@ class SessionConfig:
         if self.config_file is not None and not Path(self.config_file).is_file():
             raise ConfigError("config", f"no such Zenoh config file: {self.config_file}")
 
+    def listen_endpoints(self) -> tuple[str, ...]:
+        """The endpoints the session listens on: the flags', else the config file's."""
+        return self.listen or self._file_endpoints("listen")
+
+    def connect_endpoints(self) -> tuple[str, ...]:
+        """The endpoints the session connects to: the flags', else the config file's."""
+        return self.connect or self._file_endpoints("connect")
+
+    def _file_endpoints(self, which: str) -> tuple[str, ...]:
+        # `listen/endpoints` is a list, or a map of lists by mode ({"peer": [...], ...})
+        if self.config_file is None:
+            return ()
+        import zenoh
+
+        try:
+            conf = zenoh.Config.from_file(self.config_file)
+            value = json.loads(conf.get_json(f"{which}/endpoints"))
+        except (zenoh.ZError, ValueError):
+            return ()
+        if isinstance(value, dict):
+            value = value.get(self.mode, [])
+        return tuple(str(e) for e in value) if isinstance(value, list) else ()
+
     def to_zenoh(self):  # -> zenoh.Config
         """The `zenoh.Config` for this session; flags override the config file."""
         import zenoh

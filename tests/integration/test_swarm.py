@@ -123,7 +123,9 @@ async def test_garbage_and_replayed_frames_change_only_the_rejected_counters():
     )
     rejected = attacked.messages["rejected_by_cause"]
     assert rejected.get("malformed", 0) > 0
-    assert rejected.get("stale", 0) >= 2
+    # the replay and the out-of-order copy are stale, counted apart from bad input
+    assert attacked.messages["stale"] >= 2 and "stale" not in rejected
+    assert attacked.messages["rejected"] == sum(rejected.values())
     assert clean.messages["rejected"] == 0
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import platform
 
 import pytest
 
@@ -96,6 +97,15 @@ def test_files_hold_one_row_per_run(tmp_path):
     assert document["sweep"] == {"links": ["zigbee", "ideal"]}
     assert [r["key"] for r in document["runs"]] == [r["key"] for r in rows]
     assert load_results(tmp_path)["runs"] == document["runs"]  # the folder works too
+    made = document["provenance"]  # what produced the file
+    assert made["python"] == platform.python_version() and made["host"] == platform.node()
+    assert {"version", "zenoh", "command"} <= set(made)
+
+
+def test_results_of_the_first_schema_still_load(tmp_path):
+    (tmp_path / JSON_FILE).write_text(json.dumps(
+        {"schema": 1, "experiment": "latency", "sweep": {}, "runs": []}))
+    assert load_results(tmp_path)["runs"] == []
 
 
 def test_columns_cover_every_family_and_drop_cause():

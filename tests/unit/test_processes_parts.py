@@ -86,7 +86,8 @@ def test_a_reservoir_counts_for_every_value_it_stands_for():
 
 
 def test_messages_add_up_across_processes():
-    one = {"sent": 3, "delivered": 5, "rejected": 1, "rejected_by_cause": {"stale": 1},
+    one = {"sent": 3, "delivered": 5, "stale": 2, "rejected": 1,
+           "rejected_by_cause": {"malformed": 1},
            "dropped": {"loss": 2}, "sent_by_family": {"quantum": 3},
            "delivered_by_family": {"update": 5}}
     two = {"sent": 4, "delivered": 1, "rejected": 0, "rejected_by_cause": {},
@@ -94,6 +95,7 @@ def test_messages_add_up_across_processes():
            "delivered_by_family": {"update": 1}}
     out = merge_messages([one, two])
     assert (out["sent"], out["delivered"], out["rejected"]) == (7, 6, 1)
+    assert out["stale"] == 2 and out["rejected_by_cause"] == {"malformed": 1}
     assert out["dropped"] == {"collision": 1, "loss": 3}
     assert out["sent_by_family"] == {"quantum": 7}
 

@@ -1,0 +1,92 @@
+"""`--json` of the swarm commands: alone on standard output with `-`, never over an existing
+file without `-f`, the endpoints of `-c`, stale apart from rejected, and the provenance."""
+
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+import sys
+from importlib import metadata
+from pathlib import Path
+
+import pytest
+
+from qswarm_net.launch._result import message_counters
+from qswarm_net.transport import free_port
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _qswarm(*args: str, timeout: float = 90) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "qswarm_net", *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def _checkout_commit() -> str | None:
+    done = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"],
+                          capture_output=True, text=True, check=False)
+    return done.stdout.strip() if done.returncode == 0 else None
+
+
+def _check_provenance(entries: dict, *words: str) -> None:
+    assert entries["python"] == platform.python_version()
+    assert entries["zenoh"] == metadata.version("eclipse-zenoh")
+    assert entries["version"] == metadata.version("qswarm-net")
+    assert entries["host"] == platform.node()
+    assert entries.get("git_commit") == _checkout_commit()
+    for word in words:
+        assert word in entries["command"]
+
+
+def test_json_to_stdout_is_alone_there_and_shows_the_config_files_endpoints(tmp_path):
+    endpoint = f"tcp/127.0.0.1:{free_port(24820)}"
+    zenoh_file = tmp_path / "z.json5"
+    zenoh_file.write_text('{ mode: "peer", listen: { endpoints: ["%s"] },\n'
+                          '  scouting: { multicast: { enabled: false } } }\n' % endpoint)
+    done = _qswarm("run", "-c", str(zenoh_file), "--robots", "2", "--iterations", "3",
+                   "--quiet", "--json", "-")
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)  # nothing but the JSON on standard output
+    assert data["schema"] == 3 and len(data["rounds"]) == 4
+    assert data["config"]["endpoints"] == [endpoint]
+    assert f"on {endpoint}:" in done.stderr and "connect-only" not in done.stderr
+    assert "final trace distance" in done.stderr  # the summary went to standard error
+    assert data["messages"]["stale"] == 0 and data["messages"]["rejected"] == 0
+    _check_provenance(data["provenance"], "run", "--json -", str(zenoh_file))
+
+
+@pytest.mark.parametrize("command", [["run"], ["coordinator"], ["launch", "--processes", "1"]])
+def test_an_existing_json_file_is_refused_without_force(command, tmp_path):
+    out = tmp_path / "result.json"
+    out.write_text("earlier result\n")
+    done = _qswarm(*command, "--robots", "2", "--iterations", "2", "--json", str(out),
+                   "--logs", str(tmp_path / "logs")) if command[0] == "launch" else \
+        _qswarm(*command, "--robots", "2", "--iterations", "2", "--json", str(out))
+    assert done.returncode == 2
+    assert "json" in done.stderr and "-f/--force" in done.stderr
+    assert out.read_text() == "earlier result\n"
+    assert not (tmp_path / "logs").exists()  # refused before anything started
+
+
+def test_force_overwrites_the_json_and_run_record_keeps_the_provenance(tmp_path):
+    from qswarm_net.recording import read_metadata
+
+    out = tmp_path / "result.json"
+    out.write_text("earlier result\n")
+    mcap = tmp_path / "run.mcap"
+    done = _qswarm("run", "--robots", "2", "--iterations", "2", "--quiet", "-f",
+                   "--json", str(out), "--record", str(mcap),
+                   "-l", f"tcp/127.0.0.1:{free_port(24840)}")
+    assert done.returncode == 0, done.stderr
+    assert json.loads(out.read_text())["schema"] == 3
+    assert "final trace distance" in done.stdout  # with a file, the summary stays on stdout
+    _check_provenance(read_metadata(mcap)["qswarm"], "run", "--record")
+
+
+def test_stale_frames_are_counted_apart_from_rejected_input():
+    stats = {"sent": 5, "delivered": 4, "rejected": {"stale": 3, "malformed": 1},
+             "dropped": {}, "sent_by_family": {}, "delivered_by_family": {}}
+    block = message_counters(stats)
+    assert block["stale"] == 3
+    assert block["rejected"] == 1 and block["rejected_by_cause"] == {"malformed": 1}
