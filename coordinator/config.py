@@ -44,6 +44,11 @@ class CoordinatorConfig:
         0..1; default 0.95.
     target_prior_weight: how many sightings the mission target is worth when the cloud
         centre is estimated, >= 0; default 10.
+    step_s: the robots' motion step, modelled seconds per round, > 0; default 1.0 (as
+        `AgentConfig.step_s`). Every round after round 0 lasts it on the modelled clock.
+    paced: the robots take their steps in wall time (`AgentConfig.paced`): a round waits for
+        the step and its wall time already covers it; False (default): the step takes no
+        wall time and is added to the round's modelled duration.
     """
 
     strategy: str = "hybrid"
@@ -65,6 +70,8 @@ class CoordinatorConfig:
     roles: tuple[tuple[int, Role], ...] = ()
     sighting: float = 0.95
     target_prior_weight: float = 10.0
+    step_s: float = 1.0
+    paced: bool = False
 
     def __post_init__(self) -> None:
         check_one_of("strategy", self.strategy, STRATEGIES)
@@ -112,6 +119,9 @@ class CoordinatorConfig:
         object.__setattr__(self, "roles", tuple(roles))
         check_number("sighting", self.sighting, lo=0.0, hi=1.0)
         check_number("target_prior_weight", self.target_prior_weight, lo=0.0)
+        check_number("step_s", self.step_s, lo=0.0, lo_open=True)
+        if not isinstance(self.paced, bool):
+            raise ConfigError("paced", f"{self.paced!r} is not True or False")
 
     @property
     def strategy_params(self) -> StrategyParams:

@@ -258,7 +258,7 @@ class Coordinator:
             record = RoundRecord(
                 round=k, trace_distance=result.distance, predicted_distance=self._predicted,
                 reports=result.reports, missing=missing, stale=self._round_stale, wall_s=wall,
-                modelled_s=bus.link.real_to_modelled(wall), deadline_s=deadline,
+                modelled_s=self._modelled_round(k, wall), deadline_s=deadline,
             )
             self._round_stale = 0
             self._predicted = result.predicted
@@ -376,15 +376,23 @@ class Coordinator:
 
     # -- timing ---------------------------------------------------------------------------
 
+    def _modelled_round(self, k: int, wall_s: float) -> float:
+        """Round k's modelled duration: its link time (wall time x time scale) and, after
+        round 0, the robots' motion step, unless a paced step already took its wall time."""
+        cfg = self.config
+        step = cfg.step_s if k > 0 and not cfg.paced else 0.0
+        return self.bus.link.real_to_modelled(wall_s) + step
+
     def _deadline(self, robots: int) -> float:
-        """The round's deadline in modelled seconds."""
+        """The round's deadline in modelled seconds (paced, the motion step included)."""
+        step = self.config.step_s if self.config.paced and self.table.round_k > 0 else 0.0
         if self.config.deadline_s is not None:
-            return self.config.deadline_s
+            return self.config.deadline_s + step
         broadcast = self.config.broadcast
         update_bytes = self._mixing_bytes(robots if broadcast else 1)
         updates = (1 if broadcast else max(robots, 1)) + 2  # + RoundSummary + TargetCloud
-        return round_deadline(self.bus.link, robots, report_bytes=self._report_bytes,
-                              update_bytes=update_bytes, updates=updates)
+        return step + round_deadline(self.bus.link, robots, report_bytes=self._report_bytes,
+                                     update_bytes=update_bytes, updates=updates)
 
     def _wall_wait(self, deadline_s: float) -> float:
         cfg = self.config

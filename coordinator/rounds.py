@@ -75,7 +75,9 @@ class RoundRecord:
     strategy's one-step prediction made in round k - 1 (None in round 0). reports: fresh
     reports used; missing: expected members without one; stale: reports of other rounds
     received while collecting; wall_s: wall-clock seconds of the round (collection and
-    sending); modelled_s: the same in modelled seconds (wall_s * time_scale); deadline_s:
+    sending); modelled_s: the round's modelled duration, its link time (wall_s *
+    time_scale) plus, after round 0, the robots' motion step (`step_s`; a paced run's wall
+    time includes it already: docs/agents.md, "The modelled clock"); deadline_s:
     the modelled deadline it had. Also readable as `record["trace_distance"]`.
     """
 

@@ -132,7 +132,7 @@ class Handlers:
         m, board = env.message, s.tasks
         match m:
             case TaskAnnounce():
-                now = s.modelled(asyncio.get_running_loop().time())
+                now = s.clock(asyncio.get_running_loop().time())
                 board.announce(m.task_id, m.x, m.y, m.deadline_s, now=now)
                 self._act.claim()
             case TaskClaim():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 from collections import Counter, deque
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
@@ -109,24 +110,43 @@ async def run_periodic(
     *,
     phase: float,
     stop: Callable[[], bool],
+    clock: Callable[[float], float] | None = None,
+    to_wall: Callable[[float], float] | None = None,
+    moved: asyncio.Event | None = None,
 ) -> None:
-    """Call each `job(now)` every `period` wall seconds, in one task, until `stop()`.
+    """Call each `job(now)` (now: loop time) every `period` seconds of `clock`, in one task,
+    until `stop()`.
 
-    jobs: (period, job) pairs, period > 0. phase in [0, 1): the first call of each job comes
-    `phase * period` after the start, so that jobs of equal period share their wake-ups and
-    robots with different phases spread theirs. A late wake-up does not cause a burst.
+    jobs: (period, job) pairs, period > 0, in seconds of `clock(loop_time)` (default: the
+    loop's own); `to_wall` turns a span of them into loop seconds; `moved` is set when the
+    clock jumps ahead (a robot's motion step), which wakes the task. phase in [0, 1): the
+    first call of each job comes `phase * period` after the start, so that jobs of equal
+    period share their wake-ups and robots with different phases spread theirs. A job
+    runs at most once per wake-up, its next call kept on its grid: a jump over several
+    periods (or a late wake-up) is one call, not a burst.
     """
     loop = asyncio.get_running_loop()
-    start = loop.time()
+    clock = clock or (lambda t: t)
+    to_wall = to_wall or (lambda s: s)
+    start = clock(loop.time())
     due = [start + phase * period for period, _ in jobs]
     while True:
-        delay = min(due) - loop.time()
+        delay = to_wall(min(due) - clock(loop.time()))
         if delay > 0:
-            await asyncio.sleep(delay)
+            if moved is None:
+                await asyncio.sleep(delay)
+            else:
+                moved.clear()
+                try:
+                    async with asyncio.timeout(delay):
+                        await moved.wait()
+                except TimeoutError:
+                    pass
         if stop():
             return
-        now = loop.time()
+        wall_now = loop.time()
+        now = clock(wall_now)
         for i, (period, job) in enumerate(jobs):
             if due[i] <= now:
-                job(now)
-                due[i] = max(due[i] + period, now)
+                job(wall_now)
+                due[i] += period * (math.floor((now - due[i]) / period) + 1)

@@ -61,28 +61,31 @@ class RoundStep:
         s = self._s
         now = asyncio.get_running_loop().time()
         out: list[Any] = []
+        s.take_step_time()  # the step's modelled seconds: its motion, drained below
         self.drain_clock(now, out)
         if s.mode in MOVING and not s.battery.empty:
             self._move(now, out)
         self.sense(out)
         if s.mode is RobotMode.ACTIVE:
-            work = s.tasks.step(now=s.modelled(now))
+            work = s.tasks.step(now=s.clock(now))
             if work and type(work[-1]) is TaskComplete:
                 s.counters["task_done" if work[-1].success else "task_failed"] += 1
             out.extend(work)
         out.insert(0, self.report(report_round))
-        self.answer(out)
+        # paced, the report says where the robot is once the step's motion is over
+        self.answer(out, after_s=s.config.step_s if s.config.paced else 0.0)
         if s.tasks.current is None:
             self.claim()
 
-    def answer(self, messages: list[Any]) -> None:
-        """Send what a broadcast made this robot say: at once, or, with
-        `report_spread_s`, at a random moment in that window (pure ALOHA: robots that all
-        answer the same broadcast at once would all collide)."""
+    def answer(self, messages: list[Any], *, after_s: float = 0.0) -> None:
+        """Send what a broadcast made this robot say: at once (or `after_s` modelled seconds
+        later), or, with `report_spread_s`, at a random moment in that window after it (pure
+        ALOHA: robots that all answer the same broadcast at once would all collide)."""
         s = self._s
         spread = s.config.report_spread_s
-        if spread > 0.0:
-            wait = s.wall(float(s.spread_rng.uniform(0.0, spread)))
+        if spread > 0.0 or after_s > 0.0:
+            wait = s.wall(after_s + (float(s.spread_rng.uniform(0.0, spread)) if spread > 0.0
+                                     else 0.0))
             asyncio.get_running_loop().call_later(wait, self.send_all, messages)
         else:
             self.send_all(messages)
@@ -106,7 +109,7 @@ class RoundStep:
         s = self._s
         if s.mode is not RobotMode.ACTIVE:
             return
-        now = s.modelled(asyncio.get_running_loop().time())
+        now = s.clock(asyncio.get_running_loop().time())
         claim = s.tasks.choose(float(s.pos[0]), float(s.pos[1]), now=now)
         if claim is not None:
             s.counters["task_claimed"] += 1
@@ -198,11 +201,12 @@ class RoundStep:
     # -- battery --------------------------------------------------------------------------
 
     def drain_clock(self, now: float, out: list[Any] | None = None) -> None:
-        """Drain the battery for the time since the last call; a crossed threshold is said
-        in `out`, or sent at once when there is no `out`."""
+        """Drain the battery for the modelled time (`state.clock`) since the last call; a
+        crossed threshold is said in `out`, or sent at once when there is no `out`."""
         s = self._s
-        seconds = s.modelled(now - s.t_battery)
-        s.t_battery = now
+        clock = s.clock(now)
+        seconds = max(clock - s.t_battery, 0.0)
+        s.t_battery = clock
         crossing = s.battery.drain(seconds=seconds)
         if crossing.low or crossing.critical:
             if out is None:

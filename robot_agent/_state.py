@@ -7,6 +7,7 @@ which part reads and writes which field.
 
 from __future__ import annotations
 
+import asyncio
 import math
 from collections import Counter
 from dataclasses import dataclass, field
@@ -87,7 +88,11 @@ class RobotState:
     intents: dict[int, Sighting] = field(default_factory=dict)
     """Neighbour id -> its last MoveIntent."""
     t_battery: float = 0.0
-    """Loop time up to which the battery has been drained for time."""
+    """Modelled clock time (`clock`) up to which the battery has been drained for time."""
+    skipped_s: float = 0.0
+    """Modelled seconds of motion steps that took no wall time (unpaced: `step_s` a step)."""
+    clock_moved: asyncio.Event = field(default_factory=asyncio.Event)
+    """Set when the clock jumps (a motion step), so that the periodic timers wake."""
     counters: Counter[str] = field(default_factory=Counter)
     """What the robot did and the input it ignored, by cause (docs/agents.md)."""
 
@@ -151,6 +156,19 @@ class RobotState:
     def modelled(self, loop_time: float) -> float:
         """A loop time in modelled seconds."""
         return self.link.real_to_modelled(loop_time)
+
+    def clock(self, loop_time: float) -> float:
+        """The robot's modelled clock at a loop time, s: the link's time (loop time x time
+        scale) plus the motion steps that took no wall time (docs/agents.md, "The modelled
+        clock"). Periodic messages, the battery and tasks follow it."""
+        return self.link.real_to_modelled(loop_time) + self.skipped_s
+
+    def take_step_time(self) -> None:
+        """A motion step of `step_s` modelled seconds: unpaced, it takes no wall time, so
+        the clock jumps by it (and the timers are woken); paced, the wall clock covers it."""
+        if not self.config.paced:
+            self.skipped_s += self.config.step_s
+            self.clock_moved.set()
 
     def wall(self, modelled_s: float) -> float:
         """A span of modelled seconds in wall (loop) seconds."""

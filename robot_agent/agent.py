@@ -200,7 +200,7 @@ class RobotAgent:
         self._ran = True
         self._run_task = asyncio.current_task()
         loop = asyncio.get_running_loop()
-        self.state.t_battery = loop.time()
+        self.state.t_battery = self.state.clock(loop.time())
         self._subscribe(loop)
         self.bus.announce()  # presence only once it can hear MissionStart (idempotent)
         try:
@@ -269,7 +269,7 @@ class RobotAgent:
         """StatusUpdate and PositionUpdate on their periods, in one task (None if both off)."""
         cfg, state = self.config, self.state
         jobs = [
-            (state.wall(period), job)
+            (period, job)
             for period, job in ((cfg.status_period_s, self._status_tick),
                                 (cfg.position_period_s, self._position_tick))
             if period > 0
@@ -277,7 +277,8 @@ class RobotAgent:
         if not jobs:
             return None
         return tg.create_task(
-            run_periodic(jobs, phase=state.timer_phase, stop=self._timers_stop),
+            run_periodic(jobs, phase=state.timer_phase, stop=self._timers_stop,
+                         clock=state.clock, to_wall=state.wall, moved=state.clock_moved),
             name=f"robot-{self.robot_id}-timers",
         )
 

@@ -71,6 +71,10 @@ class AgentConfig:
         every robot answering the same broadcast at once would collide; the launcher
         spreads them over a window of a few airtimes per robot.
     seed: seed of every random draw of this robot, combined with robot_id, >= 0; default 0.
+    paced: the motion step takes its `step_s` in wall time (`step_s / time_scale` seconds:
+        the StateReport waits for it), so that the mission runs at its modelled pace; False
+        (default): the step takes no wall time and the robot's modelled clock jumps by
+        `step_s` instead (docs/agents.md, "The modelled clock").
     """
 
     robot_id: int
@@ -102,6 +106,7 @@ class AgentConfig:
     task_rate: float = 0.25
     report_spread_s: float = 0.0
     seed: int = 0
+    paced: bool = False
 
     def __post_init__(self) -> None:
         self._whole("robot_id", 1, U32_MAX)
@@ -136,6 +141,8 @@ class AgentConfig:
         self._number("attraction", lo=0.0, hi=1.0)
         if not isinstance(self.sample_cloud, bool):
             raise ConfigError("sample_cloud", f"{self.sample_cloud!r} is not True or False")
+        if not isinstance(self.paced, bool):
+            raise ConfigError("paced", f"{self.paced!r} is not True or False")
         self._number("sensor_sigma", lo=0.0)
         self._number("sensing_range", lo=0.0, lo_open=True)
         self._number("battery_initial", lo=0.0, hi=1.0)

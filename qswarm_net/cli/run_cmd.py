@@ -14,6 +14,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.transport import add_zenoh_arguments
 
     add_swarm_flags(parser, joining="the robots have not joined")
+    parser.add_argument("--pace", action="store_true",
+                        help="run at the mission's modelled pace in wall-clock time (each "
+                             "round's motion step takes 1 s / --time-scale), to be watched "
+                             "from another terminal")
     parser.add_argument("--topology", default="shared",
                         help="shared (one Zenoh session for all nodes, default) or clients "
                              "(a client session per node, of one router session)")
@@ -28,7 +32,7 @@ def swarm_config_from_args(args: argparse.Namespace):  # -> SwarmConfig
 
     session = config_from_args(args, embedded=True)
     check_listen_ports(session)
-    return swarm_config(args, session, topology=args.topology)
+    return swarm_config(args, session, topology=args.topology, pace=args.pace)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -76,6 +80,8 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
         console.print(
             f"swarm [bold]{swarm.swarm}[/] on {listen}: "
             f"{config.robots} robots, link {swarm.link.name}, strategy {config.strategy}"
+            + (f", paced (a round's step takes {config.step_s / swarm.link.time_scale:g} s)"
+               if config.pace else "")
         )
         # rounds 0..iterations, shown as k/iterations
         progress = None if args.quiet else RoundProgress(console, config.iterations)

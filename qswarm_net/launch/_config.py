@@ -26,6 +26,9 @@ class SwarmConfig:
     (None: the embedded default, tcp/127.0.0.1:7447 or the next free port).
     `target` is in metres inside `arena` (None: 80 % of the way to the top right corner).
     `initial_states` (N, d) overrides the robots' initial psi (e.g. the paper's examples).
+    `step_s` is the robots' motion step, modelled seconds per round; with `pace` the run
+    takes it in wall time (`step_s / time_scale` a round), so that it can be watched at the
+    mission's modelled pace (docs/agents.md, "The modelled clock").
     """
 
     robots: int = 10
@@ -48,6 +51,8 @@ class SwarmConfig:
     join_timeout_s: float = 30.0
     status_period_s: float = 1.0
     position_period_s: float = 1.0
+    step_s: float = 1.0
+    pace: bool = False
 
     def __post_init__(self) -> None:
         check_whole("robots", self.robots, 1)
@@ -68,6 +73,9 @@ class SwarmConfig:
                     "target", f"{self.target!r} is outside the arena 0..{w} x 0..{h} m"
                 )
         check_whole("neighbours", self.neighbours, 1)
+        check_number("step_s", self.step_s, lo=0.0, lo_open=True)
+        if not isinstance(self.pace, bool):
+            raise ConfigError("pace", f"{self.pace!r} is not True or False")
         if self.initial_states is not None:
             states = np.asarray(self.initial_states)
             if states.ndim != 2 or states.shape[0] != self.robots:

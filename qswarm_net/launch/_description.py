@@ -26,6 +26,8 @@ class RunDescription:
     topology: str
     swarm: str
     endpoints: tuple[str, ...]
+    step_s: float = 1.0
+    pace: bool = False
 
     def as_config(self) -> dict:
         """The `config` block of the `--json` schema (docs/cli.md)."""
@@ -44,6 +46,8 @@ class RunDescription:
             "topology": self.topology,
             "swarm": self.swarm,
             "endpoints": list(self.endpoints),
+            "step_s": self.step_s,
+            "pace": self.pace,
         }
 
     def as_metadata(self, *, version: str) -> dict[str, str]:
@@ -60,5 +64,7 @@ class RunDescription:
             "time_scale": str(self.time_scale),
             "topology": self.topology,
             "swarm": self.swarm,
+            "step_s": str(self.step_s),
+            "pace": str(self.pace),
             "version": version,
         }

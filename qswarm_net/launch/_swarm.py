@@ -108,6 +108,8 @@ class Swarm:
                 broadcast=cfg.broadcast,
                 expected_robots=cfg.robots,
                 join_timeout_s=cfg.join_timeout_s,
+                step_s=cfg.step_s,
+                paced=cfg.pace,
             ),
         )
         self._coordinator_bus = bus
@@ -149,6 +151,8 @@ class Swarm:
                 ),
                 report_spread_s=answer_window(self.link, robots=swarm_size),
                 seed=cfg.seed,
+                step_s=cfg.step_s,
+                paced=cfg.pace,
             ),
         )
         self.agents[robot_id] = agent
@@ -250,6 +254,8 @@ class Swarm:
             topology=cfg.topology,
             swarm=self.swarm,
             endpoints=self.hub.config.listen_endpoints() or self.hub.config.connect_endpoints(),
+            step_s=cfg.step_s,
+            pace=cfg.pace,
         )
 
     def metadata(self) -> dict[str, str]:

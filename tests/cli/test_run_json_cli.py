@@ -42,8 +42,8 @@ def _check_provenance(entries: dict, *words: str) -> None:
 def test_json_to_stdout_is_alone_there_and_shows_the_config_files_endpoints(tmp_path):
     endpoint = f"tcp/127.0.0.1:{free_port(24820)}"
     zenoh_file = tmp_path / "z.json5"
-    zenoh_file.write_text('{ mode: "peer", listen: { endpoints: ["%s"] },\n'
-                          '  scouting: { multicast: { enabled: false } } }\n' % endpoint)
+    zenoh_file.write_text(json.dumps({"mode": "peer", "listen": {"endpoints": [endpoint]},
+                                      "scouting": {"multicast": {"enabled": False}}}))
     done = _qswarm("run", "-c", str(zenoh_file), "--robots", "2", "--iterations", "3",
                    "--quiet", "--json", "-")
     assert done.returncode == 0, done.stderr

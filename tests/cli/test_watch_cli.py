@@ -1,0 +1,74 @@
+"""The README's two-terminal recipe: `qswarm run --pace` in one process, started first, and
+`qswarm record --until-complete` and `qswarm echo` in others, started once it runs."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+
+from protocol import MissionComplete, RoundSummary, StateReport, decode
+from qswarm_net.recording import iter_frames
+from qswarm_net.transport import free_port
+
+QSWARM = [sys.executable, "-m", "qswarm_net"]
+ROUNDS = 20
+SCALE = 4.0  # a round's 1 s step takes 0.25 s: the mission lasts about 5 s
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def test_a_paced_run_can_be_watched_and_recorded_from_other_processes(tmp_path):
+    where = f"tcp/127.0.0.1:{free_port(24900)}"
+    path = tmp_path / "mission.mcap"
+    result = tmp_path / "run.json"
+    run = subprocess.Popen(
+        [*QSWARM, "run", "--pace", "--time-scale", str(SCALE), "--robots", "3",
+         "--iterations", str(ROUNDS), "--tolerance", "0", "--swarm", "watch", "-l", where,
+         "--quiet", "--json", str(result)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    watchers: list[subprocess.Popen] = []
+    try:
+        banner = run.stderr.readline()  # the swarm is up and its mission about to start
+        assert where in banner and "paced" in banner, banner
+        recorder = subprocess.Popen(
+            [*QSWARM, "record", str(path), "--until-complete", "--swarm", "watch",
+             "-e", where], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        echo = subprocess.Popen(
+            [*QSWARM, "echo", "quantum", "--json", "--count", "6", "--swarm", "watch",
+             "-e", where], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        watchers += [recorder, echo]
+        out, err = echo.communicate(timeout=60)
+        assert echo.returncode == 0, err
+        assert run.wait(timeout=60) == 0
+        assert recorder.wait(timeout=60) == 0  # it stopped by itself at MissionComplete
+    finally:
+        for proc in (*watchers, run):
+            _stop(proc)
+            for stream in (proc.stdout, proc.stderr):
+                if stream is not None:
+                    stream.close()
+
+    seen = [json.loads(line) for line in out.splitlines()]
+    assert len(seen) == 6 and all(line["kind"] in ("StateReport", "RoundSummary")
+                                  for line in seen)
+    data = json.loads(result.read_text())
+    assert data["config"]["pace"] is True
+    mission_wall = sum(r["wall_s"] for r in data["rounds"])
+    assert mission_wall >= ROUNDS / SCALE  # each round's step took its wall time
+    messages = [decode(f.data).message for f in iter_frames(path)]
+    assert any(isinstance(m, MissionComplete) for m in messages)
+    rounds = sorted({m.round for m in messages if isinstance(m, RoundSummary)})
+    # started after the swarm (a process start takes about a second), the recorder still
+    # saw most of the mission, every round from its first to the end
+    assert len(rounds) >= ROUNDS // 2 and rounds == list(range(rounds[0], ROUNDS + 1)), rounds
+    assert sum(isinstance(m, StateReport) for m in messages) >= 3 * (len(rounds) - 1)
