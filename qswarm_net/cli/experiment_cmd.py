@@ -25,15 +25,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                          help="link profile names or TOML files, e.g. ideal,wifi,zigbee,lora-sf7")
     latency.add_argument("--robots", required=True, metavar="N,M,...",
                          help="swarm sizes, e.g. 10,50,100")
-    latency.add_argument("--strategies", default="hybrid", metavar="S,...",
-                         help="hybrid (default), cptp, pure-cptp, comma-separated")
+    latency.add_argument("--strategies", default="cptp", metavar="S,...",
+                         help="cptp (default), hybrid, pure-cptp, comma-separated")
     latency.add_argument("--repeats", default="1", metavar="R",
                          help="runs per combination; run i uses seed --seed + i (default 1)")
     latency.add_argument("--seed", default="0", metavar="N", help="base seed (default 0)")
     latency.add_argument("--iterations", default="30", metavar="N",
                          help="round limit of each run (default 30)")
-    latency.add_argument("--tolerance", default="1e-3", metavar="D",
-                         help="a run stops when its trace distance is below D (default 1e-3)")
+    latency.add_argument("--tolerance", default="0.02", metavar="D",
+                         help="a run stops when its trace distance is below D (default 0.02, "
+                              "which cptp reaches in about 15 rounds)")
     latency.add_argument("--time-scale", default=None, metavar="F|LINK=F,...",
                          help="divide modelled link delays by F in every run, or per link "
                               "(e.g. 10,lora-sf7=100); default: the profile's own, 1")
@@ -120,11 +121,32 @@ def _latency(args: argparse.Namespace) -> int:
         for path in write_plots(report.rows, args.out, tolerance=config.tolerance,
                                 iterations=config.iterations):
             console.print(f"wrote {path}")
+    _print_summary(report.rows, tolerance=config.tolerance)
     console.print(
         f"{report.executed} runs executed ({report.failed} failed), {report.skipped} skipped; "
         f"wrote {report.csv_path} and {report.json_path}"
     )
     return 1 if report.failed else 0
+
+
+def _print_summary(rows: list, *, tolerance: float) -> None:
+    """The sweep's table on standard output, within 80 columns: a line per combination,
+    its repeats pooled (docs/experiments.md)."""
+    from qswarm_net.experiments import summary_rows
+
+    def fmt(value: Any, spec: str) -> str:
+        return "-" if value is None else format(value, spec)
+
+    print(f"sweep: runs ok / all; how many reached D < {tolerance:g} and their mean rounds "
+          "to it;\nthe median final D; the means of the report ratio and of the times")
+    print(f"{'link':<9} {'robots':>6} {'strategy':<9} {'ok':>5} {'reached':>7} {'rounds':>6} "
+          f"{'final D':>7} {'reports':>7} {'model s':>7} {'wall s':>6}")
+    for row in summary_rows(rows):
+        print(f"{row['link'][:9]:<9} {row['robots']:>6} {row['strategy']:<9} "
+              f"{row['runs']:>5} {row['reached']:>7} {fmt(row['rounds_to_tolerance'], '.1f'):>6} "
+              f"{fmt(row['final_distance'], '.3g'):>7} {fmt(row['report_ratio'], '.2f'):>7} "
+              f"{fmt(row['modelled_s'], '.0f'):>7} {fmt(row['wall_s'], '.1f'):>6}",
+              flush=True)
 
 
 def _plots_of(args: argparse.Namespace, config: Any) -> None:

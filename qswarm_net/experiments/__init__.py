@@ -21,6 +21,7 @@ from qswarm_net.experiments._metrics import (
 from qswarm_net.experiments._plots import (
     CDF_FAMILIES,
     PLOT_FILES,
+    distance_bands,
     latency_cdf,
     plot_distance,
     plot_latency_cdf,
@@ -39,6 +40,7 @@ from qswarm_net.experiments._results import (
     ok_row,
     write_results,
 )
+from qswarm_net.experiments._summary import SUMMARY_COLUMNS, summary_rows
 from qswarm_net.experiments._sweep import Runner, RunOutcome, SweepReport, run_one, run_sweep
 
 __all__ = [
@@ -49,6 +51,7 @@ __all__ = [
     "PLOT_FILES",
     "QUANTILE_GRID",
     "RESULTS_SCHEMA",
+    "SUMMARY_COLUMNS",
     "RunOutcome",
     "RunSpec",
     "Runner",
@@ -58,6 +61,7 @@ __all__ = [
     "csv_columns",
     "csv_row",
     "delivery_ratios",
+    "distance_bands",
     "failed_row",
     "latency_cdf",
     "latency_quantiles",
@@ -75,6 +79,7 @@ __all__ = [
     "rounds_to_tolerance",
     "run_one",
     "run_sweep",
+    "summary_rows",
     "write_plots",
     "write_results",
 ]

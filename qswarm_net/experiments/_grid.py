@@ -70,11 +70,11 @@ class SweepConfig:
 
     links: tuple[str, ...]
     robots: tuple[int, ...]
-    strategies: tuple[str, ...] = ("hybrid",)
+    strategies: tuple[str, ...] = ("cptp",)
     repeats: int = 1
     seed: int = 0
     iterations: int = 30
-    tolerance: float = 1e-3
+    tolerance: float = 0.02
     time_scale: float | None = None
     link_time_scales: tuple[tuple[str, float], ...] = ()
     encoding: str = "plane+s"

@@ -103,6 +103,7 @@ def ok_row(spec: RunSpec, result: Mapping, *, wall_s: float,
         sent_by_family=dict(messages.get("sent_by_family", {})),
         delivered_by_family=dict(messages.get("delivered_by_family", {})),
         distance=[float(r["trace_distance"]) for r in rounds],
+        round_modelled_s=[float(r.get("modelled_s", 0.0)) for r in rounds],
         reports=[int(r["reports"]) for r in rounds],
         latency_quantiles=dict(latency_quantiles or {}),
     )
@@ -120,7 +121,7 @@ def failed_row(spec: RunSpec, error: BaseException, *, wall_s: float) -> dict[st
         delivery_ratio=None, delivery_update=None, delivery_quantum=None,
         sent=None, delivered=None, airtime_s=None, modelled_s=None, wall_s=wall_s,
         latency_ms={}, dropped={}, sent_by_family={}, delivered_by_family={},
-        distance=[], reports=[], latency_quantiles={},
+        distance=[], round_modelled_s=[], reports=[], latency_quantiles={},
     )
     return row
 

@@ -41,6 +41,19 @@ def test_sweep_writes_csv_json_and_plots_then_resume_skips_it(tmp_path):
     for name in ("latency_cdf.png", "distance.png", "rounds_to_tolerance.png"):
         check_png(out / name)
     runs = json.loads((out / "results.json").read_text())["runs"]
+    # the summary table on standard output: one line per combination, within 80 columns
+    lines = first.stdout.splitlines()
+    assert all(len(line) <= 80 for line in lines)
+    table_rows = [line.split() for line in lines if line.split()[:1] in (["ideal"], ["zigbee"])]
+    assert [(r[0], int(r[1]), r[2], r[3]) for r in table_rows] == [
+        ("ideal", 3, "cptp", "1/1"), ("ideal", 5, "cptp", "1/1"),
+        ("zigbee", 3, "cptp", "1/1"), ("zigbee", 5, "cptp", "1/1")]
+    finals = {(t["link"], int(t["robots"])): float(t["final_distance"]) for t in table}
+    for r in table_rows:
+        assert float(r[6]) == pytest.approx(finals[(r[0], int(r[1]))], rel=1e-2)
+    for run in runs:  # the per-round modelled times the distance plot's time panel uses
+        assert len(run["round_modelled_s"]) == run["rounds"]
+        assert sum(run["round_modelled_s"]) == pytest.approx(run["modelled_s"])
 
     second = _qswarm(*flags, "--resume", "--quiet")
 

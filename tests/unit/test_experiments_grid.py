@@ -45,7 +45,7 @@ def test_key_changes_with_every_setting_of_a_run():
     base = {"links": ("ideal",), "robots": (3,)}
     key = plan_runs(SweepConfig(**base))[0].key
     for change in ({"iterations": 7}, {"tolerance": 0.5}, {"time_scale": 4.0},
-                   {"strategies": ("cptp",)}, {"seed": 3}, {"encoding": "line"}):
+                   {"strategies": ("hybrid",)}, {"seed": 3}, {"encoding": "line"}):
         assert plan_runs(SweepConfig(**{**base, **change}))[0].key != key, change
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from qswarm_net.experiments import PLOT_FILES, write_plots
+from qswarm_net.experiments import PLOT_FILES, distance_bands, summary_rows, write_plots
 
 from testkit import check_png
 
@@ -25,6 +25,8 @@ def _rows(seed: int = 3) -> list[dict]:
                     "key": f"{link}-{robots}-{strategy}", "link": link, "profile": link,
                     "robots": robots, "strategy": strategy, "iterations": 11, "status": "ok",
                     "distance": d.tolist(), "rounds_to_tolerance": first,
+                    "round_modelled_s": [0.1] + [1.0 + scale / 10] * (d.size - 1),
+                    "time_scale": 1.0,
                     "latency_ms": {"quantum": {"p50": float(np.median(samples))}},
                     "latency_quantiles": {family: {"count": 200, "quantiles_ms": grid}
                                           for family in ("quantum", "update")},
@@ -56,3 +58,28 @@ def test_runs_with_only_percentiles_are_drawn_as_points(tmp_path):
                             "update": {"p50": 2.0, "p90": 4.0, "p99": 8.0}}}]
     for path in write_plots(rows, tmp_path, tolerance=0.3):
         check_png(path)
+
+
+def test_repeats_pool_into_a_median_and_a_band_round_by_round():
+    rows = [{"robots": 5, "strategy": "cptp", "distance": d, "round_modelled_s": t}
+            for d, t in (([0.8, 0.4, 0.2], [0.0, 1.0, 1.0]), ([0.6, 0.2], [0.0, 3.0]),
+                         ([0.7, 0.3, 0.1], [0.0, 2.0, 2.0]))]
+    band = distance_bands(rows)[(5, "cptp")]
+    assert band["median"].tolist() == pytest.approx([0.7, 0.3, 0.15])
+    assert band["low"].tolist() == pytest.approx([0.6, 0.2, 0.1])
+    assert band["high"].tolist() == pytest.approx([0.8, 0.4, 0.2])
+    assert band["runs"].tolist() == [3, 3, 2]
+    assert band["time_s"].tolist() == pytest.approx([0.0, 2.0, 3.0])  # cumulative, median
+
+
+def test_the_summary_pools_a_combinations_repeats():
+    ok = {"link": "wifi", "robots": 5, "strategy": "cptp", "status": "ok",
+          "report_ratio": 1.0, "modelled_s": 10.0, "wall_s": 1.0}
+    rows = [{**ok, "rounds_to_tolerance": 10, "final_distance": 0.01},
+            {**ok, "rounds_to_tolerance": 14, "final_distance": 0.03, "modelled_s": 20.0},
+            {**ok, "rounds_to_tolerance": None, "final_distance": 0.5},
+            {"link": "wifi", "robots": 5, "strategy": "cptp", "status": "failed"}]
+    (line,) = summary_rows(rows)
+    assert line["runs"] == "3/4" and line["reached"] == 2
+    assert line["rounds_to_tolerance"] == 12.0 and line["final_distance"] == 0.03
+    assert line["modelled_s"] == pytest.approx(40.0 / 3)
