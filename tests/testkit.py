@@ -7,14 +7,16 @@ tests/conftest.py puts this folder on sys.path, so a test file imports them with
 from __future__ import annotations
 
 import asyncio
+import signal
 import struct
+import subprocess
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 from mcap.reader import make_reader
 
-__all__ = ["McapContents", "check_png", "read_mcap", "wait_matching"]
+__all__ = ["McapContents", "check_png", "read_mcap", "stop_process", "wait_matching"]
 
 
 async def wait_matching(session: Any, key: str, timeout: float = 10.0) -> None:
@@ -71,3 +73,15 @@ def check_png(path: Path) -> None:
     colours = np.unique(pixels.reshape(-1, pixels.shape[-1]), axis=0)
     assert len(colours) > 20
     assert float(pixels[..., :3].var()) > 1e-3
+
+
+def stop_process(proc: subprocess.Popen, *, grace: float = 30.0) -> None:
+    """Stop a child as a user would (SIGINT), by its pid; SIGKILL after `grace` seconds."""
+    if proc.poll() is not None:
+        return
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(timeout=grace)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()

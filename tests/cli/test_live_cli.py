@@ -20,6 +20,8 @@ from protocol import RobotMode, StateReport, encode, keys
 from qswarm_net.links import profile
 from qswarm_net.transport import free_port
 
+from testkit import stop_process
+
 QSWARM = [sys.executable, "-m", "qswarm_net"]
 TIMEOUT = 60
 SWARM = "live"
@@ -47,12 +49,7 @@ def endpoint():
         assert where in banner, banner
         yield where
     finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_process(proc)
         proc.stderr.close()
 
 

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
 import sys
 
@@ -12,19 +11,11 @@ from protocol import MissionComplete, RoundSummary, StateReport, decode
 from qswarm_net.recording import iter_frames
 from qswarm_net.transport import free_port
 
+from testkit import stop_process
+
 QSWARM = [sys.executable, "-m", "qswarm_net"]
 ROUNDS = 20
 SCALE = 4.0  # a round's 1 s step takes 0.25 s: the mission lasts about 5 s
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 def test_a_paced_run_can_be_watched_and_recorded_from_other_processes(tmp_path):
@@ -53,7 +44,7 @@ def test_a_paced_run_can_be_watched_and_recorded_from_other_processes(tmp_path):
         assert recorder.wait(timeout=60) == 0  # it stopped by itself at MissionComplete
     finally:
         for proc in (*watchers, run):
-            _stop(proc)
+            stop_process(proc, grace=20)
             for stream in (proc.stdout, proc.stderr):
                 if stream is not None:
                     stream.close()
