@@ -111,15 +111,16 @@ async def run_periodic(
     phase: float,
     stop: Callable[[], bool],
     clock: Callable[[float], float] | None = None,
-    to_wall: Callable[[float], float] | None = None,
+    wall_until: Callable[[float, float], float] | None = None,
     moved: asyncio.Event | None = None,
 ) -> None:
     """Call each `job(now)` (now: loop time) every `period` seconds of `clock`, in one task,
     until `stop()`.
 
     jobs: (period, job) pairs, period > 0, in seconds of `clock(loop_time)` (default: the
-    loop's own); `to_wall` turns a span of them into loop seconds; `moved` is set when the
-    clock jumps ahead (a robot's motion step), which wakes the task. phase in [0, 1): the
+    loop's own); `wall_until(value, loop_time)` is how many loop seconds until the clock
+    reads value; `moved` is set when the clock changes pace (a robot's motion step), which
+    wakes the task. phase in [0, 1): the
     first call of each job comes `phase * period` after the start, so that jobs of equal
     period share their wake-ups and robots with different phases spread theirs. A job
     runs at most once per wake-up, its next call kept on its grid: a jump over several
@@ -127,11 +128,11 @@ async def run_periodic(
     """
     loop = asyncio.get_running_loop()
     clock = clock or (lambda t: t)
-    to_wall = to_wall or (lambda s: s)
+    wall_until = wall_until or (lambda value, t: value - t)
     start = clock(loop.time())
     due = [start + phase * period for period, _ in jobs]
     while True:
-        delay = to_wall(min(due) - clock(loop.time()))
+        delay = wall_until(min(due), loop.time())
         if delay > 0:
             if moved is None:
                 await asyncio.sleep(delay)

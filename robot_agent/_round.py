@@ -61,7 +61,7 @@ class RoundStep:
         s = self._s
         now = asyncio.get_running_loop().time()
         out: list[Any] = []
-        s.take_step_time()  # the step's modelled seconds: its motion, drained below
+        s.steps.step(now)  # the step's modelled seconds: its motion (drained as they pass)
         self.drain_clock(now, out)
         if s.mode in MOVING and not s.battery.empty:
             self._move(now, out)

@@ -7,7 +7,6 @@ which part reads and writes which field.
 
 from __future__ import annotations
 
-import asyncio
 import math
 from collections import Counter
 from dataclasses import dataclass, field
@@ -18,6 +17,7 @@ from numpy.typing import NDArray
 
 from protocol import Encoding, RobotMode, Role
 from qswarm_net.quantum import state_from_position
+from robot_agent._clock import ModelledClock
 from robot_agent.config import AgentConfig
 from robot_agent.sensors import Battery, ProximitySensor, SensorFaults
 from robot_agent.tasks import TaskBoard
@@ -89,10 +89,8 @@ class RobotState:
     """Neighbour id -> its last MoveIntent."""
     t_battery: float = 0.0
     """Modelled clock time (`clock`) up to which the battery has been drained for time."""
-    skipped_s: float = 0.0
-    """Modelled seconds of motion steps that took no wall time (unpaced: `step_s` a step)."""
-    clock_moved: asyncio.Event = field(default_factory=asyncio.Event)
-    """Set when the clock jumps (a motion step), so that the periodic timers wake."""
+    steps: ModelledClock | None = None
+    """The robot's modelled clock (`clock`): the link's time plus the motion steps."""
     counters: Counter[str] = field(default_factory=Counter)
     """What the robot did and the input it ignored, by cause (docs/agents.md)."""
 
@@ -134,6 +132,7 @@ class RobotState:
             timer_phase=float(phase_rng.random()),
             tie_angle=(config.robot_id * _GOLDEN_ANGLE) % (2.0 * math.pi),
             max_step=config.max_speed * config.step_s,
+            steps=ModelledClock(link, step_s=config.step_s, paced=config.paced),
         )
         state.psi = state.initial_psi(0.0)
         return state
@@ -159,16 +158,9 @@ class RobotState:
 
     def clock(self, loop_time: float) -> float:
         """The robot's modelled clock at a loop time, s: the link's time (loop time x time
-        scale) plus the motion steps that took no wall time (docs/agents.md, "The modelled
-        clock"). Periodic messages, the battery and tasks follow it."""
-        return self.link.real_to_modelled(loop_time) + self.skipped_s
-
-    def take_step_time(self) -> None:
-        """A motion step of `step_s` modelled seconds: unpaced, it takes no wall time, so
-        the clock jumps by it (and the timers are woken); paced, the wall clock covers it."""
-        if not self.config.paced:
-            self.skipped_s += self.config.step_s
-            self.clock_moved.set()
+        scale) plus the motion steps that took no wall time (`ModelledClock`). Periodic
+        messages, the battery and tasks follow it."""
+        return self.steps.now(loop_time)
 
     def wall(self, modelled_s: float) -> float:
         """A span of modelled seconds in wall (loop) seconds."""

@@ -278,7 +278,8 @@ class RobotAgent:
             return None
         return tg.create_task(
             run_periodic(jobs, phase=state.timer_phase, stop=self._timers_stop,
-                         clock=state.clock, to_wall=state.wall, moved=state.clock_moved),
+                         clock=state.clock, wall_until=state.steps.wall_until,
+                         moved=state.steps.moved),
             name=f"robot-{self.robot_id}-timers",
         )
 

@@ -41,7 +41,7 @@ async def _run_recorded(config: SwarmConfig, path):
             agent.state.battery.drain_per_m = 0.0
             agent.state.battery.drain_per_s = DRAIN_PER_S
         result = await swarm.run()
-        clocks = {i: (a.state.skipped_s, 1.0 - a.state.battery.level)
+        clocks = {i: (a.state.steps.skipped_s, 1.0 - a.state.battery.level)
                   for i, a in swarm.agents.items()}
     return result, clocks
 
@@ -68,16 +68,21 @@ async def test_an_unpaced_mission_counts_its_steps_on_the_modelled_clock(tmp_pat
     link_time = sum(r["wall_s"] for r in result.rounds)  # ideal link, time scale 1
     assert result.modelled_s == pytest.approx(ROUNDS * 1.0 + link_time, abs=1e-6)
     assert result.wall_s < ROUNDS * 1.0  # the steps took no wall time
-    positions, _, statuses = _periodic(path)
+    positions, times, statuses = _periodic(path)
     assert set(positions) == set(range(1, ROBOTS + 1))
+    round_wall = float(np.mean([r["wall_s"] for r in result.rounds[1:]]))
     for robot in range(1, ROBOTS + 1):
         # one per modelled second: about one per step (the phase decides the edges)
-        assert ROUNDS - 1 <= positions[robot] <= ROUNDS + 1, positions
-        assert statuses[robot] >= ROUNDS - 1, statuses
+        assert ROUNDS - 2 <= positions[robot] <= ROUNDS + 1, positions
+        assert statuses[robot] >= ROUNDS - 2, statuses
+        # each step's second is counted over a round's wall time: about one a round, not
+        # several at one wake-up (a round shorter than the one before catches up at once)
+        gaps = np.diff(sorted(times[robot])) / 1e9
+        assert np.median(gaps) > 0.3 * round_wall, (gaps, round_wall)
     for skipped, used in clocks.values():
         assert skipped == ROUNDS * 1.0  # the robot's clock holds its five steps
-        # and the battery drained for them (plus the little wall time of the run)
-        assert ROUNDS * DRAIN_PER_S <= used <= (ROUNDS + result.wall_s + 1.0) * DRAIN_PER_S
+        # and the battery drained for them, up to the last one (being counted at the end)
+        assert (ROUNDS - 1) * DRAIN_PER_S <= used <= (ROUNDS + result.wall_s + 1) * DRAIN_PER_S
 
 
 async def test_a_paced_mission_takes_its_steps_in_wall_time(tmp_path):
