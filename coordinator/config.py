@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from coordinator.admission import DEFAULT_ADMISSION_ROUNDS
 from protocol import U32_MAX, Encoding, Role
 from qswarm_net.checks import check_number, check_one_of, check_pair, check_whole
 from qswarm_net.errors import ConfigError
@@ -49,6 +50,11 @@ class CoordinatorConfig:
     paced: the robots take their steps in wall time (`AgentConfig.paced`): a round waits for
         the step and its wall time already covers it; False (default): the step takes no
         wall time and is added to the round's modelled duration.
+    admission_rounds: rounds a member that has never reported is waited for, 1..1000;
+        default 5. After that it is sent updates but not waited for (coordinator.admission).
+    max_members: most robots the coordinator keeps a slot for, >= 1; default 65 535 (what
+        per-robot updates address). Tokens of further new robots are counted
+        `members_refused` and ignored, so a flood of tokens costs a bounded table.
     """
 
     strategy: str = "hybrid"
@@ -72,6 +78,8 @@ class CoordinatorConfig:
     target_prior_weight: float = 10.0
     step_s: float = 1.0
     paced: bool = False
+    admission_rounds: int = DEFAULT_ADMISSION_ROUNDS
+    max_members: int = 65_535
 
     def __post_init__(self) -> None:
         check_one_of("strategy", self.strategy, STRATEGIES)
@@ -122,6 +130,8 @@ class CoordinatorConfig:
         check_number("step_s", self.step_s, lo=0.0, lo_open=True)
         if not isinstance(self.paced, bool):
             raise ConfigError("paced", f"{self.paced!r} is not True or False")
+        check_whole("admission_rounds", self.admission_rounds, 1, 1000)
+        check_whole("max_members", self.max_members, 1, U32_MAX)
 
     @property
     def strategy_params(self) -> StrategyParams:

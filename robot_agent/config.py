@@ -75,6 +75,10 @@ class AgentConfig:
         the StateReport waits for it), so that the mission runs at its modelled pace; False
         (default): the step takes no wall time and the robot's modelled clock jumps by
         `step_s` instead (docs/agents.md, "The modelled clock").
+    round_window: a MixingUpdate or TargetCloud is believed only when its round lies within
+        this many rounds of the latest one heard from the coordinator, 1..2**31; default
+        100. round_confirmations: that many consecutive, consistent rounds outside the
+        window move it (a long partition, a restarted coordinator), 1..1000; default 3.
     """
 
     robot_id: int
@@ -107,6 +111,8 @@ class AgentConfig:
     report_spread_s: float = 0.0
     seed: int = 0
     paced: bool = False
+    round_window: int = 100
+    round_confirmations: int = 3
 
     def __post_init__(self) -> None:
         self._whole("robot_id", 1, U32_MAX)
@@ -156,6 +162,8 @@ class AgentConfig:
         self._number("task_rate", lo=0.0, hi=1.0, lo_open=True)
         self._number("report_spread_s", lo=0.0)
         self._whole("seed", 0, 2**63 - 1)
+        self._whole("round_window", 1, 2**31)
+        self._whole("round_confirmations", 1, 1000)
         try:
             ids = tuple(int(j) for j in self.neighbours)
         except (TypeError, ValueError):

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import os
+from collections import Counter
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -16,10 +18,12 @@ from qswarm_net.launch._description import RunDescription
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult
 
-SCHEMA_VERSION = 3
-"""3: `messages.stale` (frames overtaken by a newer one of their kind, normal reordering)
-counted apart from `messages.rejected` (bad input), and `provenance`; 2: what the processes
-wrote (docs/cli.md); 1: `qswarm run` before."""
+SCHEMA_VERSION = 4
+"""4: `messages.stale` (frames overtaken by a newer one of their kind, normal reordering)
+counted apart from `messages.rejected` and `rejected_input` (bad input), `provenance`, and
+`config.step_s` and `config.pace`; 3: `rejected_input` (every refused input by reason, of the
+buses, the coordinator and the robots) in every writer; 2: what the processes write
+(docs/cli.md); 1: `qswarm run` before."""
 
 NOT_REJECTED = ("stale",)
 """Bus causes that are not bad input: a frame overtaken by a newer frame of its kind (link
@@ -54,6 +58,7 @@ class SwarmResult:
     wall_s: float
     modelled_s: float
     members: list[int] = field(default_factory=list)
+    rejected_input: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         from qswarm_net.provenance import provenance
@@ -75,6 +80,7 @@ class SwarmResult:
                 "members": self.members,
             },
             "messages": self.messages,
+            "rejected_input": self.rejected_input,
             "latency_ms": self.latency_ms,
             "link_stats": self.link,
             "time": {"wall_s": self.wall_s, "modelled_s": self.modelled_s},
@@ -83,6 +89,45 @@ class SwarmResult:
     def write_json(self, path: str | os.PathLike) -> Path:
         """Write `as_dict()` to `path` atomically (temp file + rename: never half-written)."""
         return write_json_atomic(path, self.as_dict(), field="json")
+
+
+def rejected_input(
+    bus: Mapping[str, int], coordinator: Mapping[str, int], robots: Iterable[Mapping[str, int]]
+) -> dict:
+    """Every input refused, by reason: `bus` (frames the nodes' buses refused), `coordinator`
+    (reports it refused) and `robots` (commands and updates they refused, summed), each
+    with every known reason (zeros included) but the bus's `stale` (normal reordering, not
+    bad input: `messages.stale`); `total` adds them up."""
+    from coordinator import REJECTED_INPUT as COORDINATOR_REASONS
+    from qswarm_net.transport import REJECTION_CAUSES
+    from robot_agent import REJECTED_INPUT as ROBOT_REASONS
+
+    summed: Counter[str] = Counter()
+    for counters in robots:
+        summed.update({name: counters.get(name, 0) for name in ROBOT_REASONS})
+    causes = [name for name in REJECTION_CAUSES if name not in NOT_REJECTED]
+    blocks = {  # the bus's stale frames are not bad input: `messages.stale` counts them
+        "bus": {name: int(bus.get(name, 0)) for name in causes}
+        | {k: int(v) for k, v in bus.items() if k not in REJECTION_CAUSES},
+        "coordinator": {name: int(coordinator.get(name, 0)) for name in COORDINATOR_REASONS},
+        "robots": {name: int(summed.get(name, 0)) for name in ROBOT_REASONS},
+    }
+    total = sum(sum(block.values()) for block in blocks.values())
+    return {**blocks, "total": total}
+
+
+def merge_rejected_input(blocks: Iterable[Mapping]) -> dict:
+    """The `rejected_input` blocks of several processes added up (reason by reason)."""
+    out: dict = {}
+    for block in blocks:
+        for who, reasons in block.items():
+            if who == "total":
+                continue
+            mine = out.setdefault(who, {})
+            for reason, n in reasons.items():
+                mine[reason] = mine.get(reason, 0) + int(n)
+    out["total"] = sum(sum(reasons.values()) for who, reasons in out.items())
+    return out
 
 
 def message_counters(stats: dict) -> dict:
@@ -124,4 +169,5 @@ def build_result(
         wall_s=wall_s,
         modelled_s=modelled,
         members=sorted(coordinator_result.members),
+        rejected_input=stats.get("rejected_input", {}),
     )
