@@ -73,8 +73,8 @@ class AgentConfig:
     seed: seed of every random draw of this robot, combined with robot_id, >= 0; default 0.
     paced: the motion step takes its `step_s` in wall time (`step_s / time_scale` seconds:
         the StateReport waits for it), so that the mission runs at its modelled pace; False
-        (default): the step takes no wall time and the robot's modelled clock jumps by
-        `step_s` instead (docs/agents.md, "The modelled clock").
+        (default): the step takes no wall time and the robot's modelled clock counts its
+        `step_s` over the round instead (docs/agents.md, "The modelled clock").
     round_window: a MixingUpdate or TargetCloud is believed only when its round lies within
         this many rounds of the latest one heard from the coordinator, 1..2**31; default
         100. round_confirmations: that many consecutive, consistent rounds outside the
