@@ -46,6 +46,11 @@ class CoordinatorConfig:
         0..1; default 0.95.
     target_prior_weight: how many sightings the mission target is worth when the cloud
         centre is estimated, >= 0; default 10.
+    step_s: the robots' motion step, modelled seconds per round, > 0; default 1.0 (as
+        `AgentConfig.step_s`). Every round after round 0 lasts it on the modelled clock.
+    paced: the robots take their steps in wall time (`AgentConfig.paced`): a round waits for
+        the step and its wall time already covers it; False (default): the step takes no
+        wall time and is added to the round's modelled duration.
     admission_rounds: rounds a member that has never reported is waited for, 1..1000;
         default 5. After that it is sent updates but not waited for (coordinator.admission).
     max_members: most robots the coordinator keeps a slot for, >= 1; default 65 535 (what
@@ -76,6 +81,8 @@ class CoordinatorConfig:
     roles: tuple[tuple[int, Role], ...] = ()
     sighting: float = 0.95
     target_prior_weight: float = 10.0
+    step_s: float = 1.0
+    paced: bool = False
     admission_rounds: int = DEFAULT_ADMISSION_ROUNDS
     max_members: int = 65_535
     batched_intake: bool = True
@@ -126,6 +133,9 @@ class CoordinatorConfig:
         object.__setattr__(self, "roles", tuple(roles))
         check_number("sighting", self.sighting, lo=0.0, hi=1.0)
         check_number("target_prior_weight", self.target_prior_weight, lo=0.0)
+        check_number("step_s", self.step_s, lo=0.0, lo_open=True)
+        if not isinstance(self.paced, bool):
+            raise ConfigError("paced", f"{self.paced!r} is not True or False")
         check_whole("admission_rounds", self.admission_rounds, 1, 1000)
         check_whole("max_members", self.max_members, 1, U32_MAX)
 

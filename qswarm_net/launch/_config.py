@@ -35,6 +35,9 @@ class SwarmConfig:
     `join_timeout_s`: wall seconds, from the coordinator's start (after the agents'), for
     all `robots` to become members; the mission fails (JoinTimeoutError) rather than start
     with part of the swarm.
+    `step_s` is the robots' motion step, modelled seconds per round; with `pace` the run
+    takes it in wall time (`step_s / time_scale` a round), so that it can be watched at the
+    mission's modelled pace (docs/agents.md, "The modelled clock").
     """
 
     robots: int = 10
@@ -57,6 +60,8 @@ class SwarmConfig:
     join_timeout_s: float = 30.0
     status_period_s: float = 1.0
     position_period_s: float = 1.0
+    step_s: float = 1.0
+    pace: bool = False
 
     def __post_init__(self) -> None:
         if self.broadcast:
@@ -84,6 +89,9 @@ class SwarmConfig:
                 )
         check_whole("neighbours", self.neighbours, 1)
         check_number("join_timeout_s", self.join_timeout_s, lo=0.0, lo_open=True)
+        check_number("step_s", self.step_s, lo=0.0, lo_open=True)
+        if not isinstance(self.pace, bool):
+            raise ConfigError("pace", f"{self.pace!r} is not True or False")
         if self.initial_states is not None:
             states = np.asarray(self.initial_states)
             if states.ndim != 2 or states.shape[0] != self.robots:

@@ -99,7 +99,7 @@ def _description(config: SwarmConfig, session: Any, link: Any) -> Any:
         target=tuple(config.target_xy), arena=tuple(config.arena),
         broadcast=config.broadcast, time_scale=link.time_scale, topology="processes",
         swarm=session.swarm,
-        endpoints=tuple(session.config.listen or session.config.connect),
+        endpoints=session.config.listen_endpoints() or session.config.connect_endpoints(),
     )
 
 
