@@ -22,6 +22,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
      "the global node alone: waits for N robots, runs a mission"),
     ("agents", "agents_cmd", "many robot agents in one process, on one session"),
     ("launch", "launch_cmd", "a router, a coordinator and K agents processes, supervised"),
+    ("secure", "secure_cmd", "certificates, keys and Zenoh configs for a secure swarm"),
     ("paper", "paper_cmd", "the paper's worked examples: our values, the paper's, the verdict"),
     ("links", "links_cmd", "the radio link profiles, their airtime and capacity"),
     ("record", "record_cmd", "record a swarm's traffic to an MCAP file"),

@@ -59,9 +59,11 @@ def add_connect_timeout(parser: argparse.ArgumentParser) -> None:
 
 def add_live_arguments(parser: argparse.ArgumentParser, *, json_flag: bool = True) -> None:
     """Zenoh's flags, `--connect-timeout` and (by default) `--json`."""
+    from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 
     add_zenoh_arguments(parser)
+    add_secure_flags(parser, node="observer")
     add_connect_timeout(parser)
     if json_flag:
         parser.add_argument("--json", action="store_true",
@@ -81,12 +83,12 @@ def check_seconds(name: str, value: float | None, *, zero: bool = False) -> None
 def live_config(args: argparse.Namespace) -> Any:  # -> SessionConfig
     """The SessionConfig of a live verb: a client of `qswarm run`'s default endpoint unless
     the flags say otherwise."""
-    from qswarm_net.transport import config_from_args
+    from qswarm_net.cli._secure import session_from_args
 
     check_seconds("connect_timeout", args.connect_timeout, zero=True)
-    if not (args.connect or args.listen or args.config):
+    if not (args.connect or args.listen or args.config or getattr(args, "secure", None)):
         args = argparse.Namespace(**{**vars(args), "connect": [DEFAULT_ENDPOINT]})
-    return config_from_args(args, embedded=False)
+    return session_from_args(args, embedded=False)
 
 
 def fail_fast(config: Any) -> Any:

@@ -22,20 +22,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", default=None, metavar="FILE",
                         help="write this process's counters as JSON (- for standard output)")
     add_zenoh_arguments(parser)
+    from qswarm_net.cli._secure import add_secure_flags
+
+    add_secure_flags(parser, node=None)
 
 
 def run(args: argparse.Namespace) -> int:
+    from qswarm_net.cli._secure import secure_folder, session_from_args
     from qswarm_net.links import profile
     from qswarm_net.processes._agents import AgentsConfig
     from qswarm_net.processes._ids import parse_ids
-    from qswarm_net.transport import config_from_args
     from qswarm_net.transport import run as run_loop
 
-    session = config_from_args(args, embedded=True)
+    ids = parse_ids(args.ids)
+    robot_session = None
+    if secure_folder(args) is not None:  # one session and identity a robot
+        def robot_session(robot_id: int):
+            return session_from_args(args, embedded=False, node=f"robot-{robot_id}")
+
+        session = robot_session(ids[0])
+        from qswarm_net.errors import ConfigError
+
+        for robot_id in ids[1:]:  # every robot has an identity, before any session opens
+            try:
+                robot_session(robot_id)
+            except ConfigError as err:
+                raise ConfigError("ids", err.reason) from None
+    else:
+        session = session_from_args(args, embedded=True)
     config = AgentsConfig(
-        ids=parse_ids(args.ids), session=session, link=args.link,
+        ids=ids, session=session, link=args.link,
         time_scale=args.time_scale, strategy=args.strategy, encoding=args.encoding,
-        seed=args.seed, join_timeout_s=args.join_timeout,
+        seed=args.seed, join_timeout_s=args.join_timeout, robot_session=robot_session,
     )
     profile(config.link)  # a bad --link fails here, before any session opens
     return run_loop(_main(config, args))

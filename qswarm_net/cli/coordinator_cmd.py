@@ -12,19 +12,21 @@ import argparse
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._flags import add_swarm_flags
+    from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 
     add_swarm_flags(parser, joining="the robots have not joined")
     add_zenoh_arguments(parser)
+    add_secure_flags(parser, node=None)
 
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import swarm_config
+    from qswarm_net.cli._secure import session_from_args
     from qswarm_net.links import profile
-    from qswarm_net.transport import config_from_args
     from qswarm_net.transport import run as run_loop
 
-    session = config_from_args(args, embedded=True)
+    session = session_from_args(args, embedded=True, node="coordinator")
     config = swarm_config(args, session)
     profile(config.link)  # a bad --link fails here, before any session opens
     return run_loop(_main(config, args))

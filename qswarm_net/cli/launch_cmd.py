@@ -14,7 +14,7 @@ from typing import Any
 
 FILE_KEYS = ("robots", "processes", "link", "strategy", "iterations", "tolerance", "seed",
              "encoding", "target", "broadcast", "time-scale", "join-timeout", "json", "record",
-             "logs", "listen", "connect", "config", "swarm", "quiet")
+             "logs", "listen", "connect", "config", "swarm", "quiet", "secure")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -31,6 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     # -l: the router's endpoint; -e: endpoints the router connects to (another site's
     # router); -c: a Zenoh file every process gets; --mode: only router makes sense here
     add_zenoh_arguments(parser)
+    from qswarm_net.cli._secure import add_secure_flags
+
+    add_secure_flags(parser, node=None)
 
 
 def apply_file(args: argparse.Namespace, path: str, defaults: dict[str, Any]) -> None:
@@ -78,6 +81,7 @@ def _defaults() -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import swarm_config
+    from qswarm_net.cli._secure import secure_folder
     from qswarm_net.errors import ConfigError
     from qswarm_net.links import profile
     from qswarm_net.processes._launch import LaunchConfig, check_processes, default_log_dir
@@ -93,7 +97,10 @@ def run(args: argparse.Namespace) -> int:
     listen = list(args.listen)
     if len(listen) > 1:
         raise ConfigError("listen", "launch takes one router endpoint (one -l)")
-    if listen:
+    folder = secure_folder(args)
+    if folder is not None:
+        router, args.swarm = _secure_router(folder, args), folder.swarm
+    elif listen:
         from qswarm_net.processes._join import check_listen_ports
 
         router = listen[0]
@@ -116,8 +123,30 @@ def run(args: argparse.Namespace) -> int:
                                  else str(Path(args.config).resolve()),
                                  record=None if not args.record else str(Path(args.record)
                                                                         .resolve()),
-                                 record_overwrite=args.force)
+                                 record_overwrite=args.force,
+                                 secure=None if folder is None else str(folder.path))
     return run_loop(_main(launch_config, args))
+
+
+def _secure_router(folder, args: argparse.Namespace) -> str:
+    """The endpoint of the secure folder's one router; ConfigError if it has several, if
+    `-l` is given (the router's config names its endpoint) or if the port is busy."""
+    from qswarm_net.errors import ConfigError
+    from qswarm_net.processes._join import check_listen_ports
+    from qswarm_net.transport import SessionConfig
+
+    if args.listen:
+        raise ConfigError("listen", "with --secure the router listens where its config in "
+                                    "the secure folder says; leave -l out")
+    if len(folder.routers) != 1:
+        raise ConfigError("secure", f"launch runs one router; {folder.path} has "
+                                    f"{len(folder.routers)} (make it with --routers 1)")
+    if args.swarm not in ("default", folder.swarm):
+        raise ConfigError("swarm", f"{args.swarm!r} is not the swarm of {folder.path} "
+                                   f"({folder.swarm!r})")
+    router = next(iter(folder.routers.values()))
+    check_listen_ports(SessionConfig(listen=(router,)))
+    return router
 
 
 def _replace_link(config, link: str):

@@ -12,8 +12,10 @@ replaces a dead one learns the round the swarm is in.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import os
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,6 +33,8 @@ from qswarm_net.transport import SessionConfig
 SNAPSHOT_PERIOD_S = 0.05
 """Wall seconds between refreshes of the host queryable's snapshot (when a report changed)."""
 
+NO_REPORTS = msgpack.packb({"robots": []})
+
 
 @dataclass(frozen=True, slots=True)
 class AgentsConfig:
@@ -38,7 +42,9 @@ class AgentsConfig:
 
     `time_scale` None takes the link profile's. `join_timeout_s` bounds the wait for a
     coordinator's mission announcement. `name` is the host's key chunk (default
-    `agents-<pid>`).
+    `agents-<pid>`). `robot_session`, when given, is the session config of each robot
+    (a secure swarm: one session and identity a robot); `session` is then the first
+    robot's.
     """
 
     ids: tuple[int, ...]
@@ -53,6 +59,7 @@ class AgentsConfig:
     status_period_s: float = 1.0
     position_period_s: float = 1.0
     name: str | None = None
+    robot_session: Callable[[int], SessionConfig] | None = None
 
     def __post_init__(self) -> None:
         from protocol import Encoding, Strategy
@@ -103,11 +110,14 @@ class AgentsReport:
 class AgentsHost:
     """The robots of one process while they run (built by `run_agents`)."""
 
-    def __init__(self, config: AgentsConfig, session: Any, mission: MissionParams) -> None:
+    def __init__(self, config: AgentsConfig, session: Any, mission: MissionParams,
+                 *, sessions: dict[int, Any] | None = None) -> None:
         from qswarm_net.links import Medium, profile, with_options
 
         self.config = config
         self.session = session
+        self.sessions: dict[int, Any] = {} if sessions is None else sessions
+        """A session per robot (secure swarms); empty: every robot on `session`."""
         self.mission = mission
         link = profile(config.link)
         self.link = with_options(link, time_scale=config.time_scale, seed=config.seed)
@@ -115,7 +125,8 @@ class AgentsHost:
         self.agents: dict[int, Any] = {}
         self.buses: dict[int, Any] = {}
         self.tasks: dict[int, asyncio.Task] = {}
-        self._snapshot = msgpack.packb({"robots": []})
+        self._snapshot = NO_REPORTS
+        self._own: dict[int, bytes] = {}
         self._signature: tuple = ()
 
     def check(self) -> None:
@@ -138,8 +149,9 @@ class AgentsHost:
                                    robots=size)
         spread = answer_window(self.link, robots=size)
         for robot_id in cfg.ids:
-            bus = self.session.open_bus(robot_id, link=self.link, medium=self.medium,
-                                        role="robot", announce=False)
+            session = self.sessions.get(robot_id, self.session)
+            bus = session.open_bus(robot_id, link=self.link, medium=self.medium,
+                                   role="robot", announce=False)
             self.buses[robot_id] = bus
             self.agents[robot_id] = RobotAgent(bus, AgentConfig(
                 robot_id=robot_id, encoding=cfg.encoding, arena=mission.arena,
@@ -163,6 +175,11 @@ class AgentsHost:
             if task.done() and task.exception() is not None:
                 raise task.exception()  # type: ignore[misc]
         self._refresh()
+        if self.sessions:  # each robot answers for itself alone, under its own name
+            for robot_id, session in self.sessions.items():
+                session.declare_queryable(keys.host_key(session.swarm, f"robot-{robot_id}"),
+                                          lambda robot_id=robot_id: self.provide_own(robot_id))
+            return
         name = self.config.name or f"agents-{os.getpid()}"
         self.session.declare_queryable(keys.host_key(self.session.swarm, name), self.provide)
 
@@ -184,10 +201,16 @@ class AgentsHost:
                 "im": psi.imag.tolist(), "x": x, "y": y, "proximity": float(agent.proximity),
             })
         self._snapshot = msgpack.packb({"robots": robots})
+        if self.sessions:
+            self._own = {r["id"]: msgpack.packb({"robots": [r]}) for r in robots}
 
     def provide(self) -> bytes:
         """The last snapshot (runs on a Zenoh thread: reads one reference)."""
         return self._snapshot
+
+    def provide_own(self, robot_id: int) -> bytes:
+        """Robot `robot_id`'s part of the last snapshot (on a Zenoh thread, as `provide`)."""
+        return self._own.get(robot_id, NO_REPORTS)
 
     async def run(self) -> None:
         """Until every robot has finished (MissionComplete), refreshing the snapshot.
@@ -222,7 +245,8 @@ class AgentsHost:
         done = sum(1 for t in self.tasks.values() if t.done() and not t.cancelled())
         return AgentsReport(ids=self.config.ids, mission=self.mission, completed=done,
                             counters=counters,
-                            stats=process_stats(self.buses.values(), [self.session]))
+                            stats=process_stats(self.buses.values(),
+                                                [self.session, *self.sessions.values()]))
 
     async def aclose(self) -> None:
         for task in self.tasks.values():
@@ -240,9 +264,11 @@ async def run_agents(config: AgentsConfig, *, ready: asyncio.Event | None = None
     differ), ConfigError (a robot id already alive). `host_out` receives the AgentsHost
     (so that an interrupted caller can still report).
     """
-    async with join_session(config.session) as session:
+    async with contextlib.AsyncExitStack() as stack:
+        session = await stack.enter_async_context(join_session(config.session))
         mission = await wait_for_mission(session, timeout=config.join_timeout_s)
-        host = AgentsHost(config, session, mission)
+        sessions: dict[int, Any] = {}
+        host = AgentsHost(config, session, mission, sessions=sessions)
         if host_out is not None:
             host_out.append(host)
         host.check()
@@ -250,6 +276,11 @@ async def run_agents(config: AgentsConfig, *, ready: asyncio.Event | None = None
         if taken:
             raise ConfigError("ids", f"robot {taken[0]} is already alive in swarm "
                                      f"{session.swarm!r} ({len(taken)} of these ids are)")
+        if config.robot_session is not None:
+            sessions[config.ids[0]] = session
+            for robot_id in config.ids[1:]:
+                sessions[robot_id] = await stack.enter_async_context(
+                    join_session(config.robot_session(robot_id)))
         host.build()
         try:
             await host.start()

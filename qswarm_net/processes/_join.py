@@ -23,7 +23,7 @@ def check_listen_ports(config: SessionConfig) -> None:
     """
     for endpoint in config.listen:
         proto, _, rest = endpoint.partition("/")
-        if proto != "tcp":
+        if proto not in ("tcp", "tls"):
             continue
         host, _, port_text = rest.rpartition(":")
         host = host.strip("[]")

@@ -37,6 +37,8 @@ class LaunchConfig:
     quiet: bool = True
     upstream: tuple[str, ...] = ()
     zenoh_config: str | None = None
+    secure: str | None = None
+    """A secure folder (`qswarm secure init`): every child joins as its own node of it."""
 
     def __post_init__(self) -> None:
         split_ids(self.swarm.robots, self.processes)  # raises ConfigError("processes")
@@ -105,6 +107,9 @@ class _Launch:
         self.supervisor = supervisor
         self.common = [] if cfg.zenoh_config is None else ["-c", cfg.zenoh_config]
         self.connect = ["-e", cfg.router, *self.common]
+        if cfg.secure is not None:  # the nodes' own configs name the router
+            self.common = ["--secure", cfg.secure]
+            self.connect = self.common
         self.router: Child | None = None
         self.coordinator: Child | None = None
         self.agents: list[Child] = []
@@ -119,7 +124,8 @@ class _Launch:
         upstream = [flag for endpoint in cfg.upstream for flag in ("-e", endpoint)]
         self.router = await self.supervisor.start(
             "router", self._name("router"),
-            ["router", "-l", cfg.router, *upstream, "--swarm", cfg.swarm.swarm, *self.common])
+            ["router", *([] if cfg.secure else ["-l", cfg.router]), *upstream,
+             "--swarm", cfg.swarm.swarm, *self.common])
         await _wait_listening(cfg.router, self.router, READY_TIMEOUT_S)
 
     async def start_coordinator(self) -> None:

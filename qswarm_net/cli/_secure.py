@@ -1,0 +1,59 @@
+"""`--secure DIR` and `--as NODE`: a command's session as one node of a secure folder
+(`qswarm secure init`), in place of the Zenoh flags."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def add_secure_flags(parser: argparse.ArgumentParser, *, node: str | None) -> None:
+    """`--secure DIR`, and `--as NODE` (also `--node NODE`; only that where the command
+    has an `--as` of its own, as `pub`) when the command may act as more than one node
+    (`node` is its default; None: the node is fixed by the command)."""
+    group = parser.add_argument_group("security (docs/security.md)")
+    group.add_argument("--secure", default=None, metavar="DIR",
+                       help="join as a node of the secure folder DIR (`qswarm secure init`): "
+                            "its own certificate and Zenoh config, TLS to the routers only")
+    if node is not None:
+        names = [n for n in ("--as", "--node") if n not in parser._option_string_actions]
+        group.add_argument(*names, dest="as_node", default=node, metavar="NODE",
+                           help=f"the node to act as with --secure (default {node}): "
+                                "coordinator, robot-ID or observer")
+
+
+def secure_folder(args: argparse.Namespace):  # -> SecureFolder | None
+    """The folder of `--secure`, or None; ConfigError names a flag given with it that it
+    replaces (`-c`, `-m`)."""
+    if not getattr(args, "secure", None):
+        return None
+    from qswarm_net.errors import ConfigError
+    from qswarm_net.security import SecureFolder
+
+    for flag, dest in (("config", "config"), ("mode", "mode")):
+        if getattr(args, dest, None):
+            raise ConfigError(flag, f"--{flag} and --secure exclude each other: the node's "
+                                    "config in the secure folder is its Zenoh config")
+    return SecureFolder.open(args.secure)
+
+
+def session_from_args(args: argparse.Namespace, *, embedded: bool, node: str | None = None):
+    """The SessionConfig of a command: `--secure` as `node` (or `--as`), else the Zenoh
+    flags (`config_from_args`). With --secure, `-e` replaces the routers the node's config
+    names, and `-l` a router's endpoint."""
+    import dataclasses
+
+    from qswarm_net.transport import config_from_args
+
+    folder = secure_folder(args)
+    if folder is None:
+        return config_from_args(args, embedded=embedded)
+    name = node or getattr(args, "as_node", None) or "observer"
+    config = folder.session_config(name, swarm=getattr(args, "swarm", None))
+    listen = tuple(getattr(args, "listen", ()) or ())
+    if not listen and name in folder.routers:
+        listen = (folder.routers[name],)
+    return dataclasses.replace(config, connect=tuple(getattr(args, "connect", ()) or ()),
+                               listen=listen)
+
+
+__all__ = ["add_secure_flags", "secure_folder", "session_from_args"]

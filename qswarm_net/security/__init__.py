@@ -1,0 +1,24 @@
+"""A secure swarm: a CA, a certificate and a Zenoh config per node, and the routers'
+access control by certificate common name (docs/security.md)."""
+
+from qswarm_net.security._acl import access_control, allowed_puts
+from qswarm_net.security._certs import CertificateAuthority, Issued, common_name
+from qswarm_net.security._folder import SecureLayout, init_secure, plan
+from qswarm_net.security._load import SecureFolder
+from qswarm_net.security._names import Node, parse_node, robot_name, router_names
+
+__all__ = [
+    "CertificateAuthority",
+    "Issued",
+    "Node",
+    "SecureFolder",
+    "SecureLayout",
+    "access_control",
+    "allowed_puts",
+    "common_name",
+    "init_secure",
+    "parse_node",
+    "plan",
+    "robot_name",
+    "router_names",
+]

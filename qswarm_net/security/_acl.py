@@ -1,0 +1,102 @@
+"""The routers' access control: which node may send which Zenoh message on which key.
+
+Zenoh's `access_control` filters every message a router receives (`ingress`) from a
+session and sends to it (`egress`); subjects are matched by the common name of the
+session's TLS certificate. Default deny. What a node may *say* is decided at ingress:
+
+- coordinator: put on `global`, `update/**` and `<family>/0`; the token
+  `alive/coordinator`; declare_queryable and reply on `coordinator/state` and
+  `coordinator/mission`;
+- robot-<id>: put on `<family>/<id>` for the robot families (never `update/**`); the token
+  `alive/robot/<id>`; declare_queryable and reply on `host/robot-<id>`;
+- observer: nothing.
+
+Every role may subscribe, query and watch liveliness (declare_subscriber, query,
+declare_liveliness_subscriber, liveliness_query) under `qswarm/<swarm>/**`, and receive
+(egress) anything there. Routers trust one another on every key.
+"""
+
+from __future__ import annotations
+
+from protocol import Family
+from qswarm_net.security._names import COORDINATOR, OBSERVER, robot_name
+
+MESSAGES = ("put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
+            "liveliness_token", "liveliness_query", "declare_liveliness_subscriber")
+READ_MESSAGES = ("declare_subscriber", "query", "declare_liveliness_subscriber",
+                 "liveliness_query")
+ROBOT_FAMILIES = tuple(f.value for f in Family if f not in (Family.UPDATE, Family.GLOBAL))
+"""The families a robot publishes on `qswarm/<swarm>/<family>/<id>`."""
+
+
+def _rule(rule_id: str, messages: tuple[str, ...], flows: tuple[str, ...],
+          key_exprs: list[str]) -> dict:
+    return {"id": rule_id, "messages": list(messages), "flows": list(flows),
+            "permission": "allow", "key_exprs": key_exprs}
+
+
+def robot_put_keys(swarm: str, robot_id: int) -> list[str]:
+    """The keys robot `robot_id` may publish on: its own `<family>/<id>` keys."""
+    return [f"qswarm/{swarm}/{family}/{robot_id}" for family in ROBOT_FAMILIES]
+
+
+def coordinator_put_keys(swarm: str) -> list[str]:
+    """The keys the coordinator may publish on: mission control, updates, and its own
+    sender-0 keys (RoundSummary on quantum/0, task announcements, role assignments)."""
+    p = f"qswarm/{swarm}"
+    return [f"{p}/global", f"{p}/update/**", *(f"{p}/{family}/0" for family in ROBOT_FAMILIES)]
+
+
+def access_control(swarm: str, *, robots: int, routers: list[str]) -> dict:
+    """The `access_control` section of a router's config for a swarm of robots 1..`robots`."""
+    p = f"qswarm/{swarm}"
+    coordinator_services = [f"{p}/coordinator/state", f"{p}/coordinator/mission"]
+    rules = [
+        _rule("mesh", MESSAGES, ("ingress", "egress"), ["**"]),
+        _rule("read", READ_MESSAGES, ("ingress",), [f"{p}/**"]),
+        _rule("deliver", MESSAGES, ("egress",), [f"{p}/**"]),
+        _rule("coordinator-put", ("put",), ("ingress",), coordinator_put_keys(swarm)),
+        _rule("coordinator-token", ("liveliness_token",), ("ingress",),
+              [f"{p}/alive/coordinator"]),
+        _rule("coordinator-serve", ("declare_queryable", "reply"), ("ingress",),
+              coordinator_services),
+    ]
+    subjects = [
+        {"id": "routers", "cert_common_names": list(routers)},
+        {"id": COORDINATOR, "cert_common_names": [COORDINATOR]},
+        {"id": OBSERVER, "cert_common_names": [OBSERVER]},
+    ]
+    policies = [
+        {"id": "routers", "rules": ["mesh"], "subjects": ["routers"]},
+        {"id": "everyone", "rules": ["read", "deliver"],
+         "subjects": [COORDINATOR, OBSERVER, *(robot_name(i) for i in range(1, robots + 1))]},
+        {"id": COORDINATOR, "rules": ["coordinator-put", "coordinator-token",
+                                      "coordinator-serve"], "subjects": [COORDINATOR]},
+    ]
+    for robot_id in range(1, robots + 1):
+        name = robot_name(robot_id)
+        rules += [
+            _rule(f"{name}-put", ("put",), ("ingress",), robot_put_keys(swarm, robot_id)),
+            _rule(f"{name}-token", ("liveliness_token",), ("ingress",),
+                  [f"{p}/alive/robot/{robot_id}"]),
+            _rule(f"{name}-serve", ("declare_queryable", "reply"), ("ingress",),
+                  [f"{p}/host/{name}"]),
+        ]
+        subjects.append({"id": name, "cert_common_names": [name]})
+        policies.append({"id": name, "rules": [f"{name}-put", f"{name}-token", f"{name}-serve"],
+                         "subjects": [name]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules,
+            "subjects": subjects, "policies": policies}
+
+
+def allowed_puts(swarm: str, node: str) -> list[str]:
+    """The key expressions `node` may publish on (for `replay` to check before it starts)."""
+    from qswarm_net.security._names import parse_node
+
+    parsed = parse_node(node)
+    if parsed.role == COORDINATOR:
+        return coordinator_put_keys(swarm)
+    if parsed.role == "robot":
+        assert parsed.robot_id is not None
+        return robot_put_keys(swarm, parsed.robot_id)
+    return []

@@ -1,0 +1,78 @@
+"""Reading a secure folder back: the manifest, and a node's session configuration."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from qswarm_net.errors import ConfigError
+from qswarm_net.security._folder import CA_CERT, MANIFEST
+from qswarm_net.security._names import ROUTER, Node, parse_node
+from qswarm_net.transport import SessionConfig
+
+
+@dataclass(frozen=True, slots=True)
+class SecureFolder:
+    """A folder written by `qswarm secure init` (see `init_secure`)."""
+
+    path: Path
+    swarm: str
+    robots: int
+    routers: dict[str, str] = field(default_factory=dict)
+
+    @classmethod
+    def open(cls, directory: str | os.PathLike) -> SecureFolder:
+        """Read `directory`'s manifest; ConfigError("secure") if it is not a secure folder."""
+        path = Path(directory).absolute()
+        try:
+            manifest = json.loads((path / MANIFEST).read_text())
+            return cls(path=path, swarm=str(manifest["swarm"]), robots=int(manifest["robots"]),
+                       routers={str(k): str(v) for k, v in manifest["routers"].items()})
+        except FileNotFoundError:
+            raise ConfigError("secure", f"{path} is not a secure folder (no {MANIFEST}; "
+                                        "make one with `qswarm secure init`)") from None
+        except (ValueError, KeyError, TypeError, AttributeError) as err:
+            raise ConfigError("secure", f"{path / MANIFEST} is malformed: {err}") from None
+
+    def node(self, name: str) -> Node:
+        """The node `name` of this folder; ConfigError("as") if it has no config here."""
+        node = parse_node(name)
+        if not (self.path / f"{name}.json5").is_file():
+            raise ConfigError("as", f"{name!r} has no config in {self.path} (its nodes: "
+                                    f"{', '.join(self.routers)}, coordinator, robot-1 .. "
+                                    f"robot-{self.robots}, observer)")
+        return node
+
+    def config_file(self, name: str) -> Path:
+        self.node(name)
+        return self.path / f"{name}.json5"
+
+    def default_router(self) -> str:
+        return next(iter(self.routers)) if self.routers else ROUTER
+
+    def session_config(self, name: str, *, swarm: str | None = None,
+                       queue_capacity: int | None = None) -> SessionConfig:
+        """The SessionConfig of node `name`: its own config file, its mode, and the PEM
+        paths pointed at this folder (so that the folder may move after `secure init`).
+
+        ConfigError("swarm") if `swarm` is given and is not the folder's swarm.
+        """
+        node = self.node(name)
+        if swarm not in (None, "default", self.swarm):
+            raise ConfigError("swarm", f"{swarm!r} is not the swarm of {self.path} "
+                                       f"({self.swarm!r})")
+        tls = {"root_ca_certificate": self.path / CA_CERT,
+               "connect_certificate": self.path / f"{name}.crt",
+               "connect_private_key": self.path / f"{name}.key"}
+        if node.role == ROUTER:
+            tls |= {"listen_certificate": self.path / f"{name}.crt",
+                    "listen_private_key": self.path / f"{name}.key"}
+        extra = tuple((f"transport/link/tls/{key}", json.dumps(str(path)))
+                      for key, path in tls.items())
+        options = {} if queue_capacity is None else {"queue_capacity": queue_capacity}
+        return SessionConfig(
+            swarm=self.swarm, mode="router" if node.role == ROUTER else "client",
+            config_file=str(self.path / f"{name}.json5"), extra=extra, **options,
+        )

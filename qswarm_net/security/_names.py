@@ -1,0 +1,49 @@
+"""The nodes of a secure swarm and their names: each name is a certificate's common name
+and the stem of its files in the secure folder."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+from qswarm_net.errors import ConfigError
+
+ROUTER = "router"
+COORDINATOR = "coordinator"
+OBSERVER = "observer"
+ROBOT_PREFIX = "robot-"
+
+_ROBOT = re.compile(r"robot-([1-9][0-9]*)")
+_ROUTER = re.compile(r"router(?:-([1-9][0-9]*))?")
+
+
+@dataclass(frozen=True, slots=True)
+class Node:
+    """One node: `name` (the common name), `role` (router, coordinator, robot, observer)
+    and, for a robot, its id."""
+
+    name: str
+    role: str
+    robot_id: int | None = None
+
+
+def robot_name(robot_id: int) -> str:
+    return f"{ROBOT_PREFIX}{robot_id}"
+
+
+def router_names(count: int) -> list[str]:
+    """`router` alone, or `router-1` ... `router-K` for a mesh of K routers."""
+    return [ROUTER] if count == 1 else [f"{ROUTER}-{k}" for k in range(1, count + 1)]
+
+
+def parse_node(name: str) -> Node:
+    """The Node named `name`; ConfigError("as") when it is not a node name."""
+    if name in (COORDINATOR, OBSERVER):
+        return Node(name, name)
+    if _ROUTER.fullmatch(name):
+        return Node(name, ROUTER)
+    match = _ROBOT.fullmatch(name)
+    if match:
+        return Node(name, "robot", int(match.group(1)))
+    raise ConfigError("as", f"{name!r} is not a node: router, router-K, coordinator, "
+                            "robot-ID or observer")
