@@ -32,7 +32,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "for what it overtook: it travels at the highest priority "
                              "(default 1)")
     parser.add_argument("-f", "--force", action="store_true", help="overwrite FILE if it exists")
+    from qswarm_net.cli._secure import add_secure_flags
+
     add_zenoh_arguments(parser)
+    add_secure_flags(parser, node="observer")
     add_connect_timeout(parser)
 
 
@@ -56,8 +59,8 @@ def _metadata(args: argparse.Namespace, config: Any) -> dict[str, str]:
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._live import check_seconds
+    from qswarm_net.cli._secure import session_from_args
     from qswarm_net.recording import check_keys
-    from qswarm_net.transport import config_from_args
     from qswarm_net.transport import run as run_loop
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
@@ -66,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         check_keys(args.keys)
     check_seconds("connect_timeout", args.connect_timeout, zero=True)
     check_seconds("linger", args.linger, zero=True)
-    config = config_from_args(args, embedded=False)
+    config = session_from_args(args, embedded=False)
     if not (config.connect or config.listen or config.config_file):
         raise ConfigError("connect", "give --connect ENDPOINT (where `qswarm run` listens, e.g. "
                                      "tcp/127.0.0.1:7447), --listen ENDPOINT or --config FILE")

@@ -23,22 +23,49 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--delay", type=float, default=0.5, metavar="S",
                         help="seconds to wait before each pass, for subscribers to connect "
                              "(default 0.5)")
+    from qswarm_net.cli._secure import add_secure_flags
+
     add_zenoh_arguments(parser)
+    add_secure_flags(parser, node="observer")
     add_connect_timeout(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._live import check_seconds
+    from qswarm_net.cli._secure import secure_folder, session_from_args
     from qswarm_net.recording import check_keys, check_replay_options
-    from qswarm_net.transport import config_from_args
     from qswarm_net.transport import run as run_loop
 
     check_replay_options(args.rate, args.delay)
     check_seconds("connect_timeout", args.connect_timeout, zero=True)
     if args.keys is not None:
         check_keys(args.keys)
-    config = config_from_args(args, embedded=True)
+    config = session_from_args(args, embedded=True)
+    folder = secure_folder(args)
+    if folder is not None:
+        check_replay_identity(args, folder.swarm)
     return run_loop(_main(args, config))
+
+
+def check_replay_identity(args: argparse.Namespace, swarm: str) -> None:
+    """Refuse (ConfigError "as") a replay of topics the `--as` node may not publish on:
+    the routers would drop them, and a replay that half happens misleads."""
+    import zenoh
+
+    from qswarm_net.errors import ConfigError
+    from qswarm_net.recording import summarize
+    from qswarm_net.security import forbidden_puts
+
+    topics = [row["topic"] for row in summarize(args.file)["channels"]]
+    if args.keys is not None:
+        wanted = zenoh.KeyExpr(args.keys)
+        topics = [t for t in topics if wanted.intersects(zenoh.KeyExpr(t))]
+    forbidden = forbidden_puts(swarm, args.as_node, sorted(set(topics)))
+    if forbidden:
+        raise ConfigError("as", f"{args.as_node} may not publish on {forbidden[0]} "
+                                f"({len(forbidden)} of the {len(set(topics))} topics to "
+                                "replay): select its own with --keys, or replay --as the "
+                                "node that sent them")
 
 
 async def _main(args: argparse.Namespace, config: Any) -> int:

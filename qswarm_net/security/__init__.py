@@ -1,7 +1,7 @@
 """A secure swarm: a CA, a certificate and a Zenoh config per node, and the routers'
 access control by certificate common name (docs/security.md)."""
 
-from qswarm_net.security._acl import access_control, allowed_puts
+from qswarm_net.security._acl import access_control, allowed_puts, forbidden_puts
 from qswarm_net.security._certs import CertificateAuthority, Issued, common_name
 from qswarm_net.security._folder import SecureLayout, init_secure, plan
 from qswarm_net.security._load import SecureFolder
@@ -16,6 +16,7 @@ __all__ = [
     "access_control",
     "allowed_puts",
     "common_name",
+    "forbidden_puts",
     "init_secure",
     "parse_node",
     "plan",

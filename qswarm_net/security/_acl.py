@@ -100,3 +100,11 @@ def allowed_puts(swarm: str, node: str) -> list[str]:
         assert parsed.robot_id is not None
         return robot_put_keys(swarm, parsed.robot_id)
     return []
+
+
+def forbidden_puts(swarm: str, node: str, topics: list[str]) -> list[str]:
+    """The `topics` (keys) that `node` may not publish on: what the routers would drop."""
+    import zenoh
+
+    allowed = [zenoh.KeyExpr(k) for k in allowed_puts(swarm, node)]
+    return [t for t in topics if not any(a.includes(zenoh.KeyExpr(t)) for a in allowed)]

@@ -90,8 +90,8 @@ def plan(*, robots: int, swarm: str = "default", routers: int = 1,
 
 
 def _preferred(endpoints: list[str], index: int) -> list[str]:
-    """Every router endpoint, starting with router `index` (mod K): clients spread over
-    the routers and fall back on the others."""
+    """Every router endpoint, starting with router `index` (mod K): robot i prefers router
+    i (mod K), the coordinator and the observer the first; each falls back on the others."""
     k = index % len(endpoints)
     return endpoints[k:] + endpoints[:k]
 
@@ -119,8 +119,9 @@ def _write_folder(folder: Path, final: Path, layout: SecureLayout) -> None:
         cert, key = issue(name, [host, "localhost"])
         write_config(name, router_config(ca=ca_path, cert=cert, key=key, listen=endpoint,
                                          connect=endpoints[:k], access_control=acl))
-    nodes = [COORDINATOR, *(robot_name(i) for i in range(1, layout.robots + 1)), OBSERVER]
-    for index, name in enumerate(nodes):
+    nodes = [(COORDINATOR, 0), *((robot_name(i), i - 1) for i in range(1, layout.robots + 1)),
+             (OBSERVER, 0)]
+    for name, index in nodes:
         cert, key = issue(name)
         write_config(name, client_config(ca=ca_path, cert=cert, key=key,
                                          connect=_preferred(endpoints, index)))

@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     )
     from qswarm_net.testing._naming import free_endpoint, swarm_key, unique_swarm_name
     from qswarm_net.testing._processes import ProcessSwarm
+    from qswarm_net.testing._secure import SecureProcessSwarm
 
 _EXPORTS = {
     "DEFAULT_ITERATIONS": "_handle",
@@ -33,6 +34,7 @@ _EXPORTS = {
     "ProcessSwarm": "_processes",
     "ResourceLeakError": "_errors",
     "ResourceSnapshot": "_leaks",
+    "SecureProcessSwarm": "_secure",
     "SwarmHandle": "_handle",
     "SwarmTimeoutError": "_errors",
     "free_endpoint": "_naming",
@@ -48,6 +50,7 @@ __all__ = [
     "ProcessSwarm",
     "ResourceLeakError",
     "ResourceSnapshot",
+    "SecureProcessSwarm",
     "SwarmHandle",
     "SwarmTimeoutError",
     "free_endpoint",

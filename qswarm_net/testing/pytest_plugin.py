@@ -186,12 +186,31 @@ async def _process_swarm(
     Options: those of ProcessSwarm (swarm, router, config, timeout)."""
     from qswarm_net.testing._processes import ProcessSwarm
 
-    scale = _timeout_scale(request.config)
-    made: list[ProcessSwarm] = []
+    async for factory in _process_swarms(ProcessSwarm, request, tmp_path_factory):
+        yield factory
 
-    async def factory(**options: Any) -> ProcessSwarm:
+
+async def _secure_process_swarm(
+    request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory
+) -> AsyncIterator[Callable[..., Awaitable[Any]]]:
+    """`procs = await secure_process_swarm(robots=4)`: a SecureProcessSwarm (TLS, access
+    control, an identity per node, certificates made in the test's temp folder), every
+    child stopped after the test. Options: robots, swarm, timeout."""
+    from qswarm_net.testing._secure import SecureProcessSwarm
+
+    async for factory in _process_swarms(SecureProcessSwarm, request, tmp_path_factory):
+        yield factory
+
+
+async def _process_swarms(cls: Any, request: pytest.FixtureRequest,
+                          tmp_path_factory: pytest.TempPathFactory
+                          ) -> AsyncIterator[Callable[..., Awaitable[Any]]]:
+    scale = _timeout_scale(request.config)
+    made: list[Any] = []
+
+    async def factory(**options: Any) -> Any:
         options.setdefault("timeout", 60.0 * scale)
-        procs = ProcessSwarm(tmp_path_factory.mktemp("procs"), **options)
+        procs = cls(tmp_path_factory.mktemp("procs"), **options)
         made.append(procs)
         return procs
 
@@ -212,5 +231,13 @@ except ImportError:
         pytest.fail("process_swarm needs pytest-asyncio: pip install 'qswarm-net[test]'",
                     pytrace=False)
 
+    @pytest.fixture
+    def secure_process_swarm() -> None:
+        """Needs pytest-asyncio (pip install 'qswarm-net[test]')."""
+        pytest.fail("secure_process_swarm needs pytest-asyncio: pip install "
+                    "'qswarm-net[test]'", pytrace=False)
+
 else:
     process_swarm = _pytest_asyncio.fixture(_process_swarm, name="process_swarm")
+    secure_process_swarm = _pytest_asyncio.fixture(_secure_process_swarm,
+                                                   name="secure_process_swarm")
