@@ -1,0 +1,182 @@
+"""A real router with real TLS and access control, certificates made at test time: who
+may connect, and what each identity may say (docs/security.md)."""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections.abc import Iterator
+
+import pytest
+import zenoh
+
+from qswarm_net.security import SecureFolder, init_secure, plan
+from qswarm_net.testing import free_endpoint
+
+SWARM = "sec"
+WAIT_S = 5.0
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory) -> SecureFolder:
+    port = int(free_endpoint().rsplit(":", 1)[1])
+    path = init_secure(tmp_path_factory.mktemp("tls") / "swarm",
+                       plan(robots=3, swarm=SWARM, port=port))
+    return SecureFolder.open(path)
+
+
+@pytest.fixture(scope="module")
+def router(folder) -> Iterator[zenoh.Session]:
+    session = zenoh.open(folder.session_config("router").to_zenoh())
+    try:
+        yield session
+    finally:
+        session.close()
+
+
+@pytest.fixture
+def open_node(folder, router):
+    opened: list[zenoh.Session] = []
+
+    def open_as(node: str) -> zenoh.Session:
+        session = zenoh.open(folder.session_config(node).to_zenoh())
+        opened.append(session)
+        return session
+
+    yield open_as
+    for session in reversed(opened):
+        session.close()
+
+
+def _client(endpoint: str, **tls: str) -> zenoh.Config:
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"client"')
+    conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    for key, value in tls.items():
+        conf.insert_json5(f"transport/link/tls/{key}", json.dumps(value))
+    if tls:
+        conf.insert_json5("transport/link/tls/enable_mtls", "true")
+    return conf
+
+
+class Inbox:
+    """What a subscriber of `qswarm/<swarm>/**` received, with a wait for one key."""
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self.keys: list[str] = []
+        self._cond = threading.Condition()
+        self._sub = session.declare_subscriber(f"qswarm/{SWARM}/**", self._on)
+
+    def _on(self, sample) -> None:
+        with self._cond:
+            self.keys.append(str(sample.key_expr))
+            self._cond.notify_all()
+
+    def wait_for(self, key: str) -> None:
+        with self._cond:
+            assert self._cond.wait_for(lambda: key in self.keys, WAIT_S), (key, self.keys)
+
+
+def put_matched(session: zenoh.Session, key: str, payload: bytes) -> None:
+    """Put once `session` knows a subscriber of `key` exists (else Zenoh would not send
+    the put at all, and a test that it is dropped would prove nothing)."""
+    import time
+
+    publisher = session.declare_publisher(key)
+    deadline = time.monotonic() + WAIT_S
+    while not publisher.matching_status.matching:
+        assert time.monotonic() < deadline, f"no subscriber of {key} known"
+        time.sleep(0.01)
+    publisher.put(payload)
+    publisher.undeclare()
+
+
+def _alive(session: zenoh.Session) -> list[str]:
+    replies = session.liveliness().get(f"qswarm/{SWARM}/alive/**", timeout=2.0)
+    return sorted(str(r.ok.key_expr) for r in replies if r.ok is not None)
+
+
+def test_a_plain_tcp_client_cannot_connect(folder, router):
+    endpoint = folder.routers["router"].replace("tls/", "tcp/")
+    with pytest.raises(zenoh.ZError):
+        zenoh.open(_client(endpoint))
+
+
+def test_a_tls_client_without_a_certificate_or_with_another_cas_is_refused(
+        folder, router, tmp_path):
+    endpoint = folder.routers["router"]
+    ca = str(folder.path / "ca.crt")
+    with pytest.raises(zenoh.ZError):
+        zenoh.open(_client(endpoint, root_ca_certificate=ca))
+    other = init_secure(tmp_path / "other", plan(robots=2, swarm=SWARM))
+    with pytest.raises(zenoh.ZError):  # trusts our router, but its own CA signed its cert
+        zenoh.open(_client(endpoint, root_ca_certificate=ca,
+                           connect_certificate=str(other / "robot-2.crt"),
+                           connect_private_key=str(other / "robot-2.key")))
+    # the same client with this folder's certificate connects: the refusals were the CA's
+    ok = zenoh.open(_client(endpoint, root_ca_certificate=ca,
+                            connect_certificate=str(folder.path / "robot-2.crt"),
+                            connect_private_key=str(folder.path / "robot-2.key")))
+    ok.close()
+
+
+def test_a_robot_says_only_what_its_own_keys_allow(open_node):
+    coordinator = open_node("coordinator")
+    inbox = Inbox(coordinator)
+    robot = open_node("robot-2")
+    forged = ["update/all", "update/2", "quantum/3", "global", "quantum/0", "status/3"]
+    for key in forged:
+        put_matched(robot, f"qswarm/{SWARM}/{key}", b"forged")
+    put_matched(robot, f"qswarm/{SWARM}/quantum/2", b"own")  # after the forgeries, on the same link
+    inbox.wait_for(f"qswarm/{SWARM}/quantum/2")
+    assert inbox.keys == [f"qswarm/{SWARM}/quantum/2"]
+    fake = robot.liveliness().declare_token(f"qswarm/{SWARM}/alive/robot/3")
+    own = robot.liveliness().declare_token(f"qswarm/{SWARM}/alive/robot/2")
+    try:
+        assert _alive(coordinator) == [f"qswarm/{SWARM}/alive/robot/2"]
+    finally:
+        fake.undeclare()
+        own.undeclare()
+
+
+def test_only_the_coordinator_serves_its_state_and_commands_the_robots(open_node):
+    robot = open_node("robot-1")
+    inbox = Inbox(robot)
+    impostor = open_node("robot-2")
+    key = f"qswarm/{SWARM}/coordinator/state"
+    fake = impostor.declare_queryable(key, lambda q: q.reply(key, b"fake"))
+    assert [r for r in robot.get(key, timeout=1.0) if r.ok is not None] == []
+    fake.undeclare()
+    coordinator = open_node("coordinator")
+    real = coordinator.declare_queryable(key, lambda q: q.reply(key, b"real"))
+    replies = [r.ok.payload.to_bytes() for r in robot.get(key, timeout=2.0) if r.ok is not None]
+    assert replies == [b"real"]
+    real.undeclare()
+    put_matched(coordinator, f"qswarm/{SWARM}/update/all", b"u")
+    put_matched(coordinator, f"qswarm/{SWARM}/global", b"g")
+    inbox.wait_for(f"qswarm/{SWARM}/global")
+    assert inbox.keys == [f"qswarm/{SWARM}/update/all", f"qswarm/{SWARM}/global"]
+
+
+def test_an_observer_can_watch_but_not_publish(open_node):
+    robot = open_node("robot-3")
+    observer = open_node("observer")
+    inbox = Inbox(robot)
+    watching = Inbox(observer)
+    for key in ("global", "update/all", "quantum/0", "status/3"):
+        put_matched(observer, f"qswarm/{SWARM}/{key}", b"observer")
+    token = observer.liveliness().declare_token(f"qswarm/{SWARM}/alive/coordinator")
+    # a query the observer may send, on the link its puts took: when the robot answers it,
+    # any put the router had let through would already have reached the robot
+    host = f"qswarm/{SWARM}/host/robot-3"
+    queryable = robot.declare_queryable(host, lambda q: q.reply(host, b"reports"))
+    replies = [r.ok.payload.to_bytes() for r in observer.get(host, timeout=2.0)
+               if r.ok is not None]
+    assert replies == [b"reports"]
+    queryable.undeclare()
+    assert inbox.keys == []
+    assert f"qswarm/{SWARM}/alive/coordinator" not in _alive(robot)
+    token.undeclare()
+    put_matched(robot, f"qswarm/{SWARM}/quantum/3", b"robot")
+    watching.wait_for(f"qswarm/{SWARM}/quantum/3")  # the observer hears the robot
