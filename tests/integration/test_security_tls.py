@@ -92,6 +92,24 @@ def put_matched(session: zenoh.Session, key: str, payload: bytes) -> None:
     publisher.undeclare()
 
 
+def eventually(probe, what: str):
+    """`probe()`'s first truthy value, asked again until WAIT_S (declarations take a moment
+    to reach the router)."""
+    import time
+
+    deadline = time.monotonic() + WAIT_S
+    while True:
+        value = probe()
+        if value:
+            return value
+        assert time.monotonic() < deadline, f"no {what} within {WAIT_S} s"
+        time.sleep(0.02)
+
+
+def _replies(session: zenoh.Session, key: str) -> list[bytes]:
+    return [r.ok.payload.to_bytes() for r in session.get(key, timeout=1.0) if r.ok is not None]
+
+
 def _alive(session: zenoh.Session) -> list[str]:
     replies = session.liveliness().get(f"qswarm/{SWARM}/alive/**", timeout=2.0)
     return sorted(str(r.ok.key_expr) for r in replies if r.ok is not None)
@@ -133,8 +151,9 @@ def test_a_robot_says_only_what_its_own_keys_allow(open_node):
     assert inbox.keys == [f"qswarm/{SWARM}/quantum/2"]
     fake = robot.liveliness().declare_token(f"qswarm/{SWARM}/alive/robot/3")
     own = robot.liveliness().declare_token(f"qswarm/{SWARM}/alive/robot/2")
-    try:
-        assert _alive(coordinator) == [f"qswarm/{SWARM}/alive/robot/2"]
+    try:  # the forged token went first on the same link: it would be there by now
+        alive = eventually(lambda: _alive(coordinator), "token")
+        assert alive == [f"qswarm/{SWARM}/alive/robot/2"]
     finally:
         fake.undeclare()
         own.undeclare()
@@ -146,13 +165,12 @@ def test_only_the_coordinator_serves_its_state_and_commands_the_robots(open_node
     impostor = open_node("robot-2")
     key = f"qswarm/{SWARM}/coordinator/state"
     fake = impostor.declare_queryable(key, lambda q: q.reply(key, b"fake"))
-    assert [r for r in robot.get(key, timeout=1.0) if r.ok is not None] == []
-    fake.undeclare()
-    coordinator = open_node("coordinator")
+    coordinator = open_node("coordinator")  # declared after the impostor's
     real = coordinator.declare_queryable(key, lambda q: q.reply(key, b"real"))
-    replies = [r.ok.payload.to_bytes() for r in robot.get(key, timeout=2.0) if r.ok is not None]
-    assert replies == [b"real"]
+    assert eventually(lambda: _replies(robot, key), "reply") == [b"real"]
+    assert _replies(robot, key) == [b"real"]
     real.undeclare()
+    fake.undeclare()
     put_matched(coordinator, f"qswarm/{SWARM}/update/all", b"u")
     put_matched(coordinator, f"qswarm/{SWARM}/global", b"g")
     inbox.wait_for(f"qswarm/{SWARM}/global")
@@ -171,9 +189,7 @@ def test_an_observer_can_watch_but_not_publish(open_node):
     # any put the router had let through would already have reached the robot
     host = f"qswarm/{SWARM}/host/robot-3"
     queryable = robot.declare_queryable(host, lambda q: q.reply(host, b"reports"))
-    replies = [r.ok.payload.to_bytes() for r in observer.get(host, timeout=2.0)
-               if r.ok is not None]
-    assert replies == [b"reports"]
+    assert eventually(lambda: _replies(observer, host), "reply") == [b"reports"]
     queryable.undeclare()
     assert inbox.keys == []
     assert f"qswarm/{SWARM}/alive/coordinator" not in _alive(robot)
