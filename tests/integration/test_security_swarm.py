@@ -1,0 +1,117 @@
+"""A secure swarm of real processes (TLS, access control, an identity per node) under
+attack from a robot's own credentials: forged commands, reports and tokens change nothing.
+Certificates are made at test time in the test's folder."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import sys
+import time
+
+import pytest
+
+from protocol import Encoding, MissionComplete, StateReport, TargetCloud, encode, keys
+
+pytestmark = pytest.mark.asyncio
+
+MISSION = ("--strategy", "cptp", "--iterations", "80", "--tolerance", "0", "--seed", "3")
+WAIT_S = 10.0
+
+
+async def _clean_run(tmp_path) -> dict:
+    """The same mission in one process, without security: the distance to match."""
+    out = tmp_path / "clean.json"
+    proc = await asyncio.create_subprocess_exec(
+        sys.executable, "-m", "qswarm_net", "run", "--robots", "3", *MISSION, "--quiet",
+        "--json", str(out), stdout=asyncio.subprocess.DEVNULL, stderr=asyncio.subprocess.PIPE)
+    try:
+        _, err = await asyncio.wait_for(proc.communicate(), 120)
+    finally:
+        if proc.returncode is None:
+            proc.kill()
+            await proc.wait()
+    assert proc.returncode == 0, err.decode()[-2000:]
+    return json.loads(out.read_text())
+
+
+def _put_matched(session, key: str, payload: bytes) -> None:
+    """Put once the session knows a subscriber of `key` (else Zenoh would not send it)."""
+    publisher = session.declare_publisher(key)
+    deadline = time.monotonic() + WAIT_S
+    while not publisher.matching_status.matching:
+        assert time.monotonic() < deadline, f"no subscriber of {key} known"
+        time.sleep(0.01)
+    publisher.put(payload)
+    publisher.undeclare()
+
+
+def _attack(config, swarm: str, mission_id: int, round_now: int) -> list:
+    """Robot 2's credentials used as an attacker would (well-formed frames, fresh stamps):
+    a MissionComplete, a TargetCloud to the wrong place, robot 3's reports, robot 3's and
+    robot 9's tokens. Returns the tokens (alive while the caller holds them)."""
+    import zenoh
+
+    session = zenoh.open(config.to_zenoh())
+    now = time.time_ns()
+    _put_matched(session, keys.global_key(swarm),
+                 encode(MissionComplete(mission_id, True), 0, 1, now))
+    _put_matched(session, keys.update_key(swarm, None),
+                 encode(TargetCloud(round_now + 1, 0.8, 1.0, 0.5), 0, 2, now))
+    psi = [1.0] + [0.0] * (Encoding.PLANE_S.dim - 1)
+    for k in range(round_now, round_now + 20):
+        _put_matched(session, keys.robot_key(swarm, "quantum", 3),
+                     encode(StateReport(k, Encoding.PLANE_S, psi, 0.1, 0.1, 1.0), 3, 100 + k,
+                            now))
+    tokens = [session.liveliness().declare_token(keys.alive_robot_key(swarm, robot))
+              for robot in (3, 9)]
+    return [session, *tokens]
+
+
+async def test_robot_2s_credentials_cannot_stop_steer_or_inflate_a_secure_swarm(
+        secure_process_swarm, tmp_path):
+    clean = asyncio.ensure_future(_clean_run(tmp_path))
+    procs = await secure_process_swarm(robots=3)
+    swarm = procs.swarm
+    await procs.start_router()
+    record = await procs.supervisor.start(
+        "record", "record", ["record", str(tmp_path / "run.mcap"), "--until-complete",
+                             "--secure", str(procs.folder.path)])
+    await procs.supervisor.wait_log(record, "recording", procs.timeout)
+    coordinator = await procs.start_coordinator(*MISSION, robots=3)
+    agents = [await procs.start_agents("1-2", *MISSION[:2], "--seed", "3"),
+              await procs.start_agents("3", *MISSION[:2], "--seed", "3")]
+    state = await procs.wait_round(1)
+    observer = await procs.observer()
+    mission = json.loads((await observer.query(keys.mission_key(swarm), timeout=2.0))[0])
+    held = await asyncio.to_thread(_attack, procs.session_config("robot-2"), swarm,
+                                   mission["mission_id"], state["round"])
+    try:
+        members = await procs.wait_state(lambda s: s["round"] >= state["round"] + 5,
+                                         "five more rounds")
+        assert members["members"] == [1, 2, 3]  # robot 9's token was never seen
+        assert await procs.wait_exit(coordinator) == 0
+        for child in agents:
+            assert await procs.wait_exit(child) == 0
+    finally:
+        for item in reversed(held):
+            await asyncio.to_thread(item.close if hasattr(item, "close") else item.undeclare)
+    result = procs.result(coordinator)
+    baseline = await clean
+    assert len(result["rounds"]) == len(baseline["rounds"]) == 81
+    assert all(r["reports"] == 3 and r["missing"] == 0 for r in result["rounds"])
+    assert result["final"]["trace_distance"] == pytest.approx(
+        baseline["final"]["trace_distance"], abs=1e-9)
+    assert result["messages"]["rejected"] == 0  # nothing forged even reached it
+
+    assert await procs.wait_exit(record) == 0  # the observer recorded the whole mission
+    from qswarm_net.recording import summarize
+
+    topics = {row["topic"] for row in summarize(tmp_path / "run.mcap")["channels"]}
+    assert {keys.global_key(swarm), keys.robot_key(swarm, "quantum", 3)} <= topics
+
+    refused = await procs.supervisor.start(
+        "replay", "replay", ["replay", str(tmp_path / "run.mcap"),
+                             "--secure", str(procs.folder.path)])
+    assert await procs.wait_exit(refused) == 2
+    assert "observer may not publish on" in procs.log(refused)
