@@ -1,0 +1,179 @@
+"""What security costs: round latency over TLS with an identity per robot, against TCP.
+
+Run by hand: `python bench/bench_security.py [--robots 100,1000] [--rounds 10]
+[--processes 2] [--sessions 1000] [--repeat 1]`.
+
+1. Rounds. For each swarm size, two real `qswarm launch` runs on loopback, alternating so
+   that both see the same host: `tcp` (the baseline: plain TCP, one Zenoh session per
+   agents process, no access control) and `tls` (`--secure`: mutual TLS, the router's
+   access control, one session and certificate per robot). Round p50 is the coordinator's
+   wall time per round (round 0 left out); setup the launcher's start to MissionStart.
+2. Sessions. One process opens `--sessions` client sessions to one router, over TCP and
+   then over mutual TLS with a certificate each: the time to open them, and the file
+   descriptors and resident memory they cost in the client process and in the router.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _qswarm(*args: str) -> list[str]:
+    return [sys.executable, "-m", "qswarm_net", *args]
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def _secure_folder(folder: Path, robots: int, name: str) -> Path:
+    from qswarm_net.security import init_secure, plan
+
+    return init_secure(folder / name, plan(robots=robots, port=_free_port()), force=True)
+
+
+def _round_p50(data: dict) -> float:
+    return float(np.percentile([r["wall_s"] for r in data["rounds"][1:]], 50) * 1e3)
+
+
+def launched(args: argparse.Namespace, folder: Path, robots: int, secure: bool) -> dict:
+    tag = f"{'tls' if secure else 'tcp'}-{robots}"
+    out = folder / f"{tag}.json"
+    extra = ["--secure", str(_secure_folder(folder, robots, f"sec-{tag}"))] if secure else []
+    t0 = time.perf_counter()
+    proc = subprocess.run(
+        _qswarm("launch", "--robots", str(robots), "--processes", str(args.processes),
+                "--iterations", str(args.rounds), "--tolerance", "0", "--strategy", "cptp",
+                "--join-timeout", "300", "--quiet", "--json", str(out),
+                "--logs", str(folder / f"logs-{tag}"), *extra),
+        capture_output=True, timeout=1800)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0 or not out.is_file():
+        return {"ok": False, "error": proc.stderr.decode()[-500:], "wall_s": wall}
+    data = json.loads(out.read_text())
+    return {"ok": True, "setup_s": data["time"]["setup_s"], "p50_ms": _round_p50(data),
+            "reports_min": min(r["reports"] for r in data["rounds"]), "wall_s": wall}
+
+
+def _rss_mb(pid: int) -> float:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def _fds(pid: int) -> int:
+    return len(os.listdir(f"/proc/{pid}/fd"))
+
+
+def sessions(args: argparse.Namespace, folder: Path, secure: bool) -> dict:
+    """Open `args.sessions` client sessions to one router process; their cost."""
+    import resource
+
+    import zenoh
+
+    from qswarm_net.security import SecureFolder
+    from qswarm_net.transport import SessionConfig
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    resource.setrlimit(resource.RLIMIT_NOFILE, (max(soft, min(hard, 8 * args.sessions + 512)),
+                                                hard))
+    n = args.sessions
+    if secure:
+        sec = SecureFolder.open(_secure_folder(folder, n, "sec-sessions"))
+        router_args = ["router", "--secure", str(sec.path)]
+        configs = [sec.session_config(f"robot-{i}") for i in range(1, n + 1)]
+    else:
+        endpoint = f"tcp/127.0.0.1:{_free_port()}"
+        router_args = ["router", "-l", endpoint]
+        configs = [SessionConfig(mode="client", connect=(endpoint,))] * n
+    router = subprocess.Popen(_qswarm(*router_args), stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT)
+    try:
+        assert router.stdout is not None
+        while b"listening on" not in router.stdout.readline():
+            if router.poll() is not None:
+                raise RuntimeError("the router did not start")
+        zconfs = [c.to_zenoh() for c in configs]
+        me = os.getpid()
+        base_rss, base_fds = _rss_mb(me), _fds(me)
+        router_rss, router_fds = _rss_mb(router.pid), _fds(router.pid)
+        opened = []
+        t0 = time.perf_counter()
+        for conf in zconfs:
+            opened.append(zenoh.open(conf))
+        open_s = time.perf_counter() - t0
+        time.sleep(1.0)  # let the router settle before reading its figures
+        row = {"open_s": open_s, "open_ms_each": open_s / n * 1e3,
+               "client_kb_each": (_rss_mb(me) - base_rss) / n * 1024,
+               "client_fds_each": (_fds(me) - base_fds) / n,
+               "router_kb_each": (_rss_mb(router.pid) - router_rss) / n * 1024,
+               "router_fds_each": (_fds(router.pid) - router_fds) / n}
+        for session in opened:
+            session.close()
+        return row
+    finally:
+        router.terminate()
+        router.wait(timeout=30)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robots", default="100,1000")
+    parser.add_argument("--rounds", type=int, default=10)
+    parser.add_argument("--processes", type=int, default=2)
+    parser.add_argument("--sessions", type=int, default=1000)
+    parser.add_argument("--repeat", type=int, default=1)
+    args = parser.parse_args()
+    sizes = [int(n) for n in args.robots.split(",")]
+    with tempfile.TemporaryDirectory(prefix="bench-security-") as tmp:
+        folder = Path(tmp)
+        runs: dict[tuple[int, bool], list[dict]] = {}
+        for n in sizes:
+            for _ in range(args.repeat):  # alternate, so that both see the same host
+                for secure in (False, True):
+                    runs.setdefault((n, secure), []).append(launched(args, folder, n, secure))
+        print(f"rounds: launch, {args.processes} agents processes, ideal, cptp, "
+              f"{args.rounds} rounds; median of {args.repeat}")
+        print(f"{'robots':>7} {'mode':>5} {'setup s':>8} {'round p50 ms':>13} {'x tcp':>6} "
+              f"{'min reports':>12}")
+        for n in sizes:
+            base = [r for r in runs[(n, False)] if r["ok"]]
+            base_p50 = float(np.median([r["p50_ms"] for r in base])) if base else float("nan")
+            for secure in (False, True):
+                ok = [r for r in runs[(n, secure)] if r["ok"]]
+                mode = "tls" if secure else "tcp"
+                if not ok:
+                    print(f"{n:7d} {mode:>5} failed: {runs[(n, secure)][0]['error']!r}")
+                    continue
+                setup = float(np.median([r["setup_s"] for r in ok]))
+                p50 = float(np.median([r["p50_ms"] for r in ok]))
+                print(f"{n:7d} {mode:>5} {setup:8.2f} {p50:13.2f} {p50 / base_p50:6.2f} "
+                      f"{min(r['reports_min'] for r in ok):12d}")
+        if args.sessions:
+            print(f"\nsessions: {args.sessions} client sessions of one process on one router")
+            print(f"{'mode':>5} {'open s':>8} {'ms each':>8} {'client KB':>10} "
+                  f"{'client fds':>11} {'router KB':>10} {'router fds':>11}")
+            for secure in (False, True):
+                row = sessions(args, folder, secure)
+                print(f"{'tls' if secure else 'tcp':>5} {row['open_s']:8.2f} "
+                      f"{row['open_ms_each']:8.2f} {row['client_kb_each']:10.1f} "
+                      f"{row['client_fds_each']:11.2f} {row['router_kb_each']:10.1f} "
+                      f"{row['router_fds_each']:11.2f}")
+
+
+if __name__ == "__main__":
+    main()
