@@ -3,11 +3,15 @@
 Run by hand: `python bench/bench_security.py [--robots 100,1000] [--rounds 10]
 [--processes 2] [--sessions 1000] [--repeat 1]`.
 
-1. Rounds. For each swarm size, two real `qswarm launch` runs on loopback, alternating so
-   that both see the same host: `tcp` (the baseline: plain TCP, one Zenoh session per
-   agents process, no access control) and `tls` (`--secure`: mutual TLS, the router's
-   access control, one session and certificate per robot). Round p50 is the coordinator's
-   wall time per round (round 0 left out); setup the launcher's start to MissionStart.
+1. Rounds. For each swarm size, three runs on loopback, alternating so that all see the
+   same host: `tcp` (the baseline, a real `qswarm launch`: plain TCP, one Zenoh session
+   per agents process, no access control), `tcp/robot` (plain TCP, but one session per
+   robot, as in a secure swarm: `qswarm router` and `qswarm coordinator`, and agents
+   processes that run `run_agents` with a session config per robot) and `tls` (`qswarm
+   launch --secure`: mutual TLS, the router's access control, one session and certificate
+   per robot). Round p50 is the coordinator's wall time per round (round 0 left out);
+   setup the start to MissionStart. `tcp/robot` against `tcp` is what one session per
+   robot costs; `tls` against `tcp/robot` what TLS and access control add.
 2. Sessions. One process opens `--sessions` client sessions to one router, over TCP and
    then over mutual TLS with a certificate each: the time to open them, and the file
    descriptors and resident memory they cost in the client process and in the router.
@@ -66,6 +70,50 @@ def launched(args: argparse.Namespace, folder: Path, robots: int, secure: bool) 
     data = json.loads(out.read_text())
     return {"ok": True, "setup_s": data["time"]["setup_s"], "p50_ms": _round_p50(data),
             "reports_min": min(r["reports"] for r in data["rounds"]), "wall_s": wall}
+
+
+_AGENTS = """
+import asyncio, dataclasses, sys
+from qswarm_net.processes import AgentsConfig, parse_ids, run_agents
+from qswarm_net.transport import SessionConfig
+endpoint, ids = sys.argv[1], parse_ids(sys.argv[2])
+base = SessionConfig(mode="client", connect=(endpoint,))
+config = AgentsConfig(ids=ids, session=base, strategy="cptp", join_timeout_s=300,
+                      robot_session=lambda robot_id: base)
+asyncio.run(run_agents(config))
+"""
+
+
+def per_robot_sessions(args: argparse.Namespace, folder: Path, robots: int) -> dict:
+    """Plain TCP with one session a robot: router, coordinator and agents by hand."""
+    from qswarm_net.processes import format_ids, split_ids
+
+    out = folder / f"tcp-robot-{robots}.json"
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    children = [subprocess.Popen(_qswarm("router", "-l", endpoint), stdout=subprocess.DEVNULL)]
+    try:
+        time.sleep(1.0)
+        coordinator = subprocess.Popen(
+            _qswarm("coordinator", "-e", endpoint, "--robots", str(robots), "--iterations",
+                    str(args.rounds), "--tolerance", "0", "--strategy", "cptp",
+                    "--join-timeout", "300", "--quiet", "--json", str(out)),
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        children.append(coordinator)
+        for ids in split_ids(robots, args.processes):
+            children.append(subprocess.Popen(
+                [sys.executable, "-c", _AGENTS, endpoint, format_ids(ids)],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        code = coordinator.wait(timeout=1800)
+    finally:
+        for child in children[::-1]:
+            if child.poll() is None:
+                child.terminate()
+                child.wait(timeout=30)
+    if code != 0 or not out.is_file():
+        return {"ok": False, "error": f"coordinator exit {code}"}
+    data = json.loads(out.read_text())
+    return {"ok": True, "setup_s": float("nan"), "p50_ms": _round_p50(data),  # not launched
+            "reports_min": min(r["reports"] for r in data["rounds"])}
 
 
 def _rss_mb(pid: int) -> float:
@@ -141,27 +189,28 @@ def main() -> None:
     sizes = [int(n) for n in args.robots.split(",")]
     with tempfile.TemporaryDirectory(prefix="bench-security-") as tmp:
         folder = Path(tmp)
-        runs: dict[tuple[int, bool], list[dict]] = {}
+        runs: dict[tuple[int, str], list[dict]] = {}
         for n in sizes:
-            for _ in range(args.repeat):  # alternate, so that both see the same host
-                for secure in (False, True):
-                    runs.setdefault((n, secure), []).append(launched(args, folder, n, secure))
+            for _ in range(args.repeat):  # alternate, so that all see the same host
+                runs.setdefault((n, "tcp"), []).append(launched(args, folder, n, False))
+                runs.setdefault((n, "tcp/robot"), []).append(per_robot_sessions(args, folder, n))
+                runs.setdefault((n, "tls"), []).append(launched(args, folder, n, True))
         print(f"rounds: launch, {args.processes} agents processes, ideal, cptp, "
               f"{args.rounds} rounds; median of {args.repeat}")
-        print(f"{'robots':>7} {'mode':>5} {'setup s':>8} {'round p50 ms':>13} {'x tcp':>6} "
+        print(f"{'robots':>7} {'mode':>9} {'setup s':>8} {'round p50 ms':>13} {'x tcp':>6} "
               f"{'min reports':>12}")
         for n in sizes:
-            base = [r for r in runs[(n, False)] if r["ok"]]
+            base = [r for r in runs[(n, "tcp")] if r["ok"]]
             base_p50 = float(np.median([r["p50_ms"] for r in base])) if base else float("nan")
-            for secure in (False, True):
-                ok = [r for r in runs[(n, secure)] if r["ok"]]
-                mode = "tls" if secure else "tcp"
+            for mode in ("tcp", "tcp/robot", "tls"):
+                ok = [r for r in runs[(n, mode)] if r["ok"]]
                 if not ok:
-                    print(f"{n:7d} {mode:>5} failed: {runs[(n, secure)][0]['error']!r}")
+                    print(f"{n:7d} {mode:>9} failed: {runs[(n, mode)][0]['error']!r}")
                     continue
                 setup = float(np.median([r["setup_s"] for r in ok]))
                 p50 = float(np.median([r["p50_ms"] for r in ok]))
-                print(f"{n:7d} {mode:>5} {setup:8.2f} {p50:13.2f} {p50 / base_p50:6.2f} "
+                shown = "-" if np.isnan(setup) else f"{setup:.2f}"
+                print(f"{n:7d} {mode:>9} {shown:>8} {p50:13.2f} {p50 / base_p50:6.2f} "
                       f"{min(r['reports_min'] for r in ok):12d}")
         if args.sessions:
             print(f"\nsessions: {args.sessions} client sessions of one process on one router")

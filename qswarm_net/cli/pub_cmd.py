@@ -85,6 +85,12 @@ def run(args: argparse.Namespace) -> int:
     check_seconds("wait", args.wait, zero=True)
     config = live_config(args)
     key = _check_key(args.key) if args.key else keys.key_for(message, config.swarm, args.sender)
+    if getattr(args, "secure", None):
+        from qswarm_net.security import forbidden_puts
+
+        if forbidden_puts(config.swarm, args.as_node, [key]):
+            raise ConfigError("node", f"{args.as_node} may not publish on {key}: the routers "
+                                      "would drop it (docs/security.md)")
     seq = (time.time_ns() // 1_000_000) & U32_MAX if args.seq is None else args.seq
     zsession = open_zenoh(config, args.connect_timeout)
     try:
