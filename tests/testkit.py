@@ -14,7 +14,22 @@ from typing import Any, NamedTuple
 import numpy as np
 from mcap.reader import make_reader
 
-__all__ = ["McapContents", "check_png", "read_mcap", "wait_matching"]
+__all__ = ["McapContents", "check_png", "put_matched", "read_mcap", "wait_matching"]
+
+
+def put_matched(session: Any, key: str, payload: bytes, timeout: float = 10.0) -> None:
+    """Put `payload` on `key` from the raw `zenoh.Session` once it knows a subscriber of
+    `key` exists: else Zenoh would not send the put at all, and a test that a router
+    drops it would prove nothing. Blocking (call it off the event loop)."""
+    import time
+
+    publisher = session.declare_publisher(key)
+    deadline = time.monotonic() + timeout
+    while not publisher.matching_status.matching:
+        assert time.monotonic() < deadline, f"no subscriber of {key} known"
+        time.sleep(0.01)
+    publisher.put(payload)
+    publisher.undeclare()
 
 
 async def wait_matching(session: Any, key: str, timeout: float = 10.0) -> None:

@@ -13,10 +13,11 @@ import pytest
 
 from protocol import Encoding, MissionComplete, StateReport, TargetCloud, encode, keys
 
+from testkit import put_matched
+
 pytestmark = pytest.mark.asyncio
 
 MISSION = ("--strategy", "cptp", "--iterations", "80", "--tolerance", "0", "--seed", "3")
-WAIT_S = 10.0
 
 
 async def _clean_run(tmp_path) -> dict:
@@ -35,17 +36,6 @@ async def _clean_run(tmp_path) -> dict:
     return json.loads(out.read_text())
 
 
-def _put_matched(session, key: str, payload: bytes) -> None:
-    """Put once the session knows a subscriber of `key` (else Zenoh would not send it)."""
-    publisher = session.declare_publisher(key)
-    deadline = time.monotonic() + WAIT_S
-    while not publisher.matching_status.matching:
-        assert time.monotonic() < deadline, f"no subscriber of {key} known"
-        time.sleep(0.01)
-    publisher.put(payload)
-    publisher.undeclare()
-
-
 def _attack(config, swarm: str, mission_id: int, round_now: int) -> list:
     """Robot 2's credentials used as an attacker would (well-formed frames, fresh stamps):
     a MissionComplete, a TargetCloud to the wrong place, robot 3's reports, robot 3's and
@@ -54,13 +44,13 @@ def _attack(config, swarm: str, mission_id: int, round_now: int) -> list:
 
     session = zenoh.open(config.to_zenoh())
     now = time.time_ns()
-    _put_matched(session, keys.global_key(swarm),
+    put_matched(session, keys.global_key(swarm),
                  encode(MissionComplete(mission_id, True), 0, 1, now))
-    _put_matched(session, keys.update_key(swarm, None),
+    put_matched(session, keys.update_key(swarm, None),
                  encode(TargetCloud(round_now + 1, 0.8, 1.0, 0.5), 0, 2, now))
     psi = [1.0] + [0.0] * (Encoding.PLANE_S.dim - 1)
     for k in range(round_now, round_now + 20):
-        _put_matched(session, keys.robot_key(swarm, "quantum", 3),
+        put_matched(session, keys.robot_key(swarm, "quantum", 3),
                      encode(StateReport(k, Encoding.PLANE_S, psi, 0.1, 0.1, 1.0), 3, 100 + k,
                             now))
     tokens = [session.liveliness().declare_token(keys.alive_robot_key(swarm, robot))

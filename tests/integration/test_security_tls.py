@@ -13,6 +13,8 @@ import zenoh
 from qswarm_net.security import SecureFolder, init_secure, plan
 from qswarm_net.testing import free_endpoint
 
+from testkit import put_matched
+
 SWARM = "sec"
 WAIT_S = 5.0
 
@@ -76,20 +78,6 @@ class Inbox:
     def wait_for(self, key: str) -> None:
         with self._cond:
             assert self._cond.wait_for(lambda: key in self.keys, WAIT_S), (key, self.keys)
-
-
-def put_matched(session: zenoh.Session, key: str, payload: bytes) -> None:
-    """Put once `session` knows a subscriber of `key` exists (else Zenoh would not send
-    the put at all, and a test that it is dropped would prove nothing)."""
-    import time
-
-    publisher = session.declare_publisher(key)
-    deadline = time.monotonic() + WAIT_S
-    while not publisher.matching_status.matching:
-        assert time.monotonic() < deadline, f"no subscriber of {key} known"
-        time.sleep(0.01)
-    publisher.put(payload)
-    publisher.undeclare()
 
 
 def eventually(probe, what: str):
@@ -196,3 +184,23 @@ def test_an_observer_can_watch_but_not_publish(open_node):
     token.undeclare()
     put_matched(robot, f"qswarm/{SWARM}/quantum/3", b"robot")
     watching.wait_for(f"qswarm/{SWARM}/quantum/3")  # the observer hears the robot
+
+
+def test_two_routers_mesh_over_mutual_tls_and_both_apply_the_rules(tmp_path):
+    port = int(free_endpoint().rsplit(":", 1)[1])
+    mesh = SecureFolder.open(init_secure(tmp_path / "mesh", plan(robots=2, swarm=SWARM,
+                                                                  routers=2, port=port)))
+    first = zenoh.open(mesh.session_config("router-1").to_zenoh())
+    second = zenoh.open(mesh.session_config("router-2").to_zenoh())  # connects to router-1
+    coordinator = zenoh.open(mesh.session_config("coordinator").to_zenoh())  # on router-1
+    robot = zenoh.open(mesh.session_config("robot-2").to_zenoh())  # prefers router-2
+    try:
+        inbox = Inbox(coordinator)
+        put_matched(robot, f"qswarm/{SWARM}/update/all", b"forged")
+        put_matched(robot, f"qswarm/{SWARM}/quantum/2", b"own")
+        inbox.wait_for(f"qswarm/{SWARM}/quantum/2")  # across the mesh
+        assert inbox.keys == [f"qswarm/{SWARM}/quantum/2"]
+        assert str(second.zid()) in {str(z) for z in robot.info.routers_zid()}
+    finally:
+        for session in (robot, coordinator, second, first):
+            session.close()
