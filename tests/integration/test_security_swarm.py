@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import signal
 import sys
 import time
 
@@ -68,6 +69,9 @@ async def test_robot_2s_credentials_cannot_stop_steer_or_inflate_a_secure_swarm(
         "record", "record", ["record", str(tmp_path / "run.mcap"), "--until-complete",
                              "--secure", str(procs.folder.path)])
     await procs.supervisor.wait_log(record, "recording", procs.timeout)
+    nodes = await procs.supervisor.start(  # a live verb, as the observer: joins and leaves
+        "nodes", "nodes", ["nodes", "--secure", str(procs.folder.path), "--json", "--watch",
+                           "--wait", "0", "--duration", "120"])
     coordinator = await procs.start_coordinator(*MISSION, robots=3)
     agents = [await procs.start_agents("1-2", *MISSION[:2], "--seed", "3"),
               await procs.start_agents("3", *MISSION[:2], "--seed", "3")]
@@ -93,6 +97,11 @@ async def test_robot_2s_credentials_cannot_stop_steer_or_inflate_a_secure_swarm(
     assert result["final"]["trace_distance"] == pytest.approx(
         baseline["final"]["trace_distance"], abs=1e-9)
     assert result["messages"]["rejected"] == 0  # nothing forged even reached it
+
+    procs.kill(nodes, signal.SIGINT)
+    assert await procs.wait_exit(nodes) in (0, 130)
+    seen = [json.loads(line) for line in procs.log(nodes).splitlines() if line.startswith("{")]
+    assert {n["id"] for n in seen if n["role"] == "robot"} == {1, 2, 3}
 
     assert await procs.wait_exit(record) == 0  # the observer recorded the whole mission
     from qswarm_net.recording import summarize
