@@ -18,7 +18,7 @@ from testkit import put_matched
 
 pytestmark = pytest.mark.asyncio
 
-MISSION = ("--strategy", "cptp", "--iterations", "80", "--tolerance", "0", "--seed", "3")
+MISSION = ("--strategy", "cptp", "--iterations", "400", "--tolerance", "0", "--seed", "3")
 
 
 async def _clean_run(tmp_path) -> dict:
@@ -84,6 +84,7 @@ async def test_robot_2s_credentials_cannot_stop_steer_or_inflate_a_secure_swarm(
         members = await procs.wait_state(lambda s: s["round"] >= state["round"] + 5,
                                          "five more rounds")
         assert members["members"] == [1, 2, 3]  # robot 9's token was never seen
+        assert members["round"] < 400  # the attack landed while the mission ran
         assert await procs.wait_exit(coordinator) == 0
         for child in agents:
             assert await procs.wait_exit(child) == 0
@@ -92,7 +93,7 @@ async def test_robot_2s_credentials_cannot_stop_steer_or_inflate_a_secure_swarm(
             await asyncio.to_thread(item.close if hasattr(item, "close") else item.undeclare)
     result = procs.result(coordinator)
     baseline = await clean
-    assert len(result["rounds"]) == len(baseline["rounds"]) == 81
+    assert len(result["rounds"]) == len(baseline["rounds"]) == 401
     assert all(r["reports"] == 3 and r["missing"] == 0 for r in result["rounds"])
     assert result["final"]["trace_distance"] == pytest.approx(
         baseline["final"]["trace_distance"], abs=1e-9)
