@@ -115,3 +115,9 @@ async def test_robot_2s_credentials_cannot_stop_steer_or_inflate_a_secure_swarm(
                              "--secure", str(procs.folder.path)])
     assert await procs.wait_exit(refused) == 2
     assert "observer may not publish on" in procs.log(refused)
+    own = await procs.supervisor.start(  # robot 1's own topics, as robot 1: allowed
+        "replay", "replay-robot-1", ["replay", str(tmp_path / "run.mcap"), "--secure",
+                                     str(procs.folder.path), "--as", "robot-1", "--keys",
+                                     f"qswarm/{swarm}/*/1", "--rate", "1000", "--delay", "0"])
+    assert await procs.wait_exit(own) == 0, procs.log(own)
+    assert "published" in procs.log(own)
