@@ -30,13 +30,15 @@ def add_robot_flags(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--encoding", default=Encoding.PLANE_S.label,
                         help=f"{', '.join(Encoding.labels())} (default plane+s)")
     parser.add_argument("--time-scale", type=float, default=None,
-                        help="divide every modelled link delay by this (default: the profile's, 1)")
+                        help="divide every modelled link delay by this, within [1e-3, 1e4] "
+                             "(default: the profile's, 1)")
 
 
 def add_mission_flags(parser: argparse.ArgumentParser) -> None:
     """The coordinator's side of a mission: size, rounds, tolerance, target, update mode."""
     parser.add_argument("--robots", type=int, default=10,
-                        help="number of robot agents (default 10)")
+                        help="number of robot agents, 1..16384 (up to 65535 with --per-robot; "
+                             "default 10)")
     parser.add_argument("--iterations", type=int, default=200,
                         help="round limit (default 200; the run stops earlier at --tolerance)")
     parser.add_argument("--tolerance", type=float, default=1e-3,
@@ -64,7 +66,8 @@ def add_output_flags(parser: argparse.ArgumentParser, *, record: bool = True) ->
         parser.add_argument("--record", default=None, metavar="FILE",
                             help="record the swarm's traffic to an MCAP file")
         parser.add_argument("-f", "--force", action="store_true",
-                            help="overwrite the --record file if it exists")
+                            help="overwrite the --record file, or the .FILE.part an "
+                                 "unfinished recording left, if it exists")
     parser.add_argument("--quiet", action="store_true", help="no progress bar, only the summary")
     parser.add_argument("--matrix", action="store_true",
                         help="print the whole final rho_swarm, not only its populations")

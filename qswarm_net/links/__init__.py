@@ -17,6 +17,7 @@ from qswarm_net.links._config import (
 from qswarm_net.links._fragment import (
     FRAGMENT_HEADER_BYTES,
     Reassembler,
+    check_fragment,
     pack_header,
     split,
     unpack_header,
@@ -29,7 +30,12 @@ from qswarm_net.links._loading import (
     shipped_profile_names,
 )
 from qswarm_net.links._medium import Access, Medium
-from qswarm_net.links._profile import LinkProfile, with_options
+from qswarm_net.links._profile import (
+    MIN_DUTY_CYCLE,
+    TIME_SCALE_RANGE,
+    LinkProfile,
+    with_options,
+)
 from qswarm_net.links._shaper import RxShaper, TxShaper
 from qswarm_net.links._stats import DROP_CAUSES, DelayHistogram, LinkStats
 from qswarm_net.links._timer import TimerSlack
@@ -42,6 +48,8 @@ __all__ = [
     "LORA_EU868_MAX_PAYLOAD",
     "LOSS_KINDS",
     "MEDIUM_KINDS",
+    "MIN_DUTY_CYCLE",
+    "TIME_SCALE_RANGE",
     "Access",
     "DelayHistogram",
     "LatencyConfig",
@@ -56,6 +64,7 @@ __all__ = [
     "TimerSlack",
     "TxShaper",
     "VirtualClockLoop",
+    "check_fragment",
     "frame_airtime",
     "load_profile",
     "lora_nominal_bitrate",

@@ -128,7 +128,7 @@ async def run_coordinator(
     rounds so far). `record` names an MCAP file for the swarm's traffic as this process
     hears it. Raises ConfigError if another coordinator is alive in the swarm."""
     from coordinator import Coordinator, CoordinatorConfig
-    from qswarm_net.launch._result import build_result
+    from qswarm_net.launch._result import SCHEMA_VERSION, build_result, rejected_input
     from qswarm_net.links import profile, with_options
     from qswarm_net.strategies import strategy_params
 
@@ -217,10 +217,11 @@ async def run_coordinator(
         else:
             outcome = task.result()
         stats = process_stats([bus], [session])
+        stats["rejected_input"] = rejected_input(stats["rejected"], coordinator.counters, [])
         result = build_result(_description(config, session, link), outcome, stats,
                               wall_s=time.perf_counter() - started)
         data = result.as_dict()
-        data["schema"] = 2
+        data["schema"] = SCHEMA_VERSION
         data["role"] = "coordinator"
         data["resumed_at"] = None if resume is None else resume.round
         data["latency_histograms"] = stats["latency_histograms"]

@@ -58,9 +58,13 @@ def merge_results(coordinator: dict, agents: list[dict], processes: list[dict]) 
     counters summed, latency percentiles read off the summed histograms."""
     parts = [coordinator, *agents]
     hists = _histogram.merge(p.get("latency_histograms", {}) for p in parts)
+    from qswarm_net.launch._result import SCHEMA_VERSION, merge_rejected_input
+
     out = dict(coordinator)
-    out["schema"] = 2
+    out["schema"] = SCHEMA_VERSION
     out.pop("role", None)
+    out["rejected_input"] = merge_rejected_input(
+        p["rejected_input"] for p in parts if p.get("rejected_input"))
     out["messages"] = merge_messages(p.get("messages", {}) for p in parts)
     out["link_stats"] = merge_link_stats(p.get("link_stats", {}) for p in parts)
     out["latency_ms"] = {family: _histogram.percentiles(counts)

@@ -13,6 +13,7 @@ from qswarm_net.errors import TransportError
 from qswarm_net.transport._bridge import ThreadBridge
 from qswarm_net.transport._bus import Bus
 from qswarm_net.transport._config import SessionConfig
+from qswarm_net.transport._freshness import Freshness
 from qswarm_net.transport._intake import Fanout
 from qswarm_net.transport._membership import Membership
 from qswarm_net.transport._qos import FAMILY_QOS, RAW_QOS, FamilyQos
@@ -42,7 +43,8 @@ class SwarmSession:
         self._publishers: dict[str, Any] = {}
         self._buses: set[Bus] = set()
         self._queryables: list[Any] = []
-        self._shared = BusShared()
+        self._shared = BusShared(Freshness(config.stamp_ahead_s, config.stamp_max_age_s,
+                                           config.max_sources))
         self._membership: Membership | None = None
         self._closed = False
         self._liveliness_sub: Any = None

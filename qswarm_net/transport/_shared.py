@@ -13,6 +13,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Protocol
 
 from protocol import Family, ProtocolError, decode
+from qswarm_net.transport._freshness import FrameOrder, Freshness
 
 if TYPE_CHECKING:
     from qswarm_net.links import LinkProfile, Medium, TimerSlack
@@ -28,9 +29,10 @@ class BusShared:
     """State shared by every bus of one session. Safe to use from Zenoh's threads too
     (`decode` and `note_malformed`), since off-loop receivers decode there."""
 
-    __slots__ = ("_malformed_logged", "_mediums", "_memo", "_timer_slack")
+    __slots__ = ("_malformed_logged", "_mediums", "_memo", "_timer_slack", "trust")
 
-    def __init__(self) -> None:
+    def __init__(self, trust: Freshness | None = None) -> None:
+        self.trust = trust if trust is not None else Freshness()
         self._memo: tuple[bytes | None, Any] = (None, None)
         self._malformed_logged: set[str] = set()
         self._mediums: dict[Any, Medium] = {}
@@ -57,6 +59,10 @@ class BusShared:
             logged.add(key)
             log.warning("malformed frame on %s dropped (%s); further ones are only counted",
                         key, err)
+
+    def frame_order(self) -> FrameOrder:
+        """A new receiver's freshness rules (`qswarm_net.transport._freshness`)."""
+        return self.trust.order()
 
     def timer_slack(self) -> TimerSlack:
         """The one timer-lateness estimate of every shaper on this session's loop."""
