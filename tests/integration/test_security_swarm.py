@@ -12,7 +12,16 @@ import time
 
 import pytest
 
-from protocol import Encoding, MissionComplete, StateReport, TargetCloud, encode, keys
+from protocol import (
+    Encoding,
+    MissionComplete,
+    RobotMode,
+    StateReport,
+    StatusUpdate,
+    TargetCloud,
+    encode,
+    keys,
+)
 
 from testkit import put_matched
 
@@ -40,7 +49,9 @@ async def _clean_run(tmp_path) -> dict:
 def _attack(config, swarm: str, mission_id: int, round_now: int) -> list:
     """Robot 2's credentials used as an attacker would (well-formed frames, fresh stamps):
     a MissionComplete, a TargetCloud to the wrong place, robot 3's reports, robot 3's and
-    robot 9's tokens. Returns the tokens (alive while the caller holds them)."""
+    robot 9's tokens; and on robot 2's own keys, a report and a status stamped at the end
+    of time with the last round and sequence number, and a fresh one for round 2**32-2.
+    Returns the session and the tokens (alive while the caller holds them)."""
     import zenoh
 
     session = zenoh.open(config.to_zenoh())
@@ -54,6 +65,15 @@ def _attack(config, swarm: str, mission_id: int, round_now: int) -> list:
         put_matched(session, keys.robot_key(swarm, "quantum", 3),
                      encode(StateReport(k, Encoding.PLANE_S, psi, 0.1, 0.1, 1.0), 3, 100 + k,
                             now))
+    # on its own keys, stamps and rounds poisoned: the swarm's own checks refuse them
+    far, last = 2**64 - 1, 2**32 - 1
+    own = keys.robot_key(swarm, "quantum", 2)
+    put_matched(session, own, encode(StateReport(last, Encoding.PLANE_S, psi, 0.1, 0.1, 1.0),
+                                     2, last, far))
+    put_matched(session, own, encode(StateReport(last - 1, Encoding.PLANE_S, psi, 0.1, 0.1,
+                                                 1.0), 2, last - 1, now))
+    put_matched(session, keys.robot_key(swarm, "status", 2),
+                encode(StatusUpdate(0.5, RobotMode.IDLE, 0), 2, last, far))
     tokens = [session.liveliness().declare_token(keys.alive_robot_key(swarm, robot))
               for robot in (3, 9)]
     return [session, *tokens]
@@ -97,7 +117,10 @@ async def test_robot_2s_credentials_cannot_stop_steer_or_inflate_a_secure_swarm(
     assert all(r["reports"] == 3 and r["missing"] == 0 for r in result["rounds"])
     assert result["final"]["trace_distance"] == pytest.approx(
         baseline["final"]["trace_distance"], abs=1e-9)
-    assert result["messages"]["rejected"] == 0  # nothing forged even reached it
+    # of all the forgeries only robot 2's two poisoned reports, on its own key, reached the
+    # coordinator, and its checks refused them
+    assert result["messages"]["rejected"] <= 2
+    assert set(result["messages"]["rejected_by_cause"]) <= {"future_stamp", "stale"}
 
     procs.kill(nodes, signal.SIGINT)
     assert await procs.wait_exit(nodes) in (0, 130)
