@@ -58,7 +58,7 @@ def add_connect_timeout(parser: argparse.ArgumentParser) -> None:
 
 
 def add_live_arguments(parser: argparse.ArgumentParser, *, json_flag: bool = True) -> None:
-    """Zenoh's flags, `--connect-timeout` and (by default) `--json`."""
+    """Zenoh's flags, `--secure`/`--as`, `--connect-timeout` and (by default) `--json`."""
     from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 

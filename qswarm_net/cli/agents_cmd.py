@@ -12,6 +12,7 @@ import argparse
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._flags import add_join_timeout, add_robot_flags
+    from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 
     parser.add_argument("--ids", required=True, metavar="IDS",
@@ -22,13 +23,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", default=None, metavar="FILE",
                         help="write this process's counters as JSON (- for standard output)")
     add_zenoh_arguments(parser)
-    from qswarm_net.cli._secure import add_secure_flags
-
     add_secure_flags(parser, node=None)
 
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._secure import secure_folder, session_from_args
+    from qswarm_net.errors import ConfigError
     from qswarm_net.links import profile
     from qswarm_net.processes._agents import AgentsConfig
     from qswarm_net.processes._ids import parse_ids
@@ -41,8 +41,6 @@ def run(args: argparse.Namespace) -> int:
             return session_from_args(args, embedded=False, node=f"robot-{robot_id}")
 
         session = robot_session(ids[0])
-        from qswarm_net.errors import ConfigError
-
         for robot_id in ids[1:]:  # every robot has an identity, before any session opens
             try:
                 robot_session(robot_id)

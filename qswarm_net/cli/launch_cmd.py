@@ -19,6 +19,7 @@ FILE_KEYS = ("robots", "processes", "link", "strategy", "iterations", "tolerance
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._flags import add_swarm_flags
+    from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 
     add_swarm_flags(parser, joining="the processes have not come together")
@@ -31,8 +32,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     # -l: the router's endpoint; -e: endpoints the router connects to (another site's
     # router); -c: a Zenoh file every process gets; --mode: only router makes sense here
     add_zenoh_arguments(parser)
-    from qswarm_net.cli._secure import add_secure_flags
-
     add_secure_flags(parser, node=None)
 
 

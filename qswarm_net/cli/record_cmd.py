@@ -14,6 +14,7 @@ from qswarm_net.errors import ConfigError
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._live import add_connect_timeout
+    from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 
     parser.add_argument("file", metavar="FILE", help="the MCAP file to write (e.g. run.mcap)")
@@ -34,8 +35,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-f", "--force", action="store_true",
                         help="overwrite FILE, or the .FILE.part an unfinished recording left, "
                              "if it exists")
-    from qswarm_net.cli._secure import add_secure_flags
-
     add_zenoh_arguments(parser)
     add_secure_flags(parser, node="observer")
     add_connect_timeout(parser)

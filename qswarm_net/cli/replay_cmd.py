@@ -11,6 +11,7 @@ from typing import Any
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._live import add_connect_timeout
+    from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 
     parser.add_argument("file", metavar="FILE", help="an MCAP recording")
@@ -23,8 +24,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--delay", type=float, default=0.5, metavar="S",
                         help="seconds to wait before each pass, for subscribers to connect "
                              "(default 0.5)")
-    from qswarm_net.cli._secure import add_secure_flags
-
     add_zenoh_arguments(parser)
     add_secure_flags(parser, node="observer")
     add_connect_timeout(parser)
