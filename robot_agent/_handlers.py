@@ -180,7 +180,7 @@ class Handlers:
             case TaskAnnounce() if env.sender != COORDINATOR:
                 s.counters["not_coordinator"] += 1
             case TaskAnnounce():
-                now = s.modelled(asyncio.get_running_loop().time())
+                now = s.clock(asyncio.get_running_loop().time())
                 board.announce(m.task_id, m.x, m.y, m.deadline_s, now=now)
                 self._act.claim()
             case TaskClaim():

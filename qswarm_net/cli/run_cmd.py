@@ -6,7 +6,6 @@ import argparse
 import asyncio
 import gc
 import signal
-import sys
 from typing import Any
 
 
@@ -15,6 +14,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.transport import add_zenoh_arguments
 
     add_swarm_flags(parser, joining="the robots have not joined")
+    parser.add_argument("--pace", action="store_true",
+                        help="run at the mission's modelled pace in wall-clock time (each "
+                             "round's motion step takes 1 s / --time-scale), to be watched "
+                             "from another terminal")
     parser.add_argument("--topology", default="shared",
                         help="shared (one Zenoh session for all nodes, default) or clients "
                              "(a client session per node, of one router session)")
@@ -29,14 +32,16 @@ def swarm_config_from_args(args: argparse.Namespace):  # -> SwarmConfig
 
     session = config_from_args(args, embedded=True)
     check_listen_ports(session)
-    return swarm_config(args, session, topology=args.topology)
+    return swarm_config(args, session, topology=args.topology, pace=args.pace)
 
 
 def run(args: argparse.Namespace) -> int:
+    from qswarm_net.cli._flags import check_json_target
     from qswarm_net.links import profile
     from qswarm_net.transport import run as run_precise
 
     config = swarm_config_from_args(args)
+    check_json_target(args)
     profile(config.link)  # a bad --link fails here, before any session opens
     return run_precise(_main(config, args))
 
@@ -44,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
 async def _main(config: Any, args: argparse.Namespace) -> int:
     from rich.console import Console
 
+    from qswarm_net.cli._flags import summary_console, write_json
     from qswarm_net.cli._progress import RoundProgress
     from qswarm_net.cli._summary import print_summary
     from qswarm_net.launch import open_swarm
@@ -52,7 +58,8 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
     console = Console(stderr=True)
     loop = asyncio.get_running_loop()
     interrupted = False
-    where = ", ".join(config.session.connect or config.session.listen) or "the endpoints"
+    where = ", ".join(config.session.connect_endpoints() or config.session.listen_endpoints()
+                      ) or "the endpoints"
     opened = open_swarm(config, record=args.record, record_overwrite=args.force)
     async with joining(opened, where) as swarm:
         # The agents' long-lived objects exist now: move them out of the collector's way,
@@ -69,10 +76,12 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
 
         loop.add_signal_handler(signal.SIGINT, on_sigint)
         loop.add_signal_handler(signal.SIGTERM, on_sigint)
-        listen = ", ".join(swarm.hub.config.listen) or "connect-only"
+        listen = ", ".join(swarm.hub.config.listen_endpoints()) or "connect-only"
         console.print(
             f"swarm [bold]{swarm.swarm}[/] on {listen}: "
             f"{config.robots} robots, link {swarm.link.name}, strategy {config.strategy}"
+            + (f", paced (a round's step takes {config.step_s / swarm.link.time_scale:g} s)"
+               if config.pace else "")
         )
         # rounds 0..iterations, shown as k/iterations
         progress = None if args.quiet else RoundProgress(console, config.iterations)
@@ -93,15 +102,9 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
             loop.remove_signal_handler(signal.SIGTERM)
     if interrupted:
         console.print("[yellow]interrupted: the summary covers the rounds run so far[/]")
-    print_summary(Console(), result, matrix=args.matrix)
+    print_summary(summary_console(args), result, matrix=args.matrix)
     if args.json:
-        if args.json == "-":
-            import json
-
-            json.dump(result.as_dict(), sys.stdout, indent=2)
-            sys.stdout.write("\n")
-        else:
-            result.write_json(args.json)
+        write_json(args.json, result.as_dict())
     return 130 if interrupted else 0
 
 

@@ -77,7 +77,7 @@ class Swarm:
         """The shared hub, or a client session of the hub for the `clients` topology."""
         if self.config.topology == "shared":
             return self.hub
-        endpoints = self.hub.config.listen
+        endpoints = self.hub.config.listen_endpoints()
         if not endpoints:
             raise ConfigError("topology", "'clients' needs a listening hub session")
         client = SessionConfig(
@@ -114,6 +114,8 @@ class Swarm:
                 broadcast=cfg.broadcast,
                 expected_robots=cfg.robots,
                 join_timeout_s=cfg.join_timeout_s,
+                step_s=cfg.step_s,
+                paced=cfg.pace,
             ),
         )
         self._coordinator_bus = bus
@@ -156,6 +158,8 @@ class Swarm:
                 ),
                 report_spread_s=answer_window(self.link, robots=swarm_size),
                 seed=cfg.seed,
+                step_s=cfg.step_s,
+                paced=cfg.pace,
             ),
         )
         self.agents[robot_id] = agent
@@ -263,7 +267,9 @@ class Swarm:
             time_scale=self.link.time_scale,
             topology=cfg.topology,
             swarm=self.swarm,
-            endpoints=tuple(self.hub.config.listen or self.hub.config.connect),
+            endpoints=self.hub.config.listen_endpoints() or self.hub.config.connect_endpoints(),
+            step_s=cfg.step_s,
+            pace=cfg.pace,
         )
 
     def metadata(self) -> dict[str, str]:

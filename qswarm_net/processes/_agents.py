@@ -90,10 +90,12 @@ class AgentsReport:
 
     def as_dict(self) -> dict:
         from qswarm_net.launch._result import SCHEMA_VERSION, message_counters, rejected_input
+        from qswarm_net.provenance import provenance
 
         stats = self.stats
         return {
             "schema": SCHEMA_VERSION,
+            "provenance": provenance(),
             "role": "agents",
             "robots": list(self.ids),
             "completed": self.completed,

@@ -7,7 +7,7 @@ from collections.abc import Iterable
 
 from qswarm_net.processes import _histogram
 
-_COUNTS = ("sent", "delivered", "rejected")
+_COUNTS = ("sent", "delivered", "stale", "rejected")
 _MAPS = ("rejected_by_cause", "dropped", "sent_by_family", "delivered_by_family")
 _LINK_COUNTS = ("frames_sent", "fragments_sent", "bytes_sent", "airtime_s", "frames_received",
                 "frames_delivered", "collisions", "busy_s")
@@ -59,10 +59,12 @@ def merge_results(coordinator: dict, agents: list[dict], processes: list[dict]) 
     parts = [coordinator, *agents]
     hists = _histogram.merge(p.get("latency_histograms", {}) for p in parts)
     from qswarm_net.launch._result import SCHEMA_VERSION, merge_rejected_input
+    from qswarm_net.provenance import provenance
 
     out = dict(coordinator)
     out["schema"] = SCHEMA_VERSION
     out.pop("role", None)
+    out["provenance"] = provenance()  # the launcher's: its command line describes the run
     out["rejected_input"] = merge_rejected_input(
         p["rejected_input"] for p in parts if p.get("rejected_input"))
     out["messages"] = merge_messages(p.get("messages", {}) for p in parts)
