@@ -55,6 +55,10 @@ class CoordinatorConfig:
     max_members: most robots the coordinator keeps a slot for, >= 1; default 65 535 (what
         per-robot updates address). Tokens of further new robots are counted
         `members_refused` and ignored, so a flood of tokens costs a bounded table.
+    silent_rounds: rounds in a row without a single report after which the mission ends
+        unconverged, 0..1000 (0: never); default 20. Robots that all stopped (a forged
+        MissionComplete, a partition of the whole swarm) leave tokens but send nothing, and
+        a mission that nobody takes part in should end, not run its remaining rounds empty.
     """
 
     strategy: str = "hybrid"
@@ -80,6 +84,7 @@ class CoordinatorConfig:
     paced: bool = False
     admission_rounds: int = DEFAULT_ADMISSION_ROUNDS
     max_members: int = 65_535
+    silent_rounds: int = 20
 
     def __post_init__(self) -> None:
         check_one_of("strategy", self.strategy, STRATEGIES)
@@ -113,6 +118,7 @@ class CoordinatorConfig:
         check_number("slack_s", self.slack_s, lo=0.0)
         check_number("slack_per_robot_s", self.slack_per_robot_s, lo=0.0)
         check_whole("mission_id", self.mission_id, 0, U32_MAX)
+        check_whole("silent_rounds", self.silent_rounds, 0, 1000)
         object.__setattr__(self, "tasks", tuple(check_pair("tasks", t) for t in self.tasks))
         if self.leader is not None:
             check_whole("leader", self.leader, 1, U32_MAX)

@@ -282,6 +282,7 @@ class Coordinator:
         else:
             self._take_reports(k, self._resume[1])
         converged = False
+        silent = 0  # rounds in a row without a report
         while True:
             deadline = self._deadline(int(np.count_nonzero(self.table.expected)))
             await self._collect(self._wall_wait(deadline))
@@ -302,7 +303,11 @@ class Coordinator:
             self._round_stale = 0
             self._predicted = result.predicted
             converged = result.reports > 0 and result.distance < cfg.tolerance
-            last = converged or k >= cfg.iterations
+            silent = 0 if result.reports else silent + 1
+            abandoned = 0 < self.config.silent_rounds <= silent
+            if abandoned:
+                log.warning("no robot has reported for %d rounds; ending the mission", silent)
+            last = converged or abandoned or k >= cfg.iterations
             addressed = result.members
             ids = self.table.ids[: addressed.shape[0]][addressed]
             if not last:

@@ -10,6 +10,7 @@ well-formed forgeries with fresh fields are beyond this (they need authenticatio
 
 from __future__ import annotations
 
+import asyncio
 import dataclasses
 import json
 import struct
@@ -271,3 +272,26 @@ async def test_a_second_coordinator_on_the_same_swarm_is_refused(steady):
         assert info.value.field == "swarm" and repr(swarm.name) in str(info.value)
         assert not swarm.coordinator.done.is_set()
         assert await _finish(swarm) == pytest.approx(clean, abs=1e-12)
+
+
+async def test_a_forged_mission_complete_stops_the_robots_and_then_the_coordinator(steady):
+    """A fresh, well-formed MissionComplete on the coordinator's key is beyond these checks
+    (only security stops it): every robot stops. The coordinator then notices that nobody
+    reports and ends the mission after `silent_rounds` empty rounds, instead of running its
+    remaining rounds empty."""
+    async with _handle(steady) as swarm:
+        silent = 3
+        coordinator = swarm.coordinator
+        coordinator.config = dataclasses.replace(coordinator.config, silent_rounds=silent)
+        key = keys.global_key(swarm.name)
+        mission = coordinator.config.mission_id
+        await coordinator.wait_round(ATTACK_ROUND, swarm.wall_timeout(30))
+        with _attacker(swarm) as z:
+            z.put(key, encode(MissionComplete(mission, True), 0, 1000, time.time_ns()),
+                  congestion_control=_BLOCK)
+            await asyncio.wait_for(coordinator.done.wait(), swarm.wall_timeout(30))
+        rounds = coordinator.result.rounds
+        assert len(rounds) < ROUNDS + 1, "the coordinator ran every round"
+        assert [r.reports for r in rounds[-silent:]] == [0] * silent
+        assert rounds[-silent - 1].reports > 0
+        assert not coordinator.result.converged
