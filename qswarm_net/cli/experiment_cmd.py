@@ -47,6 +47,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                          help="fail a run that takes more than S wall seconds (default: none)")
     latency.add_argument("--first-port", default="7447", metavar="PORT",
                          help="each run listens on the next free loopback port from here (7447)")
+    latency.add_argument("--processes", default="0", metavar="K",
+                         help="run each swarm over K agents processes, as qswarm launch "
+                              "(with a router and a coordinator process); 0, the default: "
+                              "in this process")
     latency.add_argument("--no-plots", action="store_true", help="write no PNG")
     latency.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(_experiment_help=parser.format_help)
@@ -83,6 +87,7 @@ def sweep_config_from_args(args: argparse.Namespace) -> Any:  # SweepConfig
         link_time_scales=per_link,
         first_port=_int("first_port", args.first_port),
         run_timeout_s=None if args.run_timeout is None else _float("run_timeout", args.run_timeout),
+        processes=_int("processes", args.processes),
     )
 
 

@@ -41,7 +41,14 @@ from qswarm_net.experiments._results import (
     write_results,
 )
 from qswarm_net.experiments._summary import SUMMARY_COLUMNS, summary_rows
-from qswarm_net.experiments._sweep import Runner, RunOutcome, SweepReport, run_one, run_sweep
+from qswarm_net.experiments._sweep import (
+    Runner,
+    RunOutcome,
+    SweepReport,
+    run_launched,
+    run_one,
+    run_sweep,
+)
 
 __all__ = [
     "CDF_FAMILIES",
@@ -77,6 +84,7 @@ __all__ = [
     "plot_rounds_to_tolerance",
     "report_ratio",
     "rounds_to_tolerance",
+    "run_launched",
     "run_one",
     "run_sweep",
     "summary_rows",

@@ -27,6 +27,8 @@ class RunSpec:
 
     `repeat` is the run's index among the runs of its combination (its seed is the sweep's
     base seed + repeat). `time_scale` is the one asked for (None: the profile's own).
+    `processes` is how many agents processes its robots are spread over (`qswarm launch`);
+    0 runs the whole swarm in the sweep's own process.
     """
 
     link: str
@@ -38,15 +40,18 @@ class RunSpec:
     tolerance: float
     time_scale: float | None
     encoding: str = "plane+s"
+    processes: int = 0
 
     @property
     def key(self) -> str:
-        """The configuration key `--resume` matches runs by (every setting but `repeat`)."""
+        """The configuration key `--resume` matches runs by (every setting but `repeat`;
+        `processes` only when it is not 0, so that older sweeps still resume)."""
         scale = "profile" if self.time_scale is None else f"{self.time_scale:g}"
+        spread = f" processes={self.processes}" if self.processes else ""
         return (
             f"link={self.link} robots={self.robots} strategy={self.strategy} seed={self.seed} "
             f"iterations={self.iterations} tolerance={self.tolerance:g} time_scale={scale} "
-            f"encoding={self.encoding}"
+            f"encoding={self.encoding}{spread}"
         )
 
     @property
@@ -65,6 +70,8 @@ class SweepConfig:
     1 for the built-ins); `link_time_scales` ((link, scale), ...) overrides it per link.
     `first_port` is where the search for each run's free loopback TCP port starts;
     `run_timeout_s` (wall seconds, None: none) fails a run that takes longer.
+    `processes` K > 0 runs each swarm as `qswarm launch` does, its robots over K agents
+    processes (with a router and a coordinator process); 0 runs it in this process.
     Raises ConfigError naming the field and what is allowed.
     """
 
@@ -80,6 +87,7 @@ class SweepConfig:
     encoding: str = "plane+s"
     first_port: int = 7447
     run_timeout_s: float | None = None
+    processes: int = 0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "links", parse_links(self.links))
@@ -100,6 +108,12 @@ class SweepConfig:
                 )
             _scale("time_scale", scale)
         check_one_of("encoding", self.encoding, Encoding.labels())
+        check_whole("processes", self.processes, 0)
+        if self.processes > min(self.robots):
+            raise ConfigError(
+                "processes", f"{self.processes} processes for {min(self.robots)} robots: at "
+                             "most one agents process per robot of the smallest swarm"
+            )
         timeout = self.run_timeout_s
         if timeout is not None:
             check_number("run_timeout", timeout, lo=0.0, lo_open=True, what="number of seconds")
@@ -121,6 +135,7 @@ class SweepConfig:
             "time_scale": self.time_scale,
             "link_time_scales": {link: scale for link, scale in self.link_time_scales},
             "encoding": self.encoding,
+            "processes": self.processes,
         }
 
 
@@ -131,6 +146,7 @@ def plan_runs(config: SweepConfig) -> list[RunSpec]:
             link=link, robots=robots, strategy=strategy, repeat=i, seed=config.seed + i,
             iterations=config.iterations, tolerance=config.tolerance,
             time_scale=config.time_scale_for(link), encoding=config.encoding,
+            processes=config.processes,
         )
         for link in config.links
         for robots in config.robots

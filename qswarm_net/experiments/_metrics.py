@@ -11,6 +11,7 @@ __all__ = [
     "DELIVERY_FAMILIES",
     "QUANTILE_GRID",
     "delivery_ratios",
+    "histogram_quantiles",
     "latency_quantiles",
     "report_ratio",
     "rounds_to_tolerance",
@@ -87,4 +88,22 @@ def latency_quantiles(samples: Mapping[str, Sequence[float]], *,
             "count": int(arr.size if counts is None else counts.get(family, arr.size)),
             "quantiles_ms": [float(v) for v in np.quantile(arr, QUANTILE_GRID)],
         }
+    return out
+
+
+def histogram_quantiles(histograms: Mapping[str, Mapping[str, int]]) -> dict[str, dict]:
+    """`latency_quantiles` from the merged log-bucket histograms of a swarm run over
+    processes (`latency_histograms` of `qswarm launch --json`): each quantile is read off
+    the buckets (6 % wide), as the launcher reads its percentiles."""
+    from qswarm_net.processes._histogram import dense, percentiles
+
+    out: dict[str, dict] = {}
+    grid = [float(round(q * 100.0, 6)) for q in QUANTILE_GRID]
+    for family, buckets in sorted(histograms.items()):
+        counts = dense(buckets)
+        total = int(counts.sum())
+        if total == 0:
+            continue
+        values = percentiles(counts, grid)
+        out[family] = {"count": total, "quantiles_ms": list(values.values())}
     return out

@@ -32,10 +32,11 @@ __all__ = [
     "write_results",
 ]
 
-RESULTS_SCHEMA = 2
-"""2: `provenance` (what produced the file: versions, commit, host, command line);
-1: before it. `load_results` reads both."""
-READABLE_SCHEMAS = (1, 2)
+RESULTS_SCHEMA = 3
+"""3: `processes` in every row (the agents processes its robots ran in; 0: in-process) and
+in `sweep`; 2: `provenance` (what produced the file: versions, commit, host, command line);
+1: before it. `load_results` reads all three."""
+READABLE_SCHEMAS = (1, 2, 3)
 CSV_FILE = "results.csv"
 JSON_FILE = "results.json"
 
@@ -47,8 +48,8 @@ DROP_CAUSES: tuple[str, ...] = (
     "loss", "collision", "duty_cycle", "queue_full", "reassembly_timeout", "channel_busy",
     "bridge_full", "listener_full",
 )
-_CONFIG_COLUMNS = ("key", "link", "profile", "robots", "strategy", "repeat", "seed",
-                   "iterations", "tolerance", "time_scale", "encoding")
+_CONFIG_COLUMNS = ("key", "link", "profile", "robots", "processes", "strategy", "repeat",
+                   "seed", "iterations", "tolerance", "time_scale", "encoding")
 _SCALAR_COLUMNS = ("status", "error", "rounds", "rounds_to_tolerance", "converged",
                    "initial_distance", "final_distance", "missing_reports", "report_ratio",
                    "delivery_ratio", "delivery_update", "delivery_quantum", "sent", "delivered",
@@ -61,6 +62,7 @@ def _base(spec: RunSpec) -> dict[str, Any]:
         "link": spec.link,
         "profile": None,
         "robots": spec.robots,
+        "processes": spec.processes,
         "strategy": spec.strategy,
         "repeat": spec.repeat,
         "seed": spec.seed,
@@ -106,6 +108,8 @@ def ok_row(spec: RunSpec, result: Mapping, *, wall_s: float,
         round_modelled_s=[float(r.get("modelled_s", 0.0)) for r in rounds],
         reports=[int(r["reports"]) for r in rounds],
         latency_quantiles=dict(latency_quantiles or {}),
+        launched=[{k: p.get(k) for k in ("role", "name", "pid", "robots", "exit_code")}
+                  for p in result.get("processes", [])],
     )
     return _finite(row)
 
@@ -121,7 +125,7 @@ def failed_row(spec: RunSpec, error: BaseException, *, wall_s: float) -> dict[st
         delivery_ratio=None, delivery_update=None, delivery_quantum=None,
         sent=None, delivered=None, airtime_s=None, modelled_s=None, wall_s=wall_s,
         latency_ms={}, dropped={}, sent_by_family={}, delivered_by_family={},
-        distance=[], round_modelled_s=[], reports=[], latency_quantiles={},
+        distance=[], round_modelled_s=[], reports=[], latency_quantiles={}, launched=[],
     )
     return row
 

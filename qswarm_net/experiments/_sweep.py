@@ -13,7 +13,7 @@ from typing import Any, Protocol
 
 from qswarm_net.errors import ConfigError, QswarmError
 from qswarm_net.experiments._grid import RunSpec, SweepConfig, plan_runs
-from qswarm_net.experiments._metrics import latency_quantiles
+from qswarm_net.experiments._metrics import histogram_quantiles, latency_quantiles
 from qswarm_net.experiments._results import (
     JSON_FILE,
     failed_row,
@@ -22,7 +22,7 @@ from qswarm_net.experiments._results import (
     write_results,
 )
 
-__all__ = ["RunOutcome", "Runner", "SweepReport", "run_one", "run_sweep"]
+__all__ = ["RunOutcome", "Runner", "SweepReport", "run_launched", "run_one", "run_sweep"]
 
 RoundCallback = Callable[[dict], None]
 
@@ -79,6 +79,50 @@ async def run_one(spec: RunSpec, *, port: int, swarm: str,
                       latency_quantiles=latency_quantiles(samples, counts=counts))
 
 
+async def run_launched(spec: RunSpec, *, port: int, swarm: str,
+                       on_round: RoundCallback | None = None) -> RunOutcome:
+    """Run one swarm as `qswarm launch` does: a router on loopback `port`, a coordinator
+    and `spec.processes` agents processes, each a child process (stopped with the run,
+    also when it times out or is cancelled).
+
+    Returns the merged result (messages and link counters summed over the processes) and
+    quantiles read off the summed latency histograms. `on_round` is not called: the rounds
+    run in the coordinator's process. Raises QswarmError with the exit code and the logs
+    folder when the mission does not complete (the logs are kept then, removed otherwise).
+    """
+    import shutil
+    import tempfile
+
+    from qswarm_net.launch import SwarmConfig
+    from qswarm_net.processes import LaunchConfig, launch, router_config
+    from qswarm_net.transport import SessionConfig
+
+    router = f"tcp/127.0.0.1:{port}"
+    config = SwarmConfig(
+        robots=spec.robots, link=_child_link(spec.link), strategy=spec.strategy,
+        iterations=spec.iterations, tolerance=spec.tolerance, seed=spec.seed,
+        encoding=spec.encoding, time_scale=spec.time_scale, swarm=swarm, broadcast=True,
+        session=router_config(SessionConfig(swarm=swarm, listen=(router,))),
+    )
+    logs = Path(tempfile.mkdtemp(prefix=f"qswarm-{swarm}-"))
+    said: list[str] = []
+    merged, code = await launch(
+        LaunchConfig(swarm=config, processes=spec.processes, router=router, log_dir=logs),
+        stop=asyncio.Event(), say=said.append)
+    if code != 0 or merged is None:
+        last = f"; {said[-1]}" if said else ""
+        raise QswarmError(f"the launched swarm exited with code {code} (logs in {logs}){last}")
+    shutil.rmtree(logs, ignore_errors=True)
+    return RunOutcome(result=merged,
+                      latency_quantiles=histogram_quantiles(merged.get("latency_histograms", {})))
+
+
+def _child_link(link: str) -> str:
+    """A link file's absolute path (the children may start elsewhere); a name as it is."""
+    path = Path(link)
+    return str(path.resolve()) if path.suffix == ".toml" and path.is_file() else link
+
+
 class _Ports:
     """Each run's port: the first free one after the previous run's (wrapping around)."""
 
@@ -130,6 +174,8 @@ def run_sweep(
     with status "failed" and its error, and the sweep goes on. With `resume`, runs whose
     key is already in out/results.json with status "ok" are skipped (a failed one is run
     again); without it, an existing results.json is an error. `out` is created if needed.
+    With `config.processes` K > 0 each run is `run_launched` (K agents processes, no
+    on_round calls), else `run_one`.
     Callbacks: on_start(spec, index, total) before each run to execute, on_round(record)
     after each of its rounds, on_done(row) after it. KeyboardInterrupt stops the sweep
     (the files keep every finished run). Raises ConfigError for `out`, QswarmError when
@@ -153,7 +199,7 @@ def run_sweep(
     rows = _previous_rows(folder, resume)
     specs = plan_runs(config)
     todo = [s for s in specs if rows.get(s.key, {}).get("status") != "ok"]
-    runner = runner or run_one
+    runner = runner or (run_launched if config.processes else run_one)
     ports = _Ports(config.first_port)
     sweep = config.as_dict()
     executed = failed = 0
