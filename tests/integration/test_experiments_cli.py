@@ -73,6 +73,9 @@ def test_sweep_writes_csv_json_and_plots_then_resume_skips_it(tmp_path):
         (["--links", "ideal", "--robots", "3", "--time-scale", "fast"], ["time_scale", "> 0"]),
         (["--links", "ideal", "--robots", "3", "--time-scale", "wifi=2"],
          ["time_scale", "'wifi'", "ideal"]),
+        (["--links", "ideal", "--robots", "5,3", "--processes", "4"],
+         ["processes", "4 processes for 3 robots"]),
+        (["--links", "ideal", "--robots", "3", "--processes", "-1"], ["processes", ">= 0"]),
     ],
 )
 def test_a_bad_flag_names_the_field_and_the_allowed_values(tmp_path, capsys, flags, words):

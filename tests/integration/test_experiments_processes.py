@@ -64,8 +64,8 @@ def test_a_sweep_over_two_agents_processes_says_so_in_csv_and_json(tmp_path, own
     # every robot of both processes reported in every round, and the ideal link lost nothing
     assert row["reports"] == [5] * row["rounds"]
     assert row["rounds"] == 4
-    # (a loaded host has once dropped a frame here across processes: a margin, and the
-    # counters in the message if it is ever more than that)
+    # (once in about 25 runs on a loaded host the ratio here was not exactly 1: a margin,
+    # and the counters in the message if it is ever off by more)
     assert row["delivery_ratio"] == pytest.approx(1.0, abs=0.1), (
         row["sent_by_family"], row["delivered_by_family"], row["dropped"])
     agents = [p for p in row["launched"] if p["role"] == "agents"]
