@@ -18,9 +18,8 @@ float64), so one encoder hook packs them all.
 
 from __future__ import annotations
 
-import struct
 from collections.abc import Callable
-from functools import cache
+from math import hypot
 from typing import Any
 
 import msgspec
@@ -28,6 +27,21 @@ import numpy as np
 
 from protocol.messages._base import field_error
 from protocol.messages._fields import Amplitudes, Reals, RobotIds
+from protocol.messages._vectors import (
+    C16,
+    F8,
+    F8_BYTES,
+    F8_OF,
+    NORM_TOLERANCE,
+    REAL_C16_BYTES,
+    SHORT,
+    U4,
+    U4_BYTES,
+    U4_OF,
+    check_norm,
+    frozen,
+    struct_table,
+)
 from protocol.registry import MESSAGE_CLASSES, Message
 
 AMP_REAL = 0
@@ -36,43 +50,36 @@ AMP_COMPLEX = 1
 """Amplitude tag: complex64 values follow."""
 
 _F4 = np.dtype("<f4")
-_F8 = np.dtype(np.float64)
 _C8 = np.dtype("<c8")
-_C16 = np.dtype(np.complex128)
 _U2 = np.dtype("<u2")
-_U4 = np.dtype("<u4")
-_U4N = np.dtype(np.uint32)
 _frombuffer = np.frombuffer
-_AMP_DTYPES = {AMP_REAL: _F4, AMP_COMPLEX: _C8}
-_ID_DTYPES = {2: _U2, 4: _U4}
 
 
-# --- arrays -> bins ----------------------------------------------------------------------
-
-_SMALL = 64
-"""Vectors up to this length are packed with `struct` from a list: numpy's fixed cost of
-about a microsecond a call is more than the work on a few values."""
-
-
-@cache
-def _packer(code: str, n: int) -> Callable[..., bytes]:
-    return struct.Struct(f"<{n}{code}").pack
-
-
+_F4_AT_1 = [s.unpack_from for s in struct_table("<{}f")]  # the values after a tag byte
+_F4_OF = [s.unpack for s in struct_table("<{}f")]
+_F4_BYTES = [s.pack for s in struct_table("<{}f")]
+_TAGGED_F4_BYTES = [s.pack for s in struct_table("<B{}f")]
+_U2_AT_1 = [s.unpack_from for s in struct_table("<{}H")]
+_TAGGED_U2_BYTES = [s.pack for s in struct_table("<B{}H")]
 _F32_HALF_TINY = 2.0**-150
 """Half float32's smallest subnormal: a float of at most this magnitude becomes 0 in float32."""
 
+
+# --- arrays -> bins ----------------------------------------------------------------------
+# Vectors of at most SHORT values are read with one `tobytes` and written with one struct
+# call: numpy's fixed cost of 0.1-0.3 us a call is more than the work on a few values.
 
 def amplitudes_to_bin(a: np.ndarray) -> bytes:
     """Tagged bytes of a complex128 amplitude vector: float32 real parts if every imaginary
     part is 0 in float32 (so that a decoded vector encodes to the same bytes), else complex64.
     """
-    if len(a) <= _SMALL:
-        v = a.view(_F8).tolist()  # re, im, re, im, ...
+    k = a.shape[0]
+    if k <= SHORT:
+        v = F8_OF[2 * k](a.tobytes())  # re, im, re, im, ...
         imag = v[1::2]
         if any(imag) and max(map(abs, imag)) > _F32_HALF_TINY:
-            return b"\x01" + _packer("f", len(v))(*v)
-        return b"\x00" + _packer("f", len(a))(*v[0::2])
+            return _TAGGED_F4_BYTES[2 * k](AMP_COMPLEX, *v)
+        return _TAGGED_F4_BYTES[k](AMP_REAL, *v[0::2])
     if np.count_nonzero(a.imag.astype(_F4)):
         return b"\x01" + a.astype(_C8).tobytes()
     return b"\x00" + a.real.astype(_F4).tobytes()
@@ -80,32 +87,42 @@ def amplitudes_to_bin(a: np.ndarray) -> bytes:
 
 def ids_to_bin(ids: np.ndarray) -> bytes:
     """Tagged bytes of a uint32 id vector: uint16 if every id fits, else uint32."""
-    if len(ids) <= _SMALL:
-        v = ids.tolist()
+    k = ids.shape[0]
+    if k <= SHORT:
+        data = ids.tobytes()
+        v = U4_OF[k](data)
         if not v or max(v) < 65536:
-            return b"\x02" + _packer("H", len(v))(*v)
-        return b"\x04" + _packer("I", len(v))(*v)
+            return _TAGGED_U2_BYTES[k](2, *v)
+        return b"\x04" + data
     if int(ids.max()) < 65536:
         return b"\x02" + ids.astype(_U2).tobytes()
-    return b"\x04" + ids.astype(_U4).tobytes()
+    return b"\x04" + ids.astype(U4, copy=False).tobytes()
 
 
 def _f32_to_bin(a: np.ndarray) -> bytes:
+    k = a.shape[0]
+    if k <= SHORT:
+        return _F4_BYTES[k](*a.tolist())
     return a.astype(_F4).tobytes()
 
 
-_PACKS = ((_C16, amplitudes_to_bin), (_F8, _f32_to_bin), (_U4N, ids_to_bin))
+_PACKS = ((C16, amplitudes_to_bin), (F8, _f32_to_bin), (U4, ids_to_bin))
 
 
 def pack_vector(obj: Any) -> bytes:
     """msgspec's encoder hook: a message's vector as its bin (the dtype tells which)."""
     if type(obj) is np.ndarray:
         dt = obj.dtype  # a message's vectors have these very dtype objects: no hashing
-        if dt is _C16:
+        if dt is C16:
+            k = obj.shape[0]
+            if k <= SHORT:  # amplitudes_to_bin, inlined: this is the hot case
+                v = F8_OF[2 * k](obj.tobytes())  # re, im, re, im, ...
+                if not any(v[1::2]):
+                    return _TAGGED_F4_BYTES[k](AMP_REAL, *v[0::2])
             return amplitudes_to_bin(obj)
-        if dt is _F8:
+        if dt is F8:
             return _f32_to_bin(obj)
-        if dt is _U4N:
+        if dt is U4:
             return ids_to_bin(obj)
         for dtype, pack in _PACKS:  # an equal dtype that is another object
             if dt == dtype:
@@ -115,7 +132,8 @@ def pack_vector(obj: Any) -> bytes:
 
 # --- bins -> arrays ----------------------------------------------------------------------
 # These raise ValueError or TypeError: msgspec turns that into a ValidationError at the
-# field's path, which the codec names.
+# field's path, which the codec names. Short vectors become one np.frombuffer over bytes
+# that struct wrote (read-only, and kept by the message as it is); long ones one numpy cast.
 
 def _bin(b: object) -> bytes:
     if type(b) is not bytes:
@@ -123,52 +141,94 @@ def _bin(b: object) -> bytes:
     return b
 
 
-def _tagged(b: bytes, dtypes: dict[int, np.dtype], dtype: np.dtype) -> np.ndarray:
-    if not b:
-        raise ValueError("empty bin, expected a tag byte")
-    dt = dtypes.get(b[0])
-    if dt is None:
-        raise ValueError(f"unknown tag {b[0]}; allowed: {sorted(dtypes)}")
-    if (len(b) - 1) % dt.itemsize:
-        raise ValueError(f"{len(b) - 1} data bytes, not a multiple of {dt.itemsize}")
-    out = _frombuffer(b, dt, -1, 1).astype(dtype)  # owns its data: the message keeps it
-    out.setflags(write=False)
-    return out
+def _count(n: int, itemsize: int) -> int:
+    if n % itemsize:
+        raise ValueError(f"{n} data bytes, not a multiple of {itemsize}")
+    return n // itemsize
 
 
 def amplitudes_from_bin(b: object) -> np.ndarray:
-    """The complex128 amplitudes of a tagged bin."""
-    return _tagged(_bin(b), _AMP_DTYPES, _C16)
+    """The complex128 amplitudes of a tagged bin; their norm is checked too."""
+    n = len(_bin(b)) - 1
+    if n < 0:
+        raise ValueError("empty bin, expected a tag byte")
+    tag = b[0]  # type: ignore[index]
+    if tag == AMP_REAL:
+        k = _count(n, 4)
+        if k <= SHORT:
+            v = _F4_AT_1[k](b, 1)
+            check_norm(v)
+            return _frombuffer(REAL_C16_BYTES[k](*v), C16)
+        a = _frombuffer(b, _F4, -1, 1).astype(C16)  # type: ignore[call-overload]
+    elif tag == AMP_COMPLEX:
+        k = _count(n, 8)
+        if k <= SHORT:
+            v = _F4_AT_1[2 * k](b, 1)
+            check_norm(v)
+            return _frombuffer(F8_BYTES[2 * k](*v), C16)
+        a = _frombuffer(b, _C8, -1, 1).astype(C16)  # type: ignore[call-overload]
+    else:
+        raise ValueError(f"unknown tag {tag}; allowed: {[AMP_REAL, AMP_COMPLEX]}")
+    check_norm(a.view(F8).tolist())
+    return frozen(a)
 
 
 def ids_from_bin(b: object) -> np.ndarray:
     """The uint32 ids of a tagged bin."""
-    return _tagged(_bin(b), _ID_DTYPES, _U4N)
+    n = len(_bin(b)) - 1
+    if n < 0:
+        raise ValueError("empty bin, expected a tag byte")
+    tag = b[0]  # type: ignore[index]
+    if tag == 2:
+        k = _count(n, 2)
+        if k <= SHORT:
+            return _frombuffer(U4_BYTES[k](*_U2_AT_1[k](b, 1)), U4)
+        return frozen(_frombuffer(b, _U2, -1, 1).astype(U4))  # type: ignore[call-overload]
+    if tag == 4:
+        _count(n, 4)
+        return _frombuffer(b[1:], U4)  # type: ignore[index]  # an aligned copy of the ids
+    raise ValueError(f"unknown tag {tag}; allowed: [2, 4]")
 
 
 def reals_from_bin(b: object) -> np.ndarray:
     """The float64 values of a float32 bin."""
-    if len(_bin(b)) % 4:
-        raise ValueError(f"{len(b)} bytes, not a multiple of 4")  # type: ignore[arg-type]
-    out = _frombuffer(b, _F4).astype(_F8)
-    out.setflags(write=False)
-    return out
+    k = _count(len(_bin(b)), 4)
+    if k <= SHORT:
+        return _frombuffer(F8_BYTES[k](*_F4_OF[k](b)), F8)
+    return frozen(_frombuffer(b, _F4).astype(F8))  # type: ignore[call-overload]
 
 
-_UNPACK_BY_TYPE: dict[type, Callable[[object], np.ndarray]] = {
-    Amplitudes: amplitudes_from_bin,
-    RobotIds: ids_from_bin,
-    Reals: reals_from_bin,
-}
+_AMP_SHORT = 4 * SHORT  # data bytes of the longest short real amplitude vector
+_LO, _HI = 1.0 - NORM_TOLERANCE, 1.0 + NORM_TOLERANCE
 
 
 def unpack_vector(kind: type, b: object) -> np.ndarray:
     """msgspec's decoder hook: a vector field's bin as its array (the field's type tells
-    the layout)."""
-    unpack = _UNPACK_BY_TYPE.get(kind)
-    if unpack is None:
-        raise NotImplementedError(kind)
-    return unpack(b)
+    the layout).
+
+    A valid short vector is read here in a few C calls; anything else, including every
+    invalid bin, goes to the full function of its type, which names what is wrong.
+    """
+    if type(b) is bytes:
+        if kind is Amplitudes:
+            n = len(b) - 1
+            if n > 0 and n <= _AMP_SHORT and not n & 3 and b[0] == AMP_REAL:
+                v = _F4_AT_1[n >> 2](b, 1)
+                if _LO <= hypot(*v) <= _HI:
+                    return _frombuffer(REAL_C16_BYTES[n >> 2](*v), C16)
+            return amplitudes_from_bin(b)
+        if kind is Reals:
+            n = len(b)
+            if n <= 4 * SHORT and not n & 3:
+                return _frombuffer(F8_BYTES[n >> 2](*_F4_OF[n >> 2](b)), F8)
+            return reals_from_bin(b)
+    if kind is Amplitudes:
+        return amplitudes_from_bin(b)
+    if kind is RobotIds:
+        return ids_from_bin(b)
+    if kind is Reals:
+        return reals_from_bin(b)
+    raise NotImplementedError(kind)
 
 
 # --- decoders ----------------------------------------------------------------------------

@@ -40,7 +40,14 @@ Text = Annotated[str, Meta(max_length=MAX_TEXT_BYTES)]
 
 class _VectorType(type):
     """The type of a vector field: it names the field's wire layout, and its instances are
-    numpy arrays (so that msgspec, which checks what a decoder hook returns, accepts them)."""
+    numpy arrays.
+
+    msgspec checks that what a decoder hook returns is an instance of the field's type. A
+    class with this metaclass is not a plain `type`, so msgspec reads its `__origin__`, as
+    for a generic alias, and checks against np.ndarray in C (an `__instancecheck__` of ours
+    would cost a Python call, about 0.15 us, per vector decoded)."""
+
+    __origin__ = np.ndarray
 
     def __instancecheck__(cls, obj: object) -> bool:
         return type(obj) is np.ndarray

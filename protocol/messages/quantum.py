@@ -14,8 +14,9 @@ from msgspec import Meta
 
 from protocol.enums import Encoding, Family
 from protocol.messages._base import Message
-from protocol.messages._checks import NORM_TOLERANCE, fail, fractions, ids, unit_norm, vector
+from protocol.messages._checks import fail, fractions, vector
 from protocol.messages._fields import U32, Amplitudes, Finite, Fraction, Positive, Reals, RobotIds
+from protocol.messages._vectors import NORM_TOLERANCE
 
 __all__ = [
     "MAX_MIXING_ROBOTS",
@@ -31,7 +32,6 @@ MAX_MIXING_ROBOTS = 16_384
 STATE_DIMS = frozenset(e.dim for e in Encoding)
 """The amplitude counts a state may have: the `dim` of some Encoding."""
 
-_C16 = np.dtype(np.complex128)
 _F8 = np.dtype(np.float64)
 _DIM = {e: e.dim for e in Encoding}
 _ROUND = Meta(description="the round of the algorithm")
@@ -66,8 +66,10 @@ class StateReport(Message, eq=False):
     __hash__ = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
-        a = vector(self, "amplitudes", _C16, length=_DIM[self.encoding])
-        unit_norm(self, "amplitudes", a)
+        # amplitudes: a read-only unit-norm complex128 vector already (the field's type)
+        n = self.amplitudes.shape[0]
+        if n != _DIM[self.encoding]:
+            raise fail(self, "amplitudes", f"length {n}, expected {_DIM[self.encoding]}")
 
     def __eq__(self, other: object) -> bool:
         if type(other) is not StateReport:
@@ -105,12 +107,14 @@ class MixingUpdate(Message, eq=False):
     __hash__ = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
-        t = vector(self, "target", _C16)
-        if t.shape[0] not in STATE_DIMS:
-            raise fail(self, "target", f"length {t.shape[0]}, expected one of {sorted(STATE_DIMS)}")
-        unit_norm(self, "target", t)
-        r = ids(self, "robot_ids", MAX_MIXING_ROBOTS)
-        fractions(self, "gammas", vector(self, "gammas", _F8, length=r.shape[0]))
+        # target and robot_ids: read-only arrays already, unit norm and ids in range
+        n = self.target.shape[0]
+        if n not in STATE_DIMS:
+            raise fail(self, "target", f"length {n}, expected one of {sorted(STATE_DIMS)}")
+        n = self.robot_ids.shape[0]
+        if n > MAX_MIXING_ROBOTS:
+            raise fail(self, "robot_ids", f"{n} ids, at most {MAX_MIXING_ROBOTS}")
+        fractions(self, "gammas", vector(self, "gammas", _F8, length=n))
 
     def __eq__(self, other: object) -> bool:
         if type(other) is not MixingUpdate:
