@@ -28,26 +28,27 @@ import numpy as np
 from protocol.messages._base import field_error
 from protocol.messages._fields import Amplitudes, Reals, RobotIds
 from protocol.messages._vectors import (
+    AMP_COMPLEX,
+    AMP_REAL,
     C16,
+    F4_BYTES,
     F8,
     F8_BYTES,
     F8_OF,
     NORM_TOLERANCE,
     REAL_C16_BYTES,
     SHORT,
+    TAGGED_U2_BYTES,
     U4,
     U4_BYTES,
     U4_OF,
+    WireBacked,
+    amplitudes_bin,
     check_norm,
     frozen,
     struct_table,
 )
 from protocol.registry import MESSAGE_CLASSES, Message
-
-AMP_REAL = 0
-"""Amplitude tag: float32 real parts follow."""
-AMP_COMPLEX = 1
-"""Amplitude tag: complex64 values follow."""
 
 _F4 = np.dtype("<f4")
 _C8 = np.dtype("<c8")
@@ -57,12 +58,7 @@ _frombuffer = np.frombuffer
 
 _F4_AT_1 = [s.unpack_from for s in struct_table("<{}f")]  # the values after a tag byte
 _F4_OF = [s.unpack for s in struct_table("<{}f")]
-_F4_BYTES = [s.pack for s in struct_table("<{}f")]
-_TAGGED_F4_BYTES = [s.pack for s in struct_table("<B{}f")]
 _U2_AT_1 = [s.unpack_from for s in struct_table("<{}H")]
-_TAGGED_U2_BYTES = [s.pack for s in struct_table("<B{}H")]
-_F32_HALF_TINY = 2.0**-150
-"""Half float32's smallest subnormal: a float of at most this magnitude becomes 0 in float32."""
 
 
 # --- arrays -> bins ----------------------------------------------------------------------
@@ -75,11 +71,7 @@ def amplitudes_to_bin(a: np.ndarray) -> bytes:
     """
     k = a.shape[0]
     if k <= SHORT:
-        v = F8_OF[2 * k](a.tobytes())  # re, im, re, im, ...
-        imag = v[1::2]
-        if any(imag) and max(map(abs, imag)) > _F32_HALF_TINY:
-            return _TAGGED_F4_BYTES[2 * k](AMP_COMPLEX, *v)
-        return _TAGGED_F4_BYTES[k](AMP_REAL, *v[0::2])
+        return amplitudes_bin(F8_OF[2 * k](a.tobytes()))  # re, im, re, im, ...
     if np.count_nonzero(a.imag.astype(_F4)):
         return b"\x01" + a.astype(_C8).tobytes()
     return b"\x00" + a.real.astype(_F4).tobytes()
@@ -92,7 +84,7 @@ def ids_to_bin(ids: np.ndarray) -> bytes:
         data = ids.tobytes()
         v = U4_OF[k](data)
         if not v or max(v) < 65536:
-            return _TAGGED_U2_BYTES[k](2, *v)
+            return TAGGED_U2_BYTES[k](2, *v)
         return b"\x04" + data
     if int(ids.max()) < 65536:
         return b"\x02" + ids.astype(_U2).tobytes()
@@ -102,7 +94,7 @@ def ids_to_bin(ids: np.ndarray) -> bytes:
 def _f32_to_bin(a: np.ndarray) -> bytes:
     k = a.shape[0]
     if k <= SHORT:
-        return _F4_BYTES[k](*a.tolist())
+        return F4_BYTES[k](*a.tolist())
     return a.astype(_F4).tobytes()
 
 
@@ -112,13 +104,11 @@ _PACKS = ((C16, amplitudes_to_bin), (F8, _f32_to_bin), (U4, ids_to_bin))
 def pack_vector(obj: Any) -> bytes:
     """msgspec's encoder hook: a message's vector as its bin (the dtype tells which)."""
     if type(obj) is np.ndarray:
+        w = obj.base
+        if type(w) is WireBacked:  # a short vector built in code keeps its bin (_vectors)
+            return w[obj.nbytes:]
         dt = obj.dtype  # a message's vectors have these very dtype objects: no hashing
         if dt is C16:
-            k = obj.shape[0]
-            if k <= SHORT:  # amplitudes_to_bin, inlined: this is the hot case
-                v = F8_OF[2 * k](obj.tobytes())  # re, im, re, im, ...
-                if not any(v[1::2]):
-                    return _TAGGED_F4_BYTES[k](AMP_REAL, *v[0::2])
             return amplitudes_to_bin(obj)
         if dt is F8:
             return _f32_to_bin(obj)
@@ -212,16 +202,27 @@ def unpack_vector(kind: type, b: object) -> np.ndarray:
     if type(b) is bytes:
         if kind is Amplitudes:
             n = len(b) - 1
-            if n > 0 and n <= _AMP_SHORT and not n & 3 and b[0] == AMP_REAL:
-                v = _F4_AT_1[n >> 2](b, 1)
-                if _LO <= hypot(*v) <= _HI:
-                    return _frombuffer(REAL_C16_BYTES[n >> 2](*v), C16)
+            if 0 < n <= _AMP_SHORT and not n & 3:
+                tag = b[0]
+                if tag == AMP_REAL:
+                    v = _F4_AT_1[n >> 2](b, 1)
+                    if _LO <= hypot(*v) <= _HI:
+                        return _frombuffer(REAL_C16_BYTES[n >> 2](*v), C16)
+                elif tag == AMP_COMPLEX and not n & 7:
+                    v = _F4_AT_1[n >> 2](b, 1)
+                    if _LO <= hypot(*v) <= _HI:
+                        return _frombuffer(F8_BYTES[n >> 2](*v), C16)
             return amplitudes_from_bin(b)
         if kind is Reals:
             n = len(b)
             if n <= 4 * SHORT and not n & 3:
                 return _frombuffer(F8_BYTES[n >> 2](*_F4_OF[n >> 2](b)), F8)
             return reals_from_bin(b)
+        if kind is RobotIds:
+            n = len(b) - 1
+            if 0 <= n <= 2 * SHORT and not n & 1 and b[0] == 2:
+                return _frombuffer(U4_BYTES[n >> 1](*_U2_AT_1[n >> 1](b, 1)), U4)
+            return ids_from_bin(b)
     if kind is Amplitudes:
         return amplitudes_from_bin(b)
     if kind is RobotIds:

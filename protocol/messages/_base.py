@@ -20,7 +20,7 @@ import numpy as np
 from protocol.enums import Family
 from protocol.errors import ProtocolError
 from protocol.messages._fields import Amplitudes, Reals, RobotIds
-from protocol.messages._vectors import amplitudes, robot_ids
+from protocol.messages._vectors import amplitudes, reals, robot_ids
 
 _PATH = re.compile(r"^(?P<reason>.*?)(?: - at `\$(?:\[(?P<index>\d+)\])?[^`]*`)?$", re.DOTALL)
 _SHORT = re.compile(r"^Expected `array` of at least length \d+, got (?P<got>\d+)$")
@@ -62,15 +62,15 @@ def _plain(v: object) -> object:
 
 
 def _as_array(kind: type, v: object) -> object:
-    """msgspec's hook for the vector fields: amplitudes and ids become their read-only
-    arrays here (unit norm and id range checked); a Reals vector is shaped and copied by
-    the class's `__post_init__`, which knows what it holds."""
+    """msgspec's hook for the vector fields: amplitudes, ids and short real vectors become
+    their read-only arrays here (unit norm and id range checked); what a Reals vector holds
+    is checked by the class's `__post_init__`."""
     if kind is Amplitudes:
         return amplitudes(v)
     if kind is RobotIds:
         return robot_ids(v)
     if kind is Reals:
-        return v if type(v) is np.ndarray else np.asarray(v)
+        return reals(v)
     raise NotImplementedError(kind)
 
 

@@ -49,13 +49,55 @@ U4_BYTES = [s.pack for s in struct_table("<{}I")]
 """U4_BYTES[k](*v): k ints as uint32 bytes (struct.error outside 0..2**32-1)."""
 
 
+F4_BYTES = [s.pack for s in struct_table("<{}f")]
+"""F4_BYTES[k](*v): k floats as float32 bytes (OverflowError beyond float32's range)."""
+TAGGED_U2_BYTES = [s.pack for s in struct_table("<B{}H")]
+"""TAGGED_U2_BYTES[k](tag, *v): a tag byte, then k ints as uint16."""
+TAGGED_F4_BYTES = [s.pack for s in struct_table("<B{}f")]
+"""TAGGED_F4_BYTES[k](tag, *v): a tag byte, then k floats as float32."""
+AMP_REAL = 0
+"""Amplitude bin tag: float32 real parts follow."""
+AMP_COMPLEX = 1
+"""Amplitude bin tag: complex64 values follow."""
+_F32_HALF_TINY = 2.0**-150
+"""Half float32's smallest subnormal: a float of at most this magnitude becomes 0 in float32."""
+
+
+class WireBacked(bytes):
+    """The immutable buffer of a short vector this module made: the array's data, then the
+    vector's wire bin. The array is `np.frombuffer(buffer, dtype, length)`, so its `base`
+    is the buffer, and the encoder takes the bin from it instead of packing again (the
+    values were read once, to check them, and packed then)."""
+
+    __slots__ = ()
+
+
+def wire_bin(a: np.ndarray) -> bytes | None:
+    """The wire bin kept behind the array `a`, if it is one this module made, else None."""
+    w = a.base
+    return w[a.nbytes:] if type(w) is WireBacked else None
+
+
+def amplitudes_bin(v: tuple | list) -> bytes:
+    """The tagged bin of amplitudes given as (re, im, re, im, ...) floats: float32 real parts
+    if every imaginary part is 0 in float32 (so that a decoded vector encodes to the same
+    bytes), else complex64."""
+    imag = v[1::2]
+    if any(imag) and max(map(abs, imag)) > _F32_HALF_TINY:
+        return TAGGED_F4_BYTES[len(v)](AMP_COMPLEX, *v)
+    return TAGGED_F4_BYTES[len(imag)](AMP_REAL, *v[0::2])
+
+
 def is_kept(v: object, dtype: np.dtype) -> bool:
     """True for a 1-D read-only array of `dtype` that no one can change through another
     name: a view of immutable bytes (what this module makes), or one owning its data."""
     if type(v) is not np.ndarray or v.dtype is not dtype or v.ndim != 1:
         return False
     base = v.base
-    return type(base) is bytes or (base is None and not v.flags.writeable)
+    return type(base) in _IMMUTABLE or (base is None and not v.flags.writeable)
+
+
+_IMMUTABLE = (bytes, WireBacked)
 
 
 def frozen(a: np.ndarray) -> np.ndarray:
@@ -81,32 +123,28 @@ def _check_norm_array(a: np.ndarray) -> None:
 def amplitudes(v: object) -> np.ndarray:
     """A unit-norm amplitude vector as a read-only complex128 array (a copy, unless `v`
     already is such an array). Accepts anything numpy turns into a 1-D numeric array."""
-    if is_kept(v, C16):
-        a = v
-    else:
-        raw = v if type(v) is np.ndarray else np.asarray(v)
-        if raw.ndim != 1 or raw.dtype.kind not in "iufc":
-            raise TypeError(f"expected a 1-D real or complex vector, got dtype {raw.dtype} "
-                            f"ndim {raw.ndim}")
-        k = raw.shape[0]
-        if k > SHORT:
-            a = frozen(raw.astype(C16))
-            _check_norm_array(a)
-            return a
-        if raw.dtype.kind == "c":
-            data = raw.astype(C16, copy=False).tobytes()
-            check_norm(F8_OF[2 * k](data))
-        else:
-            values = raw.tolist()
-            check_norm(values)
-            data = REAL_C16_BYTES[k](*values)
-        return _frombuffer(data, C16)
-    k = a.shape[0]
+    if type(v) is np.ndarray and type(v.base) is WireBacked and v.dtype is C16:
+        return v  # made here, so checked already
+    raw = v if type(v) is np.ndarray else np.asarray(v)
+    if raw.ndim != 1 or raw.dtype.kind not in "iufc":
+        raise TypeError(f"expected a 1-D real or complex vector, got dtype {raw.dtype} "
+                        f"ndim {raw.ndim}")
+    k = raw.shape[0]
     if k > SHORT:
+        a = raw if is_kept(raw, C16) else frozen(raw.astype(C16))
         _check_norm_array(a)
+        return a
+    if raw.dtype.kind == "c":
+        data = raw.astype(C16, copy=False).tobytes()
+        values = F8_OF[2 * k](data)
+        check_norm(values)
+        wire = amplitudes_bin(values)
     else:
-        check_norm(F8_OF[2 * k](a.tobytes()))
-    return a
+        values = raw.tolist()
+        check_norm(values)
+        data = REAL_C16_BYTES[k](*values)
+        wire = TAGGED_F4_BYTES[k](AMP_REAL, *values)
+    return _frombuffer(WireBacked(data + wire), C16, k)
 
 
 def robot_ids(v: object) -> np.ndarray:
@@ -123,14 +161,34 @@ def robot_ids(v: object) -> np.ndarray:
     k = raw.shape[0]
     out_of_range = f"ids must be in [0, {U32_MAX}]"
     if k <= SHORT:
+        values = raw.tolist()
         try:
-            return _frombuffer(U4_BYTES[k](*raw.tolist()), U4)
+            data = U4_BYTES[k](*values)
         except struct.error:
             raise ValueError(out_of_range) from None
+        wire = TAGGED_U2_BYTES[k](2, *values) if not k or max(values) < 65536 else b"\x04" + data
+        return _frombuffer(WireBacked(data + wire), U4, k)
     fits = raw.dtype.kind == "u" and raw.dtype.itemsize <= 4
     if not fits and (int(raw.min()) < 0 or int(raw.max()) > U32_MAX):
         raise ValueError(out_of_range)
     return frozen(raw.astype(U4))
+
+
+def reals(v: object) -> np.ndarray:
+    """A short 1-D real vector as a read-only float64 array with its float32 bin; anything
+    else as numpy makes it, for the message's own check (`_checks.vector`), which also
+    reshapes a covariance and names what is wrong."""
+    raw = v if type(v) is np.ndarray else np.asarray(v)
+    if type(raw.base) is WireBacked and raw.dtype is F8:
+        return raw
+    if raw.ndim != 1 or raw.dtype.kind not in "iuf" or raw.shape[0] > SHORT:
+        return raw
+    values = raw.tolist()
+    try:
+        wire = F4_BYTES[len(values)](*values)
+    except OverflowError:  # beyond float32: the message's check says so
+        return raw
+    return _frombuffer(WireBacked(F8_BYTES[len(values)](*values) + wire), F8, len(values))
 
 
 def fractions_ok(a: np.ndarray) -> bool:
