@@ -91,17 +91,17 @@ def ids_to_bin(ids: np.ndarray) -> bytes:
     return b"\x04" + ids.astype(U4, copy=False).tobytes()
 
 
-def _f32_to_bin(a: np.ndarray) -> bytes:
+def _f32_to_bin(a: np.ndarray) -> bytes | memoryview:
     k = a.shape[0]
     if k <= SHORT:
         return F4_BYTES[k](*a.tolist())
-    return a.astype(_F4).tobytes()
+    return a.astype(_F4).data  # type: ignore[return-value]  # msgspec packs it as bin
 
 
 _PACKS = ((C16, amplitudes_to_bin), (F8, _f32_to_bin), (U4, ids_to_bin))
 
 
-def pack_vector(obj: Any) -> bytes:
+def pack_vector(obj: Any) -> bytes | memoryview:
     """msgspec's encoder hook: a message's vector as its bin (the dtype tells which)."""
     if type(obj) is np.ndarray:
         w = obj.base

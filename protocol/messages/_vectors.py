@@ -27,6 +27,8 @@ NORM_TOLERANCE = 1e-3
 C16 = np.dtype(np.complex128)
 F8 = np.dtype(np.float64)
 U4 = np.dtype(np.uint32)
+U8 = np.dtype(np.uint64)
+_ONE_BITS = 0x3FF0000000000000  # the bits of 1.0; -0.0, negatives and NaN have more
 _LO = 1.0 - NORM_TOLERANCE
 _HI = 1.0 + NORM_TOLERANCE
 _frombuffer = np.frombuffer
@@ -199,4 +201,6 @@ def fractions_ok(a: np.ndarray) -> bool:
             return True
         s = sum(v)  # NaN if any value is (min and max skip a NaN that is not first)
         return min(v) >= 0.0 and max(v) <= 1.0 and s == s
+    if a.dtype is F8 and a.flags.c_contiguous and int(a.view(U8).max()) <= _ONE_BITS:
+        return True  # one pass: the bits of a float in [+0, 1] are at most those of 1.0
     return bool(a.min() >= 0.0 and a.max() <= 1.0)  # also false for NaN
