@@ -12,6 +12,7 @@ import dataclasses
 import enum
 import inspect
 import re
+import sys
 import typing
 from dataclasses import dataclass
 from typing import Any
@@ -116,8 +117,23 @@ def _msgspec_details(cls: type) -> dict[str, tuple[str | None, dict[str, Any], s
             kind = kind.type
         constraints = {name: getattr(kind, name) for name in _CONSTRAINTS
                        if getattr(kind, name, None) is not None}
-        details[field.name] = (description, constraints, unit)
+        details[field.name] = (description, _finite_bounds_dropped(constraints), unit)
     return details
+
+
+_FINITE = "finite"
+"""Marker of a float bounded only by +-sys.float_info.max, i.e. any finite value."""
+
+
+def _finite_bounds_dropped(constraints: dict[str, Any]) -> dict[str, Any]:
+    """The constraints without bounds of +-sys.float_info.max, which only say "finite"
+    (NaN fails every bound); with the `_FINITE` key set if there were any."""
+    big = sys.float_info.max
+    kept = {name: value for name, value in constraints.items()
+            if not (type(value) is float and abs(value) == big)}
+    if len(kept) < len(constraints):
+        kept[_FINITE] = True
+    return kept
 
 
 def field_infos(cls: type) -> list[FieldInfo]:
@@ -128,7 +144,10 @@ def field_infos(cls: type) -> list[FieldInfo]:
     infos = []
     for name in field_names(cls):
         description, constraints, unit = from_msgspec.get(name, (None, {}, None))
-        infos.append(FieldInfo(name, _type_text(hints.get(name)), description or from_doc.get(name),
+        type_text = _type_text(hints.get(name))
+        if constraints.pop(_FINITE, False):  # shown with the type: "float (finite)"
+            type_text += f" ({_FINITE})"
+        infos.append(FieldInfo(name, type_text, description or from_doc.get(name),
                                constraints, unit))
     return infos
 

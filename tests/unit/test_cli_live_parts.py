@@ -4,6 +4,7 @@ fragment tap's reassembly and the cleaned Zenoh error text. No network."""
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 from typing import Annotated
 
@@ -142,3 +143,19 @@ def test_a_class_the_recording_cannot_describe_gets_msgspec_s_schema_with_descri
     assert schema["properties"]["level"]["description"] == "fill level, fraction 0..1"
     assert schema["properties"]["level"]["maximum"] == 1
     assert schema["required"] == ["level"]
+
+
+class _Pose(msgspec.Struct, frozen=True):
+    """A pose."""
+
+    KIND = 998
+    x: Annotated[float, msgspec.Meta(ge=-sys.float_info.max, le=sys.float_info.max)]
+    sigma: Annotated[float, msgspec.Meta(gt=0.0, le=sys.float_info.max)]
+    level: Annotated[float, msgspec.Meta(ge=0.0, le=1.0)]
+
+
+def test_floats_bounded_only_by_the_largest_float_show_as_finite():
+    x, sigma, level = field_infos(_Pose)
+    assert (x.type, x.constraints) == ("float (finite)", {})
+    assert (sigma.type, sigma.constraints) == ("float (finite)", {"gt": 0.0})
+    assert (level.type, level.constraints) == ("float", {"ge": 0.0, "le": 1.0})
