@@ -11,15 +11,17 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Callable
 from enum import IntEnum
-from typing import Any, ClassVar, get_type_hints
+from functools import partial
+from typing import Any, ClassVar, get_args, get_type_hints
 
 import msgspec
 import numpy as np
 
 from protocol.enums import Family
 from protocol.errors import ProtocolError
-from protocol.messages._fields import Amplitudes, Reals, RobotIds
+from protocol.messages._fields import Amplitudes, Reals, RobotIds, is_vector_type
 from protocol.messages._vectors import amplitudes, reals, robot_ids
 
 _PATH = re.compile(r"^(?P<reason>.*?)(?: - at `\$(?:\[(?P<index>\d+)\])?[^`]*`)?$", re.DOTALL)
@@ -79,27 +81,44 @@ def _bytes_fields(cls: Any) -> tuple[int, ...]:
     return tuple(i for i, name in enumerate(cls.__struct_fields__) if hints[name] is bytes)
 
 
+def _has_vectors(cls: Any) -> bool:
+    hints = get_type_hints(cls)
+    return any(is_vector_type(hint) or any(is_vector_type(a) for a in get_args(hint))
+               for hint in hints.values())
+
+
+def _converter(cls: Any) -> Callable[[tuple], Any]:
+    """`msgspec.convert` into `cls`, with the vector hook only if `cls` has vectors (the
+    hook makes msgspec take about 0.2 us longer even where it is never called)."""
+    if _has_vectors(cls):
+        return partial(msgspec.convert, type=cls, dec_hook=_as_array)
+    return partial(msgspec.convert, type=cls)
+
+
 class MessageMeta(msgspec.StructMeta):
     """Metaclass of the messages: `Cls(...)` validates like the decoder does."""
 
     def __init__(cls, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         cls.__bytes_fields__ = _bytes_fields(cls)
+        cls.__field_count__ = len(cls.__struct_fields__)
+        cls.__convert__ = staticmethod(_converter(cls))
 
     def __call__(cls, *args: Any, **kwargs: Any) -> Any:
-        values = _positional(cls, args, kwargs)
+        if kwargs or len(args) != cls.__field_count__:
+            args = _positional(cls, args, kwargs)
         for i in cls.__bytes_fields__:  # msgspec.convert would read a str as base64
-            if isinstance(values[i], str):
+            if isinstance(args[i], str):
                 name = cls.__struct_fields__[i]
                 raise ProtocolError(f"{cls.__name__}.{name}", "expected bytes, got str")
         try:
-            return msgspec.convert(values, cls, dec_hook=_as_array)
+            return cls.__convert__(args)
         except msgspec.ValidationError as err:
-            if not any(isinstance(v, np.generic) for v in values):
-                raise field_error(cls, err, values) from None
-        values = tuple(_plain(v) for v in values)
+            if not any(isinstance(v, np.generic) for v in args):
+                raise field_error(cls, err, args) from None
+        values = tuple(_plain(v) for v in args)
         try:
-            return msgspec.convert(values, cls, dec_hook=_as_array)
+            return cls.__convert__(values)
         except msgspec.ValidationError as err:
             raise field_error(cls, err, values) from None
 

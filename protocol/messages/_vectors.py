@@ -49,6 +49,8 @@ U4_OF = [s.unpack for s in struct_table("<{}I")]
 """U4_OF[k](b): the k uint32 values of b."""
 U4_BYTES = [s.pack for s in struct_table("<{}I")]
 """U4_BYTES[k](*v): k ints as uint32 bytes (struct.error outside 0..2**32-1)."""
+U8_OF = [s.unpack for s in struct_table("<{}Q")]
+"""U8_OF[k](b): the k uint64 values of b (the bits of k float64)."""
 
 
 F4_BYTES = [s.pack for s in struct_table("<{}f")]
@@ -195,12 +197,15 @@ def reals(v: object) -> np.ndarray:
 
 def fractions_ok(a: np.ndarray) -> bool:
     """True if every value of the float vector `a` is in [0, 1] (NaN is not)."""
-    if a.shape[0] <= SHORT:
+    k = a.shape[0]
+    if k <= SHORT:
+        if a.dtype is F8 and (not k or max(U8_OF[k](a.tobytes())) <= _ONE_BITS):
+            return True  # the bits of a float in [+0, 1] are at most those of 1.0
         v = a.tolist()
         if not v:
             return True
         s = sum(v)  # NaN if any value is (min and max skip a NaN that is not first)
         return min(v) >= 0.0 and max(v) <= 1.0 and s == s
     if a.dtype is F8 and a.flags.c_contiguous and int(a.view(U8).max()) <= _ONE_BITS:
-        return True  # one pass: the bits of a float in [+0, 1] are at most those of 1.0
+        return True  # one pass instead of min and max; -0.0, negatives and NaN have more bits
     return bool(a.min() >= 0.0 and a.max() <= 1.0)  # also false for NaN
