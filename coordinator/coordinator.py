@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from coordinator.admission import Admission
 from coordinator.config import CoordinatorConfig
 from coordinator.planning import plan_round
 from coordinator.rounds import ReportTable, RoundRecord, round_deadline
@@ -34,13 +35,20 @@ from protocol import (
     encode,
     keys,
 )
-from qswarm_net.errors import InvalidStateError
+from qswarm_net.errors import ConfigError, InvalidStateError
 
 if TYPE_CHECKING:
     from protocol import Envelope
     from qswarm_net.transport import Bus, MembershipEvent
 
-__all__ = ["Coordinator", "CoordinatorResult"]
+__all__ = ["REJECTED_INPUT", "Coordinator", "CoordinatorResult"]
+
+REJECTED_INPUT: tuple[str, ...] = (
+    "stale", "wrong_encoding", "non_member", "duplicate", "sender_mismatch", "unadmitted",
+    "members_refused",
+)
+"""The coordinator's counters of input it refused, by reason (`unadmitted`: tokens that
+never reported, no longer waited for; `members_refused`: tokens beyond `max_members`)."""
 
 log = logging.getLogger("coordinator")
 
@@ -53,7 +61,8 @@ class CoordinatorResult:
     and D of the last round (None if no round ran). final_rho: the last rho_swarm (d, d).
     converged: the last round's D fell below the tolerance. members: robot ids alive at
     the end. counters: reports refused by the coordinator, by cause ("stale",
-    "wrong_encoding", "non_member", "duplicate", "sender_mismatch", "update_dropped").
+    "wrong_encoding", "non_member", "duplicate", "sender_mismatch"), "unadmitted" (members
+    no longer waited for: a token that never reported) and "update_dropped".
     tasks: the announced tasks' tallies by id.
     """
 
@@ -84,11 +93,13 @@ class _Round:
 class Coordinator:
     """Runs one mission of the A/B/C loop on `bus` (a bus opened with role "coordinator").
 
-    `await run()` waits for the robots, sends MissionStart, runs rounds until the tolerance
-    or the iteration limit, sends MissionComplete and returns a CoordinatorResult.
+    `await run()` declares the coordinator's liveliness token (`announce`, unless the bus
+    was opened announced), waits for the robots, sends MissionStart, runs rounds until the
+    tolerance or the iteration limit, sends MissionComplete and returns a CoordinatorResult.
     `rounds` grows as rounds finish; `wait_round(k, timeout)` waits for one; `on_round`, if
-    set, is called with each record as a dict; `done` is set when `run` ends, however it
-    ends. Bad input is counted in `counters`, never raised.
+    set, is called with each record as a dict; `on_report`, if set, with (robot id, round)
+    of each fresh report taken; `done` is set when `run` ends, however it ends. Bad input is
+    counted in `counters`, never raised.
     """
 
     def __init__(self, bus: Bus, config: CoordinatorConfig) -> None:
@@ -99,6 +110,7 @@ class Coordinator:
         self.target_psi = target_state(config.encoding, config.target, config.arena)
         self.rho_target = np.outer(self.target_psi, self.target_psi.conj())
         self.table = ReportTable(self.encoding.dim)
+        self.admission = Admission(config.admission_rounds)
         self.rounds: list[RoundRecord] = []
         self.counters: Counter[str] = Counter()
         self.tasks = TaskBook(config.tasks)
@@ -107,6 +119,7 @@ class Coordinator:
         self.rho_swarm: NDArray[np.complex128] | None = None
         self.result: CoordinatorResult | None = None
         self.on_round: Callable[[dict], None] | None = None
+        self.on_report: Callable[[int, int], None] | None = None
         self._all_in = asyncio.Event()
         self._progress = asyncio.Event()
         self._collecting = False
@@ -115,18 +128,40 @@ class Coordinator:
         self._started = False
         self._report_bytes = self._state_report_bytes()
         self._update_bytes: dict[int, int] = {}
+        self._resume: tuple[int, list[tuple]] | None = None
 
     # -- public ---------------------------------------------------------------------------
 
+    async def announce(self, *, timeout: float = 1.0) -> None:
+        """Declare the coordinator's token, unless another coordinator is alive on the swarm.
+
+        Idempotent. Raises ConfigError("swarm", ...) naming the swarm when another
+        coordinator's token is alive (two coordinators on one swarm corrupt each other's
+        rounds); `timeout` bounds the liveliness query, s.
+        """
+        bus = self.bus
+        if bus.announced:
+            return
+        from qswarm_net.transport import live_tokens
+
+        key = keys.alive_coordinator_key(bus.swarm)
+        if await live_tokens(bus.session, key, timeout=timeout):
+            raise ConfigError(
+                "swarm", f"another coordinator is alive on swarm {bus.swarm!r} ({key}); "
+                "stop it or choose another --swarm name")
+        bus.announce()
+
     async def run(self) -> CoordinatorResult:
-        """Run the mission; returns its result. Raises InvalidStateError if run twice."""
+        """Run the mission; returns its result. Raises InvalidStateError if run twice,
+        ConfigError if another coordinator is alive on the swarm (see `announce`)."""
         if self._started:
             raise InvalidStateError("a Coordinator runs one mission; make a new one")
         self._started = True
         bus = self.bus
+        await self.announce()
         swarm = bus.swarm
         unwatch = bus.watch_members(self._on_member)
-        for robot_id in bus.members():
+        for robot_id in sorted(bus.members())[: self.config.max_members]:
             self.table.join(robot_id)
         subs = [
             bus.subscribe(keys.family_pattern(swarm, "quantum"), self._on_report,
@@ -145,6 +180,15 @@ class Coordinator:
             self._collecting = False
             self.done.set()
             self._progress.set()
+
+    def resume(self, round_k: int, reports: list[tuple]) -> None:
+        """Take over a mission under way at round `round_k` (replacing a coordinator that
+        died): `run()` sends no MissionStart and collects round `round_k` first, with
+        `reports` (robot id, amplitudes, x, y, proximity) of that round already received.
+        The robots apply the round's update as the next one and go on."""
+        if self._started:
+            raise InvalidStateError("resume() must come before run()")
+        self._resume = (int(round_k), list(reports))
 
     async def wait_round(self, k: int, timeout: float) -> RoundRecord:
         """The record of round k once it is finished.
@@ -169,7 +213,11 @@ class Coordinator:
         if event.role != "robot":
             return
         if event.joined:
-            self.table.join(event.node_id)
+            table = self.table
+            if table.slot_of(event.node_id) is None and table.size >= self.config.max_members:
+                self.counters["members_refused"] += 1  # a flood of tokens: the table is full
+                return
+            table.join(event.node_id)
         else:
             self.table.leave(event.node_id)
         if self._collecting and self.table.waiting <= 0:
@@ -197,8 +245,18 @@ class Coordinator:
                            report.proximity):
             self.counters["duplicate"] += 1
             return
+        if self.on_report is not None:
+            self.on_report(sender, report.round)
         if table.waiting <= 0:
             self._all_in.set()
+
+    def _take_reports(self, k: int, reports: list[tuple]) -> None:
+        table = self.table
+        for robot_id, amplitudes, x, y, proximity in reports:
+            slot = table.slot_of(int(robot_id))
+            if slot is not None and table.member[slot]:
+                table.store(slot, k, np.asarray(amplitudes, dtype=np.complex128), x, y,
+                            proximity)
 
     def _on_task(self, env: Envelope, key: str) -> None:
         self.tasks.on_message(env.sender, env.message)  # type: ignore[arg-type]
@@ -211,21 +269,28 @@ class Coordinator:
         loop = asyncio.get_running_loop()
         if not await self._wait_for_robots(cfg.expected_robots, initial=True):
             return self._finish(converged=False)
-        self._start_round(0, None)
+        k = 0 if self._resume is None else self._resume[0]
+        self._start_round(k, None)
         t_prev = loop.time()
-        await bus.publish(MissionStart(cfg.mission_id, float(cfg.target[0]), float(cfg.target[1])))
-        for task in self.tasks.announcements():
-            await bus.publish(task)
-        for robot_id, role in cfg.role_assignments():
-            await bus.publish(RoleAssignment(robot_id, role))
+        if self._resume is None:
+            await bus.publish(MissionStart(cfg.mission_id, float(cfg.target[0]),
+                                           float(cfg.target[1])))
+            for task in self.tasks.announcements():
+                await bus.publish(task)
+            for robot_id, role in cfg.role_assignments():
+                await bus.publish(RoleAssignment(robot_id, role))
+        else:
+            self._take_reports(k, self._resume[1])
         converged = False
-        k = 0
         while True:
             deadline = self._deadline(int(np.count_nonzero(self.table.expected)))
             await self._collect(self._wall_wait(deadline))
             self._collecting = False
             result = self._aggregate()
             missing = self.table.missing()
+            unadmitted = self.admission.end_round(self.table)
+            if unadmitted:  # tokens without a report: no longer waited for
+                self.counters["unadmitted"] += unadmitted
             now = loop.time()
             wall = now - t_prev
             t_prev = now
@@ -280,11 +345,7 @@ class Coordinator:
         return True
 
     def _start_round(self, k: int, addressed: NDArray[np.bool_] | None) -> None:
-        expected = None
-        if addressed is not None:
-            expected = np.zeros(self.table.capacity, dtype=bool)
-            expected[: addressed.shape[0]] = addressed
-        self.table.start_round(k, expected)
+        self.table.start_round(k, self.admission.expected(self.table, addressed))
         self._all_in.clear()
         self._collecting = True
 

@@ -20,8 +20,9 @@ def _fmt(value: float | None) -> str:
 
 def print_summary(console: Console, result: Any, *, matrix: bool = False) -> None:
     """Rounds, distances, final rho_swarm (its populations, or all of it with `matrix`),
-    message counters, latency, time."""
-    data = result.as_dict()
+    message counters, latency, time; of a result, or of the JSON dict a swarm of processes
+    writes."""
+    data = result if isinstance(result, dict) else result.as_dict()
     overview = Table(title="run", show_header=False)
     overview.add_row("robots / link / strategy",
                      f"{data['robots']} / {data['link']} / {data['strategy']}")
@@ -61,6 +62,16 @@ def print_summary(console: Console, result: Any, *, matrix: bool = False) -> Non
     dropped = ", ".join(f"{k} {v}" for k, v in msg["dropped"].items()) or "none"
     counters.add_row(str(msg["sent"]), str(msg["delivered"]), str(msg["rejected"]), dropped)
     console.print(counters)
+
+    refused = data.get("rejected_input") or {}
+    if refused:
+        table = Table(title=f"rejected input: {refused.get('total', 0)}")
+        for col in ("by", "reasons (non-zero)"):
+            table.add_column(col)
+        for who in ("bus", "coordinator", "robots"):
+            reasons = ", ".join(f"{k} {v}" for k, v in refused.get(who, {}).items() if v)
+            table.add_row(who, reasons or "none")
+        console.print(table)
 
     if data["latency_ms"]:
         lat = Table(title="latency per family (ms, modelled)")

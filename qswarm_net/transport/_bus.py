@@ -36,14 +36,16 @@ class Subscription:
     decided for it alone, and it rejects malformed and stale frames on its own. Stale
     means not newer, by (stamp_ns, seq), than the last frame of the same kind from the same
     sender on the same key: a replay, or a frame overtaken by a newer one of its kind
-    (link jitter may reorder frames; one kind never vetoes another).
+    (link jitter may reorder frames; one kind never vetoes another). `FrameOrder` also
+    refuses stamps beyond the session's freshness window and senders their key does not
+    name, and bounds what it remembers.
 
     `off_loop` subscriptions (thread-safe handlers on the `ideal` link) are run by the
     session's intake on Zenoh's thread; the others on the event loop. The bus gives a
     subscription everything it uses when it makes it.
     """
 
-    __slots__ = ("_handler", "_last", "_lock", "_ms_per_ns", "_release", "_rx", "_shared",
+    __slots__ = ("_handler", "_lock", "_ms_per_ns", "_order", "_release", "_rx", "_shared",
                  "_spawn", "_stats", "active", "keyexpr", "kinds", "off_loop")
 
     def __init__(
@@ -73,7 +75,7 @@ class Subscription:
         self._rx = rx
         self._spawn = spawn
         self._release = release
-        self._last: dict[tuple[str, int, int], tuple[int, int]] = {}
+        self._order = shared.frame_order()
 
     def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
         """A sample reached this receiver over Zenoh (on the loop, or on the intake thread
@@ -103,18 +105,16 @@ class Subscription:
         kind = env.kind
         if self.kinds is not None and kind not in self.kinds:
             return
-        order = (env.stamp_ns, env.seq)
-        source = (key, env.sender, kind)
         stats = self._stats
+        now_ns = time.time_ns()
         with self._lock:
-            last = self._last.get(source)
-            if last is not None and order <= last:
-                stats.rejected["stale"] += 1
+            refused = self._order.admit(key, env.sender, kind, env.stamp_ns, env.seq, now_ns)
+            if refused is not None:
+                stats.rejected[refused] += 1
                 return
-            self._last[source] = order
             family = _FAMILY_NAME[kind]
             stats.delivered[family] += 1
-            stats.record_latency(family, (time.time_ns() - env.stamp_ns) * self._ms_per_ns)
+            stats.record_latency(family, (now_ns - env.stamp_ns) * self._ms_per_ns)
         try:
             result = self._handler(env, key)
         except Exception:
@@ -282,7 +282,8 @@ class Bus:
         from qswarm_net.links import RxShaper
 
         return RxShaper(self.link, node_id=self.node_id, stats=self.link_stats,
-                        slack=self._shared.timer_slack())
+                        slack=self._shared.timer_slack(),
+                        max_sources=self._shared.trust.max_sources)
 
     def _track(self, awaitable: Any) -> None:
         task = asyncio.ensure_future(awaitable)

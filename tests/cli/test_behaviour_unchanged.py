@@ -6,6 +6,11 @@ the shared round planning): `qswarm run --robots 20 --link ideal --strategy cptp
 --iterations 15 --seed 3 --json FILE` and `qswarm paper --table --json -`. A value recorded
 from earlier code is the point here: a reorganisation must not move behaviour. If a later
 change of the algorithm moves these numbers on purpose, record them again and say why.
+
+Recorded again once, on purpose: each robot's start position now derives from (seed, robot
+id) alone (a robot behaves the same whichever process hosts it), where the launcher used to
+draw every start from one stream of the seed. The run's final distance moved from
+0.017861047815882485 to 0.017083598403239357; the paper table did not move.
 """
 
 from __future__ import annotations

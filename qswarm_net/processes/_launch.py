@@ -1,0 +1,280 @@
+"""A router, a coordinator and K agents processes on this machine, supervised."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import signal
+import socket
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from qswarm_net.errors import ConfigError
+from qswarm_net.launch import SwarmConfig
+from qswarm_net.processes._errors import EXIT_CONFIG, EXIT_CONNECT, EXIT_INTERRUPTED, EXIT_OK
+from qswarm_net.processes._ids import format_ids, split_ids
+from qswarm_net.processes._merge import merge_results
+from qswarm_net.processes._supervisor import Child, Supervisor, tail
+
+READY_TIMEOUT_S = 20.0
+AGENTS_GRACE_S = 10.0
+
+
+@dataclass(frozen=True, slots=True)
+class LaunchConfig:
+    """`swarm` over `processes` agents processes; the router listens on `router`
+    (a tcp/host:port endpoint); logs and per-process JSON go to `log_dir`."""
+
+    swarm: SwarmConfig
+    processes: int
+    router: str
+    log_dir: Path
+    record: str | None = None
+    record_overwrite: bool = False
+    quiet: bool = True
+    upstream: tuple[str, ...] = ()
+    zenoh_config: str | None = None
+
+    def __post_init__(self) -> None:
+        split_ids(self.swarm.robots, self.processes)  # raises ConfigError("processes")
+
+
+def mission_flags(cfg: SwarmConfig, *, robot_side: bool) -> list[str]:
+    """The command-line flags that give a child process the settings of `cfg`."""
+    flags = ["--link", cfg.link, "--strategy", cfg.strategy, "--seed", str(cfg.seed),
+             "--encoding", cfg.encoding, "--swarm", cfg.swarm,
+             "--join-timeout", repr(cfg.join_timeout_s)]
+    if cfg.time_scale is not None:
+        flags += ["--time-scale", repr(cfg.time_scale)]
+    if robot_side:
+        return flags
+    x, y = cfg.target_xy
+    flags += ["--robots", str(cfg.robots), "--iterations", str(cfg.iterations),
+              "--tolerance", repr(cfg.tolerance), "--target", f"{x!r},{y!r}",
+              "--broadcast" if cfg.broadcast else "--per-robot"]
+    return flags
+
+
+def _endpoint_address(endpoint: str) -> tuple[str, int]:
+    host, _, port = endpoint.partition("/")[2].rpartition(":")
+    return host.strip("[]"), int(port)
+
+
+async def _wait_listening(endpoint: str, child: Child, timeout: float) -> None:
+    """Until `endpoint` accepts TCP connections; ConfigError/JoinError if the child ends."""
+    from qswarm_net.processes._errors import JoinError
+
+    host, port = _endpoint_address(endpoint)
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout
+    while True:
+        if child.exit_code is not None:
+            lines = "\n  ".join(tail(child.log))
+            raise JoinError(f"the router exited with code {child.exit_code} before it "
+                            f"listened on {endpoint}:\n  {lines}")
+        try:
+            with socket.create_connection((host, port), timeout=0.2):
+                return
+        except OSError:
+            pass
+        if loop.time() > deadline:
+            raise JoinError(f"the router did not listen on {endpoint} within {timeout:g} s")
+        await asyncio.sleep(0.02)
+
+
+def describe_exit(child: Child) -> str:
+    """'agents-2 (pid 123) exited with code -9 (SIGKILL)'."""
+    code = child.exit_code
+    how = ""
+    if code is not None and code < 0:
+        try:
+            how = f" ({signal.Signals(-code).name})"
+        except ValueError:
+            pass
+    return f"{child.name} (pid {child.pid}) exited with code {code}{how}"
+
+
+class _Launch:
+    """The children of one launch and how to (re)start the router and the coordinator."""
+
+    def __init__(self, cfg: LaunchConfig, supervisor: Supervisor) -> None:
+        self.cfg = cfg
+        self.supervisor = supervisor
+        self.common = [] if cfg.zenoh_config is None else ["-c", cfg.zenoh_config]
+        self.connect = ["-e", cfg.router, *self.common]
+        self.router: Child | None = None
+        self.coordinator: Child | None = None
+        self.agents: list[Child] = []
+        self.restarts = {"router": 0, "coordinator": 0}
+
+    def _name(self, role: str) -> str:
+        n = self.restarts[role]
+        return role if n == 0 else f"{role}-{n + 1}"
+
+    async def start_router(self) -> None:
+        cfg = self.cfg
+        upstream = [flag for endpoint in cfg.upstream for flag in ("-e", endpoint)]
+        self.router = await self.supervisor.start(
+            "router", self._name("router"),
+            ["router", "-l", cfg.router, *upstream, "--swarm", cfg.swarm.swarm, *self.common])
+        await _wait_listening(cfg.router, self.router, READY_TIMEOUT_S)
+
+    async def start_coordinator(self) -> None:
+        cfg = self.cfg
+        name = self._name("coordinator")
+        out = cfg.log_dir / f"{name}.json"
+        args = ["coordinator", *self.connect, *mission_flags(cfg.swarm, robot_side=False),
+                "--quiet", "--json", str(out)]
+        if cfg.record:
+            record = cfg.record if self.restarts["coordinator"] == 0 else _numbered(
+                cfg.record, self.restarts["coordinator"] + 1)
+            args += ["--record", record, *(["--force"] if cfg.record_overwrite else [])]
+        self.coordinator = await self.supervisor.start("coordinator", name, args, json=out)
+
+    async def start_agents(self) -> None:
+        cfg = self.cfg
+        for k, ids in enumerate(split_ids(cfg.swarm.robots, cfg.processes), start=1):
+            out = cfg.log_dir / f"agents-{k}.json"
+            self.agents.append(await self.supervisor.start(
+                "agents", f"agents-{k}",
+                ["agents", *self.connect, "--ids", format_ids(ids),
+                 *mission_flags(cfg.swarm, robot_side=True), "--json", str(out)],
+                robots=ids, json=out))
+
+    def write_listing(self) -> None:
+        from qswarm_net.files import write_json_atomic
+
+        write_json_atomic(self.cfg.log_dir / "processes.json",
+                          [c.entry() for c in self.supervisor.children], field="logs")
+
+    def may_restart(self, child: Child) -> bool:
+        """A router or coordinator that crashed (a signal, or an unexpected error), while
+        restarts are left: 2 and 3 are refusals that a restart would only repeat."""
+        crashed = child.exit_code is not None and (child.exit_code < 0 or child.exit_code == 1)
+        return crashed and not child.expected_end and self.restarts[child.role] < MAX_RESTARTS
+
+    async def supervise(self, stop: asyncio.Event, say: Callable[[str], None]) -> bool:
+        """Until the coordinator ends for good or `stop` is set; True if interrupted.
+
+        A router that crashes is started again on its endpoint (the nodes reconnect on their
+        own); a coordinator that crashes is started again and resumes the mission from the
+        swarm (docs/distributed.md).
+        """
+        stopper = asyncio.ensure_future(stop.wait())
+        try:
+            while True:
+                assert self.router is not None and self.coordinator is not None
+                waits = [stopper, self.coordinator.waiter, self.router.waiter]
+                await asyncio.wait([w for w in waits if w is not None],
+                                   return_when=asyncio.FIRST_COMPLETED)
+                if stop.is_set():
+                    return True
+                if self.router.exit_code is not None and self.may_restart(self.router):
+                    self.restarts["router"] += 1
+                    say(f"restarting the router on {self.cfg.router}")
+                    await self.start_router()
+                    self.write_listing()
+                    continue
+                if self.coordinator.exit_code is None:
+                    if self.router.exit_code is not None:  # a router that will not restart
+                        return False
+                    continue
+                if self.may_restart(self.coordinator):
+                    self.restarts["coordinator"] += 1
+                    say("restarting the coordinator: it resumes the mission from the swarm")
+                    await self.start_coordinator()
+                    self.write_listing()
+                    continue
+                return False
+        finally:
+            stopper.cancel()
+
+
+MAX_RESTARTS = 3
+
+
+def _numbered(path: str, n: int) -> str:
+    """'run.mcap' -> 'run-2.mcap'."""
+    p = Path(path)
+    return str(p.with_name(f"{p.stem}-{n}{p.suffix}"))
+
+
+async def launch(
+    cfg: LaunchConfig,
+    *,
+    stop: asyncio.Event,
+    say: Callable[[str], None] = print,
+) -> tuple[dict | None, int]:
+    """Run the swarm's processes to the mission's end (or `stop`); (merged JSON, exit code)."""
+    started = time.time()
+    cfg.log_dir.mkdir(parents=True, exist_ok=True)
+
+    def on_exit(child: Child) -> None:
+        if child.expected_end or child.exit_code == 0:
+            return
+        lines = tail(child.log)
+        say(describe_exit(child) + "; last lines of its log:\n  " + "\n  ".join(lines))
+
+    supervisor = Supervisor(cfg.log_dir, on_exit=on_exit)
+    run = _Launch(cfg, supervisor)
+    interrupted = False
+    try:
+        await run.start_router()
+        await run.start_coordinator()
+        await run.start_agents()
+        run.write_listing()
+        say(f"swarm {cfg.swarm.swarm}: router on {cfg.router}, a coordinator and "
+            f"{cfg.processes} agents processes; logs in {cfg.log_dir}")
+        interrupted = await run.supervise(stop, say)
+        coordinator, agents = run.coordinator, run.agents
+        assert coordinator is not None
+        if interrupted:  # the coordinator reports first, then the agents stop
+            await supervisor.stop([coordinator], sig=signal.SIGINT, grace_s=AGENTS_GRACE_S)
+            await supervisor.stop(agents, grace_s=AGENTS_GRACE_S)
+        else:
+            alive = [a for a in agents if a.exit_code is None]
+            if coordinator.exit_code == EXIT_OK and alive:
+                waits = [a.waiter for a in alive if a.waiter is not None]
+                await asyncio.wait(waits, timeout=AGENTS_GRACE_S)
+    finally:
+        await supervisor.aclose()
+    coordinator = run.coordinator
+    code = _exit_code(coordinator, interrupted)
+    processes = [c.entry() for c in supervisor.children]
+    merged = None
+    if coordinator is not None and coordinator.json is not None and coordinator.json.is_file():
+        coordinator_data = json.loads(coordinator.json.read_text())
+        agents_data = [json.loads(a.json.read_text()) for a in run.agents
+                       if a.json is not None and a.json.is_file()]
+        merged = merge_results(coordinator_data, agents_data, processes)
+        merged["logs"] = str(cfg.log_dir)
+        start_unix = coordinator_data.get("time", {}).get("mission_start_unix")
+        if start_unix is not None and coordinator_data.get("resumed_at") is None:
+            merged["time"]["setup_s"] = start_unix - started
+    return merged, code
+
+
+def _exit_code(coordinator: Child | None, interrupted: bool) -> int:
+    if interrupted:
+        return EXIT_INTERRUPTED
+    if coordinator is None or coordinator.exit_code is None:
+        return EXIT_CONNECT
+    if coordinator.exit_code in (EXIT_OK, EXIT_CONFIG, EXIT_CONNECT, EXIT_INTERRUPTED):
+        return coordinator.exit_code
+    return 1
+
+
+def default_log_dir() -> Path:
+    """A fresh folder for one launch's logs under the system's temp folder."""
+    import tempfile
+
+    return Path(tempfile.mkdtemp(prefix=f"qswarm-launch-{os.getpid()}-"))
+
+
+def check_processes(robots: int, processes: int) -> None:
+    if not isinstance(processes, int) or processes < 1:
+        raise ConfigError("processes", f"{processes!r} is not a whole number >= 1")
+    split_ids(robots, processes)
