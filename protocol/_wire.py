@@ -223,13 +223,17 @@ def unpack_vector(kind: type, b: object) -> np.ndarray:
             if 0 <= n <= 2 * SHORT and not n & 1 and b[0] == 2:
                 return _frombuffer(U4_BYTES[n >> 1](*_U2_AT_1[n >> 1](b, 1)), U4)
             return ids_from_bin(b)
-    if kind is Amplitudes:
-        return amplitudes_from_bin(b)
-    if kind is RobotIds:
-        return ids_from_bin(b)
-    if kind is Reals:
-        return reals_from_bin(b)
-    raise NotImplementedError(kind)
+    unpack = _FROM_BIN.get(kind)  # not bytes: the full function names what is wrong
+    if unpack is None:
+        raise NotImplementedError(kind)
+    return unpack(b)
+
+
+_FROM_BIN: dict[type, Callable[[object], np.ndarray]] = {
+    Amplitudes: amplitudes_from_bin,
+    RobotIds: ids_from_bin,
+    Reals: reals_from_bin,
+}
 
 
 # --- decoders ----------------------------------------------------------------------------
