@@ -46,6 +46,7 @@ from protocol.messages._vectors import (
     amplitudes_bin,
     check_norm,
     frozen,
+    kept_bin,
     struct_table,
 )
 from protocol.registry import MESSAGE_CLASSES, Message
@@ -104,9 +105,10 @@ _PACKS = ((C16, amplitudes_to_bin), (F8, _f32_to_bin), (U4, ids_to_bin))
 def pack_vector(obj: Any) -> bytes | memoryview:
     """msgspec's encoder hook: a message's vector as its bin (the dtype tells which)."""
     if type(obj) is np.ndarray:
-        w = obj.base
-        if type(w) is WireBacked:  # a short vector built in code keeps its bin (_vectors)
-            return w[obj.nbytes:]
+        if type(obj.base) is WireBacked:  # a short vector built in code keeps its bin
+            kept = kept_bin(obj)
+            if kept is not None:
+                return kept
         dt = obj.dtype  # a message's vectors have these very dtype objects: no hashing
         if dt is C16:
             return amplitudes_to_bin(obj)

@@ -76,10 +76,19 @@ class WireBacked(bytes):
     __slots__ = ()
 
 
-def wire_bin(a: np.ndarray) -> bytes | None:
-    """The wire bin kept behind the array `a`, if it is one this module made, else None."""
+def kept_bin(a: np.ndarray) -> bytes | None:
+    """The wire bin kept behind the array `a`, if `a` is a whole vector this module made
+    (not another length of array over the same buffer), else None."""
     w = a.base
-    return w[a.nbytes:] if type(w) is WireBacked else None
+    if type(w) is not WireBacked:
+        return None
+    n, k = a.nbytes, a.shape[0]
+    rest = len(w) - n
+    char = a.dtype.char
+    if (char == "D" and rest in (1 + 4 * k, 1 + 8 * k)) or (
+        char == "I" and rest in (1 + 2 * k, 1 + 4 * k)) or (char == "d" and rest == 4 * k):
+        return w[n:]
+    return None
 
 
 def amplitudes_bin(v: tuple | list) -> bytes:
@@ -127,7 +136,7 @@ def _check_norm_array(a: np.ndarray) -> None:
 def amplitudes(v: object) -> np.ndarray:
     """A unit-norm amplitude vector as a read-only complex128 array (a copy, unless `v`
     already is such an array). Accepts anything numpy turns into a 1-D numeric array."""
-    if type(v) is np.ndarray and type(v.base) is WireBacked and v.dtype is C16:
+    if type(v) is np.ndarray and v.dtype is C16 and kept_bin(v) is not None:
         return v  # made here, so checked already
     raw = v if type(v) is np.ndarray else np.asarray(v)
     if raw.ndim != 1 or raw.dtype.kind not in "iufc":

@@ -59,3 +59,14 @@ def test_gammas_in_zero_one_short_and_long(n):
         with pytest.raises(p.ProtocolError) as info:
             p.MixingUpdate(0, PSI4, ids, bad)
         assert info.value.field == "MixingUpdate.gammas"
+
+
+def test_a_shorter_array_over_a_message_s_buffer_is_checked_and_packed_afresh():
+    m = p.StateReport(0, p.Encoding.PLANE_S, PSI8, 0, 0, 0)
+    half = np.frombuffer(m.amplitudes.base, np.complex128, 4)
+    with pytest.raises(p.ProtocolError, match="norm"):
+        p.StateReport(0, p.Encoding.PLANE, half, 0, 0, 0)
+    ids = p.MixingUpdate(0, PSI8, [3, 4], [0.1, 0.2]).robot_ids
+    first = np.frombuffer(ids.base, np.uint32, 1)
+    mix = p.MixingUpdate(0, PSI8, first, [0.1])
+    assert p.encode(mix, 0, 1, 2) == p.encode(p.MixingUpdate(0, PSI8, [3], [0.1]), 0, 1, 2)
