@@ -103,13 +103,24 @@ _PACKS = ((C16, amplitudes_to_bin), (F8, _f32_to_bin), (U4, ids_to_bin))
 
 
 def pack_vector(obj: Any) -> bytes | memoryview:
-    """msgspec's encoder hook: a message's vector as its bin (the dtype tells which)."""
+    """msgspec's encoder hook: a message's vector as its bin (the dtype tells which).
+
+    A short vector built in code keeps its bin behind the array (`_vectors.WireBacked`);
+    the sizes a bin of the array's length can have guard against an array taken by hand
+    over part of such a buffer."""
     if type(obj) is np.ndarray:
-        if type(obj.base) is WireBacked:  # a short vector built in code keeps its bin
-            kept = kept_bin(obj)
+        dt = obj.dtype  # a message's vectors have these very dtype objects: no hashing
+        w = obj.base
+        if type(w) is WireBacked:
+            n = obj.nbytes
+            if dt is C16:  # n = 16 k; tag + 4 k (real) or tag + 8 k (complex)
+                kept = kept_bin(w, n, (1 + (n >> 2), 1 + (n >> 1)))
+            elif dt is U4:  # n = 4 k; tag + 2 k or tag + 4 k
+                kept = kept_bin(w, n, (1 + (n >> 1), 1 + n))
+            else:  # F8: n = 8 k; 4 k
+                kept = kept_bin(w, n, (n >> 1,))
             if kept is not None:
                 return kept
-        dt = obj.dtype  # a message's vectors have these very dtype objects: no hashing
         if dt is C16:
             return amplitudes_to_bin(obj)
         if dt is F8:

@@ -76,19 +76,12 @@ class WireBacked(bytes):
     __slots__ = ()
 
 
-def kept_bin(a: np.ndarray) -> bytes | None:
-    """The wire bin kept behind the array `a`, if `a` is a whole vector this module made
-    (not another length of array over the same buffer), else None."""
-    w = a.base
-    if type(w) is not WireBacked:
-        return None
-    n, k = a.nbytes, a.shape[0]
+def kept_bin(w: WireBacked, n: int, sizes: tuple[int, ...]) -> bytes | None:
+    """The wire bin behind an array of `n` bytes over the buffer `w`, if the rest of `w`
+    has one of the bin `sizes` that an array of that length has (so a shorter array taken
+    over the same buffer by hand is packed afresh), else None."""
     rest = len(w) - n
-    char = a.dtype.char
-    if (char == "D" and rest in (1 + 4 * k, 1 + 8 * k)) or (
-        char == "I" and rest in (1 + 2 * k, 1 + 4 * k)) or (char == "d" and rest == 4 * k):
-        return w[n:]
-    return None
+    return w[n:] if rest in sizes else None
 
 
 def amplitudes_bin(v: tuple | list) -> bytes:
@@ -136,8 +129,6 @@ def _check_norm_array(a: np.ndarray) -> None:
 def amplitudes(v: object) -> np.ndarray:
     """A unit-norm amplitude vector as a read-only complex128 array (a copy, unless `v`
     already is such an array). Accepts anything numpy turns into a 1-D numeric array."""
-    if type(v) is np.ndarray and v.dtype is C16 and kept_bin(v) is not None:
-        return v  # made here, so checked already
     raw = v if type(v) is np.ndarray else np.asarray(v)
     if raw.ndim != 1 or raw.dtype.kind not in "iufc":
         raise TypeError(f"expected a 1-D real or complex vector, got dtype {raw.dtype} "
@@ -147,6 +138,9 @@ def amplitudes(v: object) -> np.ndarray:
         a = raw if is_kept(raw, C16) else frozen(raw.astype(C16))
         _check_norm_array(a)
         return a
+    if is_kept(raw, C16):  # checked again: it may be an array over bytes made elsewhere
+        check_norm(F8_OF[2 * k](raw.tobytes()))
+        return raw
     if raw.dtype.kind == "c":
         data = raw.astype(C16, copy=False).tobytes()
         values = F8_OF[2 * k](data)
