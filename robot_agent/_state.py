@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from protocol import Encoding, RobotMode, Role
 from qswarm_net.quantum import state_from_position
+from robot_agent._clock import ModelledClock
 from robot_agent._follow import RoundFollower
 from robot_agent.config import AgentConfig
 from robot_agent.sensors import Battery, ProximitySensor, SensorFaults
@@ -92,7 +93,9 @@ class RobotState:
     intents: dict[int, Sighting] = field(default_factory=dict)
     """Neighbour id -> its last MoveIntent."""
     t_battery: float = 0.0
-    """Loop time up to which the battery has been drained for time."""
+    """Modelled clock time (`clock`) up to which the battery has been drained for time."""
+    steps: ModelledClock | None = None
+    """The robot's modelled clock (`clock`): the link's time plus the motion steps."""
     counters: Counter[str] = field(default_factory=Counter)
     """What the robot did and the input it ignored, by cause (docs/agents.md)."""
 
@@ -134,6 +137,7 @@ class RobotState:
             timer_phase=float(phase_rng.random()),
             tie_angle=(config.robot_id * _GOLDEN_ANGLE) % (2.0 * math.pi),
             max_step=config.max_speed * config.step_s,
+            steps=ModelledClock(link, step_s=config.step_s, paced=config.paced),
             rounds=RoundFollower(window=config.round_window,
                                  confirmations=config.round_confirmations),
         )
@@ -158,6 +162,12 @@ class RobotState:
     def modelled(self, loop_time: float) -> float:
         """A loop time in modelled seconds."""
         return self.link.real_to_modelled(loop_time)
+
+    def clock(self, loop_time: float) -> float:
+        """The robot's modelled clock at a loop time, s: the link's time (loop time x time
+        scale) plus the motion steps that took no wall time (`ModelledClock`). Periodic
+        messages, the battery and tasks follow it."""
+        return self.steps.now(loop_time)
 
     def wall(self, modelled_s: float) -> float:
         """A span of modelled seconds in wall (loop) seconds."""

@@ -14,11 +14,12 @@ from typing import Any
 
 FILE_KEYS = ("robots", "processes", "link", "strategy", "iterations", "tolerance", "seed",
              "encoding", "target", "broadcast", "time-scale", "join-timeout", "json", "record",
-             "logs", "listen", "connect", "config", "swarm", "quiet")
+             "logs", "listen", "connect", "config", "swarm", "quiet", "secure")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._flags import add_swarm_flags
+    from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 
     add_swarm_flags(parser, joining="the processes have not come together")
@@ -31,6 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     # -l: the router's endpoint; -e: endpoints the router connects to (another site's
     # router); -c: a Zenoh file every process gets; --mode: only router makes sense here
     add_zenoh_arguments(parser)
+    add_secure_flags(parser, node=None)
 
 
 def apply_file(args: argparse.Namespace, path: str, defaults: dict[str, Any]) -> None:
@@ -77,7 +79,8 @@ def _defaults() -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from qswarm_net.cli._flags import swarm_config
+    from qswarm_net.cli._flags import check_json_target, swarm_config
+    from qswarm_net.cli._secure import secure_folder
     from qswarm_net.errors import ConfigError
     from qswarm_net.links import profile
     from qswarm_net.processes._launch import LaunchConfig, check_processes, default_log_dir
@@ -93,7 +96,10 @@ def run(args: argparse.Namespace) -> int:
     listen = list(args.listen)
     if len(listen) > 1:
         raise ConfigError("listen", "launch takes one router endpoint (one -l)")
-    if listen:
+    folder = secure_folder(args)
+    if folder is not None:
+        router, args.swarm = _secure_router(folder, args), folder.swarm
+    elif listen:
         from qswarm_net.processes._join import check_listen_ports
 
         router = listen[0]
@@ -102,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
         router = f"tcp/127.0.0.1:{free_port()}"
     session = router_config(SessionConfig(swarm=args.swarm, listen=(router,)))
     config = swarm_config(args, session)
+    check_json_target(args)
     profile(config.link)
     link = config.link
     if Path(link).suffix == ".toml":  # the children run elsewhere: give them the full path
@@ -116,8 +123,30 @@ def run(args: argparse.Namespace) -> int:
                                  else str(Path(args.config).resolve()),
                                  record=None if not args.record else str(Path(args.record)
                                                                         .resolve()),
-                                 record_overwrite=args.force)
+                                 record_overwrite=args.force,
+                                 secure=None if folder is None else str(folder.path))
     return run_loop(_main(launch_config, args))
+
+
+def _secure_router(folder, args: argparse.Namespace) -> str:
+    """The endpoint of the secure folder's one router; ConfigError if it has several, if
+    `-l` is given (the router's config names its endpoint) or if the port is busy."""
+    from qswarm_net.errors import ConfigError
+    from qswarm_net.processes._join import check_listen_ports
+    from qswarm_net.transport import SessionConfig
+
+    if args.listen:
+        raise ConfigError("listen", "with --secure the router listens where its config in "
+                                    "the secure folder says; leave -l out")
+    if len(folder.routers) != 1:
+        raise ConfigError("secure", f"launch runs one router; {folder.path} has "
+                                    f"{len(folder.routers)} (make it with --routers 1)")
+    if args.swarm not in ("default", folder.swarm):
+        raise ConfigError("swarm", f"{args.swarm!r} is not the swarm of {folder.path} "
+                                   f"({folder.swarm!r})")
+    router = next(iter(folder.routers.values()))
+    check_listen_ports(SessionConfig(listen=(router,)))
+    return router
 
 
 def _replace_link(config, link: str):
@@ -137,11 +166,10 @@ async def _main(cfg, args: argparse.Namespace) -> int:
         merged, code = await launch(cfg, stop=stop, say=say)
         if merged is not None:
             if not args.quiet:
-                from rich.console import Console
-
+                from qswarm_net.cli._flags import summary_console
                 from qswarm_net.cli._summary import print_summary
 
-                print_summary(Console(), merged, matrix=args.matrix)
+                print_summary(summary_console(args), merged, matrix=args.matrix)
             rows = [f"  {p['name']:<12} pid {p['pid']:<8} robots {p['robots']:<6} exit "
                     f"{p['exit_code']}" for p in merged["processes"]]
             say("processes:\n" + "\n".join(rows))

@@ -14,6 +14,7 @@ from qswarm_net.errors import ConfigError
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._live import add_connect_timeout
+    from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 
     parser.add_argument("file", metavar="FILE", help="the MCAP file to write (e.g. run.mcap)")
@@ -35,15 +36,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="overwrite FILE, or the .FILE.part an unfinished recording left, "
                              "if it exists")
     add_zenoh_arguments(parser)
+    add_secure_flags(parser, node="observer")
     add_connect_timeout(parser)
 
 
 def _metadata(args: argparse.Namespace, config: Any) -> dict[str, str]:
-    from qswarm_net.provenance import provenance
-
-    entries = {
+    entries = {  # the recorder adds the provenance (versions, commit, host, command line)
         "source": "qswarm record",
-        **provenance(),
         "zenoh_mode": config.mode,
         "connect": ",".join(config.connect),
         "listen": ",".join(config.listen),
@@ -58,8 +57,8 @@ def _metadata(args: argparse.Namespace, config: Any) -> dict[str, str]:
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._live import check_seconds
+    from qswarm_net.cli._secure import session_from_args
     from qswarm_net.recording import check_keys
-    from qswarm_net.transport import config_from_args
     from qswarm_net.transport import run as run_loop
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
@@ -68,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         check_keys(args.keys)
     check_seconds("connect_timeout", args.connect_timeout, zero=True)
     check_seconds("linger", args.linger, zero=True)
-    config = config_from_args(args, embedded=False)
+    config = session_from_args(args, embedded=False)
     if not (config.connect or config.listen or config.config_file):
         raise ConfigError("connect", "give --connect ENDPOINT (where `qswarm run` listens, e.g. "
                                      "tcp/127.0.0.1:7447), --listen ENDPOINT or --config FILE")

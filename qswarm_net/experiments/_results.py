@@ -32,7 +32,10 @@ __all__ = [
     "write_results",
 ]
 
-RESULTS_SCHEMA = 1
+RESULTS_SCHEMA = 2
+"""2: `provenance` (what produced the file: versions, commit, host, command line);
+1: before it. `load_results` reads both."""
+READABLE_SCHEMAS = (1, 2)
 CSV_FILE = "results.csv"
 JSON_FILE = "results.json"
 
@@ -100,6 +103,7 @@ def ok_row(spec: RunSpec, result: Mapping, *, wall_s: float,
         sent_by_family=dict(messages.get("sent_by_family", {})),
         delivered_by_family=dict(messages.get("delivered_by_family", {})),
         distance=[float(r["trace_distance"]) for r in rounds],
+        round_modelled_s=[float(r.get("modelled_s", 0.0)) for r in rounds],
         reports=[int(r["reports"]) for r in rounds],
         latency_quantiles=dict(latency_quantiles or {}),
     )
@@ -117,7 +121,7 @@ def failed_row(spec: RunSpec, error: BaseException, *, wall_s: float) -> dict[st
         delivery_ratio=None, delivery_update=None, delivery_quantum=None,
         sent=None, delivered=None, airtime_s=None, modelled_s=None, wall_s=wall_s,
         latency_ms={}, dropped={}, sent_by_family={}, delivered_by_family={},
-        distance=[], reports=[], latency_quantiles={},
+        distance=[], round_modelled_s=[], reports=[], latency_quantiles={},
     )
     return row
 
@@ -191,8 +195,11 @@ def write_results(out: str | os.PathLike, rows: Sequence[Mapping], *,
         writer.writerow(csv_row(row))
     csv_path = folder / CSV_FILE
     json_path = folder / JSON_FILE
+    from qswarm_net.provenance import provenance
+
     document = {"schema": RESULTS_SCHEMA, "experiment": "latency",
-                "sweep": dict(sweep or {}), "runs": [dict(r) for r in rows]}
+                "sweep": dict(sweep or {}), "provenance": provenance(),
+                "runs": [dict(r) for r in rows]}
     write_json_atomic(json_path, document, field="out")
     write_text_atomic(csv_path, buffer.getvalue(), field="out")
     return csv_path, json_path
@@ -215,8 +222,9 @@ def load_results(path: str | os.PathLike) -> dict[str, Any]:
     if not isinstance(document, dict) or document.get("experiment") != "latency" \
             or not isinstance(document.get("runs"), list):
         raise ConfigError("results", f"{str(p)!r} is not the results.json of a latency sweep")
-    if document.get("schema") != RESULTS_SCHEMA:
+    if document.get("schema") not in READABLE_SCHEMAS:
         raise ConfigError(
-            "results", f"schema {document.get('schema')!r} of {str(p)!r} is not {RESULTS_SCHEMA}"
+            "results", f"schema {document.get('schema')!r} of {str(p)!r} is not one of "
+                       f"{', '.join(map(str, READABLE_SCHEMAS))}"
         )
     return document

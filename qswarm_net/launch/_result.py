@@ -18,9 +18,16 @@ from qswarm_net.launch._description import RunDescription
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult
 
-SCHEMA_VERSION = 3
-"""3: `rejected_input` (every refused input by reason, of the buses, the coordinator and the
-robots) in every writer; 2: what the processes write (docs/cli.md); 1: `qswarm run` before."""
+SCHEMA_VERSION = 4
+"""4: `messages.stale` (frames overtaken by a newer one of their kind, normal reordering)
+counted apart from `messages.rejected` and `rejected_input` (bad input), `provenance`, and
+`config.step_s` and `config.pace`; 3: `rejected_input` (every refused input by reason, of the
+buses, the coordinator and the robots) in every writer; 2: what the processes write
+(docs/cli.md); 1: `qswarm run` before."""
+
+NOT_REJECTED = ("stale",)
+"""Bus causes that are not bad input: a frame overtaken by a newer frame of its kind (link
+jitter reorders frames) is dropped as stale, counted in `messages.stale`."""
 
 
 def _record(obj: Any) -> dict:
@@ -54,8 +61,11 @@ class SwarmResult:
     rejected_input: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
+        from qswarm_net.provenance import provenance
+
         return {
             "schema": SCHEMA_VERSION,
+            "provenance": provenance(),
             "robots": self.config["robots"],
             "link": self.config["link"],
             "strategy": self.config["strategy"],
@@ -86,7 +96,8 @@ def rejected_input(
 ) -> dict:
     """Every input refused, by reason: `bus` (frames the nodes' buses refused), `coordinator`
     (reports it refused) and `robots` (commands and updates they refused, summed), each
-    with every known reason (zeros included); `total` adds them up."""
+    with every known reason (zeros included) but the bus's `stale` (normal reordering, not
+    bad input: `messages.stale`); `total` adds them up."""
     from coordinator import REJECTED_INPUT as COORDINATOR_REASONS
     from qswarm_net.transport import REJECTION_CAUSES
     from robot_agent import REJECTED_INPUT as ROBOT_REASONS
@@ -94,8 +105,9 @@ def rejected_input(
     summed: Counter[str] = Counter()
     for counters in robots:
         summed.update({name: counters.get(name, 0) for name in ROBOT_REASONS})
-    blocks = {
-        "bus": {name: int(bus.get(name, 0)) for name in REJECTION_CAUSES}
+    causes = [name for name in REJECTION_CAUSES if name not in NOT_REJECTED]
+    blocks = {  # the bus's stale frames are not bad input: `messages.stale` counts them
+        "bus": {name: int(bus.get(name, 0)) for name in causes}
         | {k: int(v) for k, v in bus.items() if k not in REJECTION_CAUSES},
         "coordinator": {name: int(coordinator.get(name, 0)) for name in COORDINATOR_REASONS},
         "robots": {name: int(summed.get(name, 0)) for name in ROBOT_REASONS},
@@ -120,11 +132,13 @@ def merge_rejected_input(blocks: Iterable[Mapping]) -> dict:
 
 def message_counters(stats: dict) -> dict:
     """The `messages` block of the JSON schema from `Swarm.stats()`."""
+    refused = {cause: n for cause, n in stats["rejected"].items() if cause not in NOT_REJECTED}
     return {
         "sent": stats["sent"],
         "delivered": stats["delivered"],
-        "rejected": sum(stats["rejected"].values()),
-        "rejected_by_cause": stats["rejected"],
+        "stale": int(stats["rejected"].get("stale", 0)),
+        "rejected": sum(refused.values()),
+        "rejected_by_cause": refused,
         "dropped": stats["dropped"],
         "sent_by_family": stats["sent_by_family"],
         "delivered_by_family": stats["delivered_by_family"],
