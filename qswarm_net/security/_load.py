@@ -49,9 +49,6 @@ class SecureFolder:
         self.node(name)
         return self.path / f"{name}.json5"
 
-    def default_router(self) -> str:
-        return next(iter(self.routers)) if self.routers else ROUTER
-
     def session_config(self, name: str, *, swarm: str | None = None,
                        queue_capacity: int | None = None) -> SessionConfig:
         """The SessionConfig of node `name`: its own config file, its mode, and the PEM
