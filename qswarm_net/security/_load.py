@@ -45,10 +45,6 @@ class SecureFolder:
                                     f"robot-{self.robots}, observer)")
         return node
 
-    def config_file(self, name: str) -> Path:
-        self.node(name)
-        return self.path / f"{name}.json5"
-
     def session_config(self, name: str, *, swarm: str | None = None,
                        queue_capacity: int | None = None) -> SessionConfig:
         """The SessionConfig of node `name`: its own config file, its mode, and the PEM
