@@ -21,6 +21,8 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("qswarm_net.transport")
 
+DECODE_MEMO = 4
+"""Frames a session's decoder memo holds (`BusShared.decode`)."""
 MALFORMED_LOG_LIMIT = 10_000
 """Most sender keys remembered for 'logged once' warnings about malformed frames."""
 
@@ -33,22 +35,33 @@ class BusShared:
 
     def __init__(self, trust: Freshness | None = None) -> None:
         self.trust = trust if trust is not None else Freshness()
-        self._memo: tuple[bytes | None, Any] = (None, None)
+        self._memo: tuple[Any, ...] = (None, None) * DECODE_MEMO
         self._malformed_logged: set[str] = set()
         self._mediums: dict[Any, Medium] = {}
         self._timer_slack: TimerSlack | None = None
 
     def decode(self, frame: bytes) -> Any:
-        """`protocol.decode`, remembering the last frame so a fan-out decodes it once.
+        """`protocol.decode`, remembering the last `DECODE_MEMO` frames so that a fan-out
+        decodes each frame once.
 
-        The memo is one tuple, replaced whole, so a reader on another thread never pairs
-        one frame with another frame's envelope.
+        More than one, because receivers interleave frames: each of N robots that takes a
+        broadcast MixingUpdate moves at once and sends a MoveIntent that its neighbours
+        decode (on the same thread, inside the put) before the next robot takes the
+        broadcast. With a memo of one frame the broadcast was decoded N times a round
+        (O(N^2) in all). The memo is one tuple (frame, envelope, frame, envelope, ...),
+        most recently used first, replaced whole, so a reader on another thread never
+        pairs one frame with another frame's envelope.
         """
         memo = self._memo
         if memo[0] is frame:
             return memo[1]
+        for i in range(2, len(memo), 2):
+            if memo[i] is frame:
+                env = memo[i + 1]
+                self._memo = (frame, env, *memo[:i], *memo[i + 2:])
+                return env
         env = decode(frame)
-        self._memo = (frame, env)
+        self._memo = (frame, env, *memo[:-2])
         return env
 
     def note_malformed(self, key: str, err: ProtocolError) -> None:
