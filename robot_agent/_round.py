@@ -29,7 +29,7 @@ from protocol import (
 )
 from robot_agent._io import Outbox
 from robot_agent._state import RobotState, Sighting
-from robot_agent.motion import plan_step
+from robot_agent.motion import plan_xy
 from robot_agent.sensors import SENSOR_FAULT_CODE, BatteryCrossing
 
 __all__ = ["MOVING", "RoundStep"]
@@ -37,7 +37,6 @@ __all__ = ["MOVING", "RoundStep"]
 MOVING = (RobotMode.ACTIVE, RobotMode.RETURNING)
 """The modes in which a robot moves."""
 _SENSOR_FAULT_TEXT = "proximity sensor fault"
-_NO_POINTS = np.zeros((0, 2))
 
 
 class RoundStep:
@@ -149,33 +148,33 @@ class RoundStep:
         max_step = s.max_step * (cfg.scout_speed_factor if s.role is Role.SCOUT else 1.0)
         intents = self._recent(s.intents, now)
         if s.mode is RobotMode.RETURNING:
-            strategy, attractor, beta, neighbours = Strategy.PURE_CPTP, s.home, 1.0, _NO_POINTS
+            strategy, attractor, beta, neighbours = Strategy.PURE_CPTP, s.home, 1.0, ()
         else:
             strategy, attractor, beta = cfg.strategy, self._attractor(), cfg.beta
-            neighbours = (self._recent(s.heard, now) if strategy == Strategy.HYBRID
-                          else _NO_POINTS)
-        new = plan_step(
-            s.pos,
+            neighbours = self._recent(s.heard, now) if strategy == Strategy.HYBRID else ()
+        x, y = float(s.pos[0]), float(s.pos[1])
+        arena = s.arena
+        nx, ny = plan_xy(
+            x, y,
             strategy=strategy,
-            attractor=attractor,
+            attractor=(float(attractor[0]), float(attractor[1])),
             beta=beta,
             attraction=cfg.attraction,
             neighbours=neighbours,
             intents=intents,
             min_separation=cfg.min_separation,
             max_step=max_step,
-            arena=s.arena,
+            arena=(float(arena[0]), float(arena[1])),
             tie_angle=s.tie_angle,
         )
-        dx, dy = float(new[0] - s.pos[0]), float(new[1] - s.pos[1])
+        dx, dy = nx - x, ny - y
         metres = math.hypot(dx, dy)
         if metres == 0.0:
             return
-        s.pos = new
+        s.pos = np.array([nx, ny])
         s.heading = math.atan2(dy, dx)
         self._on_crossing(s.battery.drain(metres=metres), out)
-        out.append(MoveIntent(float(new[0]), float(new[1]), dx / cfg.step_s, dy / cfg.step_s,
-                              cfg.step_s))
+        out.append(MoveIntent(nx, ny, dx / cfg.step_s, dy / cfg.step_s, cfg.step_s))
         s.counters["moves"] += 1
 
     def _attractor(self) -> NDArray[np.float64]:
@@ -191,12 +190,14 @@ class RoundStep:
             return s.target
         return s.pos
 
-    def _recent(self, store: dict[int, Sighting], now: float) -> NDArray[np.float64]:
+    def _recent(self, store: dict[int, Sighting], now: float) -> list[tuple[float, float]]:
+        """The (x, y) of the sightings in `store` heard within `heard_within_s`, in the
+        order they were first heard."""
         if not store:
-            return _NO_POINTS
-        rows = np.array(list(store.values()))
-        fresh = rows[:, 2] >= now - self._s.wall(self._s.config.heard_within_s)
-        return rows[fresh, :2]
+            return []
+        since = now - self._s.wall(self._s.config.heard_within_s)
+        # one step: off-loop handlers write to the store
+        return [(x, y) for x, y, t in list(store.values()) if t >= since]
 
     # -- battery --------------------------------------------------------------------------
 

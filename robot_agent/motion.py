@@ -1,11 +1,17 @@
 """Classical motion of one robot: strategies, separation, arena and speed bounds.
 
 Positions are (2,) float arrays in metres, in the arena frame [0, width] x [0, height].
-Each function works on one robot and the (k, 2) array of what it heard, with numpy; the
-agent calls them once per round.
+Each function works on one robot and the (k, 2) array of what it heard, with numpy.
+`plan_xy` is the one round's rule that the agent calls, on plain floats: a robot hears a
+handful of neighbours, and numpy's fixed cost per call on (2,) and (6, 2) arrays was
+about 40 us of a robot's round (of some 300); it follows the numpy functions' arithmetic
+step for step (tests/unit/test_agent_motion.py checks them against each other).
 """
 
 from __future__ import annotations
+
+import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -101,11 +107,77 @@ def plan_step(
     """
     p = np.asarray(position, dtype=np.float64)
     a = np.asarray(attractor, dtype=np.float64)
+    w = np.asarray(arena, dtype=np.float64)
+    x, y = plan_xy(
+        float(p[0]), float(p[1]), strategy=strategy, attractor=(float(a[0]), float(a[1])),
+        beta=beta, attraction=attraction,
+        neighbours=np.asarray(neighbours, dtype=np.float64).reshape(-1, 2).tolist(),
+        intents=np.asarray(intents, dtype=np.float64).reshape(-1, 2).tolist(),
+        min_separation=min_separation, max_step=max_step, arena=(float(w[0]), float(w[1])),
+        tie_angle=tie_angle,
+    )
+    return np.array([x, y])
+
+
+def plan_xy(
+    x: float,
+    y: float,
+    *,
+    strategy: str,
+    attractor: tuple[float, float],
+    beta: float,
+    attraction: float,
+    neighbours: Sequence[Sequence[float]],
+    intents: Sequence[Sequence[float]],
+    min_separation: float,
+    max_step: float,
+    arena: tuple[float, float],
+    tie_angle: float = 0.0,
+) -> tuple[float, float]:
+    """`plan_step` on plain floats: from (x, y), the new (x, y), m.
+
+    neighbours and intents: (x, y) pairs, m. The same rule and the same operations in the
+    same order as `consensus_delta`, `target_point`, `separation_delta` and `bound_step`
+    (sums in the order of the points). Raises ConfigError for an unknown strategy.
+    """
+    ax, ay = attractor
     if strategy == Strategy.HYBRID:
-        desired = p + consensus_delta(p, neighbours, beta) + attraction * (a - p)
+        k = len(neighbours)
+        cx = cy = 0.0
+        if k:
+            sx, sy = neighbours[0][0], neighbours[0][1]
+            for nx, ny in neighbours[1:]:
+                sx += nx
+                sy += ny
+            cx, cy = beta * (sx / k - x), beta * (sy / k - y)
+        dx = x + cx + attraction * (ax - x)
+        dy = y + cy + attraction * (ay - y)
     elif strategy in (Strategy.CPTP, Strategy.PURE_CPTP):
-        desired = target_point(p, a, beta)
+        dx, dy = (1.0 - beta) * x + beta * ax, (1.0 - beta) * y + beta * ay
     else:
         raise ConfigError("strategy", f"{strategy!r} is not one of {', '.join(Strategy.names())}")
-    desired = desired + separation_delta(desired, intents, min_separation, tie_angle=tie_angle)
-    return bound_step(p, desired, max_step=max_step, arena=arena)
+    if intents and min_separation > 0.0:
+        push = None
+        for ix, iy in intents:
+            ux, uy = dx - ix, dy - iy
+            dist = math.hypot(ux, uy)
+            if not dist < min_separation:
+                continue
+            if dist == 0.0:
+                ux, uy = math.cos(tie_angle), math.sin(tie_angle)
+            else:
+                ux, uy = ux / dist, uy / dist
+            gap = min_separation - dist
+            if push is None:
+                push = (gap * ux, gap * uy)
+            else:
+                push = (push[0] + gap * ux, push[1] + gap * uy)
+        if push is not None:
+            dx, dy = dx + push[0], dy + push[1]
+    step_x, step_y = dx - x, dy - y
+    length = math.hypot(step_x, step_y)
+    if length > max_step:
+        scale = max_step / length
+        step_x, step_y = step_x * scale, step_y * scale
+    width, height = arena
+    return min(max(x + step_x, 0.0), width), min(max(y + step_y, 0.0), height)

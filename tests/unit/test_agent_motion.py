@@ -15,6 +15,7 @@ from robot_agent.motion import (
     bound_step,
     consensus_delta,
     plan_step,
+    plan_xy,
     separation_delta,
     target_point,
 )
@@ -157,3 +158,34 @@ def test_unknown_strategy_names_the_field():
         plan_step([0, 0], strategy="teleport", attractor=[1, 1], beta=0.5, attraction=0.0,
                   neighbours=[], intents=[], min_separation=0.0, max_step=1.0, arena=ARENA)
     assert err.value.field == "strategy" and "hybrid" in err.value.reason
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    x=st.floats(0.0, 10.0), y=st.floats(0.0, 6.0), tx=coord, ty=coord,
+    strategy=st.sampled_from(["hybrid", "cptp", "pure-cptp"]),
+    heard=st.lists(st.tuples(st.floats(0, 10), st.floats(0, 6)), max_size=12),
+    intents=st.lists(st.tuples(st.floats(0, 10), st.floats(0, 6)), max_size=12),
+    beta=st.floats(0.0, 1.0), attraction=st.floats(0.0, 1.0),
+    min_separation=st.floats(0.0, 3.0), max_step=st.floats(0.0, 5.0),
+    tie_angle=st.floats(0.0, 2 * math.pi),
+)
+def test_the_float_planner_is_the_numpy_functions_composed(
+        x, y, tx, ty, strategy, heard, intents, beta, attraction, min_separation, max_step,
+        tie_angle):
+    if intents and heard:
+        intents = [*intents, (x, y)]  # a waypoint right on the robot: the tie direction
+    p, a = np.array([x, y]), np.array([tx, ty])
+    pts = np.array(heard, dtype=float).reshape(-1, 2)
+    if strategy == "hybrid":
+        desired = p + consensus_delta(p, pts, beta) + attraction * (a - p)
+    else:
+        desired = target_point(p, a, beta)
+    desired = desired + separation_delta(desired, np.array(intents).reshape(-1, 2),
+                                         min_separation, tie_angle=tie_angle)
+    want = bound_step(p, desired, max_step=max_step, arena=ARENA)
+    got = plan_xy(x, y, strategy=strategy, attractor=(tx, ty), beta=beta,
+                  attraction=attraction, neighbours=heard, intents=intents,
+                  min_separation=min_separation, max_step=max_step,
+                  arena=(float(ARENA[0]), float(ARENA[1])), tie_angle=tie_angle)
+    assert got == pytest.approx(tuple(want), abs=1e-12, rel=0)
