@@ -3,7 +3,7 @@ modelled clock")."""
 
 from __future__ import annotations
 
-import asyncio
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -21,11 +21,12 @@ class ModelledClock:
     of how long this one lasts), so that what follows the clock (periodic messages) is
     spread over the step; a step that begins before the previous one is fully counted
     counts the rest at once. The first step, with nothing to go by, counts at once. The
-    clock never goes back; `moved` is set at each step, for the timers to look again.
+    clock never goes back; at each step it calls what `watch` was given, for the timers
+    to look again.
     """
 
     __slots__ = ("_last_step", "_link", "_paced", "_ramp_len", "_ramp_s", "_ramp_start",
-                 "_skipped", "_step_s", "moved")
+                 "_skipped", "_step_s", "_watchers")
 
     def __init__(self, link: LinkProfile, *, step_s: float, paced: bool) -> None:
         self._link = link
@@ -36,7 +37,7 @@ class ModelledClock:
         self._ramp_start = 0.0
         self._ramp_len = 0.0  # loop seconds it is counted over
         self._last_step: float | None = None
-        self.moved = asyncio.Event()
+        self._watchers: tuple[Callable[[], None], ...] = ()
 
     @property
     def skipped_s(self) -> float:
@@ -63,7 +64,18 @@ class ModelledClock:
         else:
             self._skipped += self._step_s
             self._ramp_s = 0.0
-        self.moved.set()
+        for watcher in self._watchers:
+            watcher()
+
+    def watch(self, callback: Callable[[], None]) -> Callable[[], None]:
+        """Call `callback()` at each step (the clock changes pace), on the step's thread;
+        returns a function that stops it."""
+        self._watchers = (*self._watchers, callback)
+
+        def unwatch() -> None:
+            self._watchers = tuple(w for w in self._watchers if w is not callback)
+
+        return unwatch
 
     def wall_until(self, target: float, loop_time: float) -> float:
         """Loop seconds from `loop_time` until the clock reads `target` (0 if it does)."""

@@ -141,38 +141,36 @@ async def run_periodic(
     stop: Callable[[], bool],
     clock: Callable[[float], float] | None = None,
     wall_until: Callable[[float, float], float] | None = None,
-    moved: asyncio.Event | None = None,
+    watch: Callable[[Callable[[], None]], Callable[[], None]] | None = None,
 ) -> None:
-    """Call each `job(now)` (now: loop time) every `period` seconds of `clock`, in one task,
-    until `stop()`.
+    """Call each `job(now)` (now: loop time) every `period` seconds of `clock`, until
+    `stop()` (checked before each call and at each change of pace) or cancellation.
 
     jobs: (period, job) pairs, period > 0, in seconds of `clock(loop_time)` (default: the
     loop's own); `wall_until(value, loop_time)` is how many loop seconds until the clock
-    reads value; `moved` is set when the clock changes pace (a robot's motion step), which
-    wakes the task. phase in [0, 1): the
-    first call of each job comes `phase * period` after the start, so that jobs of equal
-    period share their wake-ups and robots with different phases spread theirs. A job
-    runs at most once per wake-up, its next call kept on its grid: a jump over several
-    periods (or a late wake-up) is one call, not a burst.
+    reads value; `watch(callback)` makes the clock call `callback()` when it changes pace
+    (a robot's motion step) and returns a function that stops it: the next wake-up is then
+    planned again. phase in [0, 1): the first call of each job comes `phase * period`
+    after the start, so that jobs of equal period share their wake-ups and robots with
+    different phases spread theirs. A job runs at most once per wake-up, its next call
+    kept on its grid: a jump over several periods (or a late wake-up) is one call, not a
+    burst. A job that raises ends this with its exception.
+
+    The wake-ups are loop timers, not a task that wakes: a robot's clock changes pace
+    every round, and waking a task for that alone cost more than the rest of its timers.
     """
     loop = asyncio.get_running_loop()
     clock = clock or (lambda t: t)
     wall_until = wall_until or (lambda value, t: value - t)
     start = clock(loop.time())
     due = [start + phase * period for period, _ in jobs]
-    while True:
-        delay = wall_until(min(due), loop.time())
-        if delay > 0:
-            if moved is None:
-                await asyncio.sleep(delay)
-            else:
-                moved.clear()
-                try:
-                    async with asyncio.timeout(delay):
-                        await moved.wait()
-                except TimeoutError:
-                    pass
+    finished: asyncio.Future[None] = loop.create_future()
+    timer: asyncio.Handle | None = None
+
+    def run_due() -> None:
+        """The body of one wake-up: stop, or call what is due."""
         if stop():
+            finished.set_result(None)
             return
         wall_now = loop.time()
         now = clock(wall_now)
@@ -180,3 +178,51 @@ async def run_periodic(
             if due[i] <= now:
                 job(wall_now)
                 due[i] += period * (math.floor((now - due[i]) / period) + 1)
+
+    def wake() -> None:
+        """Run what is due, until the next call is ahead; then set the timer for it."""
+        nonlocal timer
+        timer = None
+        if finished.done():
+            return
+        try:
+            while True:
+                run_due()
+                if finished.done():
+                    return
+                delay = wall_until(min(due), loop.time())
+                if delay > 0:
+                    timer = loop.call_later(delay, wake)
+                    return
+        except BaseException as err:  # a job failed: so does this
+            if not finished.done():
+                finished.set_exception(err)
+
+    def moved() -> None:
+        """The clock changed pace (inside a step): plan the next wake-up again, never
+        calling a job from inside the step."""
+        nonlocal timer
+        if timer is not None:
+            timer.cancel()
+            timer = None
+        if finished.done():
+            return
+        if stop():
+            finished.set_result(None)
+            return
+        delay = wall_until(min(due), loop.time())
+        timer = loop.call_later(delay, wake) if delay > 0 else loop.call_soon(wake)
+
+    delay = wall_until(min(due), loop.time())
+    if delay > 0:
+        timer = loop.call_later(delay, wake)
+    else:
+        wake()
+    unwatch = watch(moved) if watch is not None else None
+    try:
+        await finished
+    finally:
+        if unwatch is not None:
+            unwatch()
+        if timer is not None:
+            timer.cancel()

@@ -283,7 +283,7 @@ class RobotAgent:
         return tg.create_task(
             run_periodic(jobs, phase=state.timer_phase, stop=self._timers_stop,
                          clock=state.clock, wall_until=state.steps.wall_until,
-                         moved=state.steps.moved),
+                         watch=state.steps.watch),
             name=f"robot-{self.robot_id}-timers",
         )
 
