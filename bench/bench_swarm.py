@@ -192,8 +192,10 @@ def child(robots: int, link: str, rounds: int) -> None:
     import gc
 
     from qswarm_net.launch import SwarmConfig, open_swarm
+    from qswarm_net.quantum import limit_blas_threads
     from qswarm_net.transport import SessionConfig, free_port, run
 
+    limit_blas_threads(1)  # as `qswarm run` does it
     cpu: list[float] = []  # the process's CPU time (every thread) at each round's end
 
     async def run_swarm(config: SwarmConfig):  # as `qswarm run` does it

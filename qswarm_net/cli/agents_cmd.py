@@ -32,7 +32,10 @@ def run(args: argparse.Namespace) -> int:
     from qswarm_net.links import profile
     from qswarm_net.processes._agents import AgentsConfig
     from qswarm_net.processes._ids import parse_ids
+    from qswarm_net.quantum import limit_blas_threads
     from qswarm_net.transport import run as run_loop
+
+    limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
 
     ids = parse_ids(args.ids)
     robot_session = None

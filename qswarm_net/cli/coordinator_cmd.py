@@ -24,7 +24,10 @@ def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import check_json_target, swarm_config
     from qswarm_net.cli._secure import session_from_args
     from qswarm_net.links import profile
+    from qswarm_net.quantum import limit_blas_threads
     from qswarm_net.transport import run as run_loop
+
+    limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
 
     session = session_from_args(args, embedded=True, node="coordinator")
     config = swarm_config(args, session)

@@ -38,8 +38,10 @@ def swarm_config_from_args(args: argparse.Namespace):  # -> SwarmConfig
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import check_json_target
     from qswarm_net.links import profile
+    from qswarm_net.quantum import limit_blas_threads
     from qswarm_net.transport import run as run_precise
 
+    limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
     config = swarm_config_from_args(args)
     check_json_target(args)
     profile(config.link)  # a bad --link fails here, before any session opens

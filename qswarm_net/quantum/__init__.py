@@ -5,6 +5,7 @@ vectorised over robots. Conventions and the paper's errata: docs/quantum.md.
 
 from __future__ import annotations
 
+from qswarm_net.quantum._blas import limit_blas_threads
 from qswarm_net.quantum._density import (
     DEFAULT_TENSOR_MAX_BYTES,
     density_matrix,
@@ -59,6 +60,7 @@ __all__ = [
     "fidelities",
     "fidelity",
     "get_encoding",
+    "limit_blas_threads",
     "lindblad_rhs",
     "liouvillian",
     "marginal",
