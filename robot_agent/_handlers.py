@@ -72,7 +72,7 @@ def gamma_in(robot_ids: np.ndarray, gammas: np.ndarray, robot_id: int) -> float 
     of N robots looking itself up in a broadcast to N costs O(log N), not O(N) (10 000
     robots: 10^5 steps a round instead of 10^8). Ids in another order are scanned.
     """
-    i = int(np.searchsorted(robot_ids, robot_id))
+    i = int(robot_ids.searchsorted(robot_id))
     if i < robot_ids.shape[0] and robot_ids[i] == robot_id:
         return float(gammas[i])
     hits = np.flatnonzero(robot_ids == robot_id)

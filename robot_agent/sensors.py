@@ -17,8 +17,11 @@ MAX_TIME_LEFT_S = 1e9
 def proximity(distance: ArrayLike, sensing_range: float) -> float | NDArray[np.float64]:
     """The noiseless proximity exp(-d^2 / (2 r^2)) at distance d m from the target, in (0, 1].
 
-    Works on a scalar or an array of distances.
+    Works on a scalar or an array of distances (a float, as a robot's reading has, without
+    numpy's cost per call).
     """
+    if type(distance) is float:
+        return math.exp(-(distance * distance) / (2.0 * sensing_range * sensing_range))
     d = np.asarray(distance, dtype=np.float64)
     value = np.exp(-(d * d) / (2.0 * sensing_range * sensing_range))
     return float(value) if value.ndim == 0 else value
@@ -39,7 +42,8 @@ class ProximitySensor:
         """One reading at `position` of a target at `target` (both (x, y) in m), in [0, 1]."""
         p = np.asarray(position, dtype=np.float64)
         t = np.asarray(target, dtype=np.float64)
-        clean = proximity(math.hypot(p[0] - t[0], p[1] - t[1]), self.sensing_range)
+        distance = math.hypot(float(p[0]) - float(t[0]), float(p[1]) - float(t[1]))
+        clean = proximity(distance, self.sensing_range)
         noise = self._rng.normal(0.0, self.sigma) if self.sigma > 0.0 else 0.0
         return min(1.0, max(0.0, clean + noise))
 
