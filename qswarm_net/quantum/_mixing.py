@@ -7,6 +7,7 @@ once. docs/algorithm.md section 1 ("The per-robot update") derives it.
 
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 
 import numpy as np
@@ -94,13 +95,15 @@ def _mix_one(psi_in: ArrayLike, gamma_in: ArrayLike, target: ArrayLike) -> NDArr
         raise InvalidStateError("gammas: each gamma must be a finite number in [0, 1]")
     n_psi = float(np.vdot(psi, psi).real)
     n_t = float(np.vdot(t, t).real)
-    if not (np.isfinite(n_psi) and np.isfinite(n_t)) or n_psi <= 0.0 or n_t <= 0.0:
-        which = "psis" if not (np.isfinite(n_psi) and n_psi > 0.0) else "target"
+    # scalars: math's sqrt and isfinite (sqrt is correctly rounded, as numpy's), without
+    # numpy's cost per call on a Python float
+    if not (math.isfinite(n_psi) and math.isfinite(n_t)) or n_psi <= 0.0 or n_t <= 0.0:
+        which = "psis" if not (math.isfinite(n_psi) and n_psi > 0.0) else "target"
         raise InvalidStateError(f"{which}: a state must be finite and of non-zero norm")
-    psi = psi / np.sqrt(n_psi)
-    t = t / np.sqrt(n_t)
+    psi = psi / math.sqrt(n_psi)
+    t = t / math.sqrt(n_t)
     overlap = complex(np.vdot(t, psi))  # <psi_T|psi>
     size = abs(overlap)
     aligned = t * (overlap / size) if size > _PHASE_EPS else t
     out = psi + g * (aligned - psi)
-    return out / np.sqrt(float(np.vdot(out, out).real))
+    return out / math.sqrt(float(np.vdot(out, out).real))
