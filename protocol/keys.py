@@ -12,6 +12,14 @@ Layout (`<s>` a swarm name, `<id>` a robot id in decimal, 0 = the coordinator):
     qswarm/<s>/coordinator/mission  the mission's parameters (queryable, JSON)
     qswarm/<s>/host/<name>          a process hosting robots: their last reports (queryable)
 
+Beside the swarm's tree, the shared radio channel of a swarm split over processes
+(docs/links.md) has its own, so that recorders and observers of `qswarm/<s>/**` never see
+its bookkeeping:
+
+    qswarm-channel/<s>/info             the channel service: its profile and clock (queryable)
+    qswarm-channel/<s>/job/<client>     frames a process's senders ask the channel to carry
+    qswarm-channel/<s>/grant/<client>   the channel's answers to that process
+
 A swarm name is 1 to 64 of `A-Z a-z 0-9 _ -`, so it is one key chunk with no wildcard or
 special character. A robot id is written in canonical decimal (no sign, no leading zero).
 """
@@ -33,6 +41,10 @@ __all__ = [
     "alive_coordinator_key",
     "alive_pattern",
     "alive_robot_key",
+    "channel_grant_key",
+    "channel_info_key",
+    "channel_job_key",
+    "channel_job_pattern",
     "family_pattern",
     "global_key",
     "host_key",
@@ -48,6 +60,7 @@ __all__ = [
 ]
 
 ROOT = "qswarm"
+CHANNEL_ROOT = "qswarm-channel"
 ALIVE = "alive"
 COORDINATOR = "coordinator"
 ALL = "all"
@@ -138,9 +151,34 @@ def host_key(swarm: str, name: str) -> str:
 
     `name` is one key chunk of A-Z a-z 0-9 _ - (as a swarm name). Raises ProtocolError.
     """
+    return f"{_prefix(swarm)}host/{_chunk('host', name)}"
+
+
+def _chunk(what: str, name: str) -> str:
     if type(name) is not str or _SWARM.fullmatch(name) is None:
-        raise ProtocolError("host", f"{name!r} is not 1 to 64 of A-Z a-z 0-9 _ -")
-    return f"{_prefix(swarm)}host/{name}"
+        raise ProtocolError(what, f"{name!r} is not 1 to 64 of A-Z a-z 0-9 _ -")
+    return name
+
+
+def channel_info_key(swarm: str) -> str:
+    """`qswarm-channel/<swarm>/info`, the queryable of the swarm's channel service."""
+    return f"{CHANNEL_ROOT}/{validate_swarm(swarm)}/info"
+
+
+def channel_job_key(swarm: str, client: str) -> str:
+    """`qswarm-channel/<swarm>/job/<client>`: where process `client` (one key chunk)
+    submits its frames to the channel service. Raises ProtocolError."""
+    return f"{CHANNEL_ROOT}/{validate_swarm(swarm)}/job/{_chunk('client', client)}"
+
+
+def channel_job_pattern(swarm: str) -> str:
+    """`qswarm-channel/<swarm>/job/*`: every client's submissions (the service's intake)."""
+    return f"{CHANNEL_ROOT}/{validate_swarm(swarm)}/job/*"
+
+
+def channel_grant_key(swarm: str, client: str) -> str:
+    """`qswarm-channel/<swarm>/grant/<client>`: the channel service's answers to `client`."""
+    return f"{CHANNEL_ROOT}/{validate_swarm(swarm)}/grant/{_chunk('client', client)}"
 
 
 def host_pattern(swarm: str) -> str:

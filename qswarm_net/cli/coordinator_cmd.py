@@ -16,6 +16,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.transport import add_zenoh_arguments
 
     add_swarm_flags(parser, joining="the robots have not joined")
+    parser.add_argument("--channel", choices=("local", "shared"), default="local",
+                        help="shared: every process's frames go through the swarm's channel "
+                             "service (`qswarm channel`), one radio channel for the whole "
+                             "swarm; local: each process models its own (default local)")
     add_zenoh_arguments(parser)
     add_secure_flags(parser, node=None)
 
@@ -27,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     from qswarm_net.transport import run as run_loop
 
     session = session_from_args(args, embedded=True, node="coordinator")
-    config = swarm_config(args, session)
+    config = swarm_config(args, session, channel=args.channel)
     check_json_target(args)
     profile(config.link)  # a bad --link fails here, before any session opens
     return run_loop(_main(config, args))

@@ -21,6 +21,10 @@ MAX_PER_ROBOT_ROBOTS = 65_535
 with broadcast updates the limit is what one MixingUpdate carries, `MAX_MIXING_ROBOTS`."""
 
 
+CHANNELS = ("local", "shared")
+"""How a swarm's radio channel is modelled: in each process, or by one channel service."""
+
+
 @dataclass(frozen=True, slots=True)
 class SwarmConfig:
     """A coordinator and `robots` agents in one process.
@@ -38,6 +42,8 @@ class SwarmConfig:
     `step_s` is the robots' motion step, modelled seconds per round; with `pace` the run
     takes it in wall time (`step_s / time_scale` a round), so that it can be watched at the
     mission's modelled pace (docs/agents.md, "The modelled clock").
+    `channel` "shared" (a coordinator process only) sends every frame of the swarm through
+    its channel service (`qswarm channel`), "local" models the channel in each process.
     """
 
     robots: int = 10
@@ -62,6 +68,7 @@ class SwarmConfig:
     position_period_s: float = 1.0
     step_s: float = 1.0
     pace: bool = False
+    channel: str = "local"
 
     def __post_init__(self) -> None:
         if self.broadcast:
@@ -73,6 +80,7 @@ class SwarmConfig:
         check_one_of("strategy", self.strategy, Strategy.names())
         check_one_of("encoding", self.encoding, Encoding.labels())
         check_one_of("topology", self.topology, TOPOLOGIES)
+        check_one_of("channel", self.channel, CHANNELS)
         check_whole("iterations", self.iterations, 1)
         check_number("tolerance", self.tolerance, lo=0.0)
         if self.time_scale is not None:

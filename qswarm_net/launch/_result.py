@@ -18,7 +18,7 @@ from qswarm_net.launch._description import RunDescription
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 """4: `messages.stale` (frames overtaken by a newer one of their kind, normal reordering)
 counted apart from `messages.rejected` and `rejected_input` (bad input), `provenance`, and
 `config.step_s` and `config.pace`; 3: `rejected_input` (every refused input by reason, of the

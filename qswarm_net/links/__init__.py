@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from qswarm_net.links._airtime import frame_airtime, lora_nominal_bitrate, lora_time_on_air
 from qswarm_net.links._builtins import LORA_EU868_MAX_PAYLOAD
+from qswarm_net.links._channel import ChannelModel
 from qswarm_net.links._config import (
     LATENCY_KINDS,
     LOSS_KINDS,
@@ -39,7 +40,7 @@ from qswarm_net.links._profile import (
 from qswarm_net.links._shaper import RxShaper, TxShaper
 from qswarm_net.links._stats import DROP_CAUSES, DelayHistogram, LinkStats
 from qswarm_net.links._timer import TimerSlack
-from qswarm_net.links._virtual import VirtualClockLoop
+from qswarm_net.links._virtual import HorizonClockLoop, VirtualClockLoop
 
 __all__ = [
     "DROP_CAUSES",
@@ -51,7 +52,9 @@ __all__ = [
     "MIN_DUTY_CYCLE",
     "TIME_SCALE_RANGE",
     "Access",
+    "ChannelModel",
     "DelayHistogram",
+    "HorizonClockLoop",
     "LatencyConfig",
     "LinkProfile",
     "LinkStats",

@@ -29,6 +29,7 @@ MAX_SOURCES = 16_384
 __all__ = ["RxShaper", "TxShaper"]
 
 Put = Callable[[bytes, bytes | None], None]
+OnAir = Callable[[int, float], None]
 Deliver = Callable[[bytes], None]
 
 
@@ -128,39 +129,58 @@ class TxShaper:
         if self._closed:
             raise LinkError("send on a closed TxShaper")
         chunks = split(frame, self._mtu)
+        count = len(chunks)
+        message_id = self._message_id
+        if count > 1:
+            self._message_id = (message_id + 1) & 0xFFFFFFFF
+
+        def on_air(index: int, end_s: float) -> None:
+            put(chunks[index], None if count == 1 else pack_header(message_id, index, count))
+
+        return await self.shape([len(c) for c in chunks], on_air)
+
+    async def shape(self, sizes: list[int], on_air: OnAir, *,
+                    arrival_s: float | None = None) -> bool:
+        """Carry one frame of fragments of `sizes` bytes (its split, in order): call
+        on_air(index, end_s) as each fragment's exchange ends at modelled time end_s.
+
+        The model without the bytes: `send` runs on it, and so does a shared channel's
+        service (`qswarm_net.links.ChannelModel`) for senders in other processes.
+        `arrival_s` (modelled) is when the frame reached the radio, default now. Returns
+        False if the frame was dropped (counted in stats.drops by cause).
+        """
+        stats = self.stats
+        if self._closed:
+            raise LinkError("send on a closed TxShaper")
         if self._in_shaper > self._max_queue:
             stats.drops["queue_full"] += 1
             return False
         loop = asyncio.get_running_loop()
-        arrival = self._now(loop)
+        arrival = self._now(loop) if arrival_s is None else arrival_s
         if self._dc is not None:
             projected = max(arrival, self._backlog_until, self._free_at)
             if projected - arrival > self.profile.duty_cycle_max_wait_s:
                 stats.drops["duty_cycle"] += 1
                 return False
-            self._backlog_until = projected + sum(self._airtime(len(c)) for c in chunks) / self._dc
+            self._backlog_until = projected + sum(self._airtime(n) for n in sizes) / self._dc
         self._in_shaper += 1
         try:
             async with self._lock:
-                return await self._carry(loop, frame, chunks, arrival, put)
+                return await self._carry(loop, sizes, arrival, on_air)
         finally:
             self._in_shaper -= 1
             if self._in_shaper == 0:
                 self._backlog_until = self._free_at   # forget what dropped frames booked
 
-    async def _carry(self, loop: asyncio.AbstractEventLoop, frame: bytes, chunks: list[bytes],
-                     arrival: float, put: Put) -> bool:
+    async def _carry(self, loop: asyncio.AbstractEventLoop, sizes: list[int], arrival: float,
+                     on_air: OnAir) -> bool:
         stats = self.stats
         medium = self.medium
         retries = self.profile.retries
         dc = self._dc
-        count = len(chunks)
-        message_id = self._message_id
-        if count > 1:
-            self._message_id = (message_id + 1) & 0xFFFFFFFF
         t = max(arrival, self._free_at)
-        for index, chunk in enumerate(chunks):
-            air = self._airtime(len(chunk))
+        for index, size in enumerate(sizes):
+            air = self._airtime(size)
             attempt = 0
             while True:
                 if t > arrival:
@@ -190,11 +210,11 @@ class TxShaper:
                     stats.drops["collision"] += 1
                     return False
                 t = max(acc.retry_s, self._free_at)
-            put(chunk, None if count == 1 else pack_header(message_id, index, count))
+            on_air(index, acc.end_s)
             stats.fragments_sent += 1
             t = max(acc.end_s, self._free_at)
         stats.frames_sent += 1
-        stats.bytes_sent += len(frame)
+        stats.bytes_sent += sum(sizes)
         stats.tx_delay.add(acc.end_s - arrival)
         return True
 

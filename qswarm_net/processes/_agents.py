@@ -14,6 +14,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import os
+import secrets
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -134,6 +135,22 @@ class AgentsHost:
         self._snapshot = NO_REPORTS
         self._own: dict[int, bytes] = {}
         self._signature: tuple = ()
+
+    async def join_channel(self) -> None:
+        """Send every robot's frames through the swarm's channel service: one client per
+        session (in a secure swarm each robot's, under its node name)."""
+        from qswarm_net.processes._join import join_channel
+
+        timeout = self.config.join_timeout_s
+        if self.sessions:
+            for robot_id, session in self.sessions.items():
+                await join_channel(session, self.link, client=f"robot-{robot_id}",
+                                   timeout=timeout)
+        else:
+            name = self.config.name or f"agents-{os.getpid()}"
+            await join_channel(self.session, self.link,
+                               client=f"{name[:56]}-{secrets.token_hex(3)}", timeout=timeout)
+        self.medium = None  # the buses take their session's channel
 
     def check(self) -> None:
         """Raise MissionMismatchError if the mission's settings differ from this process's."""
@@ -289,6 +306,8 @@ async def run_agents(config: AgentsConfig, *, ready: asyncio.Event | None = None
             for robot_id in config.ids[1:]:
                 sessions[robot_id] = await stack.enter_async_context(
                     join_session(config.robot_session(robot_id)))
+        if mission.channel == "shared":
+            await host.join_channel()
         host.build()
         try:
             await host.start()

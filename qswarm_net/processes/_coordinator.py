@@ -23,7 +23,7 @@ from protocol import keys
 from qswarm_net.errors import ConfigError
 from qswarm_net.launch import COORDINATOR_ID, SwarmConfig
 from qswarm_net.processes._errors import JoinError
-from qswarm_net.processes._join import alive_robots, coordinator_alive, join_session
+from qswarm_net.processes._join import alive_robots, coordinator_alive, join_channel, join_session
 from qswarm_net.processes._mission import MissionParams
 from qswarm_net.processes._round_trip import RoundTrips
 from qswarm_net.processes._stats import process_stats
@@ -147,11 +147,15 @@ async def run_coordinator(
             stack.push_async_callback(recorder.aclose)
         link = with_options(profile(config.link), time_scale=config.time_scale,
                             seed=config.seed)
+        if config.channel == "shared":
+            await join_channel(session, link, client="coordinator",
+                               timeout=config.join_timeout_s)
         bus = session.open_bus(COORDINATOR_ID, link=link, role="coordinator")
         mission = MissionParams(
             mission_id=MISSION_ID, robots=config.robots, link=link.name,
             time_scale=link.time_scale, strategy=config.strategy, encoding=config.encoding,
             seed=config.seed, arena=config.arena, target=config.target_xy,
+            channel=config.channel,
         )
         announcement = mission.to_json()
         bus.declare_queryable(keys.mission_key(session.swarm), lambda: announcement)

@@ -6,13 +6,16 @@ import asyncio
 import contextlib
 import socket
 from collections.abc import AsyncIterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from protocol import keys
 from qswarm_net.errors import ConfigError, TransportError
 from qswarm_net.processes._errors import JoinError
 from qswarm_net.processes._mission import MissionParams
 from qswarm_net.transport import SessionConfig, SwarmSession, open_session
+
+if TYPE_CHECKING:
+    from qswarm_net.links import LinkProfile
 
 
 def check_listen_ports(config: SessionConfig) -> None:
@@ -125,3 +128,19 @@ async def alive_robots(session: SwarmSession, *, timeout: float = 1.0) -> set[in
 async def coordinator_alive(session: SwarmSession, *, timeout: float = 1.0) -> bool:
     target = keys.alive_coordinator_key(session.swarm)
     return target in await alive_tokens(session, timeout=timeout)
+
+
+async def join_channel(session: SwarmSession, link: LinkProfile, *, client: str,
+                       timeout: float) -> None:
+    """Send the frames of `session`'s nodes through the swarm's channel service (`qswarm
+    channel`) from now on. The link's ideal profile has no channel: nothing changes.
+
+    Raises ChannelTimeoutError (exit code 3) if no service answers within `timeout`,
+    ChannelError (exit code 2) if it models another link.
+    """
+    from qswarm_net.transport import connect_channel
+
+    if link.is_ideal or session.shared.channel is not None:
+        return
+    session.shared.channel = await connect_channel(session, link, client=client,
+                                                   timeout=timeout)

@@ -111,6 +111,7 @@ class _Launch:
             self.common = ["--secure", cfg.secure]
             self.connect = self.common
         self.router: Child | None = None
+        self.channel: Child | None = None
         self.coordinator: Child | None = None
         self.agents: list[Child] = []
         self.restarts = {"router": 0, "coordinator": 0}
@@ -128,6 +129,19 @@ class _Launch:
              "--swarm", cfg.swarm.swarm, *self.common])
         await _wait_listening(cfg.router, self.router, READY_TIMEOUT_S)
 
+    async def start_channel(self) -> None:
+        """The swarm's channel service, when its link has one channel to share."""
+        cfg = self.cfg
+        if not shares_channel(cfg.swarm.link):
+            return
+        out = cfg.log_dir / "channel.json"
+        out.unlink(missing_ok=True)
+        args = ["channel", *self.connect, "--link", cfg.swarm.link, "--seed", str(cfg.swarm.seed),
+                "--swarm", cfg.swarm.swarm, "--json", str(out)]
+        if cfg.swarm.time_scale is not None:
+            args += ["--time-scale", repr(cfg.swarm.time_scale)]
+        self.channel = await self.supervisor.start("channel", "channel", args, json=out)
+
     async def start_coordinator(self) -> None:
         cfg = self.cfg
         name = self._name("coordinator")
@@ -135,6 +149,8 @@ class _Launch:
         out.unlink(missing_ok=True)  # a result of an earlier launch in the same --logs folder
         args = ["coordinator", *self.connect, *mission_flags(cfg.swarm, robot_side=False),
                 "--quiet", "--json", str(out)]
+        if self.channel is not None:
+            args += ["--channel", "shared"]
         if cfg.record:
             record = cfg.record if self.restarts["coordinator"] == 0 else _numbered(
                 cfg.record, self.restarts["coordinator"] + 1)
@@ -175,10 +191,15 @@ class _Launch:
         try:
             while True:
                 assert self.router is not None and self.coordinator is not None
-                waits = [stopper, self.coordinator.waiter, self.router.waiter]
+                waits = [stopper, self.coordinator.waiter, self.router.waiter,
+                         None if self.channel is None else self.channel.waiter]
                 await asyncio.wait([w for w in waits if w is not None],
                                    return_when=asyncio.FIRST_COMPLETED)
                 if stop.is_set():
+                    return True
+                if self.channel is not None and self.channel.exit_code is not None:
+                    # every frame goes through it: without it the swarm cannot go on
+                    say("the channel service ended: stopping the swarm")
                     return True
                 if self.router.exit_code is not None and self.may_restart(self.router):
                     self.restarts["router"] += 1
@@ -231,6 +252,7 @@ async def launch(
     interrupted = False
     try:
         await run.start_router()
+        await run.start_channel()
         await run.start_coordinator()
         await run.start_agents()
         run.write_listing()
@@ -250,7 +272,9 @@ async def launch(
     finally:
         await supervisor.aclose()
     coordinator = run.coordinator
-    code = _exit_code(coordinator, interrupted)
+    channel_died = run.channel is not None and run.channel.exit_code is not None and not (
+        run.channel.expected_end)
+    code = 1 if channel_died and not stop.is_set() else _exit_code(coordinator, interrupted)
     processes = [c.entry() for c in supervisor.children]
     merged = None
     if coordinator is not None and coordinator.json is not None and coordinator.json.is_file():
@@ -259,10 +283,33 @@ async def launch(
                        if a.json is not None and a.json.is_file()]
         merged = merge_results(coordinator_data, agents_data, processes)
         merged["logs"] = str(cfg.log_dir)
+        merged["channel"] = channel_summary(run.channel)
         start_unix = coordinator_data.get("time", {}).get("mission_start_unix")
         if start_unix is not None and coordinator_data.get("resumed_at") is None:
             merged["time"]["setup_s"] = start_unix - started
     return merged, code
+
+
+def shares_channel(link: str) -> bool:
+    """Whether the frames of a swarm on `link` contend for one channel (ALOHA, CSMA/CA,
+    802.15.4 CSMA-CA): then launch runs a channel service and every process uses it."""
+    from qswarm_net.links import profile
+
+    return profile(link).medium.kind in ("aloha", "csma", "csma-ca")
+
+
+def channel_summary(channel: Child | None) -> dict | None:
+    """What the channel service carried (its --json without provenance), None if none ran
+    or it wrote nothing."""
+    if channel is None or channel.json is None or not channel.json.is_file():
+        return None
+    data = json.loads(channel.json.read_text())
+    stats = data.get("link_stats", {})
+    return {"link": data.get("link"), "lag_s": data.get("lag_s"),
+            "frames": data.get("frames"), "late": data.get("late"),
+            "malformed": data.get("malformed"), "refused": data.get("refused"),
+            "senders": data.get("senders"), "collisions": stats.get("collisions"),
+            "busy_s": stats.get("busy_s"), "drops": stats.get("drops")}
 
 
 def _exit_code(coordinator: Child | None, interrupted: bool) -> int:

@@ -2,8 +2,8 @@
 
 The coordinator process answers queries on `qswarm/<s>/coordinator/mission` with this JSON;
 an agents process reads it before its robots announce themselves, adopts what the swarm
-shares (size, arena) and refuses a mission whose link, time scale, strategy or encoding
-differs from its own flags.
+shares (size, arena, whether its frames go through a shared radio channel) and refuses a
+mission whose link, time scale, strategy or encoding differs from its own flags.
 """
 
 from __future__ import annotations
@@ -31,6 +31,9 @@ class MissionParams:
     seed: int
     arena: tuple[float, float] = (10.0, 10.0)
     target: tuple[float, float] = (8.0, 8.0)
+    channel: str = "local"
+    """"shared": every process's frames go through the swarm's channel service
+    (`qswarm channel`); "local": each process models its own channel."""
 
     def to_json(self) -> bytes:
         data = asdict(self)
@@ -50,15 +53,19 @@ class MissionParams:
             raise ValueError("not a mission announcement of version "
                              f"{ANNOUNCEMENT_VERSION}")
         try:
-            return cls(
+            mission = cls(
                 mission_id=int(data["mission_id"]), robots=int(data["robots"]),
                 link=str(data["link"]), time_scale=float(data["time_scale"]),
                 strategy=str(data["strategy"]), encoding=str(data["encoding"]),
                 seed=int(data["seed"]), arena=tuple(float(v) for v in data["arena"]),
                 target=tuple(float(v) for v in data["target"]),
+                channel=str(data.get("channel", "local")),
             )
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f"not a mission announcement: {err!r}") from err
+        if mission.channel not in ("local", "shared"):
+            raise ValueError(f"not a mission announcement: channel {mission.channel!r}")
+        return mission
 
     def differences(self, **mine: object) -> dict[str, tuple[object, object]]:
         """The checked settings where `mine` differs: {name: (mine, the mission's)}."""

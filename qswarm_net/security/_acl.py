@@ -9,17 +9,23 @@ session's TLS certificate. Default deny. What a node may *say* is decided at ing
   `coordinator/mission`;
 - robot-<id>: put on `<family>/<id>` for the robot families (never `update/**`); the token
   `alive/robot/<id>`; declare_queryable and reply on `host/robot-<id>`;
+- channel (the shared radio channel's service): put on `qswarm-channel/<swarm>/grant/**`;
+  declare_queryable and reply on `qswarm-channel/<swarm>/info`;
+- robot-<id> and the coordinator also submit frames to it, on
+  `qswarm-channel/<swarm>/job/robot-<id>` and `.../job/coordinator` (the service itself
+  refuses a job for another node than the client's);
 - observer: nothing.
 
 Every role may subscribe, query and watch liveliness (declare_subscriber, query,
-declare_liveliness_subscriber, liveliness_query) under `qswarm/<swarm>/**`, and receive
-(egress) anything there. Routers trust one another on every key.
+declare_liveliness_subscriber, liveliness_query) under `qswarm/<swarm>/**` and
+`qswarm-channel/<swarm>/**`, and receive (egress) anything there. Routers trust one another
+on every key.
 """
 
 from __future__ import annotations
 
 from protocol import Family
-from qswarm_net.security._names import COORDINATOR, OBSERVER, robot_name
+from qswarm_net.security._names import CHANNEL, COORDINATOR, OBSERVER, robot_name
 
 MESSAGES = ("put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
             "liveliness_token", "liveliness_query", "declare_liveliness_subscriber")
@@ -36,25 +42,37 @@ def _rule(rule_id: str, messages: tuple[str, ...], flows: tuple[str, ...],
 
 
 def robot_put_keys(swarm: str, robot_id: int) -> list[str]:
-    """The keys robot `robot_id` may publish on: its own `<family>/<id>` keys."""
-    return [f"qswarm/{swarm}/{family}/{robot_id}" for family in ROBOT_FAMILIES]
+    """The keys robot `robot_id` may publish on: its own `<family>/<id>` keys, and its
+    frames for the shared channel."""
+    return [*(f"qswarm/{swarm}/{family}/{robot_id}" for family in ROBOT_FAMILIES),
+            f"qswarm-channel/{swarm}/job/{robot_name(robot_id)}"]
 
 
 def coordinator_put_keys(swarm: str) -> list[str]:
     """The keys the coordinator may publish on: mission control, updates, and its own
-    sender-0 keys (RoundSummary on quantum/0, task announcements, role assignments)."""
+    sender-0 keys (RoundSummary on quantum/0, task announcements, role assignments), and
+    its frames for the shared channel."""
     p = f"qswarm/{swarm}"
-    return [f"{p}/global", f"{p}/update/**", *(f"{p}/{family}/0" for family in ROBOT_FAMILIES)]
+    return [f"{p}/global", f"{p}/update/**", *(f"{p}/{family}/0" for family in ROBOT_FAMILIES),
+            f"qswarm-channel/{swarm}/job/{COORDINATOR}"]
+
+
+def channel_put_keys(swarm: str) -> list[str]:
+    """The keys the channel service may publish on: its answers to every client."""
+    return [f"qswarm-channel/{swarm}/grant/**"]
 
 
 def access_control(swarm: str, *, robots: int, routers: list[str]) -> dict:
     """The `access_control` section of a router's config for a swarm of robots 1..`robots`."""
     p = f"qswarm/{swarm}"
+    c = f"qswarm-channel/{swarm}"
     coordinator_services = [f"{p}/coordinator/state", f"{p}/coordinator/mission"]
     rules = [
         _rule("mesh", MESSAGES, ("ingress", "egress"), ["**"]),
-        _rule("read", READ_MESSAGES, ("ingress",), [f"{p}/**"]),
-        _rule("deliver", MESSAGES, ("egress",), [f"{p}/**"]),
+        _rule("read", READ_MESSAGES, ("ingress",), [f"{p}/**", f"{c}/**"]),
+        _rule("deliver", MESSAGES, ("egress",), [f"{p}/**", f"{c}/**"]),
+        _rule("channel-put", ("put",), ("ingress",), channel_put_keys(swarm)),
+        _rule("channel-serve", ("declare_queryable", "reply"), ("ingress",), [f"{c}/info"]),
         _rule("coordinator-put", ("put",), ("ingress",), coordinator_put_keys(swarm)),
         _rule("coordinator-token", ("liveliness_token",), ("ingress",),
               [f"{p}/alive/coordinator"]),
@@ -64,14 +82,17 @@ def access_control(swarm: str, *, robots: int, routers: list[str]) -> dict:
     subjects = [
         {"id": "routers", "cert_common_names": list(routers)},
         {"id": COORDINATOR, "cert_common_names": [COORDINATOR]},
+        {"id": CHANNEL, "cert_common_names": [CHANNEL]},
         {"id": OBSERVER, "cert_common_names": [OBSERVER]},
     ]
     policies = [
         {"id": "routers", "rules": ["mesh"], "subjects": ["routers"]},
         {"id": "everyone", "rules": ["read", "deliver"],
-         "subjects": [COORDINATOR, OBSERVER, *(robot_name(i) for i in range(1, robots + 1))]},
+         "subjects": [COORDINATOR, CHANNEL, OBSERVER,
+                      *(robot_name(i) for i in range(1, robots + 1))]},
         {"id": COORDINATOR, "rules": ["coordinator-put", "coordinator-token",
                                       "coordinator-serve"], "subjects": [COORDINATOR]},
+        {"id": CHANNEL, "rules": ["channel-put", "channel-serve"], "subjects": [CHANNEL]},
     ]
     for robot_id in range(1, robots + 1):
         name = robot_name(robot_id)
@@ -96,6 +117,8 @@ def allowed_puts(swarm: str, node: str) -> list[str]:
     parsed = parse_node(node)
     if parsed.role == COORDINATOR:
         return coordinator_put_keys(swarm)
+    if parsed.role == CHANNEL:
+        return channel_put_keys(swarm)
     if parsed.role == "robot":
         assert parsed.robot_id is not None
         return robot_put_keys(swarm, parsed.robot_id)

@@ -22,7 +22,7 @@ from qswarm_net.errors import ConfigError, ProtocolError
 from qswarm_net.security._acl import access_control
 from qswarm_net.security._certs import CertificateAuthority
 from qswarm_net.security._configs import client_config, router_config
-from qswarm_net.security._names import COORDINATOR, OBSERVER, robot_name, router_names
+from qswarm_net.security._names import CHANNEL, COORDINATOR, OBSERVER, robot_name, router_names
 
 MANIFEST = "secure.json"
 CA_CERT = "ca.crt"
@@ -41,7 +41,7 @@ class SecureLayout:
     routers: dict[str, str]  # name -> tls/ endpoint it listens on
 
     def nodes(self) -> list[str]:
-        return [*self.routers, COORDINATOR,
+        return [*self.routers, COORDINATOR, CHANNEL,
                 *(robot_name(i) for i in range(1, self.robots + 1)), OBSERVER]
 
 
@@ -119,8 +119,8 @@ def _write_folder(folder: Path, final: Path, layout: SecureLayout) -> None:
         cert, key = issue(name, [host, "localhost"])
         write_config(name, router_config(ca=ca_path, cert=cert, key=key, listen=endpoint,
                                          connect=endpoints[:k], access_control=acl))
-    nodes = [(COORDINATOR, 0), *((robot_name(i), i - 1) for i in range(1, layout.robots + 1)),
-             (OBSERVER, 0)]
+    nodes = [(COORDINATOR, 0), (CHANNEL, 0),
+             *((robot_name(i), i - 1) for i in range(1, layout.robots + 1)), (OBSERVER, 0)]
     for name, index in nodes:
         cert, key = issue(name)
         write_config(name, client_config(ca=ca_path, cert=cert, key=key,

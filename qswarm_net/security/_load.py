@@ -41,7 +41,7 @@ class SecureFolder:
         node = parse_node(name)
         if not (self.path / f"{name}.json5").is_file():
             raise ConfigError("as", f"{name!r} has no config in {self.path} (its nodes: "
-                                    f"{', '.join(self.routers)}, coordinator, robot-1 .. "
+                                    f"{', '.join(self.routers)}, coordinator, channel, robot-1 .. "
                                     f"robot-{self.robots}, observer)")
         return node
 

@@ -10,6 +10,7 @@ from qswarm_net.errors import ConfigError
 
 ROUTER = "router"
 COORDINATOR = "coordinator"
+CHANNEL = "channel"
 OBSERVER = "observer"
 ROBOT_PREFIX = "robot-"
 
@@ -19,7 +20,8 @@ _ROUTER = re.compile(r"router(?:-([1-9][0-9]*))?")
 
 @dataclass(frozen=True, slots=True)
 class Node:
-    """One node: `name` (the common name), `role` (router, coordinator, robot, observer)
+    """One node: `name` (the common name), `role` (router, coordinator, channel, robot,
+    observer)
     and, for a robot, its id."""
 
     name: str
@@ -38,7 +40,7 @@ def router_names(count: int) -> list[str]:
 
 def parse_node(name: str) -> Node:
     """The Node named `name`; ConfigError("as") when it is not a node name."""
-    if name in (COORDINATOR, OBSERVER):
+    if name in (COORDINATOR, CHANNEL, OBSERVER):
         return Node(name, name)
     if _ROUTER.fullmatch(name):
         return Node(name, ROUTER)
@@ -46,4 +48,4 @@ def parse_node(name: str) -> Node:
     if match:
         return Node(name, "robot", int(match.group(1)))
     raise ConfigError("as", f"{name!r} is not a node: router, router-K, coordinator, "
-                            "robot-ID or observer")
+                            "channel, robot-ID or observer")

@@ -2,6 +2,13 @@
 
 from qswarm_net.transport._bridge import ThreadBridge
 from qswarm_net.transport._bus import Bus, Listener, Subscription
+from qswarm_net.transport._channel import (
+    ChannelClient,
+    ChannelError,
+    ChannelInfo,
+    ChannelTimeoutError,
+    connect_channel,
+)
 from qswarm_net.transport._config import (
     DEFAULT_PORT,
     SessionConfig,
@@ -24,6 +31,10 @@ __all__ = [
     "REJECTION_CAUSES",
     "Bus",
     "BusStats",
+    "ChannelClient",
+    "ChannelError",
+    "ChannelInfo",
+    "ChannelTimeoutError",
     "FamilyQos",
     "FrameOrder",
     "LatencySamples",
@@ -37,6 +48,7 @@ __all__ = [
     "ThreadBridge",
     "add_zenoh_arguments",
     "config_from_args",
+    "connect_channel",
     "embedded_config",
     "expected_sender",
     "free_port",

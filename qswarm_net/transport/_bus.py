@@ -227,7 +227,14 @@ class Bus:
         self._closed = False
         self._shaped = not self.link.is_ideal
         self._tx = None
-        if self._shaped:
+        channel = self._shared.channel
+        if self._shaped and medium is None and channel is not None:
+            if channel.profile != self.link:
+                raise TransportError(f"node {node_id} is on link {self.link.name!r}, the "
+                                     f"session's shared channel on {channel.profile.name!r}")
+            self.medium = None
+            self._tx = channel.transmitter(node_id, self.link_stats)
+        elif self._shaped:
             self.medium = medium if medium is not None else self._shared.medium_for(self.link)
             self._tx = TxShaper(self.link, self.medium, node_id=node_id, stats=self.link_stats,
                                 slack=self._shared.timer_slack())

@@ -310,6 +310,8 @@ class SwarmSession:
         """Close every bus, undeclare everything, close the Zenoh session."""
         if self._closed:
             return
+        if self._shared.channel is not None:
+            self._shared.channel.close()  # frames waiting for the channel service end now
         for bus in list(self._buses):
             await bus.aclose()
         self._closed = True

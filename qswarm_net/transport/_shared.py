@@ -17,6 +17,7 @@ from qswarm_net.transport._freshness import FrameOrder, Freshness
 
 if TYPE_CHECKING:
     from qswarm_net.links import LinkProfile, Medium, TimerSlack
+    from qswarm_net.transport._channel import ChannelClient
     from qswarm_net.transport._membership import Membership
 
 log = logging.getLogger("qswarm_net.transport")
@@ -29,7 +30,7 @@ class BusShared:
     """State shared by every bus of one session. Safe to use from Zenoh's threads too
     (`decode` and `note_malformed`), since off-loop receivers decode there."""
 
-    __slots__ = ("_malformed_logged", "_mediums", "_memo", "_timer_slack", "trust")
+    __slots__ = ("_malformed_logged", "_mediums", "_memo", "_timer_slack", "channel", "trust")
 
     def __init__(self, trust: Freshness | None = None) -> None:
         self.trust = trust if trust is not None else Freshness()
@@ -37,6 +38,9 @@ class BusShared:
         self._malformed_logged: set[str] = set()
         self._mediums: dict[Any, Medium] = {}
         self._timer_slack: TimerSlack | None = None
+        self.channel: ChannelClient | None = None
+        """The swarm's shared radio channel, when this session's nodes use one
+        (`connect_channel`): their frames are modelled by its service, not locally."""
 
     def decode(self, frame: bytes) -> Any:
         """`protocol.decode`, remembering the last frame so a fan-out decodes it once.

@@ -59,12 +59,23 @@ def test_a_swarm_that_does_not_assemble_in_time_is_exit_code_3():
     assert "no coordinator announced a mission" in proc.stderr
 
 
+def test_a_shared_channel_without_its_service_is_exit_code_3():
+    proc = _qswarm("coordinator", "--robots", "3", "--link", "zigbee", "--channel", "shared",
+                   "--join-timeout", "0.5", "-l", free_endpoint())
+    assert proc.returncode == 3, proc.stderr
+    assert "no channel service" in proc.stderr and "qswarm channel" in proc.stderr
+
+
 @pytest.mark.parametrize("args, words", [
     (["agents", "--ids", "5-1"], ["ids", "reversed"]),
     (["agents", "--ids", "1-3", "--strategy", "fastest"], ["strategy", "pure-cptp"]),
     (["coordinator", "--join-timeout", "0"], ["join-timeout"]),
     (["launch", "--robots", "2", "--processes", "3"], ["processes", "one process per robot"]),
     (["launch", "--file", "no-such.toml"], ["file", "no such file"]),
+    (["channel", "--link", "ideal"], ["link", "ideal"]),
+    (["channel", "--link", "lora-sf7", "--channel-lag", "0"], ["channel-lag", "0.001"]),
+    (["channel", "--link", "no-such-link"], ["link", "lora-sf7"]),
+    (["coordinator", "--link", "zigbee", "--channel", "everywhere"], ["--channel", "shared"]),
 ])
 def test_bad_arguments_are_exit_code_2_and_name_the_flag(args, words, tmp_path):
     import os

@@ -56,7 +56,7 @@ def test_launch_merges_the_processes_and_a_robot_behaves_as_in_one_process(tmp_p
     )
     assert proc.returncode == 0, proc.stderr
     data = json.loads(out.read_text())
-    assert data["schema"] == 4 and len(data["rounds"]) == 11
+    assert data["schema"] == 5 and len(data["rounds"]) == 11
     assert set(data["rejected_input"]) == {"bus", "coordinator", "robots", "total"}
     roles = [(p["role"], p["robots"], p["exit_code"]) for p in data["processes"]]
     assert roles[1:] == [("coordinator", 0, 0), ("agents", 2, 0), ("agents", 2, 0),
@@ -86,6 +86,29 @@ def test_launch_merges_the_processes_and_a_robot_behaves_as_in_one_process(tmp_p
     assert run.returncode == 0, run.stderr
     one = json.loads(single.read_text())["final"]["trace_distance"]
     assert data["final"]["trace_distance"] == pytest.approx(one, abs=1e-9)
+
+
+def test_launch_on_a_contended_link_shares_one_channel_across_its_processes(tmp_path):
+    out, logs = tmp_path / "launch.json", tmp_path / "logs"
+    proc = subprocess.run(
+        _qswarm("launch", "--robots", "6", "--processes", "2", "--link", "zigbee",
+                "--time-scale", "2", "--iterations", "3", "--tolerance", "0", *MISSION,
+                "--json", str(out), "--logs", str(logs), "-l", free_endpoint()),
+        capture_output=True, text=True, timeout=TIMEOUT,
+    )
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    roles = [p["role"] for p in data["processes"]]
+    assert roles.count("channel") == 1 and roles.count("agents") == 2
+    channel = data["channel"]
+    assert channel["link"] == "zigbee" and channel["late"] == 0 and channel["malformed"] == 0
+    assert channel["senders"] == 7                  # six robots and the coordinator
+    link = data["link_stats"]
+    decided = link["frames_sent"] + sum(n for cause, n in link["drops"].items()
+                                        if cause in ("collision", "channel_busy",
+                                                     "duty_cycle", "queue_full"))
+    assert channel["frames"] == decided            # every frame went through the service
+    assert channel["busy_s"] > link["airtime_s"] > 0   # busy time holds the ACKs too
 
 
 @contextlib.contextmanager

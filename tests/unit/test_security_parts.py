@@ -88,15 +88,36 @@ def test_a_robot_may_publish_only_its_own_keys_and_hold_only_its_own_token():
     rules = _policy_rules(acl, "robot-2")
     puts = [k for r in rules if "put" in r["messages"] and "ingress" in r["flows"]
             for k in r["key_exprs"]]
-    assert sorted(puts) == sorted(f"qswarm/lab/{f}/2" for f in
-                                  ("status", "localization", "task", "motion", "info", "roles",
-                                   "quantum"))
+    assert sorted(puts) == sorted([*(f"qswarm/lab/{f}/2" for f in
+                                     ("status", "localization", "task", "motion", "info",
+                                      "roles", "quantum")),
+                                   "qswarm-channel/lab/job/robot-2"])
     tokens = [k for r in rules if "liveliness_token" in r["messages"] for k in r["key_exprs"]
               if "ingress" in r["flows"]]
     assert tokens == ["qswarm/lab/alive/robot/2"]
     observer = _policy_rules(acl, "observer")
     assert not [r for r in observer if "put" in r["messages"] and "ingress" in r["flows"]]
     assert {s["id"]: s["cert_common_names"] for s in acl["subjects"]}["robot-3"] == ["robot-3"]
+
+
+def test_the_channel_service_may_answer_every_client_and_nothing_else():
+    acl = access_control("lab", robots=3, routers=["router"])
+    rules = _policy_rules(acl, "channel")
+    puts = [k for r in rules if "put" in r["messages"] and "ingress" in r["flows"]
+            for k in r["key_exprs"]]
+    assert puts == ["qswarm-channel/lab/grant/**"]
+    serves = [k for r in rules if "declare_queryable" in r["messages"] and "ingress" in r["flows"]
+              and r["id"] != "read" for k in r["key_exprs"]]
+    assert serves == ["qswarm-channel/lab/info"]
+    assert not [r for r in rules if "liveliness_token" in r["messages"]
+                and "ingress" in r["flows"]]
+    topics = ["qswarm-channel/lab/grant/robot-1", "qswarm-channel/lab/job/robot-1",
+              "qswarm/lab/quantum/1", "qswarm/lab/update/all"]
+    assert forbidden_puts("lab", "channel", topics) == topics[1:]
+    assert forbidden_puts("lab", "robot-1", topics) == [topics[0], topics[3]]
+    assert forbidden_puts("lab", "coordinator", ["qswarm-channel/lab/job/coordinator",
+                                                 "qswarm-channel/lab/job/robot-1"]) == [
+        "qswarm-channel/lab/job/robot-1"]
 
 
 def test_forbidden_puts_name_what_the_routers_would_drop():

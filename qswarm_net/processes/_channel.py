@@ -1,0 +1,220 @@
+"""The shared radio channel of a swarm split over processes: what `qswarm channel` runs.
+
+One service per swarm holds the swarm's `ChannelModel` (one `Medium`, a `TxShaper` per
+sending node) on a `HorizonClockLoop` that trails the real clock by `lag_s`: every
+frame a process submits within that lag is decided in modelled time, in order, as if all
+senders lived in one process (docs/links.md). The service answers on `info` with the
+swarm's clock (modelled t = 0 is its start), so that every process stamps frames on one
+clock. In a secure swarm it is the node `channel`, and a client may submit only for its
+own node (robot-ID for robot ID, coordinator for node 0).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from protocol import ProtocolError, keys
+from qswarm_net.errors import ConfigError
+from qswarm_net.processes._join import join_session
+from qswarm_net.transport import SessionConfig
+
+DEFAULT_LAG_S = 0.02
+"""Real seconds the channel's decisions trail the real clock: longer than a frame's trip
+from any process to the service on a loaded host (~0.1-5 ms on one machine)."""
+LAG_RANGE = (1e-3, 10.0)
+COORDINATOR_NODE = 0
+
+
+@dataclass(frozen=True, slots=True)
+class ChannelConfig:
+    """The channel of `link` (with `time_scale`, `seed` as the swarm's flags) for the swarm
+    of `session`. `secure`: clients are node names and submit for their own node only."""
+
+    session: SessionConfig
+    link: str
+    time_scale: float | None = None
+    seed: int = 0
+    lag_s: float = DEFAULT_LAG_S
+    secure: bool = False
+
+    def __post_init__(self) -> None:
+        from qswarm_net.checks import check_number, check_whole
+
+        check_number("channel-lag", self.lag_s, lo=LAG_RANGE[0], hi=LAG_RANGE[1])
+        check_whole("seed", self.seed, 0)
+
+    def profile(self):  # -> LinkProfile
+        """The link profile with the swarm's time scale and seed; ConfigError for `ideal`
+        (nothing on it contends, waits or is lost: there is no channel to share)."""
+        from qswarm_net.links import TIME_SCALE_RANGE, profile, with_options
+
+        if self.time_scale is not None:
+            from qswarm_net.checks import check_number
+
+            check_number("time-scale", self.time_scale, lo=TIME_SCALE_RANGE[0],
+                         hi=TIME_SCALE_RANGE[1])
+        link = with_options(profile(self.link), time_scale=self.time_scale, seed=self.seed)
+        if link.is_ideal:
+            raise ConfigError("link", "the ideal link has no radio channel to share: give a "
+                                      "profile with delay, loss or contention")
+        return link
+
+
+@dataclass(slots=True)
+class ChannelReport:
+    """What the channel carried: frames submitted, late ones, refused or malformed batches,
+    and the senders' link counters with the medium's collisions and busy time."""
+
+    link: str
+    lag_s: float
+    frames: int = 0
+    late: int = 0
+    malformed: int = 0
+    refused: int = 0
+    senders: int = 0
+    clients: list[str] = field(default_factory=list)
+    stats: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        from qswarm_net.launch._result import SCHEMA_VERSION
+        from qswarm_net.provenance import provenance
+
+        return {"schema": SCHEMA_VERSION, "provenance": provenance(), "role": "channel",
+                "link": self.link, "lag_s": self.lag_s, "frames": self.frames,
+                "late": self.late, "malformed": self.malformed, "refused": self.refused,
+                "senders": self.senders, "clients": self.clients, "link_stats": self.stats}
+
+
+def _client_node(client: str) -> int | None:
+    """The one node a secure client may submit for, None if it names no sending node."""
+    from qswarm_net.security import parse_node
+
+    try:
+        node = parse_node(client)
+    except ConfigError:
+        return None
+    if node.role == "coordinator":
+        return COORDINATOR_NODE
+    return node.robot_id
+
+
+class ChannelService:
+    """The service's receiver of job batches and sender of answers (on its loop)."""
+
+    off_loop = False
+
+    def __init__(self, session, model, *, secure: bool) -> None:
+        self.session = session
+        self.model = model
+        self.secure = secure
+        self.malformed = 0
+        self.refused = 0
+        self.clients: set[str] = set()
+        self._mtu = model.profile.max_payload_bytes
+        self._on_air: dict[str, list] = {}
+        self._done: dict[str, list] = {}
+        self._flush_due = False
+
+    def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        from qswarm_net.transport._channel import decode_jobs
+
+        client = key.rsplit("/", 1)[1]
+        try:
+            jobs = decode_jobs(payload, mtu=self._mtu)
+        except ProtocolError:
+            self.malformed += 1
+            return
+        if self.secure:
+            own = _client_node(client)
+            if any(job[0] != own for job in jobs):
+                self.refused += 1
+                return
+        self.clients.add(client)
+        submit = self.model.submit
+        for node, job_id, arrival_s, sizes in jobs:
+            submit(node, arrival_s, sizes, self._on_air_of(client, node, job_id),
+                   self._done_of(client, node, job_id))
+
+    def _on_air_of(self, client: str, node: int, job_id: int) -> Callable[[int, float], None]:
+        def on_air(index: int, end_s: float) -> None:
+            self._on_air.setdefault(client, []).append((node, job_id, index, end_s))
+            self._schedule_flush()
+        return on_air
+
+    def _done_of(self, client: str, node: int, job_id: int) -> Callable[[str | None, float],
+                                                                          None]:
+        def on_done(cause: str | None, airtime_s: float) -> None:
+            self._done.setdefault(client, []).append((node, job_id, cause, airtime_s))
+            self._schedule_flush()
+        return on_done
+
+    def _schedule_flush(self) -> None:
+        if not self._flush_due:
+            self._flush_due = True
+            asyncio.get_running_loop().call_soon(self._flush)
+
+    def _flush(self) -> None:
+        """Send each client what was decided at this instant, in one batch."""
+        from qswarm_net.transport._channel import encode_grants
+
+        self._flush_due = False
+        on_air, done = self._on_air, self._done
+        self._on_air, self._done = {}, {}
+        if self.session.closed:
+            return
+        for client in on_air.keys() | done.keys():
+            self.session.put_raw(keys.channel_grant_key(self.session.swarm, client),
+                                 encode_grants(on_air.get(client, []), done.get(client, [])))
+
+
+async def serve_channel(config: ChannelConfig, stop: asyncio.Event, *,
+                        on_ready: Callable[[str], None] | None = None) -> ChannelReport:
+    """Model the swarm's channel until `stop` is set; what it carried.
+
+    Runs on a `HorizonClockLoop` (`run_channel` makes one); the swarm's modelled t = 0 is
+    that loop's time 0. Raises ConfigError for a bad config, JoinError if Zenoh fails.
+    """
+    from qswarm_net.links import ChannelModel, HorizonClockLoop
+    from qswarm_net.transport import ChannelInfo
+
+    loop = asyncio.get_running_loop()
+    if not isinstance(loop, HorizonClockLoop):
+        raise ConfigError("loop", "the channel service runs on a HorizonClockLoop "
+                                  "(use run_channel)")
+    link = config.profile()
+    epoch_ns = time.time_ns() - round((time.monotonic() - loop.origin) * 1e9)
+    info = ChannelInfo(link.name, link.time_scale, link.seed, epoch_ns, loop.lag_s).encode()
+    model = ChannelModel(link)
+    report = ChannelReport(link=link.name, lag_s=loop.lag_s)
+    async with join_session(config.session) as session:
+        service = ChannelService(session, model, secure=config.secure)
+        session.add_receiver(keys.channel_job_pattern(session.swarm), service, batched=True)
+        session.declare_queryable(keys.channel_info_key(session.swarm), lambda: info)
+        if on_ready is not None:
+            on_ready(link.name)
+        try:
+            await stop.wait()
+        finally:
+            await model.close()
+            report.frames, report.late = model.frames, model.late
+            report.malformed, report.refused = service.malformed, service.refused
+            report.senders = model.senders
+            report.clients = sorted(service.clients)
+            report.stats = model.node_stats().as_dict()
+    return report
+
+
+def run_channel(work: Callable[[], object], *, lag_s: float) -> object:
+    """Run the coroutine `work()` on a new `HorizonClockLoop` trailing by `lag_s`."""
+    from qswarm_net.links import HorizonClockLoop
+
+    origin = time.monotonic()
+    with asyncio.Runner(loop_factory=lambda: HorizonClockLoop(origin, lag_s)) as runner:
+        return runner.run(work())  # type: ignore[arg-type]
+
+
+__all__ = ["DEFAULT_LAG_S", "ChannelConfig", "ChannelReport", "ChannelService",
+           "run_channel", "serve_channel"]

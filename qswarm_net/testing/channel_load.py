@@ -1,0 +1,284 @@
+"""A Poisson load on a swarm's radio channel from one process: tests and benches of the
+channel shared across processes run it as real processes.
+
+    python -m qswarm_net.testing.channel_load --ids 1-40 --link lora-sf7 --rate 0.1 \
+        --duration 60 [--channel shared -e tcp/127.0.0.1:PORT] --json OUT
+
+Each node sends PositionUpdates at exponential gaps of mean 1/`rate` modelled seconds,
+drawn from (seed, node) alone, for `duration` modelled seconds from a common start, then
+waits for its last frame. The start is a wall-clock instant, so that every process of a
+run offers its load over the same interval: `--start-at UNIX_S`, or else the process
+prints `ready` once its nodes are set up and reads the instant from a line `go UNIX_S` on
+its standard input. The JSON holds what the senders saw: frames
+offered, frames that went out, drops by cause and each frame's modelled transmit delay.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+from protocol import PositionUpdate
+
+__all__ = ["ALPHA", "compare", "ks_bound", "ks_distance", "main", "proportion_z",
+           "run_load", "run_split"]
+
+ALPHA = 1e-5
+"""Significance of each comparison (two-sided)."""
+Z_CRIT = 4.4172
+"""The two-sided standard-normal quantile for ALPHA."""
+KS_C = math.sqrt(-math.log(ALPHA / 2) / 2)
+VARIANCE_INFLATION = 3.0
+"""Variance of a delivered count against the binomial's: a collision kills two frames or
+more at once, so outcomes are not independent."""
+KS_SAMPLE_FRACTION = 0.25
+"""The effective share of independent delays: one sender's consecutive delays are tied
+through its queue, duty-cycle wait and backoff."""
+
+
+def proportion_z(k1: int, n1: int, k2: int, n2: int) -> float:
+    """|z| of the difference of two proportions k/n, with the inflated variance."""
+    p1, p2 = k1 / n1, k2 / n2
+    var = VARIANCE_INFLATION * (p1 * (1 - p1) / n1 + p2 * (1 - p2) / n2)
+    return abs(p1 - p2) / math.sqrt(max(var, 1e-300))
+
+
+def ks_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """The two-sample Kolmogorov-Smirnov statistic: the largest gap between the ECDFs."""
+    a, b = np.sort(a), np.sort(b)
+    x = np.concatenate([a, b])
+    fa = np.searchsorted(a, x, side="right") / len(a)
+    fb = np.searchsorted(b, x, side="right") / len(b)
+    return float(np.max(np.abs(fa - fb)))
+
+
+def ks_bound(n: int, m: int) -> float:
+    """The KS distance that samples of n and m delays stay below with probability
+    1 - ALPHA when drawn from one distribution (with the effective sample sizes)."""
+    n_eff, m_eff = n * KS_SAMPLE_FRACTION, m * KS_SAMPLE_FRACTION
+    return KS_C * math.sqrt((n_eff + m_eff) / (n_eff * m_eff))
+
+
+def compare(a: dict, b: dict) -> dict:
+    """Two runs' results side by side: delivery z and KS distance, with their bounds."""
+    da, db = np.asarray(a["delays_s"]), np.asarray(b["delays_s"])
+    return {"z": proportion_z(a["sent"], a["offered"], b["sent"], b["offered"]),
+            "z_bound": Z_CRIT, "ks": ks_distance(da, db), "ks_bound": ks_bound(len(da), len(db))}
+
+
+async def _node(bus, rng: np.random.Generator, profile, start_loop: float, duration_s: float,
+                rate: float, offered: list[int]) -> None:
+    loop = asyncio.get_running_loop()
+    t = float(rng.exponential(1.0 / rate))
+    sends = []
+    while t < duration_s:
+        when = start_loop + profile.modelled_to_real(t)
+        delay = when - loop.time()
+        if delay > 0:
+            await asyncio.sleep(delay)
+        offered[0] += 1
+        msg = PositionUpdate(x=float(rng.random()), y=float(rng.random()), heading=0.0)
+        sends.append(asyncio.ensure_future(bus.publish(msg)))
+        t += float(rng.exponential(1.0 / rate))
+    await asyncio.gather(*sends)
+
+
+async def run_load(args: argparse.Namespace) -> dict:
+    """Offer the load of `args` (see the module's flags); the senders' counters."""
+    from qswarm_net.links import LinkStats, profile, with_options
+    from qswarm_net.processes._ids import parse_ids
+    from qswarm_net.transport import SessionConfig, connect_channel, open_session
+
+    ids = parse_ids(args.ids)
+    link = with_options(profile(args.link), time_scale=args.time_scale, seed=args.seed)
+    config = SessionConfig(swarm=args.swarm, connect=tuple(args.connect),
+                           listen=tuple(args.listen))
+    async with open_session(config) as session:
+        if args.channel == "shared":
+            session.shared.channel = await connect_channel(
+                session, link, client=f"load-{ids[0]}", timeout=args.timeout)
+        buses = [session.open_bus(i, link=link, role=None, keep_link_samples=10**6)
+                 for i in ids]
+        loop = asyncio.get_running_loop()
+        start_at = args.start_at
+        if start_at is None:
+            print("ready", flush=True)
+            line = await loop.run_in_executor(None, sys.stdin.readline)
+            start_at = float(line.split()[1])
+        start_loop = loop.time() + (start_at - time.time())
+        if start_loop < loop.time():
+            raise SystemExit(f"channel_load: the start {start_at} has passed")
+        offered = [0]
+        await asyncio.gather(*(
+            _node(bus, np.random.default_rng([args.seed, i]), link, start_loop,
+                  args.duration, args.rate, offered) for i, bus in zip(ids, buses, strict=True)))
+        stats = LinkStats.merged(bus.link_stats for bus in buses)
+        shared = session.shared.channel is not None
+        result = {
+            "ids": list(ids), "channel": args.channel, "offered": offered[0],
+            "sent": stats.frames_sent, "drops": dict(stats.drops),
+            "delays_s": list(stats.tx_delay.samples),
+            "collisions": None if shared else session.shared.medium_for(link).stats.collisions,
+        }
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="channel_load", description=__doc__.split("\n")[0])
+    parser.add_argument("--ids", required=True)
+    parser.add_argument("--link", required=True)
+    parser.add_argument("--time-scale", type=float, default=None)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--rate", type=float, required=True,
+                        help="frames per modelled second per node")
+    parser.add_argument("--duration", type=float, required=True, help="modelled seconds")
+    parser.add_argument("--start-at", type=float, default=None,
+                        help="wall-clock start, s (default: read `go UNIX_S` from stdin)")
+    parser.add_argument("--channel", choices=("local", "shared"), default="local")
+    parser.add_argument("--swarm", default="load")
+    parser.add_argument("-e", "--connect", action="append", default=[])
+    parser.add_argument("-l", "--listen", action="append", default=[])
+    parser.add_argument("--timeout", type=float, default=20.0)
+    parser.add_argument("--json", required=True)
+    args = parser.parse_args(argv)
+    from qswarm_net.files import write_json_atomic
+    from qswarm_net.transport import run
+
+    result = run(run_load(args))
+    if args.json == "-":
+        json.dump(result, sys.stdout)
+    else:
+        write_json_atomic(args.json, result, field="json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def run_split(folder, *, link: str, splits: list[str], channel: str, rate: float,
+              duration: float, time_scale: float | None = None, seed: int = 0,
+              timeout: float = 120.0, lag_s: float | None = None) -> dict:
+    """Run the load over one process per id range of `splits` (real processes), with a
+    channel service when `channel` is "shared"; the merged result of the processes, plus
+    the service's report under "service". Each process is stopped by its own pid.
+
+    Raises RuntimeError naming the process that failed or timed out.
+    """
+    import os
+    import resource
+    import signal
+    import subprocess
+    from pathlib import Path
+
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu_before = usage.ru_utime + usage.ru_stime
+    wall_before = time.monotonic()
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    swarm = f"load{os.getpid()}x{_free_port()}"
+    common = ["--link", link, "--seed", str(seed)]
+    if time_scale is not None:
+        common += ["--time-scale", repr(time_scale)]
+    procs: list[tuple[str, subprocess.Popen]] = []
+    logs: list = []
+
+    def log(name: str):
+        logs.append(open(folder / f"{name}.log", "w"))  # noqa: SIM115 (closed below)
+        return logs[-1]
+
+    service = None
+    connect: list[str] = []
+    deadline = time.monotonic() + timeout
+
+    def read_line(name: str, proc: subprocess.Popen, want: str) -> None:
+        import selectors
+
+        assert proc.stdout is not None
+        with selectors.DefaultSelector() as sel:
+            sel.register(proc.stdout, selectors.EVENT_READ)
+            while True:
+                left = deadline - time.monotonic()
+                if left <= 0 or not sel.select(left):
+                    raise RuntimeError(f"{name} did not say {want!r} in time")
+                line = proc.stdout.readline()
+                if not line:
+                    raise RuntimeError(f"{name} exited with {proc.wait()} before {want!r}: "
+                                       f"{(folder / (name + '.log')).read_text()[-2000:]}")
+                if line.startswith(want):
+                    return
+
+    try:
+        if channel == "shared":
+            endpoint = f"tcp/127.0.0.1:{_free_port()}"
+            args = [sys.executable, "-m", "qswarm_net", "channel", *common, "--swarm", swarm,
+                    "-l", endpoint, "--json", str(folder / "channel.json")]
+            if lag_s is not None:
+                args += ["--channel-lag", repr(lag_s)]
+            service = subprocess.Popen(args, stdout=subprocess.PIPE,
+                                       stderr=log("channel"), text=True)
+            read_line("channel", service, "channel of swarm")
+            connect = ["-e", endpoint]
+        for k, ids in enumerate(splits):
+            name = f"load-{k + 1}"
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "qswarm_net.testing.channel_load", "--ids", ids, *common,
+                 "--rate", repr(rate), "--duration", repr(duration), "--channel", channel,
+                 "--swarm", swarm, *connect, "--json", str(folder / f"{name}.json")],
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                stderr=log(name), text=True)
+            procs.append((name, proc))
+        for name, proc in procs:
+            read_line(name, proc, "ready")
+        go = f"go {time.time() + 0.5!r}\n"
+        for _, proc in procs:
+            assert proc.stdin is not None
+            proc.stdin.write(go)
+            proc.stdin.flush()
+        for name, proc in procs:
+            left = max(deadline - time.monotonic(), 0.1)
+            try:
+                code = proc.wait(left)
+            except subprocess.TimeoutExpired:
+                raise RuntimeError(f"{name} did not finish within {timeout:g} s") from None
+            if code != 0:
+                raise RuntimeError(f"{name} exited with {code}: "
+                                   f"{(folder / (name + '.log')).read_text()[-2000:]}")
+        if service is not None:
+            service.send_signal(signal.SIGINT)
+            service.wait(max(deadline - time.monotonic(), 5.0))
+    finally:
+        for _, proc in [*procs, *([("channel", service)] if service is not None else [])]:
+            if proc.poll() is None:
+                os.kill(proc.pid, signal.SIGKILL)
+                proc.wait()
+            for stream in (proc.stdin, proc.stdout):
+                if stream is not None:
+                    stream.close()
+        for f in logs:
+            f.close()
+    parts = [json.loads((folder / f"load-{k + 1}.json").read_text())
+             for k in range(len(splits))]
+    out = {"offered": sum(p["offered"] for p in parts), "sent": sum(p["sent"] for p in parts),
+           "drops": {c: sum(p["drops"][c] for p in parts) for c in parts[0]["drops"]},
+           "delays_s": [d for p in parts for d in p["delays_s"]], "processes": len(parts)}
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    out["cpu_s"] = usage.ru_utime + usage.ru_stime - cpu_before
+    out["wall_s"] = time.monotonic() - wall_before
+    if service is not None:
+        out["service"] = json.loads((folder / "channel.json").read_text())
+    return out

@@ -1,0 +1,375 @@
+"""A process's senders on the swarm's shared radio channel (a `qswarm channel` service).
+
+When a swarm is split over processes, one service models its radio channel
+(`qswarm_net.links.ChannelModel`). Each process has one `ChannelClient` per session: its
+nodes' `ChannelTx` submit every frame (node, arrival time on the swarm's modelled clock,
+fragment sizes) on `qswarm-channel/<s>/job/<client>`, and the service answers on
+`.../grant/<client>` when each fragment's exchange ended, or why the frame was dropped;
+the sender then puts the fragment on Zenoh. The wire format is msgpack arrays of version 1:
+
+    job batch    [1, [[node, job, arrival_s, [size, ...]], ...]]
+    grant batch  [1, [[node, job, index, end_s], ...], [[node, job, cause, airtime_s], ...]]
+    info         {"version": 1, "link", "time_scale", "seed", "epoch_ns", "lag_s"}
+
+`cause` is None for a frame that went out, else a drop cause (`links.DROP_CAUSES`).
+Malformed batches are counted and dropped on either side.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import itertools
+import math
+import time
+from collections import deque
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Protocol
+
+import msgpack
+
+from protocol import ProtocolError, keys
+from qswarm_net.errors import LinkError, TransportError
+
+if TYPE_CHECKING:
+    from qswarm_net.links import LinkProfile, LinkStats
+
+__all__ = [
+    "WIRE_VERSION",
+    "ChannelClient",
+    "ChannelError",
+    "ChannelInfo",
+    "ChannelTimeoutError",
+    "ChannelTx",
+    "connect_channel",
+    "decode_grants",
+    "decode_jobs",
+    "encode_grants",
+    "encode_jobs",
+]
+
+WIRE_VERSION = 1
+MAX_FRAGMENTS = 65_535
+MAX_JOBS = 65_536
+"""Most entries one batch may hold."""
+
+Job = tuple[int, int, float, list[int]]          # node, job, arrival_s, sizes
+OnAirGrant = tuple[int, int, int, float]          # node, job, index, end_s
+DoneGrant = tuple[int, int, "str | None", float]  # node, job, cause, airtime_s
+
+
+class ChannelHost(Protocol):
+    """What a client uses of its session (a `SwarmSession` is one)."""
+
+    @property
+    def swarm(self) -> str: ...
+
+    @property
+    def closed(self) -> bool: ...
+
+    def add_receiver(self, keyexpr: str, receiver: Any, *, batched: bool = False) -> None: ...
+
+    def remove_receiver(self, keyexpr: str, receiver: Any) -> None: ...
+
+    def put_raw(self, key: str, payload: bytes, *, attachment: bytes | None = None) -> None: ...
+
+    async def get(self, selector: str, *, timeout: float = 2.0) -> list[bytes]: ...
+
+
+class ChannelError(TransportError):
+    """The shared channel's service models another link, time scale or seed (exit code 2)."""
+
+    exit_code = 2
+
+
+class ChannelTimeoutError(ChannelError, TimeoutError):
+    """No channel service answered in time (exit code 3, as for a swarm that did not join)."""
+
+    exit_code = 3
+
+
+@dataclass(frozen=True, slots=True)
+class ChannelInfo:
+    """What a channel service announces: its link profile and the swarm's clock.
+
+    Modelled time 0 is the wall-clock instant `epoch_ns` (ns since the Unix epoch);
+    `lag_s` is how far (real seconds) the service's decisions trail the real clock.
+    """
+
+    link: str
+    time_scale: float
+    seed: int
+    epoch_ns: int
+    lag_s: float
+
+    def encode(self) -> bytes:
+        return msgpack.packb({"version": WIRE_VERSION, "link": self.link,
+                              "time_scale": self.time_scale, "seed": self.seed,
+                              "epoch_ns": self.epoch_ns, "lag_s": self.lag_s})
+
+    @classmethod
+    def decode(cls, payload: bytes) -> ChannelInfo:
+        """Raises ProtocolError for anything that is not a version-1 channel info."""
+        try:
+            d = msgpack.unpackb(payload)
+        except Exception as err:
+            raise ProtocolError("channel", f"info is not msgpack ({err})") from err
+        if not isinstance(d, dict) or d.get("version") != WIRE_VERSION:
+            raise ProtocolError("channel", f"info of an unknown version: {d!r:.80}")
+        try:
+            info = cls(str(d["link"]), float(d["time_scale"]), int(d["seed"]),
+                       int(d["epoch_ns"]), float(d["lag_s"]))
+        except (KeyError, TypeError, ValueError) as err:
+            raise ProtocolError("channel", f"info lacks or garbles {err}") from err
+        return info
+
+
+def _is_uint32(v: Any) -> bool:
+    return type(v) is int and 0 <= v < 2**32
+
+
+def _is_time(v: Any) -> bool:
+    return type(v) is float and math.isfinite(v) and v >= 0.0
+
+
+def encode_jobs(jobs: list[Job]) -> bytes:
+    return msgpack.packb([WIRE_VERSION, jobs], use_bin_type=True)
+
+
+def decode_jobs(payload: bytes, *, mtu: int | None) -> list[Job]:
+    """The jobs of one batch; ProtocolError names what is wrong with a malformed one.
+
+    A fragment size must be 1..`mtu` bytes (any positive size when `mtu` is None).
+    """
+    try:
+        batch = msgpack.unpackb(payload, use_list=True)
+    except Exception as err:
+        raise ProtocolError("channel", f"job batch is not msgpack ({err})") from err
+    if not (isinstance(batch, list) and len(batch) == 2 and batch[0] == WIRE_VERSION
+            and isinstance(batch[1], list) and len(batch[1]) <= MAX_JOBS):
+        raise ProtocolError("channel", "job batch is not [1, [jobs]]")
+    limit = mtu if mtu is not None else 2**32
+    for job in batch[1]:
+        if not (isinstance(job, list) and len(job) == 4 and _is_uint32(job[0])
+                and _is_uint32(job[1]) and _is_time(job[2]) and isinstance(job[3], list)
+                and 1 <= len(job[3]) <= MAX_FRAGMENTS
+                and all(type(n) is int and 1 <= n <= limit for n in job[3])):
+            raise ProtocolError("channel", f"job is not [node, job, arrival_s, [sizes 1..{limit}]]:"
+                                           f" {job!r:.80}")
+    return batch[1]
+
+
+def encode_grants(on_air: list[OnAirGrant], done: list[DoneGrant]) -> bytes:
+    return msgpack.packb([WIRE_VERSION, on_air, done], use_bin_type=True)
+
+
+def decode_grants(payload: bytes) -> tuple[list[OnAirGrant], list[DoneGrant]]:
+    """The answers of one batch; ProtocolError for a malformed one."""
+    from qswarm_net.links import DROP_CAUSES
+
+    try:
+        batch = msgpack.unpackb(payload, use_list=True)
+    except Exception as err:
+        raise ProtocolError("channel", f"grant batch is not msgpack ({err})") from err
+    if not (isinstance(batch, list) and len(batch) == 3 and batch[0] == WIRE_VERSION
+            and isinstance(batch[1], list) and isinstance(batch[2], list)):
+        raise ProtocolError("channel", "grant batch is not [1, [on air], [done]]")
+    for g in batch[1]:
+        if not (isinstance(g, list) and len(g) == 4 and _is_uint32(g[0]) and _is_uint32(g[1])
+                and type(g[2]) is int and 0 <= g[2] < MAX_FRAGMENTS and _is_time(g[3])):
+            raise ProtocolError("channel", f"grant is not [node, job, index, end_s]: {g!r:.80}")
+    for d in batch[2]:
+        if not (isinstance(d, list) and len(d) == 4 and _is_uint32(d[0]) and _is_uint32(d[1])
+                and (d[2] is None or d[2] in DROP_CAUSES or d[2] == "closed")
+                and _is_time(d[3])):
+            raise ProtocolError("channel", f"done is not [node, job, cause, airtime_s]: {d!r:.80}")
+    return batch[1], batch[2]
+
+
+class _Job:
+    """One frame in the service's hands: its answers, in the order they came."""
+
+    __slots__ = ("answers", "waiter")
+
+    def __init__(self) -> None:
+        self.answers: deque[tuple] = deque()
+        self.waiter: asyncio.Future[None] | None = None
+
+    def add(self, answer: tuple) -> None:
+        self.answers.append(answer)
+        waiter = self.waiter
+        if waiter is not None and not waiter.done():
+            waiter.set_result(None)
+
+    async def next(self) -> tuple:
+        while not self.answers:
+            self.waiter = asyncio.get_running_loop().create_future()
+            try:
+                await self.waiter
+            finally:
+                self.waiter = None
+        return self.answers.popleft()
+
+
+class ChannelClient:
+    """The nodes of one session on the shared channel: submits their frames and routes
+    the service's answers (built by `connect_channel`; use on the session's loop).
+
+    `malformed` counts answer batches that could not be read; `closed` ones end every
+    frame still waiting (their `send` returns False).
+    """
+
+    off_loop = False  # answers are handled on the event loop
+
+    def __init__(self, session: ChannelHost, profile: LinkProfile, info: ChannelInfo,
+                 client: str) -> None:
+        self.session = session
+        self.profile = profile
+        self.info = info
+        self.client = client
+        self.malformed = 0
+        loop = asyncio.get_running_loop()
+        self._loop = loop
+        # the loop time of modelled t = 0, from the service's wall-clock epoch
+        self.epoch = loop.time() - (time.time_ns() - info.epoch_ns) / 1e9
+        self._job_key = keys.channel_job_key(session.swarm, client)
+        self._grant_key = keys.channel_grant_key(session.swarm, client)
+        self._jobs: dict[tuple[int, int], _Job] = {}
+        self._ids = itertools.count()
+        self._closed = False
+        session.add_receiver(self._grant_key, self)
+
+    def now(self) -> float:
+        """The swarm's modelled clock, seconds."""
+        return self.profile.real_to_modelled(self._loop.time() - self.epoch)
+
+    def transmitter(self, node_id: int, stats: LinkStats) -> ChannelTx:
+        """The radio of node `node_id` on this channel (a `TxShaper` stand-in)."""
+        return ChannelTx(self, node_id, stats)
+
+    def submit(self, node: int, arrival_s: float, sizes: list[int]) -> tuple[int, _Job]:
+        """Send one frame to the service; its id and the handle its answers arrive on."""
+        if self._closed:
+            raise LinkError("the shared channel's client is closed")
+        job_id = next(self._ids) & 0xFFFFFFFF
+        job = self._jobs[(node, job_id)] = _Job()
+        self.session.put_raw(self._job_key, encode_jobs([(node, job_id, arrival_s, sizes)]))
+        return job_id, job
+
+    def forget(self, node: int, job_id: int) -> None:
+        self._jobs.pop((node, job_id), None)
+
+    def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        try:
+            on_air, done = decode_grants(payload)
+        except ProtocolError:
+            self.malformed += 1
+            return
+        jobs = self._jobs
+        for node, job_id, index, end_s in on_air:
+            job = jobs.get((node, job_id))
+            if job is not None:
+                job.add((index, end_s))
+        for node, job_id, cause, airtime_s in done:
+            job = jobs.get((node, job_id))
+            if job is not None:
+                job.add((-1, cause, airtime_s))
+
+    def close(self) -> None:
+        """Stop: frames still waiting for the service end as dropped."""
+        if self._closed:
+            return
+        self._closed = True
+        if not self.session.closed:
+            self.session.remove_receiver(self._grant_key, self)
+        for job in self._jobs.values():
+            job.add((-1, "closed", 0.0))
+        self._jobs.clear()
+
+
+class ChannelTx:
+    """One node's radio on the shared channel: `TxShaper.send` and `close`, with the
+    queue, duty cycle, medium access and retries modelled by the service."""
+
+    def __init__(self, client: ChannelClient, node_id: int, stats: LinkStats) -> None:
+        self.client = client
+        self.node_id = node_id
+        self.stats = stats
+        self.profile = client.profile
+        self._mtu = client.profile.max_payload_bytes
+        self._message_id = 0
+        self._closed = False
+
+    async def send(self, frame: bytes, put: Any) -> bool:
+        """As `TxShaper.send`: put(payload, attachment) per fragment once the channel
+        carried it; False if the frame was dropped (counted in stats.drops by cause)."""
+        from qswarm_net.links import pack_header, split
+
+        if self._closed:
+            raise LinkError("send on a closed shared-channel radio")
+        chunks = split(frame, self._mtu)
+        count = len(chunks)
+        message_id = self._message_id
+        if count > 1:
+            self._message_id = (message_id + 1) & 0xFFFFFFFF
+        client, stats, node = self.client, self.stats, self.node_id
+        arrival = client.now()
+        job_id, job = client.submit(node, arrival, [len(c) for c in chunks])
+        end_s = arrival
+        try:
+            while True:
+                answer = await job.next()
+                if answer[0] < 0:
+                    _, cause, airtime_s = answer
+                    stats.airtime_s += airtime_s
+                    if cause is not None:
+                        if cause in stats.drops:
+                            stats.drops[cause] += 1
+                        return False
+                    break
+                index, end_s = answer
+                if self._closed:
+                    return False
+                put(chunks[index], None if count == 1 else pack_header(message_id, index, count))
+                stats.fragments_sent += 1
+        finally:
+            client.forget(node, job_id)
+        stats.frames_sent += 1
+        stats.bytes_sent += len(frame)
+        stats.tx_delay.add(end_s - arrival)
+        return True
+
+    def close(self) -> None:
+        """Later sends raise; a frame in progress puts nothing more."""
+        self._closed = True
+
+
+async def connect_channel(session: ChannelHost, profile: LinkProfile, *, client: str,
+                          timeout: float) -> ChannelClient:
+    """The session's client of the swarm's channel service, once it answers.
+
+    Raises ChannelError if no service answers within `timeout` seconds, or if it models
+    another link, time scale or seed than `profile`.
+    """
+    key = keys.channel_info_key(session.swarm)
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout
+    while True:
+        replies = await session.get(key, timeout=min(1.0, max(timeout, 0.05)))
+        for payload in replies:
+            try:
+                info = ChannelInfo.decode(payload)
+            except ProtocolError:
+                continue
+            mismatch = [f"{name} {theirs!r} (this process: {ours!r})" for name, theirs, ours in (
+                ("link", info.link, profile.name), ("time scale", info.time_scale,
+                                                    profile.time_scale),
+                ("seed", info.seed, profile.seed)) if theirs != ours]
+            if mismatch:
+                raise ChannelError("the channel service of swarm "
+                                   f"{session.swarm!r} models another link: "
+                                   + ", ".join(mismatch))
+            return ChannelClient(session, profile, info, client)
+        if loop.time() >= deadline:
+            raise ChannelTimeoutError(f"no channel service of swarm {session.swarm!r} answered on "
+                               f"{key} within {timeout:g} s (start one with `qswarm channel`)")
+        await asyncio.sleep(0.1)
