@@ -109,10 +109,12 @@ class TxShaper:
             handle.cancel()
             self._sleep = None
 
-    async def send(self, frame: bytes, put: Put) -> bool:
+    async def send(self, frame: bytes, put: Put, *, arrival_s: float | None = None) -> bool:
         """Carry one frame; call put(payload, attachment) once per fragment on success.
 
         attachment is None for an unfragmented frame, else a 9-byte fragment header.
+        `arrival_s` (modelled) is when the frame reaches the radio, default now; a later
+        one waits for it (a load generator that schedules frames ahead of their time).
         Returns False if the frame was dropped (counted in stats.drops by cause). The
         ideal profile calls put(frame, None) at once, without yielding.
         Raises LinkError after close(), or for a frame needing more than 65 535 fragments.
@@ -137,7 +139,7 @@ class TxShaper:
         def on_air(index: int, end_s: float) -> None:
             put(chunks[index], None if count == 1 else pack_header(message_id, index, count))
 
-        return await self.shape([len(c) for c in chunks], on_air)
+        return await self.shape([len(c) for c in chunks], on_air, arrival_s=arrival_s)
 
     async def shape(self, sizes: list[int], on_air: OnAir, *,
                     arrival_s: float | None = None) -> bool:
@@ -152,11 +154,16 @@ class TxShaper:
         stats = self.stats
         if self._closed:
             raise LinkError("send on a closed TxShaper")
+        loop = asyncio.get_running_loop()
+        now = self._now(loop)
+        arrival = now if arrival_s is None else arrival_s
+        if arrival > now:           # scheduled ahead: the frame reaches the radio then
+            await asyncio.sleep(self.profile.modelled_to_real(arrival - now))
+            if self._closed:
+                return False
         if self._in_shaper > self._max_queue:
             stats.drops["queue_full"] += 1
             return False
-        loop = asyncio.get_running_loop()
-        arrival = self._now(loop) if arrival_s is None else arrival_s
         if self._dc is not None:
             projected = max(arrival, self._backlog_until, self._free_at)
             if projected - arrival > self.profile.duty_cycle_max_wait_s:

@@ -65,33 +65,51 @@ def ks_bound(n: int, m: int) -> float:
     return KS_C * math.sqrt((n_eff + m_eff) / (n_eff * m_eff))
 
 
+DELAY_RESOLUTION_S = 1e-6
+"""Delays are compared to the microsecond: many are equal in the model (a lone frame's delay
+is its airtime), and clocks of several processes add rounding of 1e-15 s that would
+otherwise split those ties and show up as a KS distance."""
+
+
 def compare(a: dict, b: dict) -> dict:
     """Two runs' results side by side: delivery z and KS distance, with their bounds."""
-    da, db = np.asarray(a["delays_s"]), np.asarray(b["delays_s"])
+    da = np.round(np.asarray(a["delays_s"]) / DELAY_RESOLUTION_S)
+    db = np.round(np.asarray(b["delays_s"]) / DELAY_RESOLUTION_S)
     return {"z": proportion_z(a["sent"], a["offered"], b["sent"], b["offered"]),
             "z_bound": Z_CRIT, "ks": ks_distance(da, db), "ks_bound": ks_bound(len(da), len(db))}
 
 
-async def _node(bus, rng: np.random.Generator, profile, start_loop: float, duration_s: float,
-                rate: float, offered: list[int]) -> None:
+LEAD_S = 1.0
+"""Real seconds ahead of its time each frame is handed to its radio (with its arrival
+time): a process that stalls for less than this still offers its load on time."""
+
+
+async def _node(tx, put, make_frame, rng: np.random.Generator, profile, start_loop: float,
+                base_s: float, duration_s: float, rate: float, offered: list[int]) -> None:
+    """One node's frames at start + t, t on its radio's modelled clock as base_s + t."""
     loop = asyncio.get_running_loop()
     t = float(rng.exponential(1.0 / rate))
     sends = []
     while t < duration_s:
-        when = start_loop + profile.modelled_to_real(t)
+        when = start_loop + profile.modelled_to_real(t) - LEAD_S
         delay = when - loop.time()
         if delay > 0:
             await asyncio.sleep(delay)
         offered[0] += 1
-        msg = PositionUpdate(x=float(rng.random()), y=float(rng.random()), heading=0.0)
-        sends.append(asyncio.ensure_future(bus.publish(msg)))
+        frame = make_frame(float(rng.random()), float(rng.random()))
+        sends.append(asyncio.ensure_future(tx.send(frame, put, arrival_s=base_s + t)))
         t += float(rng.exponential(1.0 / rate))
     await asyncio.gather(*sends)
 
 
 async def run_load(args: argparse.Namespace) -> dict:
-    """Offer the load of `args` (see the module's flags); the senders' counters."""
-    from qswarm_net.links import LinkStats, profile, with_options
+    """Offer the load of `args` (see the module's flags); the senders' counters.
+
+    Each node's frames go straight to its radio (a `TxShaper` on this process's medium, or
+    its `ChannelTx` on the shared channel) with their arrival time, then to Zenoh.
+    """
+    from protocol import encode, keys
+    from qswarm_net.links import LinkStats, TxShaper, profile, with_options
     from qswarm_net.processes._ids import parse_ids
     from qswarm_net.transport import SessionConfig, connect_channel, open_session
 
@@ -103,28 +121,56 @@ async def run_load(args: argparse.Namespace) -> dict:
         if args.channel == "shared":
             session.shared.channel = await connect_channel(
                 session, link, client=f"load-{ids[0]}", timeout=args.timeout)
-        buses = [session.open_bus(i, link=link, role=None, keep_link_samples=10**6)
-                 for i in ids]
+        stats = {i: LinkStats(keep_samples=10**6) for i in ids}
+        if session.shared.channel is not None:
+            radios = {i: session.shared.channel.transmitter(i, stats[i]) for i in ids}
+        else:
+            medium = session.medium_for(link)
+            radios = {i: TxShaper(link, medium, node_id=i, stats=stats[i]) for i in ids}
         loop = asyncio.get_running_loop()
-        start_at = args.start_at
-        if start_at is None:
-            print("ready", flush=True)
-            line = await loop.run_in_executor(None, sys.stdin.readline)
-            start_at = float(line.split()[1])
-        start_loop = loop.time() + (start_at - time.time())
-        if start_loop < loop.time():
-            raise SystemExit(f"channel_load: the start {start_at} has passed")
+        if args.virtual:
+            start_loop = loop.time() + LEAD_S
+        else:
+            start_at = args.start_at
+            if start_at is None:
+                print("ready", flush=True)
+                line = await loop.run_in_executor(None, sys.stdin.readline)
+                start_at = float(line.split()[1])
+            start_loop = loop.time() + (start_at - time.time())
+            if start_loop - LEAD_S < loop.time():
+                raise SystemExit(f"channel_load: the start {start_at} has passed")
+        if session.shared.channel is not None:   # the swarm's clock, from the service
+            base_s = link.real_to_modelled(start_loop - session.shared.channel.epoch)
+        else:                                     # this process's medium: t = 0 at start
+            session.medium_for(link).epoch = start_loop
+            base_s = 0.0
         offered = [0]
-        await asyncio.gather(*(
-            _node(bus, np.random.default_rng([args.seed, i]), link, start_loop,
-                  args.duration, args.rate, offered) for i, bus in zip(ids, buses, strict=True)))
-        stats = LinkStats.merged(bus.link_stats for bus in buses)
+
+        def node_parts(i: int):
+            key = keys.robot_key(session.swarm, PositionUpdate.FAMILY, i)
+            seq = [0]   # per node: a frame's size (msgpack ints) must not depend on the split
+
+            def make_frame(x: float, y: float) -> bytes:
+                seq[0] += 1
+                return encode(PositionUpdate(x=x, y=y, heading=0.0), i, seq[0], time.time_ns())
+
+            def put(payload: bytes, attachment: bytes | None) -> None:
+                session.put_raw(key, payload, attachment=attachment)
+            return put, make_frame
+
+        tasks = []
+        for i in ids:
+            put, make_frame = node_parts(i)
+            tasks.append(_node(radios[i], put, make_frame, np.random.default_rng([args.seed, i]),
+                               link, start_loop, base_s, args.duration, args.rate, offered))
+        await asyncio.gather(*tasks)
+        merged = LinkStats.merged(stats.values())
         shared = session.shared.channel is not None
         result = {
-            "ids": list(ids), "channel": args.channel, "offered": offered[0],
-            "sent": stats.frames_sent, "drops": dict(stats.drops),
-            "delays_s": list(stats.tx_delay.samples),
-            "collisions": None if shared else session.shared.medium_for(link).stats.collisions,
+            "ids": list(ids), "channel": args.channel, "virtual": args.virtual,
+            "offered": offered[0], "sent": merged.frames_sent, "drops": dict(merged.drops),
+            "delays_s": list(merged.tx_delay.samples),
+            "collisions": None if shared else session.medium_for(link).stats.collisions,
         }
     return result
 
@@ -141,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--start-at", type=float, default=None,
                         help="wall-clock start, s (default: read `go UNIX_S` from stdin)")
     parser.add_argument("--channel", choices=("local", "shared"), default="local")
+    parser.add_argument("--virtual", action="store_true",
+                        help="one process on a virtual clock (local channel): the model's "
+                             "exact answer, whatever the host's load")
     parser.add_argument("--swarm", default="load")
     parser.add_argument("-e", "--connect", action="append", default=[])
     parser.add_argument("-l", "--listen", action="append", default=[])
@@ -150,7 +199,15 @@ def main(argv: list[str] | None = None) -> int:
     from qswarm_net.files import write_json_atomic
     from qswarm_net.transport import run
 
-    result = run(run_load(args))
+    if args.virtual:
+        if args.channel != "local":
+            parser.error("--virtual models the channel in this process: --channel local")
+        from qswarm_net.links import VirtualClockLoop
+
+        with asyncio.Runner(loop_factory=VirtualClockLoop) as runner:
+            result = runner.run(run_load(args))
+    else:
+        result = run(run_load(args))
     if args.json == "-":
         json.dump(result, sys.stdout)
     else:
@@ -172,10 +229,12 @@ def _free_port() -> int:
 
 def run_split(folder, *, link: str, splits: list[str], channel: str, rate: float,
               duration: float, time_scale: float | None = None, seed: int = 0,
-              timeout: float = 120.0, lag_s: float | None = None) -> dict:
+              timeout: float = 120.0, lag_s: float | None = None,
+              virtual: bool = False) -> dict:
     """Run the load over one process per id range of `splits` (real processes), with a
-    channel service when `channel` is "shared"; the merged result of the processes, plus
-    the service's report under "service". Each process is stopped by its own pid.
+    channel service when `channel` is "shared" (`virtual`: one process on a virtual clock,
+    the model's exact answer); the merged result of the processes, plus the service's
+    report under "service". Each process is stopped by its own pid.
 
     Raises RuntimeError naming the process that failed or timed out.
     """
@@ -238,14 +297,16 @@ def run_split(folder, *, link: str, splits: list[str], channel: str, rate: float
             proc = subprocess.Popen(
                 [sys.executable, "-m", "qswarm_net.testing.channel_load", "--ids", ids, *common,
                  "--rate", repr(rate), "--duration", repr(duration), "--channel", channel,
-                 "--swarm", swarm, *connect, "--json", str(folder / f"{name}.json")],
+                 "--swarm", swarm, *connect, "--json", str(folder / f"{name}.json"),
+                 *(["--virtual"] if virtual else [])],
                 stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                 stderr=log(name), text=True)
             procs.append((name, proc))
         for name, proc in procs:
-            read_line(name, proc, "ready")
-        go = f"go {time.time() + 0.5!r}\n"
-        for _, proc in procs:
+            if not virtual:
+                read_line(name, proc, "ready")
+        go = f"go {time.time() + 0.5 + LEAD_S!r}\n"
+        for _, proc in procs if not virtual else ():
             assert proc.stdin is not None
             proc.stdin.write(go)
             proc.stdin.flush()

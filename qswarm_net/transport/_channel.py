@@ -299,9 +299,10 @@ class ChannelTx:
         self._message_id = 0
         self._closed = False
 
-    async def send(self, frame: bytes, put: Any) -> bool:
+    async def send(self, frame: bytes, put: Any, *, arrival_s: float | None = None) -> bool:
         """As `TxShaper.send`: put(payload, attachment) per fragment once the channel
-        carried it; False if the frame was dropped (counted in stats.drops by cause)."""
+        carried it; False if the frame was dropped (counted in stats.drops by cause).
+        `arrival_s`: when the frame reaches the radio, modelled, default now."""
         from qswarm_net.links import pack_header, split
 
         if self._closed:
@@ -312,7 +313,7 @@ class ChannelTx:
         if count > 1:
             self._message_id = (message_id + 1) & 0xFFFFFFFF
         client, stats, node = self.client, self.stats, self.node_id
-        arrival = client.now()
+        arrival = client.now() if arrival_s is None else arrival_s
         job_id, job = client.submit(node, arrival, [len(c) for c in chunks])
         end_s = arrival
         try:

@@ -5,8 +5,11 @@ for pure ALOHA on `lora-sf7` and 802.15.4 CSMA-CA on `zigbee`; and the same boun
 apart K processes that each model their own channel, so the comparison can fail.
 
 Each run offers the same seeded Poisson load (`qswarm_net.testing.channel_load`:
-PositionUpdates from (seed, node) alone), so the runs differ only in how the channel is
-modelled.
+PositionUpdates from (seed, node) alone, each handed to its radio ahead of its time with its
+arrival time), so the runs differ only in how the channel is modelled. The one process runs
+on a virtual clock: the model's own answer, which the host's load cannot bend (a one-process
+channel in real time decides in the order its loop runs timers, which drifts on a loaded
+2-core machine; bench/bench_channel.py shows it beside the others).
 
 Significance (`channel_load.compare`): each of the four equality checks is at alpha = 1e-5
 (two-sided), so the module fails by chance with probability below 4e-5 (< 1e-4 for the
@@ -42,7 +45,8 @@ def runs(request, tmp_path_factory) -> dict:
     common = dict(link=link, rate=rate, duration=duration, time_scale=scale, seed=1)
     return {
         "link": link,
-        "one": run_split(folder / "one", splits=_splits(nodes, 1), channel="local", **common),
+        "one": run_split(folder / "one", splits=_splits(nodes, 1), channel="local",
+                         virtual=True, **common),
         "shared": run_split(folder / "shared", splits=_splits(nodes, k), channel="shared",
                             **common),
         "separate": run_split(folder / "separate", splits=_splits(nodes, k), channel="local",
