@@ -10,8 +10,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="secure_command", metavar="ACTION", required=True)
     init = sub.add_parser("init", help="write a secure folder: CA, certificates, keys, configs",
                           description="Write DIR: a CA, and for each node (router or router-1 "
-                                      ".. router-K, coordinator, robot-1 .. robot-N, observer) "
-                                      "a certificate (CN = the node), a key (mode 0600) and "
+                                      ".. router-K, coordinator, channel, robot-1 .. robot-N, "
+                                      "observer) a certificate (CN = the node), a key (mode 0600) and "
                                       "a Zenoh config DIR/<node>.json5.")
     init.add_argument("dir", metavar="DIR", help="the folder to write (new, or empty)")
     init.add_argument("--robots", type=int, required=True,
@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
     path = init_secure(args.dir, layout, force=args.force)
     routers = ", ".join(f"{name} on {endpoint}" for name, endpoint in layout.routers.items())
     print(f"secure swarm {layout.swarm!r} in {path}: {len(layout.nodes())} nodes "
-          f"({routers}; coordinator, robot-1 .. robot-{layout.robots}, observer)")
+          f"({routers}; coordinator, channel, robot-1 .. robot-{layout.robots}, observer)")
     print(f"start with: qswarm router --secure {args.dir}", flush=True)
     return 0
 

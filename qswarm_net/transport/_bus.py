@@ -45,8 +45,8 @@ class Subscription:
     subscription everything it uses when it makes it.
     """
 
-    __slots__ = ("_handler", "_lock", "_ms_per_ns", "_order", "_release", "_rx", "_shared",
-                 "_spawn", "_stats", "active", "keyexpr", "kinds", "off_loop")
+    __slots__ = ("_handler", "_lag_ns", "_lock", "_ms_per_ns", "_order", "_release", "_rx",
+                 "_shared", "_spawn", "_stats", "active", "keyexpr", "kinds", "off_loop")
 
     def __init__(
         self,
@@ -76,6 +76,10 @@ class Subscription:
         self._spawn = spawn
         self._release = release
         self._order = shared.frame_order()
+        # frames through a shared channel reach Zenoh its lag after their modelled time
+        # (docs/links.md): that is the swarm's timeline, not latency
+        channel = shared.channel
+        self._lag_ns = 0 if channel is None else round(channel.info.lag_s * 1e9)
 
     def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
         """A sample reached this receiver over Zenoh (on the loop, or on the intake thread
@@ -114,7 +118,8 @@ class Subscription:
                 return
             family = _FAMILY_NAME[kind]
             stats.delivered[family] += 1
-            stats.record_latency(family, (now_ns - env.stamp_ns) * self._ms_per_ns)
+            stats.record_latency(family, (now_ns - env.stamp_ns - self._lag_ns)
+                                 * self._ms_per_ns)
         try:
             result = self._handler(env, key)
         except Exception:

@@ -144,3 +144,57 @@ async def test_robot_2s_credentials_cannot_stop_steer_or_inflate_a_secure_swarm(
                                      f"qswarm/{swarm}/*/1", "--rate", "1000", "--delay", "0"])
     assert await procs.wait_exit(own) == 0, procs.log(own)
     assert "published" in procs.log(own)
+
+
+def _submit_as_robot_1(config, swarm: str, timeout: float) -> list:
+    """Robot 1's credentials on the channel service: a job on robot 2's job key (the router
+    drops it), one on its own key for robot 2's node (the service refuses it), one for
+    itself. Returns the answers robot 1 got, once the last job's came."""
+    import threading
+
+    import zenoh
+
+    from qswarm_net.transport._channel import decode_grants, encode_jobs
+
+    answers: list = []
+    got = threading.Event()
+
+    def on_grant(sample) -> None:
+        on_air, done = decode_grants(sample.payload.to_bytes())
+        answers.extend(done)
+        if any(d[:2] == [1, 7] for d in done):
+            got.set()
+
+    session = zenoh.open(config.to_zenoh())
+    try:
+        sub = session.declare_subscriber(keys.channel_grant_key(swarm, "robot-1"), on_grant)
+        put_matched(session, keys.channel_job_key(swarm, "robot-2"),
+                    encode_jobs([(2, 5, 0.0, [40])]))
+        put_matched(session, keys.channel_job_key(swarm, "robot-1"),
+                    encode_jobs([(2, 6, 0.0, [40])]))
+        put_matched(session, keys.channel_job_key(swarm, "robot-1"),
+                    encode_jobs([(1, 7, 0.0, [40])]))
+        assert got.wait(timeout), answers
+        sub.undeclare()
+    finally:
+        session.close()
+    return answers
+
+
+async def test_the_channel_service_carries_a_robots_frames_for_its_own_node_only(
+        secure_process_swarm, tmp_path):
+    procs = await secure_process_swarm(robots=2)
+    await procs.start_router()
+    out = tmp_path / "channel.json"
+    channel = await procs.supervisor.start(
+        "channel", "channel", ["channel", "--secure", str(procs.folder.path), "--link",
+                               "zigbee", "--json", str(out)])
+    await procs.supervisor.wait_log(channel, "channel of swarm", procs.timeout)
+    answers = await asyncio.to_thread(_submit_as_robot_1, procs.session_config("robot-1"),
+                                      procs.swarm, procs.timeout)
+    assert [a[:3] for a in answers] == [[1, 7, None]]   # its own frame went out
+    procs.kill(channel, signal.SIGINT)
+    assert await procs.wait_exit(channel) == 130
+    report = json.loads(out.read_text())
+    assert report["refused"] == 1                       # the job for robot 2's node
+    assert report["frames"] == 1 and report["clients"] == ["robot-1"]  # robot-2's key: dropped
