@@ -11,8 +11,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     init = sub.add_parser("init", help="write a secure folder: CA, certificates, keys, configs",
                           description="Write DIR: a CA, and for each node (router or router-1 "
                                       ".. router-K, coordinator, channel, robot-1 .. robot-N, "
-                                      "observer) a certificate (CN = the node), a key (mode 0600) and "
-                                      "a Zenoh config DIR/<node>.json5.")
+                                      "observer) a certificate (CN = the node), a key (mode "
+                                      "0600) and a Zenoh config DIR/<node>.json5.")
     init.add_argument("dir", metavar="DIR", help="the folder to write (new, or empty)")
     init.add_argument("--robots", type=int, required=True,
                       help="number of robots: robot-1 .. robot-N get an identity each")

@@ -160,7 +160,7 @@ def _submit_as_robot_1(config, swarm: str, timeout: float) -> list:
     got = threading.Event()
 
     def on_grant(sample) -> None:
-        on_air, done = decode_grants(sample.payload.to_bytes())
+        _, done = decode_grants(sample.payload.to_bytes())
         answers.extend(done)
         if any(d[:2] == [1, 7] for d in done):
             got.set()
