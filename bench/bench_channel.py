@@ -3,15 +3,17 @@
 Run by hand: `python bench/bench_channel.py [--links lora-sf7,zigbee] [--processes 3]
 [--scale 1.0]`.
 
-For each link, three runs of the same seeded Poisson load of PositionUpdates
+For each link, four runs of the same seeded Poisson load of PositionUpdates
 (`qswarm_net.testing.channel_load`, the load of tests/integration/test_channel_processes.py,
-times `--scale` in nodes): all nodes in one process (the baseline), the nodes over K
-processes through a `qswarm channel` service (shared), and over K processes each modelling
-its own channel (separate, what a swarm over processes had before). It prints per run the
-delivery ratio, the modelled transmit delay p50/p90, the comparison with the baseline
-(|z| of the delivery ratios and the KS distance of the delays, with their alpha = 1e-5
-bounds), the service's late frames, wall time, and CPU per frame of every process of the
-run together, with its ratio to the baseline's.
+times `--scale` in nodes): all nodes in one process on a virtual clock (the model's exact
+answer: the reference), all nodes in one process in real time (what `qswarm run` does; its
+CPU is the baseline of the cost column), the nodes over K processes through a `qswarm
+channel` service (shared), and over K processes each modelling its own channel (separate,
+what a swarm over processes had before). It prints per run the delivery ratio, the
+modelled transmit delay p50/p90, the comparison with the reference (|z| of the delivery
+ratios and the KS distance of the delays, with their alpha = 1e-5 bounds), the service's
+late frames, wall time, and CPU per frame of every process of the run together, with its
+ratio to the one real-time process's.
 """
 
 from __future__ import annotations
@@ -50,6 +52,8 @@ def main() -> None:
         common = dict(link=link, rate=rate, duration=duration, time_scale=scale, seed=1)
         with tempfile.TemporaryDirectory() as tmp:
             runs = {
+                "virtual": run_split(Path(tmp) / "virtual", channel="local", virtual=True,
+                                     splits=[format_ids(range(1, nodes + 1))], **common),
                 "one": run_split(Path(tmp) / "one", channel="local",
                                  splits=[format_ids(range(1, nodes + 1))], **common),
                 "shared": run_split(Path(tmp) / "shared", channel="shared",
@@ -62,7 +66,7 @@ def main() -> None:
         base_cpu = runs["one"]["cpu_s"] / runs["one"]["offered"]
         for label, r in runs.items():
             d = np.asarray(r["delays_s"]) * 1e3
-            c = compare(runs["one"], r)
+            c = compare(runs["virtual"], r)
             cpu = r["cpu_s"] / r["offered"]
             late = r.get("service", {}).get("late", "-")
             print(f"{link:9} {label:9} {r['processes']:>2} {r['offered']:>7} "

@@ -29,8 +29,11 @@ __all__ = ["CHANNEL_BUSY", "OK", "Access", "Medium"]
 OK = "ok"
 CHANNEL_BUSY = "channel_busy"
 
-# Frames that ended this long before `now` (modelled seconds) are forgotten.
+# Frames that ended this long before `now` (modelled seconds) are forgotten, plus the
+# modelled equivalent of _LATE_REAL_S: a sender whose timer ran that late in real time
+# (a loaded host) still meets every frame it overlapped.
 _MARGIN_S = 1e-3
+_LATE_REAL_S = 0.005
 _EPS = 1e-12
 _EPS_T = 1e-9          # 1 ns: times closer than this are the same instant
 # A frame gives its slot to an earlier sender at most this many times, then keeps it.
@@ -43,11 +46,12 @@ class Access:
     `retry_s`: earliest retry if it collides; `attempts`: backoff rounds used; `outcome`:
     "ok" (the frame went on air) or "channel_busy" (no clear channel; nothing was sent).
     `preempted`: another sender took the slot first; call `Medium.resume`. `waker`: set by
-    the sender, called when the frame is preempted.
+    the sender, called when the frame is preempted. `ended`: `Medium.end` was called (the
+    exchange is over: it can no longer give way).
     """
 
     __slots__ = ("_backoff_from", "_slots", "airtime_s", "attempt", "attempts", "channel",
-                 "collided", "end_s", "node", "outcome", "preempted", "preempted_at",
+                 "collided", "end_s", "ended", "node", "outcome", "preempted", "preempted_at",
                  "preemptions", "residual", "retry_s", "sense_end_s", "start_s", "waker")
 
     def __init__(self, start_s: float, end_s: float, *, retry_s: float, attempts: int,
@@ -60,6 +64,7 @@ class Access:
         self.channel = channel
         self.sense_end_s = sense_end_s
         self.collided = False
+        self.ended = False
         self.preempted = False
         self.preempted_at = math.inf
         self.preemptions = 0
@@ -108,7 +113,8 @@ class Medium:
         self._ble: dict[int, _BleConnection] = {}
         self._resumed: Access | None = None
         kind = self._cfg.kind
-        self._lookback = _MARGIN_S + (self._cfg.difs_s + self._cfg.slot_s if kind == "csma"
+        self._lookback = _MARGIN_S + _LATE_REAL_S * profile.time_scale + (
+            self._cfg.difs_s + self._cfg.slot_s if kind == "csma"
                                       else self._cfg.cca_s + self._cfg.unit_backoff_s)
         self._access = {
             "none": self._access_none,
@@ -148,6 +154,7 @@ class Medium:
 
     def end(self, access: Access) -> bool:
         """True if the frame collided (decided at its end: every overlap has registered)."""
+        access.ended = True
         if access.collided:
             self.stats.collisions += 1
             return True
@@ -156,6 +163,11 @@ class Medium:
     # -- helpers ---------------------------------------------------------------------------
 
     def _prune(self, txs: list[Access], now: float) -> None:
+        """Forget frames that ended well before `now`. Not while resuming: a resumed
+        frame carries on from when it was preempted, which may be ahead of the present,
+        and frames that a sender of the present still meets must stay."""
+        if self._resumed is not None:
+            return
         cutoff = now - self._lookback
         n = 0
         for tx in txs:
@@ -167,9 +179,10 @@ class Medium:
 
     @staticmethod
     def _preemptable(txs: list[Access], victims: list[Access]) -> bool:
-        """Whether the victims may all give way: none has given way too often, and a
-        collided one collided only with other victims (they all defer, so none collides)."""
-        if not victims or any(v.preemptions >= _MAX_PREEMPTIONS for v in victims):
+        """Whether the victims may all give way: none has ended (a sender that reaches the
+        medium late cannot undo a frame already carried), none has given way too often, and
+        a collided one collided only with other victims (they all defer, so none collides)."""
+        if not victims or any(v.ended or v.preemptions >= _MAX_PREEMPTIONS for v in victims):
             return False
         for v in victims:
             if v.collided:

@@ -18,6 +18,9 @@ STEP_S = 5e-6
 """How far one observation moves the estimate, seconds."""
 MAX_SLACK_S = 2e-3
 """The estimate never exceeds this (a stalled loop must not make timers fire very early)."""
+ON_TIME_S = 1e-6
+"""Lateness within this is on time: a virtual clock lands on a due time up to float
+rounding (1e-17 s), which must not count as late and drift the estimate."""
 
 
 class TimerSlack:
@@ -34,7 +37,7 @@ class TimerSlack:
 
     def observe(self, lateness: float) -> None:
         """Feed how late (>0) or early (<0) a timer due at its deadline actually ran."""
-        if lateness > 0.0:
+        if lateness > ON_TIME_S:
             self.estimate = min(self.estimate + STEP_S, MAX_SLACK_S)
-        elif lateness < 0.0:
+        elif lateness < -ON_TIME_S:
             self.estimate = max(self.estimate - STEP_S, 0.0)
