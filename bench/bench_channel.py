@@ -45,7 +45,7 @@ def main() -> None:
     args = parser.parse_args()
     print(f"{'link':9} {'run':9} {'K':>2} {'offered':>7} {'ratio':>7} {'p50 ms':>9} "
           f"{'p90 ms':>9} {'|z|':>6} {'KS':>6} {'KS max':>6} {'late':>5} {'wall s':>6} "
-          f"{'cpu/frame':>10} {'x base':>6}")
+          f"{'cpu/frame':>10} {'x base':>6} {'service':>8}")
     for name in args.links.split(","):
         link, scale, nodes, rate, duration = LOADS[name]
         nodes = max(int(nodes * args.scale), args.processes)
@@ -69,11 +69,13 @@ def main() -> None:
             c = compare(runs["virtual"], r)
             cpu = r["cpu_s"] / r["offered"]
             late = r.get("service", {}).get("late", "-")
+            service = r.get("service", {}).get("cpu_s")
+            service = "-" if service is None else f"{service / r['offered'] * 1e6:.0f}us"
             print(f"{link:9} {label:9} {r['processes']:>2} {r['offered']:>7} "
                   f"{r['sent'] / r['offered']:>7.4f} {np.median(d):>9.2f} "
                   f"{np.quantile(d, 0.9):>9.2f} {c['z']:>6.2f} {c['ks']:>6.3f} "
                   f"{c['ks_bound']:>6.3f} {late!s:>5} {r['wall_s']:>6.1f} "
-                  f"{cpu * 1e6:>8.0f}us {cpu / base_cpu:>6.2f}")
+                  f"{cpu * 1e6:>8.0f}us {cpu / base_cpu:>6.2f} {service:>8}")
 
 
 if __name__ == "__main__":

@@ -77,6 +77,7 @@ class ChannelReport:
     senders: int = 0
     clients: list[str] = field(default_factory=list)
     stats: dict = field(default_factory=dict)
+    cpu_s: float = 0.0
 
     def as_dict(self) -> dict:
         from qswarm_net.launch._result import SCHEMA_VERSION
@@ -85,7 +86,8 @@ class ChannelReport:
         return {"schema": SCHEMA_VERSION, "provenance": provenance(), "role": "channel",
                 "link": self.link, "lag_s": self.lag_s, "frames": self.frames,
                 "late": self.late, "malformed": self.malformed, "refused": self.refused,
-                "senders": self.senders, "clients": self.clients, "link_stats": self.stats}
+                "senders": self.senders, "clients": self.clients, "cpu_s": self.cpu_s,
+                "link_stats": self.stats}
 
 
 def _client_node(client: str) -> int | None:
@@ -204,6 +206,7 @@ async def serve_channel(config: ChannelConfig, stop: asyncio.Event, *,
             report.senders = model.senders
             report.clients = sorted(service.clients)
             report.stats = model.node_stats().as_dict()
+            report.cpu_s = time.process_time()
     return report
 
 
