@@ -17,6 +17,7 @@ from qswarm_net.links._config import (
 )
 from qswarm_net.links._fragment import (
     FRAGMENT_HEADER_BYTES,
+    Fragmenter,
     Reassembler,
     check_fragment,
     pack_header,
@@ -54,6 +55,7 @@ __all__ = [
     "Access",
     "ChannelModel",
     "DelayHistogram",
+    "Fragmenter",
     "HorizonClockLoop",
     "LatencyConfig",
     "LinkProfile",

@@ -10,6 +10,7 @@ from qswarm_net.errors import LinkError, ProtocolError
 
 __all__ = [
     "FRAGMENT_HEADER_BYTES",
+    "Fragmenter",
     "Reassembler",
     "check_fragment",
     "pack_header",
@@ -177,3 +178,25 @@ class Reassembler:
     def keys(self) -> list[Hashable]:
         """Keys of the incomplete messages."""
         return list(self._partials)
+
+
+class Fragmenter:
+    """One sender's cutting of frames into fragments: each fragment with its attachment
+    (None for a frame of one fragment, else the header with this sender's next message
+    id, so that a receiver rebuilds each message per (source, message id))."""
+
+    __slots__ = ("_message_id", "_mtu")
+
+    def __init__(self, mtu: int | None) -> None:
+        self._mtu = mtu
+        self._message_id = 0
+
+    def pieces(self, frame: bytes) -> list[tuple[bytes, bytes | None]]:
+        """[(payload, attachment)] of `frame`, in order. Raises LinkError as `split`."""
+        chunks = split(frame, self._mtu)
+        count = len(chunks)
+        if count == 1:
+            return [(chunks[0], None)]
+        message_id = self._message_id
+        self._message_id = (message_id + 1) & 0xFFFFFFFF
+        return [(c, pack_header(message_id, i, count)) for i, c in enumerate(chunks)]

@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 
 from qswarm_net.errors import LinkError
-from qswarm_net.links._fragment import Reassembler, pack_header, split, unpack_header
+from qswarm_net.links._fragment import Fragmenter, Reassembler, unpack_header
 from qswarm_net.links._latency import LatencySampler
 from qswarm_net.links._loss import LossModel
 from qswarm_net.links._medium import CHANNEL_BUSY, Medium
@@ -68,13 +68,12 @@ class TxShaper:
         self._rng = rng if rng is not None else node_rng(profile.seed, node_id, ROLE_TX)
         self._max_queue = max_queue
         self._ideal = profile.is_ideal
-        self._mtu = profile.max_payload_bytes
         self._dc = profile.duty_cycle
         self._lock = asyncio.Lock()
         self._in_shaper = 0
         self._free_at = 0.0          # modelled: the radio may transmit again from here
         self._backlog_until = 0.0    # modelled: projected end of the queued duty-cycle time
-        self._message_id = 0
+        self._fragmenter = Fragmenter(profile.max_payload_bytes)
         self._sleep: tuple[asyncio.Future[None], asyncio.TimerHandle] | None = None
         self._closed = False
         self._airtime_cache: dict[int, float] = {}
@@ -130,16 +129,12 @@ class TxShaper:
             return True
         if self._closed:
             raise LinkError("send on a closed TxShaper")
-        chunks = split(frame, self._mtu)
-        count = len(chunks)
-        message_id = self._message_id
-        if count > 1:
-            self._message_id = (message_id + 1) & 0xFFFFFFFF
+        pieces = self._fragmenter.pieces(frame)
 
         def on_air(index: int, end_s: float) -> None:
-            put(chunks[index], None if count == 1 else pack_header(message_id, index, count))
+            put(*pieces[index])
 
-        return await self.shape([len(c) for c in chunks], on_air, arrival_s=arrival_s)
+        return await self.shape([len(p) for p, _ in pieces], on_air, arrival_s=arrival_s)
 
     async def shape(self, sizes: list[int], on_air: OnAir, *,
                     arrival_s: float | None = None) -> bool:

@@ -29,6 +29,7 @@ import msgpack
 
 from protocol import ProtocolError, keys
 from qswarm_net.errors import LinkError, TransportError
+from qswarm_net.links import Fragmenter
 
 if TYPE_CHECKING:
     from qswarm_net.links import LinkProfile, LinkStats
@@ -295,26 +296,19 @@ class ChannelTx:
         self.node_id = node_id
         self.stats = stats
         self.profile = client.profile
-        self._mtu = client.profile.max_payload_bytes
-        self._message_id = 0
+        self._fragmenter = Fragmenter(client.profile.max_payload_bytes)
         self._closed = False
 
     async def send(self, frame: bytes, put: Any, *, arrival_s: float | None = None) -> bool:
         """As `TxShaper.send`: put(payload, attachment) per fragment once the channel
         carried it; False if the frame was dropped (counted in stats.drops by cause).
         `arrival_s`: when the frame reaches the radio, modelled, default now."""
-        from qswarm_net.links import pack_header, split
-
         if self._closed:
             raise LinkError("send on a closed shared-channel radio")
-        chunks = split(frame, self._mtu)
-        count = len(chunks)
-        message_id = self._message_id
-        if count > 1:
-            self._message_id = (message_id + 1) & 0xFFFFFFFF
+        pieces = self._fragmenter.pieces(frame)
         client, stats, node = self.client, self.stats, self.node_id
         arrival = client.now() if arrival_s is None else arrival_s
-        job_id, job = client.submit(node, arrival, [len(c) for c in chunks])
+        job_id, job = client.submit(node, arrival, [len(p) for p, _ in pieces])
         end_s = arrival
         try:
             while True:
@@ -330,7 +324,7 @@ class ChannelTx:
                 index, end_s = answer
                 if self._closed:
                     return False
-                put(chunks[index], None if count == 1 else pack_header(message_id, index, count))
+                put(*pieces[index])
                 stats.fragments_sent += 1
         finally:
             client.forget(node, job_id)
