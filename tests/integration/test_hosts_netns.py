@@ -4,6 +4,9 @@ the reason, where namespaces cannot be made; the namespaces are removed after ea
 
 from __future__ import annotations
 
+import json
+import signal
+
 import pytest
 
 from qswarm_net.testing._netns import NamespaceUnavailable, NetworkLab, check_available
@@ -96,3 +99,37 @@ async def test_a_router_per_site(lab, process_swarm):
     result = procs.result(coordinator)
     assert result["converged"] and result["final"]["members"] == [1, 2, 3, 4]
     assert await procs.wait_exit(agents) == 0
+
+
+async def test_one_radio_channel_for_robots_on_several_hosts(lab, process_swarm):
+    """ZigBee robots on two hosts, the coordinator on a third and the channel service on a
+    fourth share one channel: every node's frames go through the one service."""
+    router_host, channel_host, coord_host, a_host, b_host = (
+        lab.add(n) for n in ("router", "channel", "coordinator", "a", "b"))
+    procs = await process_swarm(router=router_host.endpoint(),
+                                observer_prefix=coord_host.prefix)
+    await procs.start_router(prefix=router_host.prefix)
+    out = procs.log_dir / "channel.json"
+    channel = await procs.supervisor.start(
+        "channel", "channel", ["channel", "--link", "zigbee", "--json", str(out),
+                               "--swarm", procs.swarm, "-e", router_host.endpoint()],
+        prefix=channel_host.prefix)
+    await procs.supervisor.wait_log(channel, "channel of swarm", procs.timeout)
+    zigbee = ("--link", "zigbee", "--strategy", "cptp")
+    coordinator = await procs.start_coordinator(
+        *zigbee, "--channel", "shared", "--iterations", "5", "--tolerance", "0", robots=4,
+        prefix=coord_host.prefix)
+    agents = [await procs.start_agents("1-2", *zigbee, prefix=a_host.prefix),
+              await procs.start_agents("3-4", *zigbee, prefix=b_host.prefix)]
+    assert await procs.wait_exit(coordinator) == 0
+    assert [await procs.wait_exit(a) for a in agents] == [0, 0]
+    procs.kill(channel, signal.SIGINT)
+    assert await procs.wait_exit(channel) == 130
+    report = json.loads(out.read_text())
+    result = procs.result(coordinator)
+    link = result["link_stats"]
+    assert report["senders"] == 5 and len(report["clients"]) == 3  # 4 robots, coordinator
+    assert report["late"] == 0 and report["malformed"] == 0
+    agents_stats = [json.loads(a.json.read_text())["link_stats"] for a in agents]
+    sent = link["frames_sent"] + sum(s["frames_sent"] for s in agents_stats)
+    assert report["link_stats"]["frames_sent"] == sent > 0
