@@ -3,7 +3,8 @@
 When a swarm is split over processes, one service models its radio channel
 (`qswarm_net.links.ChannelModel`). Each process has one `ChannelClient` per session: its
 nodes' `ChannelTx` submit every frame (node, arrival time on the swarm's modelled clock,
-fragment sizes) on `qswarm-channel/<s>/job/<client>`, and the service answers on
+fragment sizes) on `qswarm-channel/<s>/job/<client>`, batched per turn of the event
+loop, and the service answers on
 `.../grant/<client>` when each fragment's exchange ended, or why the frame was dropped;
 the sender then puts the fragment on Zenoh. The wire format is msgpack arrays of version 1:
 
@@ -235,6 +236,7 @@ class ChannelClient:
         self._job_key = keys.channel_job_key(session.swarm, client)
         self._grant_key = keys.channel_grant_key(session.swarm, client)
         self._jobs: dict[tuple[int, int], _Job] = {}
+        self._pending: list[Job] = []
         self._ids = itertools.count()
         self._closed = False
         session.add_receiver(self._grant_key, self)
@@ -253,8 +255,19 @@ class ChannelClient:
             raise LinkError("the shared channel's client is closed")
         job_id = next(self._ids) & 0xFFFFFFFF
         job = self._jobs[(node, job_id)] = _Job()
-        self.session.put_raw(self._job_key, encode_jobs([(node, job_id, arrival_s, sizes)]))
+        self._pending.append((node, job_id, arrival_s, sizes))
+        if len(self._pending) == 1:
+            self._loop.call_soon(self._flush)
         return job_id, job
+
+    def _flush(self) -> None:
+        """Send the frames submitted during this turn of the loop in one batch: they are
+        stamped with their arrival time, so the wait for the turn's end costs nothing but
+        some of the channel's lag (docs/links.md)."""
+        pending, self._pending = self._pending, []
+        if pending and not self._closed and not self.session.closed:
+            for start in range(0, len(pending), MAX_JOBS):
+                self.session.put_raw(self._job_key, encode_jobs(pending[start:start + MAX_JOBS]))
 
     def forget(self, node: int, job_id: int) -> None:
         self._jobs.pop((node, job_id), None)
