@@ -21,9 +21,10 @@ from qswarm_net.errors import ConfigError
 from qswarm_net.processes._join import join_session
 from qswarm_net.transport import SessionConfig
 
-DEFAULT_LAG_S = 0.02
+DEFAULT_LAG_S = 0.05
 """Real seconds the channel's decisions trail the real clock: longer than a frame's trip
-from any process to the service on a loaded host (~0.1-5 ms on one machine)."""
+from any process to the service (~0.1-5 ms on one machine) plus the stalls of a busy
+process's event loop (tens of ms on a loaded 2-core machine)."""
 LAG_RANGE = (1e-3, 10.0)
 COORDINATOR_NODE = 0
 

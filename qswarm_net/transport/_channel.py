@@ -237,6 +237,8 @@ class ChannelClient:
         self._grant_key = keys.channel_grant_key(session.swarm, client)
         self._jobs: dict[tuple[int, int], _Job] = {}
         self._pending: list[Job] = []
+        self._pending_since = 0.0
+        self._flush_after = info.lag_s / 4
         self._ids = itertools.count()
         self._closed = False
         session.add_receiver(self._grant_key, self)
@@ -255,9 +257,13 @@ class ChannelClient:
             raise LinkError("the shared channel's client is closed")
         job_id = next(self._ids) & 0xFFFFFFFF
         job = self._jobs[(node, job_id)] = _Job()
-        self._pending.append((node, job_id, arrival_s, sizes))
-        if len(self._pending) == 1:
+        pending = self._pending
+        pending.append((node, job_id, arrival_s, sizes))
+        if len(pending) == 1:
+            self._pending_since = self._loop.time()
             self._loop.call_soon(self._flush)
+        elif self._loop.time() - self._pending_since > self._flush_after:
+            self._flush()  # a long turn of the loop: do not let the first ones go late
         return job_id, job
 
     def _flush(self) -> None:
