@@ -38,6 +38,15 @@ class CoordinatorConfig:
     slack_s, slack_per_robot_s: wall seconds added to every round's wait for host
         processing (agents in one process share the CPU), >= 0; defaults 0.2 and 0.0005
         (a round of 1 000 agents in one process costs about 170 ms of host time).
+    stall_s: on the ideal link, wall seconds a round goes on waiting past that wait for the
+        reports that are only late, >= 0 (0: never); default 10. Nothing is lost on the
+        ideal link, so a member that reported last round and has not yet this round is
+        behind on a busy host, not gone: the round waits for every such member that is
+        alive, and closes early only when none of the reports it waits for has come for
+        `stall_s` (a process that hangs with its tokens alive). A member whose token goes
+        is not waited for; one that missed its last round (it stopped reporting, or never
+        started) is waited for only until the deadline and the slack. Other links, and a
+        fixed `deadline_s`, keep their deadline: a report past it counts as late there.
     mission_id: 0..2**32-1; default 1.
     tasks: task positions (x, y), m, announced at mission start with ids 1, 2, ...
     leader: a robot id that gets Role.LEADER at mission start; None (default) for none.
@@ -79,6 +88,7 @@ class CoordinatorConfig:
     deadline_s: float | None = None
     slack_s: float = 0.2
     slack_per_robot_s: float = 0.0005
+    stall_s: float = 10.0
     mission_id: int = 1
     tasks: tuple[tuple[float, float], ...] = ()
     leader: int | None = None
@@ -123,6 +133,7 @@ class CoordinatorConfig:
             check_number("deadline_s", self.deadline_s, lo=0.0, lo_open=True)
         check_number("slack_s", self.slack_s, lo=0.0)
         check_number("slack_per_robot_s", self.slack_per_robot_s, lo=0.0)
+        check_number("stall_s", self.stall_s, lo=0.0)
         check_whole("mission_id", self.mission_id, 0, U32_MAX)
         check_whole("silent_rounds", self.silent_rounds, 0, 1000)
         object.__setattr__(self, "tasks", tuple(check_pair("tasks", t) for t in self.tasks))

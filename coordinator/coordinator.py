@@ -52,6 +52,9 @@ never reported, no longer waited for; `members_refused`: tokens beyond `max_memb
 
 log = logging.getLogger("coordinator")
 
+LATE_POLL_S = 0.25
+"""Wall seconds between looks at a round's progress while it waits for late reports."""
+
 
 @dataclass(slots=True)
 class CoordinatorResult:
@@ -135,6 +138,7 @@ class Coordinator:
         self._all_in = asyncio.Event()
         self._progress = asyncio.Event()
         self._collecting = False
+        self._late = False  # past the round's wait, waiting for the late reports only
         self._round_stale = 0
         self._predicted: float | None = None  # D of the prediction made last round
         self._started = False
@@ -233,7 +237,7 @@ class Coordinator:
             table.join(event.node_id)
         else:
             self.table.leave(event.node_id)
-        if self._collecting and self.table.waiting <= 0:
+        if self._collecting and self._in():
             self._all_in.set()
 
     def _on_report(self, env: Envelope, key: str) -> None:
@@ -260,7 +264,7 @@ class Coordinator:
             return
         if self.on_report is not None:
             self.on_report(sender, report.round)
-        if table.waiting <= 0:
+        if self._in():
             self._all_in.set()
 
     def _take_reports(self, k: int, reports: list[tuple]) -> None:
@@ -366,14 +370,54 @@ class Coordinator:
         self._all_in.clear()
         self._collecting = True
 
+    def _in(self) -> bool:
+        """Every awaited report is in: all of them, or past the wait, every due one."""
+        table = self.table
+        return table.waiting <= 0 or (self._late and table.due <= 0)
+
     async def _collect(self, wait_s: float) -> None:
         if self.table.waiting <= 0:
             return
         try:
             async with asyncio.timeout(wait_s):
                 await self._all_in.wait()
+            return
         except TimeoutError:
             pass
+        if self._waits_for_late():
+            await self._collect_late()
+
+    def _waits_for_late(self) -> bool:
+        """Whether a round past its wait waits for its late reports (CoordinatorConfig.stall_s:
+        on the ideal link nothing is lost, and every wait is host time)."""
+        cfg = self.config
+        return cfg.stall_s > 0 and cfg.deadline_s is None and self.bus.link.is_ideal
+
+    async def _collect_late(self) -> None:
+        """Wait for the due reports (members that reported last round, alive) until all are
+        in, or none of the awaited reports has come for `stall_s` wall seconds."""
+        table = self.table
+        loop = asyncio.get_running_loop()
+        stall = self.config.stall_s
+        self._late = True
+        try:
+            left, quiet_since = table.waiting, loop.time()
+            while table.due > 0:
+                now = loop.time()
+                if table.waiting != left:
+                    left, quiet_since = table.waiting, now
+                remaining = quiet_since + stall - now
+                if remaining <= 0:
+                    log.warning("round %d: %d reports due, none for %g s; closing it",
+                                table.round_k, table.due, stall)
+                    return
+                try:
+                    async with asyncio.timeout(min(remaining, LATE_POLL_S)):
+                        await self._all_in.wait()
+                except TimeoutError:
+                    pass
+        finally:
+            self._late = False
 
     def _aggregate(self) -> _Round:
         """rho_swarm of the fresh reports, then the round's plan (`plan_round`) for every

@@ -105,7 +105,10 @@ class ReportTable:
     A robot gets a slot when it joins and keeps it when it leaves (a returning robot reuses
     it). Per slot: id, member flag, last amplitudes, the round they answered (-1: none
     yet), position (m) and proximity. A round's bookkeeping is a handful of boolean arrays,
-    so the per-round math is vectorised over robots.
+    so the per-round math is vectorised over robots. `waiting` counts the expected members
+    without a report of the round; `due` those of them that also reported the last round
+    they were expected in (`missed` marks the others: a robot that stopped, or never
+    started, reporting), i.e. the reports that are only late if they have not come yet.
     """
 
     def __init__(self, dim: int, *, capacity: int = 64) -> None:
@@ -115,6 +118,7 @@ class ReportTable:
         self._alloc(max(int(capacity), 1))
         self.round_k = -1
         self.waiting = 0
+        self.due = 0
 
     def _alloc(self, capacity: int) -> None:
         columns = {
@@ -126,6 +130,7 @@ class ReportTable:
             "proximity": ((), np.float64, 0.0),
             "expected": ((), bool, False),
             "got": ((), bool, False),
+            "missed": ((), bool, False),
         }
         for name, (tail, dtype, fill) in columns.items():
             column = np.full((capacity, *tail), fill, dtype=dtype)
@@ -156,6 +161,7 @@ class ReportTable:
             self.ids[slot] = robot_id
         elif not self.member[slot] and self.expected[slot] and not self.got[slot]:
             self.waiting += 1  # back within the round it was expected in
+            self.due += not self.missed[slot]
         self.member[slot] = True
         return slot
 
@@ -167,6 +173,7 @@ class ReportTable:
         self.member[slot] = False
         if self.expected[slot] and not self.got[slot]:
             self.waiting -= 1
+            self.due -= not self.missed[slot]
 
     def members(self) -> NDArray[np.uint32]:
         """The member ids, in slot order (join order)."""
@@ -176,14 +183,20 @@ class ReportTable:
     # -- rounds ----------------------------------------------------------------------------
 
     def start_round(self, k: int, expected: NDArray[np.bool_] | None = None) -> None:
-        """Begin collecting round k from the `expected` slots (default: every member)."""
+        """Begin collecting round k from the `expected` slots (default: every member).
+
+        The slots the last round expected and did not hear from become `missed`; those
+        it heard from stop being so."""
         n = self.size
         self.round_k = k
+        last_expected, last_got = self.expected[:n], self.got[:n]
+        self.missed[:n] = (self.missed[:n] | last_expected) & ~last_got
         self.got[:] = False
         self.expected[:] = False
         mask = self.member[:n] if expected is None else (expected[:n] & self.member[:n])
         self.expected[:n] = mask
         self.waiting = int(np.count_nonzero(mask))
+        self.due = int(np.count_nonzero(mask & ~self.missed[:n]))
 
     def store(self, slot: int, k: int, amplitudes: NDArray[np.complex128], x: float, y: float,
               proximity: float) -> bool:
@@ -198,6 +211,7 @@ class ReportTable:
         self.proximity[slot] = proximity
         if self.expected[slot] and self.member[slot]:
             self.waiting -= 1
+            self.due -= not self.missed[slot]
         return True
 
     def fresh(self) -> NDArray[np.bool_]:

@@ -68,6 +68,7 @@ class ScriptedRobot:
         self.encoding = encoding
         self.last = -1
         self.silent = False
+        self.delay_s = 0.0  # a slow robot (a busy host): each report that much later
         self.update_keys: list[str] = []
         self.clouds: list[TargetCloud] = []
         self.bus = session.open_bus(robot_id, announce=False)
@@ -94,6 +95,8 @@ class ScriptedRobot:
         await self._report(msg.round + 1)
 
     async def _report(self, k: int) -> None:
+        if self.delay_s:
+            await asyncio.sleep(self.delay_s)
         if not self.silent:
             await self.bus.publish(StateReport(k, self.encoding, self.psi, 1.0, 2.0, 0.5))
 
@@ -207,6 +210,47 @@ async def test_a_silent_robot_is_missing_and_the_others_carry_on():
     d = [r.trace_distance for r in result.rounds]
     assert d[-1] < d[3]  # the others still converge
     assert robots[0].last == 8 - 1  # it still got every update (it is a member)
+
+
+@pytest.mark.parametrize("stall_s", [10.0, 0.0])
+async def test_on_the_ideal_link_a_round_waits_for_reports_that_are_only_late(stall_s):
+    """Nothing is lost on the ideal link: a member that reported last round and is slow this
+    round (a busy host) is waited for past the round's wall wait, so every round has every
+    report. The wait is 0 here (no slack), so a robot 0.2 s slow is always late; with
+    stall_s 0 (no waiting for late reports) its report misses every round."""
+    n = 3
+    psis = seeded_states(8, n)
+    async with swarm_session(f"coord-late{int(stall_s)}") as session:
+        robots = [ScriptedRobot(session, i + 1, psis[i]) for i in range(n)]
+        robots[0].delay_s = 0.2
+        cfg = mission_config(n, iterations=3, deadline_s=None, slack_s=0.0,
+                             slack_per_robot_s=0.0, stall_s=stall_s)
+        _, task = await run_mission(session, robots, cfg)
+        result = await asyncio.wait_for(task, 30)
+    assert len(result.rounds) == 4
+    if stall_s:
+        assert all(r.reports == n and r.missing == 0 for r in result.rounds)
+        assert result.counters.get("stale", 0) == 0
+    else:
+        assert all(r.missing >= 1 for r in result.rounds)
+
+
+async def test_on_the_ideal_link_a_robot_that_stops_reporting_stalls_one_round_at_most():
+    """A member alive but silent (it hangs, or stopped): the round it falls silent in closes
+    once no awaited report has come for stall_s; from then on it has missed its last round
+    and is awaited only for the round's wait, and the others carry on."""
+    n = 3
+    psis = seeded_states(9, n)
+    async with swarm_session("coord-stall") as session:
+        robots = [ScriptedRobot(session, i + 1, psis[i]) for i in range(n)]
+        cfg = mission_config(n, iterations=6, deadline_s=None, slack_s=0.05, stall_s=0.5)
+        coordinator, task = await run_mission(session, robots, cfg)
+        await coordinator.wait_round(1, timeout=10)
+        robots[0].silent = True
+        result = await asyncio.wait_for(task, 30)
+    assert len(result.rounds) == 7
+    assert all(r.reports == n - 1 and r.missing == 1 for r in result.rounds[3:])
+    assert result.members == frozenset(range(1, n + 1))
 
 
 async def test_a_robot_whose_token_goes_is_dropped_from_the_members():

@@ -112,3 +112,41 @@ def test_a_late_joiner_is_not_awaited_until_it_is_addressed():
     addressed = t.member[: t.size].copy()
     t.start_round(1, addressed)
     assert t.waiting == 2
+
+
+def test_due_counts_the_awaited_members_that_reported_their_last_round():
+    t = ReportTable(4)
+    psi = np.array([1, 0, 0, 0], dtype=complex)
+    for rid in (1, 2, 3):
+        t.join(rid)
+    t.start_round(0)
+    assert t.due == t.waiting == 3  # nobody has missed a round yet
+    t.store(t.slot_of(1), 0, psi, 0.0, 0.0, 0.0)
+    t.store(t.slot_of(2), 0, psi, 0.0, 0.0, 0.0)
+    assert t.due == t.waiting == 1
+    t.start_round(1)  # robot 3 missed round 0: awaited, but not due
+    assert t.waiting == 3 and t.due == 2
+    t.store(t.slot_of(3), 1, psi, 0.0, 0.0, 0.0)  # late, not due: due unchanged
+    assert t.waiting == 2 and t.due == 2
+    t.leave(1)  # a due member's token goes: no longer due
+    assert t.waiting == 1 and t.due == 1
+    t.join(1)  # back within the round
+    assert t.waiting == 2 and t.due == 2
+    t.store(t.slot_of(1), 1, psi, 0.0, 0.0, 0.0)
+    t.start_round(2)  # robot 3 reported again (round 1): due again; robot 2 missed round 1
+    assert t.waiting == 3 and t.due == 2
+    assert not t.missed[t.slot_of(3)] and t.missed[t.slot_of(2)]
+
+
+def test_a_member_that_was_not_expected_keeps_its_missed_mark():
+    t = ReportTable(4)
+    psi = np.array([1, 0, 0, 0], dtype=complex)
+    t.join(1)
+    t.join(2)
+    t.start_round(0)
+    t.store(t.slot_of(1), 0, psi, 0.0, 0.0, 0.0)
+    t.start_round(1, np.array([True, False]))  # robot 2 missed round 0, is not addressed
+    assert t.waiting == 1 and t.due == 1
+    t.store(t.slot_of(1), 1, psi, 0.0, 0.0, 0.0)
+    t.start_round(2)  # not expected in round 1: still marked from round 0
+    assert t.waiting == 2 and t.due == 1
