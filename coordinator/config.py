@@ -47,6 +47,11 @@ class CoordinatorConfig:
         is not waited for; one that missed its last round (it stopped reporting, or never
         started) is waited for only until the deadline and the slack. Other links, and a
         fixed `deadline_s`, keep their deadline: a report past it counts as late there.
+    complete_repeats: how many more times MissionComplete is said at the end, a round's
+        wait for one robot apart, while robots are still members, 0..100; default 0. A
+        robot that lost the single copy on a lossy link runs on: in one process the swarm
+        ends with the coordinator all the same, but a process of agents waits for its
+        robots (`qswarm coordinator` sets 3). Never on the ideal link, which loses nothing.
     mission_id: 0..2**32-1; default 1.
     tasks: task positions (x, y), m, announced at mission start with ids 1, 2, ...
     leader: a robot id that gets Role.LEADER at mission start; None (default) for none.
@@ -89,6 +94,7 @@ class CoordinatorConfig:
     slack_s: float = 0.2
     slack_per_robot_s: float = 0.0005
     stall_s: float = 10.0
+    complete_repeats: int = 0
     mission_id: int = 1
     tasks: tuple[tuple[float, float], ...] = ()
     leader: int | None = None
@@ -135,6 +141,7 @@ class CoordinatorConfig:
         check_number("slack_per_robot_s", self.slack_per_robot_s, lo=0.0)
         check_number("stall_s", self.stall_s, lo=0.0)
         check_whole("mission_id", self.mission_id, 0, U32_MAX)
+        check_whole("complete_repeats", self.complete_repeats, 0, 100)
         check_whole("silent_rounds", self.silent_rounds, 0, 1000)
         object.__setattr__(self, "tasks", tuple(check_pair("tasks", t) for t in self.tasks))
         if self.leader is not None:

@@ -344,8 +344,27 @@ class Coordinator:
             k += 1
             if not self.table.members().size and not await self._wait_for_robots(1, initial=False):
                 break
-        await bus.publish(MissionComplete(cfg.mission_id, converged))
-        return self._finish(converged=converged)
+        complete = MissionComplete(cfg.mission_id, converged)
+        await bus.publish(complete)
+        result = self._finish(converged=converged)  # the members at the end, as it ended
+        await self._repeat_complete(complete)
+        return result
+
+    async def _repeat_complete(self, message: MissionComplete) -> None:
+        """Say MissionComplete `complete_repeats` more times, a round's wait (for one robot)
+        apart, while any robot is still a member: a robot that lost the single copy would
+        otherwise run on, waiting for rounds that never come. Robots that are done ignore a
+        repeat; across processes their tokens go as their processes end. None on the ideal
+        link (nothing is lost)."""
+        bus, cfg = self.bus, self.config
+        if bus.link.is_ideal or not cfg.complete_repeats:
+            return
+        interval = bus.link.modelled_to_real(self._deadline(1)) + cfg.slack_s
+        for _ in range(cfg.complete_repeats):
+            await asyncio.sleep(interval)
+            if not self.table.members().size:
+                return
+            await bus.publish(message)
 
     async def _wait_for_robots(self, count: int, *, initial: bool) -> bool:
         """Wait up to the join timeout for `count` robots. At the start a mission needs

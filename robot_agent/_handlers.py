@@ -333,8 +333,13 @@ class Handlers:
                 if s.mission_id is not None else s.mode is RobotMode.IDLE):
             s.counters["foreign_mission"] += 1
             return
+        self.finish("completed")
+
+    def finish(self, reason: str) -> None:
+        """Be DONE (counting `reason`), say so in a StatusUpdate, and stop the agent."""
+        s = self._s
         s.mode = RobotMode.DONE
-        s.counters["completed"] += 1
+        s.counters[reason] += 1
         self._act.send(self._act.status())
         self._stop()
 

@@ -230,6 +230,19 @@ class RobotAgent:
             await asyncio.wait([task])
         self._unsubscribe()
 
+    def end_mission(self, mission_id: int) -> bool:
+        """End the robot's part in mission `mission_id`, as its MissionComplete would, for a
+        host that learned of the end another way (the robot lost the coordinator's last
+        word, and the coordinator has gone). Counted `completed_by_host`; an idle robot
+        (it heard nothing of the mission) ends too. False if the robot is already done or
+        runs another mission."""
+        s = self.state
+        if s.mode is RobotMode.DONE or s.mission_id not in (None, mission_id):
+            return False
+        self._handlers.finish("completed_by_host")
+        self._notify()
+        return True
+
     async def __aenter__(self) -> RobotAgent:
         return self
 

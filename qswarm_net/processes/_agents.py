@@ -223,8 +223,10 @@ class AgentsHost:
     async def run(self) -> None:
         """Until every robot has finished (MissionComplete), refreshing the snapshot.
 
-        Raises JoinError when the coordinator has been gone for `join_timeout_s` with robots
-        still waiting (a lost MissionComplete, or a coordinator that is not coming back).
+        When the coordinator has gone after some of these robots heard it complete the
+        mission, the others lost its last word: they end too (`end_stragglers`). Raises
+        JoinError when the coordinator has been gone for `join_timeout_s` with robots still
+        waiting and none of them done (a coordinator that is not coming back).
         """
         loop = asyncio.get_running_loop()
         membership = self.session.membership
@@ -238,13 +240,28 @@ class AgentsHost:
             self._refresh()
             if membership.coordinator_alive:
                 gone_since = None
-            elif gone_since is None:
+                continue
+            if gone_since is None:
                 gone_since = loop.time()
-            elif pending and loop.time() - gone_since > self.config.join_timeout_s:
+            if pending and self.end_stragglers():
+                continue
+            if pending and loop.time() - gone_since > self.config.join_timeout_s:
                 raise JoinError(
                     f"the coordinator left and none came back within "
                     f"{self.config.join_timeout_s:g} s; {len(pending)} of "
                     f"{len(self.tasks)} robots had not finished")
+
+    def end_stragglers(self) -> int:
+        """End the robots still running if another robot here completed the mission: the
+        coordinator says MissionComplete last, so once it has gone nobody will say it to
+        those that lost it. Returns how many were ended."""
+        from protocol import RobotMode
+
+        mission_id = self.mission.mission_id
+        if not any(a.mode is RobotMode.DONE and a.mission_id in (None, mission_id)
+                   for a in self.agents.values()):
+            return 0
+        return sum(agent.end_mission(mission_id) for agent in self.agents.values())
 
     def report(self) -> AgentsReport:
         counters: Counter = Counter()

@@ -30,6 +30,10 @@ from qswarm_net.processes._stats import process_stats
 from qswarm_net.transport import SessionConfig
 
 MISSION_ID = 1
+COMPLETE_REPEATS = 3
+"""More copies of MissionComplete on a lossy link: an agents process waits for its robots,
+and one that lost every copy would wait until its own join timeout (robots on a link losing
+half its frames: 1 in 16 miss all four)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -186,6 +190,7 @@ async def run_coordinator(
             encoding=config.encoding, target=config.target_xy, arena=config.arena,
             broadcast=config.broadcast, expected_robots=expected,
             join_timeout_s=config.join_timeout_s, mission_id=MISSION_ID,
+            complete_repeats=COMPLETE_REPEATS,
         ))
         if resume is not None:
             coordinator.resume(resume.round, resume.reports)

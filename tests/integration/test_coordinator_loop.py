@@ -253,6 +253,32 @@ async def test_on_the_ideal_link_a_robot_that_stops_reporting_stalls_one_round_a
     assert result.members == frozenset(range(1, n + 1))
 
 
+@pytest.mark.parametrize(("link", "copies"), [("wifi", 3), ("ideal", 1)])
+async def test_mission_complete_is_repeated_on_a_lossy_link_while_robots_are_members(
+        link, copies):
+    """A robot that lost the one MissionComplete would run on: on a link that can lose
+    frames the coordinator says it `complete_repeats` more times while robots are members
+    (these stay); on the ideal link, which loses nothing, once."""
+    from qswarm_net.links import profile
+
+    n = 2
+    psis = seeded_states(10, n)
+    async with swarm_session(f"coord-complete-{link}") as session:
+        for i in range(n):  # members until the session closes
+            ScriptedRobot(session, i + 1, psis[i])
+        observer = session.open_bus(500, role=None)
+        complete = Inbox(observer, keys.global_key(session.swarm), (MissionComplete,))
+        bus = session.open_bus(0, role="coordinator", link=profile(link))
+        coordinator = Coordinator(bus, mission_config(n, iterations=1, deadline_s=None,
+                                                      complete_repeats=2))
+        result = await asyncio.wait_for(coordinator.run(), 30)
+        await complete.wait_for(lambda items: len(items) >= copies)
+        await observer.aclose()  # what else it would hear comes after the mission's end
+    assert len(result.rounds) == 2
+    assert len(complete.items) == copies
+    assert all(m.mission_id == coordinator.config.mission_id for m in complete.items)
+
+
 async def test_a_robot_whose_token_goes_is_dropped_from_the_members():
     n = 4
     psis = seeded_states(4, n)

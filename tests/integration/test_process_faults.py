@@ -100,3 +100,24 @@ async def test_the_nodes_reconnect_after_a_router_restart(process_swarm):
     assert await procs.wait_exit(coordinator) == 0
     result = procs.result(coordinator)
     assert result["rounds"][-1]["round"] == 60 and result["rounds"][-1]["reports"] == 4
+
+
+async def test_robots_that_lose_mission_complete_still_finish(process_swarm, tmp_path):
+    """On a link that loses half its frames some robots lose MissionComplete: the
+    coordinator says it 4 times while robots are members, and a robot that lost every copy
+    is ended by its host once the coordinator has gone (another robot there heard the end).
+    Every process exits 0; none waits for its join timeout (exit 3) or its stop (130)."""
+    link = tmp_path / "half.toml"
+    link.write_text('base = "ideal"\n[loss]\nkind = "bernoulli"\np = 0.5\n')
+    procs = await process_swarm()
+    robots = 32
+    coordinator, (agents,) = await procs.start_swarm(
+        "--link", str(link), "--strategy", "cptp", robots=robots, processes=1,
+        mission=("--iterations", "2", "--tolerance", "0"))
+    assert await procs.wait_exit(coordinator) == 0
+    assert await procs.wait_exit(agents) == 0
+    counters = procs.result(agents)["counters"]
+    assert counters["completed"] + counters["completed_by_host"] == robots
+    # seeded: some robots lost every copy (or heard nothing of the mission at all), and
+    # it was their host that ended them
+    assert counters["completed_by_host"] >= 1
