@@ -163,8 +163,10 @@ async def test_a_well_formed_report_from_a_stranger_is_counted_not_used():
         assert malformed(swarm) == 0
 
 
-async def test_a_robot_killed_with_a_lease_is_missing_before_it_leaves():
-    async with SwarmHandle(3, seed=7) as swarm:
+async def test_a_robot_killed_with_a_lease_is_missing_before_it_leaves(tmp_path):
+    steady = tmp_path / "steady.toml"  # a link with a deadline: 5 ms latency, no loss
+    steady.write_text('[latency]\nkind = "constant"\nvalue_s = 0.005\n')
+    async with SwarmHandle(3, seed=7, link=str(steady)) as swarm:
         await swarm.run_rounds(1)
         swarm.kill(2, lease_s=1.5)
         assert 2 not in swarm.agents and 2 in swarm.coordinator.members()
@@ -175,6 +177,19 @@ async def test_a_robot_killed_with_a_lease_is_missing_before_it_leaves():
                                what="the lease to expire")
         with pytest.raises(ConfigError):
             swarm.kill(2)  # no such agent any more
+
+
+async def test_on_the_ideal_link_a_robot_killed_with_a_lease_is_waited_for_until_it_leaves():
+    """Nothing is lost on the ideal link, so a member that goes silent is only late: the
+    round waits for it until its token goes, and no round counts it missing."""
+    async with SwarmHandle(3, seed=7) as swarm:
+        await swarm.run_rounds(1)
+        swarm.kill(2, lease_s=1.5)
+        assert 2 in swarm.coordinator.members()
+        _, record = await swarm.run_rounds(2)
+        assert 2 not in swarm.coordinator.members()
+        assert record.missing == 0 and record.reports == 2
+        assert all(r.missing == 0 for r in swarm.rounds)
 
 
 async def test_after_close_the_record_stays_readable_and_the_swarm_is_unreachable():
