@@ -229,8 +229,8 @@ class AgentsHost:
         waiting and none of them done (a coordinator that is not coming back).
         """
         loop = asyncio.get_running_loop()
-        membership = self.session.membership
-        gone_since: float | None = None if membership.coordinator_alive else loop.time()
+        session = self.session
+        gone_since: float | None = None if session.coordinator_alive else loop.time()
         pending = set(self.tasks.values())
         while pending:
             done, pending = await asyncio.wait(pending, timeout=SNAPSHOT_PERIOD_S)
@@ -238,7 +238,7 @@ class AgentsHost:
                 if not task.cancelled() and task.exception() is not None:
                     raise task.exception()  # type: ignore[misc]
             self._refresh()
-            if membership.coordinator_alive:
+            if session.coordinator_alive:
                 gone_since = None
                 continue
             if gone_since is None:

@@ -75,6 +75,7 @@ class SwarmSession:
         self._membership: Membership | None = None
         self._closed = False
         self._liveliness_sub: Any = None
+        self._coordinator_sub: Any = None
 
     @property
     def membership(self) -> Membership:
@@ -84,15 +85,43 @@ class SwarmSession:
         ask (an agent on its own session) does not receive every join and leave of the
         swarm, which would cost N^2 events for N such sessions.
         """
+        if self._liveliness_sub is None:
+            self._liveliness_sub = self._watch_alive(keys.alive_pattern(self.swarm))
+        return self._presence()
+
+    @property
+    def coordinator_alive(self) -> bool:
+        """Whether the swarm's coordinator token is alive, watching that one token alone.
+
+        Unlike `membership` this hears none of the robots' joins and leaves: a process of
+        many robots that only needs to know whether its coordinator is there would receive
+        every token of the swarm (N events for each of K processes, and the router's work
+        of forwarding them) before the mission could start.
+        """
+        if self._liveliness_sub is None and self._coordinator_sub is None:
+            self._coordinator_sub = self._watch_alive(keys.alive_coordinator_key(self.swarm))
+        return self._presence().coordinator_alive
+
+    async def wait_coordinator(self, *, alive: bool = True, timeout: float) -> None:
+        """Wait until the coordinator's token is alive (or, `alive` False, gone), watching
+        that one token as `coordinator_alive` does; raises TimeoutError after `timeout` s."""
+        if self.coordinator_alive is alive:
+            return
+        await self._presence().wait_for(lambda m: m.coordinator_alive is alive, timeout)
+
+    def _presence(self) -> Membership:
         if self._membership is None:
             self._check_open()
             self._membership = Membership()
-            self._liveliness_sub = self._z.liveliness().declare_subscriber(
-                keys.alive_pattern(self.swarm),
-                self._zenoh_callback(lambda sample: ("alive", str(sample.key_expr), sample.kind)),
-                history=True,
-            )
         return self._membership
+
+    def _watch_alive(self, keyexpr: str) -> Any:
+        self._presence()
+        return self._z.liveliness().declare_subscriber(
+            keyexpr,
+            self._zenoh_callback(lambda sample: ("alive", str(sample.key_expr), sample.kind)),
+            history=True,
+        )
 
     # -- plumbing -------------------------------------------------------------------------
 
@@ -154,7 +183,7 @@ class SwarmSession:
         if parsed.family != "alive" or parsed.node is None:
             return
         role = "coordinator" if key.endswith("/coordinator") else "robot"
-        self.membership.update(role, parsed.node, joined)
+        self._presence().update(role, parsed.node, joined)
 
     # -- entities used by buses ------------------------------------------------------------
 
@@ -329,8 +358,9 @@ class SwarmSession:
         for queryable in self._queryables:
             queryable.undeclare()
         self._queryables.clear()
-        if self._liveliness_sub is not None:
-            self._liveliness_sub.undeclare()
+        for sub in (self._liveliness_sub, self._coordinator_sub):
+            if sub is not None:
+                sub.undeclare()
         self._z.close()
 
 

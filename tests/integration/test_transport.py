@@ -102,6 +102,25 @@ async def test_liveliness_join_and_leave_are_seen_within_a_second():
         assert robot_events == [(42, True), (42, False)]
 
 
+async def test_coordinator_alive_watches_the_coordinators_token_alone():
+    """A process of many robots asks only whether its coordinator is alive: it must not
+    receive every robot's token of the swarm (K processes x N robots events at joining)."""
+    listen, connect = _configs("coordwatch")
+    async with open_session(listen) as swarm_side, open_session(connect) as host:
+        for robot_id in (1, 2, 3):
+            swarm_side.open_bus(robot_id)
+        assert host.coordinator_alive is False
+        coordinator = swarm_side.open_bus(0, role="coordinator")
+        await host.wait_coordinator(timeout=5)
+        assert host.coordinator_alive
+        assert host._membership.robot_count == 0  # no robot token was delivered
+        await coordinator.aclose()
+        await host.wait_coordinator(alive=False, timeout=5)
+        # the full watch, asked for later, still sees everyone
+        await host.membership.wait_for(lambda m: m.robot_count == 3, timeout=5)
+        assert host.coordinator_alive is False
+
+
 async def test_garbage_flood_is_counted_and_the_bus_keeps_working():
     listen, _ = _configs("garbage")
     rng = random.Random(1)
