@@ -247,6 +247,31 @@ async def test_mission_complete_ends_run_with_a_done_status():
         assert done.message.battery == pytest.approx(agent.battery.level)
 
 
+async def test_end_mission_ends_a_robot_of_that_mission_or_of_none_as_a_host_asks():
+    """What a host does for a robot that lost MissionComplete: the robot of that mission,
+    and an idle one, end with a DONE status; for another mission, or once done, nothing."""
+    cfg = AgentConfig(robot_id=1, start=(1.0, 1.0), **QUIET)
+    async with swarm("ag-end", cfg) as (coord, (agent,), (run,)):
+        status = Collector(coord.bus, keys.robot_key("ag-end", Family.STATUS, 1),
+                           (StatusUpdate,))
+        await coord.start(mission=3)
+        await coord.report(1, 0)
+        assert not agent.end_mission(4)  # not its mission
+        assert agent.mode is RobotMode.ACTIVE
+        assert agent.end_mission(3)
+        assert not agent.end_mission(3)  # already done
+        async with asyncio.timeout(5):
+            await run
+        assert agent.mode is RobotMode.DONE and agent.counters["completed_by_host"] == 1
+        await status.wait_for(lambda e: e.message.mode is RobotMode.DONE)
+    async with swarm("ag-end-idle", cfg) as (coord, (idle,), (run,)):
+        assert idle.mode is RobotMode.IDLE  # it heard nothing of any mission
+        assert idle.end_mission(3)
+        async with asyncio.timeout(5):
+            await run
+        assert idle.mode is RobotMode.DONE and idle.counters["completed_by_host"] == 1
+
+
 async def test_the_nearest_robot_wins_the_task_and_completes_it():
     near = AgentConfig(robot_id=1, start=(2.0, 2.0), strategy="cptp", beta=0.0, **QUIET)
     far = AgentConfig(robot_id=2, start=(7.0, 7.0), strategy="cptp", beta=0.0, **QUIET)
