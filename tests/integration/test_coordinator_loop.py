@@ -69,6 +69,7 @@ class ScriptedRobot:
         self.last = -1
         self.silent = False
         self.delay_s = 0.0  # a slow robot (a busy host): each report that much later
+        self.silent_from: int | None = None  # alive, but no report from this round on
         self.update_keys: list[str] = []
         self.clouds: list[TargetCloud] = []
         self.bus = session.open_bus(robot_id, announce=False)
@@ -97,6 +98,8 @@ class ScriptedRobot:
     async def _report(self, k: int) -> None:
         if self.delay_s:
             await asyncio.sleep(self.delay_s)
+        if self.silent_from is not None and k >= self.silent_from:
+            return
         if not self.silent:
             await self.bus.publish(StateReport(k, self.encoding, self.psi, 1.0, 2.0, 0.5))
 
@@ -243,12 +246,12 @@ async def test_on_the_ideal_link_a_robot_that_stops_reporting_stalls_one_round_a
     psis = seeded_states(9, n)
     async with swarm_session("coord-stall") as session:
         robots = [ScriptedRobot(session, i + 1, psis[i]) for i in range(n)]
+        robots[0].silent_from = 3
         cfg = mission_config(n, iterations=6, deadline_s=None, slack_s=0.05, stall_s=0.5)
-        coordinator, task = await run_mission(session, robots, cfg)
-        await coordinator.wait_round(1, timeout=10)
-        robots[0].silent = True
+        _, task = await run_mission(session, robots, cfg)
         result = await asyncio.wait_for(task, 30)
     assert len(result.rounds) == 7
+    assert all(r.reports == n and r.missing == 0 for r in result.rounds[:3])
     assert all(r.reports == n - 1 and r.missing == 1 for r in result.rounds[3:])
     assert result.members == frozenset(range(1, n + 1))
 
