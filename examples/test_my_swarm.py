@@ -52,8 +52,10 @@ async def test_garbage_frame_is_rejected(swarm_factory):
     malformed = swarm.stats()["messages"]["rejected_by_cause"].get("malformed", 0)
 
     # Not a frame at all, sent where robot 2's state reports go. The simulated radio may
-    # lose a frame on the way, as it may lose any, so send a few.
-    for _ in range(5):
+    # lose a frame on the way, as it may lose any, and ZigBee's losses come in bursts
+    # (Gilbert-Elliott: a bad spell lasts 1/r = 3.3 frames on average), so send enough
+    # that a whole burst cannot swallow them (all 30 lost: about 0.7**30 = 2e-5).
+    for _ in range(30):
         swarm.inject(b"\xc1 definitely not msgpack", "quantum/2")
     await swarm.wait_until(
         lambda: swarm.stats()["messages"]["rejected_by_cause"].get("malformed", 0) > malformed,
