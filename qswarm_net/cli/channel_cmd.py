@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     config = ChannelConfig(session=session, link=args.link, time_scale=args.time_scale,
                            seed=args.seed, lag_s=args.channel_lag, secure=secure)
     config.profile()  # a bad --link or --time-scale fails here, before any session opens
-    return run_channel(lambda: _main(config, args), lag_s=config.lag_s)  # type: ignore[return-value]
+    return run_channel(lambda: _main(config, args), lag_s=config.lag_s)
 
 
 async def _main(config, args: argparse.Namespace) -> int:

@@ -13,13 +13,20 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from protocol import ProtocolError, keys
 from qswarm_net.errors import ConfigError
 from qswarm_net.processes._join import join_session
 from qswarm_net.transport import SessionConfig
+
+if TYPE_CHECKING:
+    from qswarm_net.links import ChannelModel, LinkProfile
+    from qswarm_net.transport import SwarmSession
+
+T = TypeVar("T")
 
 DEFAULT_LAG_S = 0.05
 """Real seconds the channel's decisions trail the real clock: longer than a frame's trip
@@ -47,7 +54,7 @@ class ChannelConfig:
         check_number("channel-lag", self.lag_s, lo=LAG_RANGE[0], hi=LAG_RANGE[1])
         check_whole("seed", self.seed, 0)
 
-    def profile(self):  # -> LinkProfile
+    def profile(self) -> LinkProfile:
         """The link profile with the swarm's time scale and seed; ConfigError for `ideal`
         (nothing on it contends, waits or is lost: there is no channel to share)."""
         from qswarm_net.links import TIME_SCALE_RANGE, profile, with_options
@@ -109,7 +116,7 @@ class ChannelService:
 
     off_loop = False
 
-    def __init__(self, session, model, *, secure: bool) -> None:
+    def __init__(self, session: SwarmSession, model: ChannelModel, *, secure: bool) -> None:
         self.session = session
         self.model = model
         self.secure = secure
@@ -117,8 +124,8 @@ class ChannelService:
         self.refused = 0
         self.clients: set[str] = set()
         self._mtu = model.profile.max_payload_bytes
-        self._on_air: dict[str, list] = {}
-        self._done: dict[str, list] = {}
+        self._on_air: dict[str, list[Any]] = {}
+        self._done: dict[str, list[Any]] = {}
         self._flush_due = False
 
     def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
@@ -211,7 +218,7 @@ async def serve_channel(config: ChannelConfig, stop: asyncio.Event, *,
     return report
 
 
-def run_channel(work: Callable[[], object], *, lag_s: float) -> object:
+def run_channel(work: Callable[[], Awaitable[T]], *, lag_s: float) -> T:
     """Run the coroutine `work()` on a new `HorizonClockLoop` trailing by `lag_s`."""
     from qswarm_net.links import HorizonClockLoop
 
