@@ -101,9 +101,13 @@ async def test_a_router_per_site(lab, process_swarm):
     assert await procs.wait_exit(agents) == 0
 
 
-async def test_one_radio_channel_for_robots_on_several_hosts(lab, process_swarm):
+async def test_one_radio_channel_for_robots_on_several_hosts(lab, process_swarm, tmp_path):
     """ZigBee robots on two hosts, the coordinator on a third and the channel service on a
-    fourth share one channel: every node's frames go through the one service."""
+    fourth share one channel: every node's frames go through the one service. (Without
+    ZigBee's receiver losses: what is checked is the channel, not the end of a mission on a
+    lossy link, which tests/integration/test_coordinator_loop.py covers.)"""
+    link = tmp_path / "zigbee-clean.toml"
+    link.write_text('base = "zigbee"\n\n[loss]\nkind = "none"\n')
     router_host, channel_host, coord_host, a_host, b_host = (
         lab.add(n) for n in ("router", "channel", "coordinator", "a", "b"))
     procs = await process_swarm(router=router_host.endpoint(),
@@ -111,11 +115,11 @@ async def test_one_radio_channel_for_robots_on_several_hosts(lab, process_swarm)
     await procs.start_router(prefix=router_host.prefix)
     out = procs.log_dir / "channel.json"
     channel = await procs.supervisor.start(
-        "channel", "channel", ["channel", "--link", "zigbee", "--json", str(out),
+        "channel", "channel", ["channel", "--link", str(link), "--json", str(out),
                                "--swarm", procs.swarm, "-e", router_host.endpoint()],
         prefix=channel_host.prefix)
     await procs.supervisor.wait_log(channel, "channel of swarm", procs.timeout)
-    zigbee = ("--link", "zigbee", "--strategy", "cptp")
+    zigbee = ("--link", str(link), "--strategy", "cptp")
     coordinator = await procs.start_coordinator(
         *zigbee, "--channel", "shared", "--iterations", "5", "--tolerance", "0", robots=4,
         prefix=coord_host.prefix)
