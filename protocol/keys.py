@@ -160,25 +160,29 @@ def _chunk(what: str, name: str) -> str:
     return name
 
 
+def _channel_prefix(swarm: str) -> str:
+    return f"{CHANNEL_ROOT}/{validate_swarm(swarm)}/"
+
+
 def channel_info_key(swarm: str) -> str:
     """`qswarm-channel/<swarm>/info`, the queryable of the swarm's channel service."""
-    return f"{CHANNEL_ROOT}/{validate_swarm(swarm)}/info"
+    return f"{_channel_prefix(swarm)}info"
 
 
 def channel_job_key(swarm: str, client: str) -> str:
     """`qswarm-channel/<swarm>/job/<client>`: where process `client` (one key chunk)
     submits its frames to the channel service. Raises ProtocolError."""
-    return f"{CHANNEL_ROOT}/{validate_swarm(swarm)}/job/{_chunk('client', client)}"
+    return f"{_channel_prefix(swarm)}job/{_chunk('client', client)}"
 
 
 def channel_job_pattern(swarm: str) -> str:
     """`qswarm-channel/<swarm>/job/*`: every client's submissions (the service's intake)."""
-    return f"{CHANNEL_ROOT}/{validate_swarm(swarm)}/job/*"
+    return f"{_channel_prefix(swarm)}job/*"
 
 
 def channel_grant_key(swarm: str, client: str) -> str:
     """`qswarm-channel/<swarm>/grant/<client>`: the channel service's answers to `client`."""
-    return f"{CHANNEL_ROOT}/{validate_swarm(swarm)}/grant/{_chunk('client', client)}"
+    return f"{_channel_prefix(swarm)}grant/{_chunk('client', client)}"
 
 
 def host_pattern(swarm: str) -> str:

@@ -20,13 +20,14 @@ from collections.abc import Callable
 from qswarm_net.links._medium import Medium
 from qswarm_net.links._profile import LinkProfile
 from qswarm_net.links._shaper import OnAir, TxShaper
-from qswarm_net.links._stats import DROP_CAUSES, LinkStats
+from qswarm_net.links._stats import LinkStats
 from qswarm_net.links._timer import TimerSlack
 
 __all__ = ["ChannelModel", "Done"]
 
 Done = Callable[[str | None, float], None]
-"""on_done(cause, airtime_s): cause None when the frame went out, else its drop cause."""
+"""on_done(cause, airtime_s): cause None when the frame went out, else its drop cause (or
+"closed", the model was closed first)."""
 
 
 class _ExactTimers(TimerSlack):
@@ -105,15 +106,9 @@ class ChannelModel:
     @staticmethod
     async def _carry(tx: TxShaper, arrival_s: float, sizes: list[int], on_air: OnAir,
                      on_done: Done) -> None:
-        stats = tx.stats
-        airtime = stats.airtime_s
-        drops = [stats.drops[c] for c in DROP_CAUSES]
-        if await tx.shape(sizes, on_air, arrival_s=arrival_s):
-            on_done(None, stats.airtime_s - airtime)
-            return
-        cause = next((c for c, n in zip(DROP_CAUSES, drops, strict=True)
-                      if stats.drops[c] != n), "closed")
-        on_done(cause, stats.airtime_s - airtime)
+        airtime = tx.stats.airtime_s
+        cause = await tx.shape(sizes, on_air, arrival_s=arrival_s)
+        on_done(cause, tx.stats.airtime_s - airtime)
 
     async def close(self) -> None:
         """Abandon the frames in progress and stop taking new ones."""

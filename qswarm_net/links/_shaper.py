@@ -26,7 +26,10 @@ from qswarm_net.links._timer import TimerSlack
 MAX_SOURCES = 16_384
 """Sources one receiver keeps loss state for; the least recently heard is forgotten first."""
 
-__all__ = ["RxShaper", "TxShaper"]
+__all__ = ["ABANDONED", "RxShaper", "TxShaper"]
+
+ABANDONED = "closed"
+"""What `TxShaper.shape` returns for a frame cut short by `close()` (not a drop cause)."""
 
 Put = Callable[[bytes, bytes | None], None]
 OnAir = Callable[[int, float], None]
@@ -134,19 +137,20 @@ class TxShaper:
         def on_air(index: int, end_s: float) -> None:
             put(*pieces[index])
 
-        return await self.shape([len(p) for p, _ in pieces], on_air, arrival_s=arrival_s)
+        return await self.shape([len(p) for p, _ in pieces], on_air,
+                                arrival_s=arrival_s) is None
 
     async def shape(self, sizes: list[int], on_air: OnAir, *,
-                    arrival_s: float | None = None) -> bool:
+                    arrival_s: float | None = None) -> str | None:
         """Carry one frame of fragments of `sizes` bytes (its split, in order): call
         on_air(index, end_s) as each fragment's exchange ends at modelled time end_s.
 
         The model without the bytes: `send` runs on it, and so does a shared channel's
         service (`qswarm_net.links.ChannelModel`) for senders in other processes.
         `arrival_s` (modelled) is when the frame reached the radio, default now. Returns
-        False if the frame was dropped (counted in stats.drops by cause).
+        None when the frame went out, else why not: a drop cause (counted in stats.drops)
+        or ABANDONED (the shaper was closed).
         """
-        stats = self.stats
         if self._closed:
             raise LinkError("send on a closed TxShaper")
         loop = asyncio.get_running_loop()
@@ -155,15 +159,13 @@ class TxShaper:
         if arrival > now:           # scheduled ahead: the frame reaches the radio then
             await asyncio.sleep(self.profile.modelled_to_real(arrival - now))
             if self._closed:
-                return False
+                return ABANDONED
         if self._in_shaper > self._max_queue:
-            stats.drops["queue_full"] += 1
-            return False
+            return self._drop("queue_full")
         if self._dc is not None:
             projected = max(arrival, self._backlog_until, self._free_at)
             if projected - arrival > self.profile.duty_cycle_max_wait_s:
-                stats.drops["duty_cycle"] += 1
-                return False
+                return self._drop("duty_cycle")
             self._backlog_until = projected + sum(self._airtime(n) for n in sizes) / self._dc
         self._in_shaper += 1
         try:
@@ -175,7 +177,7 @@ class TxShaper:
                 self._backlog_until = self._free_at   # forget what dropped frames booked
 
     async def _carry(self, loop: asyncio.AbstractEventLoop, sizes: list[int], arrival: float,
-                     on_air: OnAir) -> bool:
+                     on_air: OnAir) -> str | None:
         stats = self.stats
         medium = self.medium
         retries = self.profile.retries
@@ -188,17 +190,16 @@ class TxShaper:
                 if t > arrival:
                     await self._sleep_until(loop, t)
                     if self._closed:
-                        return False
+                        return ABANDONED
                 acc = medium.access(t, air, self._rng, node=self.node_id, attempt=attempt)
                 while True:
                     if acc.outcome == CHANNEL_BUSY:
                         self._free_at = acc.end_s
-                        stats.drops["channel_busy"] += 1
-                        return False
+                        return self._drop("channel_busy")
                     acc.waker = self._interrupt
                     await self._sleep_until(loop, acc.end_s)
                     if self._closed:
-                        return False
+                        return ABANDONED
                     if not acc.preempted:
                         break
                     # another sender went first: carry on from when it took the slot
@@ -209,8 +210,7 @@ class TxShaper:
                     break
                 attempt += 1
                 if attempt > retries:
-                    stats.drops["collision"] += 1
-                    return False
+                    return self._drop("collision")
                 t = max(acc.retry_s, self._free_at)
             on_air(index, acc.end_s)
             stats.fragments_sent += 1
@@ -218,7 +218,11 @@ class TxShaper:
         stats.frames_sent += 1
         stats.bytes_sent += sum(sizes)
         stats.tx_delay.add(acc.end_s - arrival)
-        return True
+        return None
+
+    def _drop(self, cause: str) -> str:
+        self.stats.drops[cause] += 1
+        return cause
 
     def _interrupt(self) -> None:
         """Wake the frame sleeping on the medium (it was preempted, or we are closing)."""

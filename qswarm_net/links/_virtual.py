@@ -85,9 +85,11 @@ class VirtualClockLoop(asyncio.SelectorEventLoop):
     Use as `asyncio.Runner(loop_factory=VirtualClockLoop)`.
     """
 
-    def __init__(self) -> None:
-        self._virtual_now = 0.0
-        super().__init__(_JumpSelector(self))
+    _selector_class: type[_JumpSelector] = _JumpSelector
+
+    def __init__(self, start: float = 0.0) -> None:
+        self._virtual_now = start
+        super().__init__(self._selector_class(self))
 
     def time(self) -> float:
         """The virtual clock, in seconds."""
@@ -110,13 +112,14 @@ class HorizonClockLoop(VirtualClockLoop):
     most `lag_s` late in real time) runs on its time.
     """
 
+    _selector_class = _HorizonSelector
+
     def __init__(self, origin: float, lag_s: float, *,
                  monotonic: Callable[[], float] = time.monotonic) -> None:
         self.origin = origin
         self.lag_s = lag_s
         self._monotonic = monotonic
-        self._virtual_now = self.horizon()
-        asyncio.SelectorEventLoop.__init__(self, _HorizonSelector(self))
+        super().__init__(start=self.horizon())
 
     def horizon(self) -> float:
         """How far the clock may go now: real seconds since `origin`, less the lag."""
