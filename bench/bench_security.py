@@ -74,7 +74,7 @@ def launched(args: argparse.Namespace, folder: Path, robots: int, secure: bool) 
 
 _AGENTS = """
 import asyncio, dataclasses, sys
-from qswarm_net.processes import AgentsConfig, parse_ids, run_agents
+from qswarm_net.swarm import AgentsConfig, parse_ids, run_agents
 from qswarm_net.transport import SessionConfig
 endpoint, ids = sys.argv[1], parse_ids(sys.argv[2])
 base = SessionConfig(mode="client", connect=(endpoint,))
@@ -86,7 +86,7 @@ asyncio.run(run_agents(config))
 
 def per_robot_sessions(args: argparse.Namespace, folder: Path, robots: int) -> dict:
     """Plain TCP with one session a robot: router, coordinator and agents by hand."""
-    from qswarm_net.processes import format_ids, split_ids
+    from qswarm_net.swarm import format_ids, split_ids
 
     out = folder / f"tcp-robot-{robots}.json"
     endpoint = f"tcp/127.0.0.1:{_free_port()}"

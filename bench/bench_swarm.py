@@ -191,8 +191,8 @@ def child(robots: int, link: str, rounds: int) -> None:
     """One swarm run in this process; prints its figures as one JSON line."""
     import gc
 
-    from qswarm_net.launch import SwarmConfig, open_swarm
     from qswarm_net.quantum import limit_blas_threads
+    from qswarm_net.swarm import SwarmConfig, open_swarm
     from qswarm_net.transport import SessionConfig, free_port, run
 
     limit_blas_threads(1)  # as `qswarm run` does it

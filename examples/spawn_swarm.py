@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from qswarm_net.launch import SwarmConfig, run_swarm
+from qswarm_net.swarm import SwarmConfig, run_swarm
 from qswarm_net.transport import SessionConfig, free_port
 from qswarm_net.transport import run as run_precise  # asyncio.run with microsecond timers
 

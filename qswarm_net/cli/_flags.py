@@ -85,7 +85,7 @@ def add_swarm_flags(parser: argparse.ArgumentParser, *, joining: str) -> None:
 def swarm_config(args: argparse.Namespace, session, **extra):  # -> SwarmConfig
     """The SwarmConfig of the mission flags in `args` (errors name the flag)."""
     from qswarm_net.errors import ConfigError
-    from qswarm_net.launch import SwarmConfig
+    from qswarm_net.swarm import SwarmConfig
 
     if not args.join_timeout > 0:
         raise ConfigError("join-timeout", f"{args.join_timeout!r} is not a number of seconds > 0")

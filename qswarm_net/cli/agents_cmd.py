@@ -30,9 +30,9 @@ def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._secure import secure_folder, session_from_args
     from qswarm_net.errors import ConfigError
     from qswarm_net.links import profile
-    from qswarm_net.processes._agents import AgentsConfig
-    from qswarm_net.processes._ids import parse_ids
     from qswarm_net.quantum import limit_blas_threads
+    from qswarm_net.swarm._agents import AgentsConfig
+    from qswarm_net.swarm._ids import parse_ids
     from qswarm_net.transport import run as run_loop
 
     limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
@@ -64,9 +64,9 @@ async def _main(config, args: argparse.Namespace) -> int:
     import asyncio
 
     from qswarm_net.cli._flags import until_signal, write_json
-    from qswarm_net.processes._agents import run_agents
-    from qswarm_net.processes._errors import EXIT_INTERRUPTED, EXIT_OK, JoinError
-    from qswarm_net.processes._ids import format_ids
+    from qswarm_net.swarm._agents import run_agents
+    from qswarm_net.swarm._errors import EXIT_INTERRUPTED, EXIT_OK, JoinError
+    from qswarm_net.swarm._ids import format_ids
 
     ready = asyncio.Event()
     hosts: list = []

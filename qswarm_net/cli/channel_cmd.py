@@ -14,7 +14,7 @@ import argparse
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._secure import add_secure_flags
-    from qswarm_net.processes._channel import DEFAULT_LAG_S, LAG_RANGE
+    from qswarm_net.swarm._channel import DEFAULT_LAG_S, LAG_RANGE
     from qswarm_net.transport import add_zenoh_arguments
 
     parser.add_argument("--link", required=True,
@@ -35,7 +35,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._secure import secure_folder, session_from_args
-    from qswarm_net.processes._channel import ChannelConfig, run_channel
+    from qswarm_net.swarm._channel import ChannelConfig, run_channel
 
     secure = secure_folder(args) is not None
     session = session_from_args(args, embedded=True, node="channel" if secure else None)
@@ -47,8 +47,8 @@ def run(args: argparse.Namespace) -> int:
 
 async def _main(config, args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import until_signal, write_json
-    from qswarm_net.processes._channel import serve_channel
-    from qswarm_net.processes._errors import EXIT_INTERRUPTED
+    from qswarm_net.swarm._channel import serve_channel
+    from qswarm_net.swarm._errors import EXIT_INTERRUPTED
 
     def ready(link: str) -> None:
         print(f"channel of swarm {config.session.swarm} on {link} "

@@ -83,8 +83,8 @@ def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._secure import secure_folder
     from qswarm_net.errors import ConfigError
     from qswarm_net.links import profile
-    from qswarm_net.processes._launch import LaunchConfig, check_processes, default_log_dir
-    from qswarm_net.processes._router import router_config
+    from qswarm_net.swarm._launch import LaunchConfig, check_processes, default_log_dir
+    from qswarm_net.swarm._router import router_config
     from qswarm_net.transport import SessionConfig, free_port
     from qswarm_net.transport import run as run_loop
 
@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     if folder is not None:
         router, args.swarm = _secure_router(folder, args), folder.swarm
     elif listen:
-        from qswarm_net.processes._join import check_listen_ports
+        from qswarm_net.swarm._join import check_listen_ports
 
         router = listen[0]
         check_listen_ports(SessionConfig(listen=(router,)))
@@ -132,7 +132,7 @@ def _secure_router(folder, args: argparse.Namespace) -> str:
     """The endpoint of the secure folder's one router; ConfigError if it has several, if
     `-l` is given (the router's config names its endpoint) or if the port is busy."""
     from qswarm_net.errors import ConfigError
-    from qswarm_net.processes._join import check_listen_ports
+    from qswarm_net.swarm._join import check_listen_ports
     from qswarm_net.transport import SessionConfig
 
     if args.listen:
@@ -157,7 +157,7 @@ def _replace_link(config, link: str):
 
 async def _main(cfg, args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import until_signal, write_json
-    from qswarm_net.processes._launch import launch
+    from qswarm_net.swarm._launch import launch
 
     def say(text: str) -> None:
         print(text, file=sys.stderr, flush=True)

@@ -5,7 +5,7 @@ The swarm is the paper's 10 robots (algorithm.md E5, plane encoding) and the tar
 parameters (docs/algorithm.md); nothing is fitted to the paper's digits. Columns: the
 offline model's reported distance ("ours"), the strategy's own model iterated alone
 ("model"), the paper's number, and, when asked for, a real 10-robot run on the ideal link
-("net", through qswarm_net.launch).
+("net", through qswarm_net.swarm).
 """
 
 from __future__ import annotations
@@ -81,7 +81,7 @@ def convergence_table(
         if networked:
             try:
                 net = networked_distances(name, psis, iterations=iterations)
-                note = None if net is not None else "qswarm_net.launch is not installed"
+                note = None if net is not None else "qswarm_net.swarm is not installed"
             except Exception as err:  # the offline table must not die of the network run
                 note = f"{type(err).__name__}: {err}"
         rows.append(TableRow(
@@ -100,12 +100,12 @@ def networked_distances(strategy: str, psis: Any, *, iterations: int = 30, seed:
                         swarm: str = "paper-table") -> list[float] | None:
     """The networked column: D_k of a real run of len(psis) robots on the ideal link.
 
-    Runs `qswarm_net.launch.run_swarm` with the robots starting in `psis` (plane encoding),
+    Runs `qswarm_net.swarm.run_swarm` with the robots starting in `psis` (plane encoding),
     the target in the arena's top right corner (|11>) and tolerance 0, so that every
     round up to `iterations` is measured. Returns None when the launcher is not installed.
     """
     try:
-        from qswarm_net.launch import SwarmConfig, run_swarm
+        from qswarm_net.swarm import SwarmConfig, run_swarm
     except ImportError:
         return None
     import asyncio

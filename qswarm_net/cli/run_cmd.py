@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def swarm_config_from_args(args: argparse.Namespace):  # -> SwarmConfig
     """The SwarmConfig the flags describe (errors name the flag)."""
     from qswarm_net.cli._flags import swarm_config
-    from qswarm_net.processes._join import check_listen_ports
+    from qswarm_net.swarm._join import check_listen_ports
     from qswarm_net.transport import config_from_args
 
     session = config_from_args(args, embedded=True)
@@ -54,8 +54,8 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import summary_console, write_json
     from qswarm_net.cli._progress import RoundProgress
     from qswarm_net.cli._summary import print_summary
-    from qswarm_net.launch import open_swarm
-    from qswarm_net.processes._join import joining
+    from qswarm_net.swarm import open_swarm
+    from qswarm_net.swarm._join import joining
 
     console = Console(stderr=True)
     loop = asyncio.get_running_loop()

@@ -61,7 +61,7 @@ async def run_one(spec: RunSpec, *, port: int, swarm: str,
     Returns its result and, from the buses' raw latency samples, the quantile grid of
     each family. Raises whatever the run raises (ConfigError for a bad link file, ...).
     """
-    from qswarm_net.launch import SwarmConfig, open_swarm
+    from qswarm_net.swarm import SwarmConfig, open_swarm
     from qswarm_net.transport import BusStats, SessionConfig
 
     config = SwarmConfig(
@@ -93,8 +93,7 @@ async def run_launched(spec: RunSpec, *, port: int, swarm: str,
     import shutil
     import tempfile
 
-    from qswarm_net.launch import SwarmConfig
-    from qswarm_net.processes import LaunchConfig, launch, router_config
+    from qswarm_net.swarm import LaunchConfig, SwarmConfig, launch, router_config
     from qswarm_net.transport import SessionConfig
 
     router = f"tcp/127.0.0.1:{port}"

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any, Self
 
 from qswarm_net.checks import check_number
 from qswarm_net.errors import ConfigError, InvalidStateError, TransportError
-from qswarm_net.launch import SwarmConfig, open_swarm
+from qswarm_net.swarm import SwarmConfig, open_swarm
 from qswarm_net.testing._errors import SwarmTimeoutError
 from qswarm_net.testing._naming import free_endpoint, swarm_key, unique_swarm_name
 from qswarm_net.transport import SessionConfig
@@ -19,8 +19,8 @@ from qswarm_net.transport import SessionConfig
 if TYPE_CHECKING:
     from coordinator import Coordinator
     from coordinator.rounds import RoundRecord
-    from qswarm_net.launch import Swarm
     from qswarm_net.links import LinkProfile
+    from qswarm_net.swarm import Swarm
     from qswarm_net.transport import SwarmSession
     from robot_agent import RobotAgent
 

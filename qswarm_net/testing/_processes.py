@@ -33,7 +33,7 @@ class ProcessSwarm:
     def __init__(self, log_dir: Path, *, swarm: str | None = None, router: str | None = None,
                  config: str | None = None, timeout: float = 60.0,
                  observer_prefix: tuple[str, ...] = ()) -> None:
-        from qswarm_net.processes import Supervisor
+        from qswarm_net.swarm import Supervisor
 
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -88,7 +88,7 @@ class ProcessSwarm:
     async def start_agents(self, ids: str, *extra: str, connect: Sequence[str] | None = None,
                            prefix: Sequence[str] = ()) -> Any:
         """`qswarm agents --ids IDS --json <log_dir>/<name>.json ...extra`."""
-        from qswarm_net.processes import parse_ids
+        from qswarm_net.swarm import parse_ids
 
         name = self._name("agents")
         out = self.log_dir / f"{name}.json"
@@ -101,7 +101,7 @@ class ProcessSwarm:
         """A router, a coordinator (`robot_flags` + `mission` flags) and `processes` agents
         processes (`robot_flags`) hosting robots 1..robots in contiguous blocks;
         (coordinator, [agents])."""
-        from qswarm_net.processes import format_ids, split_ids
+        from qswarm_net.swarm import format_ids, split_ids
 
         await self.start_router()
         coordinator = await self.start_coordinator(*robot_flags, *mission, robots=robots)

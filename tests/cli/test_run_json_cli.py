@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from qswarm_net.launch._result import message_counters
+from qswarm_net.swarm._result import message_counters
 from qswarm_net.transport import free_port
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -32,7 +32,7 @@ from protocol import (
     keys,
 )
 from qswarm_net.errors import ConfigError
-from qswarm_net.launch import SwarmConfig, open_swarm
+from qswarm_net.swarm import SwarmConfig, open_swarm
 from qswarm_net.testing import SwarmHandle
 from qswarm_net.transport import SessionConfig
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from protocol import PositionUpdate, StatusUpdate
-from qswarm_net.launch import SwarmConfig, open_swarm
 from qswarm_net.recording import read_recording
+from qswarm_net.swarm import SwarmConfig, open_swarm
 from qswarm_net.transport import SessionConfig, free_port
 
 pytestmark = pytest.mark.asyncio

@@ -9,7 +9,7 @@ import json
 
 import pytest
 
-from qswarm_net.processes import ROUTER_SESSIONS, router_config
+from qswarm_net.swarm import ROUTER_SESSIONS, router_config
 from qswarm_net.transport import SessionConfig
 
 CLIENTS = 300
@@ -29,7 +29,7 @@ async def test_three_hundred_client_sessions_on_one_router(process_swarm):
     import resource
 
     from protocol import keys
-    from qswarm_net.processes._join import alive_robots
+    from qswarm_net.swarm._join import alive_robots
     from qswarm_net.transport import open_session
 
     soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)

@@ -9,7 +9,7 @@ import pytest
 from coordinator import Coordinator, CoordinatorConfig
 from protocol import Family, PositionUpdate, keys
 from qswarm_net.errors import JoinTimeoutError
-from qswarm_net.launch import SwarmConfig, run_swarm
+from qswarm_net.swarm import SwarmConfig, run_swarm
 from qswarm_net.transport import SessionConfig, _session, free_port, open_session
 
 pytestmark = pytest.mark.asyncio

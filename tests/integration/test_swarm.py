@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from protocol import Family, StateReport, decode, encode, keys
-from qswarm_net.launch import SwarmConfig, open_swarm, run_swarm
+from qswarm_net.swarm import SwarmConfig, open_swarm, run_swarm
 from qswarm_net.transport import SessionConfig, free_port
 
 pytestmark = pytest.mark.asyncio

@@ -8,7 +8,7 @@ import pytest
 
 from protocol import Encoding, StateReport, encode
 from qswarm_net.errors import ConfigError, TransportError
-from qswarm_net.launch import SwarmConfig, run_swarm
+from qswarm_net.swarm import SwarmConfig, run_swarm
 from qswarm_net.testing import (
     LeakCheck,
     SwarmHandle,

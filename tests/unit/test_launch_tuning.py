@@ -7,14 +7,14 @@ import math
 import pytest
 
 from protocol import Encoding, PositionUpdate, RobotMode, StateReport, StatusUpdate, encode
-from qswarm_net.launch._tuning import (
+from qswarm_net.links import profile
+from qswarm_net.swarm._tuning import (
     PERIODIC_FRAME_BYTES,
     PERIODIC_HOST_RATE,
     REPORT_FRAME_BYTES,
     answer_window,
     periodic_period,
 )
-from qswarm_net.links import profile
 
 
 def test_the_frame_sizes_are_those_of_real_frames():

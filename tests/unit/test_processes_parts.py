@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 from qswarm_net.errors import ConfigError
-from qswarm_net.processes import (
+from qswarm_net.swarm import (
     MissionMismatchError,
     MissionParams,
     format_ids,
     parse_ids,
     split_ids,
 )
-from qswarm_net.processes._histogram import EDGES_MS, histogram, merge, percentiles, sparse
-from qswarm_net.processes._merge import merge_messages
+from qswarm_net.swarm._histogram import EDGES_MS, histogram, merge, percentiles, sparse
+from qswarm_net.swarm._merge import merge_messages
 
 
 def test_ids_take_ranges_and_lists():

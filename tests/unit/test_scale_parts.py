@@ -7,9 +7,9 @@ import pytest
 
 from coordinator.coordinator import ascending
 from protocol import MixingUpdate, MoveIntent, PositionUpdate, StatusUpdate, encode
-from qswarm_net.launch import ring_neighbours
-from qswarm_net.launch._tuning import PERIODIC_HOST_RATE, periodic_period
 from qswarm_net.links import profile
+from qswarm_net.swarm import ring_neighbours
+from qswarm_net.swarm._tuning import PERIODIC_HOST_RATE, periodic_period
 from qswarm_net.transport._intake import Fanout, group_of
 from qswarm_net.transport._shared import DECODE_MEMO, BusShared
 from robot_agent._handlers import gamma_in

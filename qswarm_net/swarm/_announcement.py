@@ -12,7 +12,7 @@ import json
 import math
 from dataclasses import asdict, dataclass
 
-from qswarm_net.processes._errors import MissionMismatchError
+from qswarm_net.swarm._errors import MissionMismatchError
 
 ANNOUNCEMENT_VERSION = 1
 CHECKED = ("link", "time_scale", "strategy", "encoding")

@@ -14,15 +14,15 @@ import numpy as np
 
 from protocol import PositionUpdate, StatusUpdate
 from qswarm_net.errors import ConfigError, TransportError
-from qswarm_net.launch._config import SwarmConfig, ring_neighbours
-from qswarm_net.launch._description import RunDescription
-from qswarm_net.launch._result import (
+from qswarm_net.swarm._config import SwarmConfig, ring_neighbours
+from qswarm_net.swarm._description import RunDescription
+from qswarm_net.swarm._result import (
     SwarmResult,
     build_result,
     message_counters,
     rejected_input,
 )
-from qswarm_net.launch._tuning import answer_window, periodic_period
+from qswarm_net.swarm._tuning import answer_window, periodic_period
 from qswarm_net.transport import (
     Bus,
     BusStats,

@@ -125,7 +125,7 @@ class Supervisor:
 
     async def wait_log(self, child: Child, text: str, timeout: float) -> None:
         """Until `text` appears in the child's log; JoinError if it ends or times out first."""
-        from qswarm_net.processes._errors import JoinError
+        from qswarm_net.swarm._errors import JoinError
 
         loop = asyncio.get_running_loop()
         deadline = loop.time() + timeout

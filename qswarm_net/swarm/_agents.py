@@ -25,10 +25,10 @@ import numpy as np
 
 from protocol import PositionUpdate, StatusUpdate, keys
 from qswarm_net.errors import ConfigError
-from qswarm_net.processes._errors import JoinError
-from qswarm_net.processes._join import alive_robots, join_session, wait_for_mission
-from qswarm_net.processes._mission import MissionParams
-from qswarm_net.processes._stats import process_stats
+from qswarm_net.swarm._announcement import MissionParams
+from qswarm_net.swarm._errors import JoinError
+from qswarm_net.swarm._join import alive_robots, join_session, wait_for_mission
+from qswarm_net.swarm._stats import process_stats
 from qswarm_net.transport import SessionConfig
 
 SNAPSHOT_PERIOD_S = 0.05
@@ -90,8 +90,8 @@ class AgentsReport:
     stats: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
-        from qswarm_net.launch._result import SCHEMA_VERSION, message_counters, rejected_input
         from qswarm_net.provenance import provenance
+        from qswarm_net.swarm._result import SCHEMA_VERSION, message_counters, rejected_input
 
         stats = self.stats
         return {
@@ -139,7 +139,7 @@ class AgentsHost:
     async def join_channel(self) -> None:
         """Send every robot's frames through the swarm's channel service: one client per
         session (in a secure swarm each robot's, under its node name)."""
-        from qswarm_net.processes._join import join_channel
+        from qswarm_net.swarm._join import join_channel
 
         timeout = self.config.join_timeout_s
         if self.sessions:
@@ -158,9 +158,9 @@ class AgentsHost:
                            strategy=self.config.strategy, encoding=self.config.encoding)
 
     def build(self) -> None:
-        from qswarm_net.launch import ring_neighbours
-        from qswarm_net.launch._tuning import answer_window, periodic_period
         from qswarm_net.strategies import strategy_params
+        from qswarm_net.swarm._config import ring_neighbours
+        from qswarm_net.swarm._tuning import answer_window, periodic_period
         from robot_agent import AgentConfig, RobotAgent
 
         cfg, mission = self.config, self.mission

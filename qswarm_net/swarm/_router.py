@@ -12,7 +12,7 @@ import dataclasses
 import json
 from collections.abc import Callable
 
-from qswarm_net.processes._join import join_session
+from qswarm_net.swarm._join import join_session
 from qswarm_net.transport import SessionConfig
 
 ROUTER_SESSIONS = 10_000

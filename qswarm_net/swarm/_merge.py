@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Iterable
 
-from qswarm_net.processes import _histogram
+from qswarm_net.swarm import _histogram
 
 _COUNTS = ("sent", "delivered", "stale", "rejected")
 _MAPS = ("rejected_by_cause", "dropped", "sent_by_family", "delivered_by_family")
@@ -58,8 +58,8 @@ def merge_results(coordinator: dict, agents: list[dict], processes: list[dict]) 
     counters summed, latency percentiles read off the summed histograms."""
     parts = [coordinator, *agents]
     hists = _histogram.merge(p.get("latency_histograms", {}) for p in parts)
-    from qswarm_net.launch._result import SCHEMA_VERSION, merge_rejected_input
     from qswarm_net.provenance import provenance
+    from qswarm_net.swarm._result import SCHEMA_VERSION, merge_rejected_input
 
     out = dict(coordinator)
     out["schema"] = SCHEMA_VERSION

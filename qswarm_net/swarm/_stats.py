@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-from qswarm_net.processes import _histogram
+from qswarm_net.swarm import _histogram
 from qswarm_net.transport import BusStats, SwarmSession
 
 

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from qswarm_net.files import write_json_atomic
-from qswarm_net.launch._description import RunDescription
+from qswarm_net.swarm._description import RunDescription
 
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult

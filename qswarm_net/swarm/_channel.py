@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 from protocol import ProtocolError, keys
 from qswarm_net.errors import ConfigError
-from qswarm_net.processes._join import join_session
+from qswarm_net.swarm._join import join_session
 from qswarm_net.transport import SessionConfig
 
 if TYPE_CHECKING:
@@ -88,8 +88,8 @@ class ChannelReport:
     cpu_s: float = 0.0
 
     def as_dict(self) -> dict:
-        from qswarm_net.launch._result import SCHEMA_VERSION
         from qswarm_net.provenance import provenance
+        from qswarm_net.swarm._result import SCHEMA_VERSION
 
         return {"schema": SCHEMA_VERSION, "provenance": provenance(), "role": "channel",
                 "link": self.link, "lag_s": self.lag_s, "frames": self.frames,

@@ -13,11 +13,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from qswarm_net.errors import ConfigError
-from qswarm_net.launch import SwarmConfig
-from qswarm_net.processes._errors import EXIT_CONFIG, EXIT_CONNECT, EXIT_INTERRUPTED, EXIT_OK
-from qswarm_net.processes._ids import format_ids, split_ids
-from qswarm_net.processes._merge import merge_results
-from qswarm_net.processes._supervisor import Child, Supervisor, tail
+from qswarm_net.swarm._config import SwarmConfig
+from qswarm_net.swarm._errors import EXIT_CONFIG, EXIT_CONNECT, EXIT_INTERRUPTED, EXIT_OK
+from qswarm_net.swarm._ids import format_ids, split_ids
+from qswarm_net.swarm._merge import merge_results
+from qswarm_net.swarm._supervisor import Child, Supervisor, tail
 
 READY_TIMEOUT_S = 20.0
 AGENTS_GRACE_S = 10.0
@@ -67,7 +67,7 @@ def _endpoint_address(endpoint: str) -> tuple[str, int]:
 
 async def _wait_listening(endpoint: str, child: Child, timeout: float) -> None:
     """Until `endpoint` accepts TCP connections; ConfigError/JoinError if the child ends."""
-    from qswarm_net.processes._errors import JoinError
+    from qswarm_net.swarm._errors import JoinError
 
     host, port = _endpoint_address(endpoint)
     loop = asyncio.get_running_loop()

@@ -10,8 +10,8 @@ from typing import TYPE_CHECKING, Any
 
 from protocol import keys
 from qswarm_net.errors import ConfigError, TransportError
-from qswarm_net.processes._errors import JoinError
-from qswarm_net.processes._mission import MissionParams
+from qswarm_net.swarm._announcement import MissionParams
+from qswarm_net.swarm._errors import JoinError
 from qswarm_net.transport import SessionConfig, SwarmSession, open_session
 
 if TYPE_CHECKING:

@@ -21,12 +21,13 @@ import numpy as np
 
 from protocol import keys
 from qswarm_net.errors import ConfigError
-from qswarm_net.launch import COORDINATOR_ID, SwarmConfig
-from qswarm_net.processes._errors import JoinError
-from qswarm_net.processes._join import alive_robots, coordinator_alive, join_channel, join_session
-from qswarm_net.processes._mission import MissionParams
-from qswarm_net.processes._round_trip import RoundTrips
-from qswarm_net.processes._stats import process_stats
+from qswarm_net.swarm._announcement import MissionParams
+from qswarm_net.swarm._config import SwarmConfig
+from qswarm_net.swarm._errors import JoinError
+from qswarm_net.swarm._join import alive_robots, coordinator_alive, join_channel, join_session
+from qswarm_net.swarm._local import COORDINATOR_ID
+from qswarm_net.swarm._round_trip import RoundTrips
+from qswarm_net.swarm._stats import process_stats
 from qswarm_net.transport import SessionConfig
 
 MISSION_ID = 1
@@ -95,7 +96,7 @@ async def _wait_no_coordinator(session: Any, timeout: float,
 
 def _description(config: SwarmConfig, session: Any, link: Any) -> Any:
     """The run's settings as the `config` block of the JSON (one node of many processes)."""
-    from qswarm_net.launch._description import RunDescription
+    from qswarm_net.swarm._description import RunDescription
 
     return RunDescription(
         robots=config.robots, link=link.name, strategy=config.strategy, seed=config.seed,
@@ -132,9 +133,9 @@ async def run_coordinator(
     rounds so far). `record` names an MCAP file for the swarm's traffic as this process
     hears it. Raises ConfigError if another coordinator is alive in the swarm."""
     from coordinator import Coordinator, CoordinatorConfig
-    from qswarm_net.launch._result import SCHEMA_VERSION, build_result, rejected_input
     from qswarm_net.links import profile, with_options
     from qswarm_net.strategies import strategy_params
+    from qswarm_net.swarm._result import SCHEMA_VERSION, build_result, rejected_input
 
     session_config = config.session or SessionConfig(swarm=config.swarm)
     started = time.perf_counter()
