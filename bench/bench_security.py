@@ -74,11 +74,12 @@ def launched(args: argparse.Namespace, folder: Path, robots: int, secure: bool) 
 
 _AGENTS = """
 import asyncio, dataclasses, sys
-from qswarm_net.swarm import AgentsConfig, parse_ids, run_agents
+from qswarm_net.swarm import AgentsConfig, Mission, parse_ids, run_agents
 from qswarm_net.transport import SessionConfig
 endpoint, ids = sys.argv[1], parse_ids(sys.argv[2])
 base = SessionConfig(mode="client", connect=(endpoint,))
-config = AgentsConfig(ids=ids, session=base, strategy="cptp", join_timeout_s=300,
+config = AgentsConfig(ids=ids, session=base,
+                      mission=Mission.checked(strategy="cptp", join_timeout=300),
                       robot_session=lambda robot_id: base)
 asyncio.run(run_agents(config))
 """

@@ -192,24 +192,24 @@ def child(robots: int, link: str, rounds: int) -> None:
     import gc
 
     from qswarm_net.quantum import limit_blas_threads
-    from qswarm_net.swarm import SwarmConfig, open_swarm
+    from qswarm_net.swarm import Mission, open_swarm
     from qswarm_net.transport import SessionConfig, free_port, run
 
     limit_blas_threads(1)  # as `qswarm run` does it
     cpu: list[float] = []  # the process's CPU time (every thread) at each round's end
 
-    async def run_swarm(config: SwarmConfig):  # as `qswarm run` does it
-        async with open_swarm(config) as swarm:
+    async def run_swarm(mission: Mission, session: SessionConfig):  # as `qswarm run` does it
+        async with open_swarm(mission, session=session) as swarm:
             gc.collect()
             gc.freeze()
             return await swarm.run(on_round=lambda record: cpu.append(time.process_time()))
 
     swarm = f"bench{robots}{link.replace('-', '')}"
     session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(24000)}",))
-    config = SwarmConfig(robots=robots, link=link, strategy="cptp", iterations=rounds,
-                         tolerance=0.0, swarm=swarm, session=session, join_timeout_s=300.0)
+    mission = Mission.checked(robots=robots, link=link, strategy="cptp", iterations=rounds,
+                              tolerance=0.0, swarm=swarm, join_timeout=300.0)
     t0 = time.perf_counter()
-    result = run(run_swarm(config))
+    result = run(run_swarm(mission, session))
     total = time.perf_counter() - t0
     walls = np.array([r["wall_s"] for r in result.rounds[1:]])
     reports = [r["reports"] for r in result.rounds]

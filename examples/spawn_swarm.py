@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from qswarm_net.swarm import SwarmConfig, run_swarm
+from qswarm_net.swarm import Mission, run_swarm
 from qswarm_net.transport import SessionConfig, free_port
 from qswarm_net.transport import run as run_precise  # asyncio.run with microsecond timers
 
@@ -23,13 +23,14 @@ parser.add_argument("--iterations", type=int, default=30)
 parser.add_argument("--time-scale", type=float, default=10.0, help="run the link this much faster")
 args = parser.parse_args()
 
-# One settings object describes the run; the session listens on a free loopback port.
+# One Mission describes the run (as `qswarm run --file` reads it); the session listens on a
+# free loopback port.
 endpoint = f"tcp/127.0.0.1:{free_port(7447)}"
-config = SwarmConfig(
+mission = Mission.checked(
     robots=args.robots, link=args.link, strategy=args.strategy, iterations=args.iterations,
     tolerance=1e-3, seed=1, time_scale=args.time_scale, swarm="example",
-    session=SessionConfig(swarm="example", listen=(endpoint,)),
 )
+session = SessionConfig(swarm="example", listen=(endpoint,))
 
 
 def on_round(record: dict) -> None:
@@ -38,7 +39,7 @@ def on_round(record: dict) -> None:
           f"reports {record['reports']}  missing {record['missing']}")
 
 
-result = run_precise(run_swarm(config, on_round=on_round))
+result = run_precise(run_swarm(mission, session=session, on_round=on_round))
 data = result.as_dict()  # the documented JSON schema of `qswarm run --json`
 print(f"{data['robots']} robots on {data['link']}: D {data['initial']['trace_distance']:.4f} -> "
       f"{data['final']['trace_distance']:.4f} in {len(data['rounds'])} rounds, "

@@ -1,5 +1,6 @@
-"""The flags that the swarm commands share (`run`, `coordinator`, `agents`, `launch`), each
-defined once so that names, defaults and help are the same everywhere."""
+"""The flags that the swarm commands share (`run`, `coordinator`, `agents`, `launch`,
+`channel`, `experiment latency`). The mission's flags are made from `Mission`'s declaration,
+so that names, units, ranges and defaults are the same everywhere and in the file."""
 
 from __future__ import annotations
 
@@ -7,56 +8,153 @@ import argparse
 import asyncio
 import signal
 from collections.abc import Awaitable, Callable
+from typing import Any
+
+ROBOT_SIDE = "robot"
+"""The mission fields every node must agree on (`Meta.extra["side"]`): what `agents` takes."""
+
+NO_FLAG = frozenset({"initial_states"})
+"""Mission fields that only a file gives."""
 
 
-def target_arg(text: str) -> tuple[float, float]:
+def _pair(text: str) -> tuple[float, float]:
     try:
         x, y = (float(part) for part in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not X,Y in metres, e.g. 8,8") from None
+        raise argparse.ArgumentTypeError(f"{text!r} is not two numbers A,B, e.g. 8,8") from None
     return (x, y)
 
 
-def add_robot_flags(parser: argparse.ArgumentParser) -> None:
-    """What robots and the coordinator must agree on: link, time scale, strategy, encoding,
-    and the seed."""
-    parser.add_argument("--link", default="ideal",
-                        help="link profile name or TOML file (default ideal; see `qswarm links`)")
-    from protocol import Encoding, Strategy
+def _setting(text: str) -> tuple[str, Any]:
+    """NAME=VALUE, the value read as TOML reads it (true, 3, 0.5, "text" or bare text)."""
+    import tomllib
 
-    parser.add_argument("--strategy", default=Strategy.HYBRID.value,
-                        help=f"{', '.join(Strategy.names())} (default hybrid)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of every random draw (default 0)")
-    parser.add_argument("--encoding", default=Encoding.PLANE_S.label,
-                        help=f"{', '.join(Encoding.labels())} (default plane+s)")
-    parser.add_argument("--time-scale", type=float, default=None,
-                        help="divide every modelled link delay by this, within [1e-3, 1e4] "
-                             "(default: the profile's, 1)")
+    name, sep, value = text.partition("=")
+    if not sep or not name.strip():
+        raise argparse.ArgumentTypeError(f"{text!r} is not NAME=VALUE")
+    try:
+        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value.strip()
+    return name.strip(), parsed
 
 
-def add_mission_flags(parser: argparse.ArgumentParser) -> None:
-    """The coordinator's side of a mission: size, rounds, tolerance, target, update mode."""
-    parser.add_argument("--robots", type=int, default=10,
-                        help="number of robot agents, 1..16384 (up to 65535 with --per-robot; "
-                             "default 10)")
-    parser.add_argument("--iterations", type=int, default=200,
-                        help="round limit (default 200; the run stops earlier at --tolerance)")
-    parser.add_argument("--tolerance", type=float, default=1e-3,
-                        help="stop when the trace distance to the target is below this "
-                             "(default 1e-3)")
-    parser.add_argument("--target", type=target_arg, default=None, metavar="X,Y",
-                        help="target position in metres (default 8,8 in the 10 x 10 m arena)")
-    mode = parser.add_mutually_exclusive_group()
-    mode.add_argument("--broadcast", dest="broadcast", action="store_true", default=True,
-                      help="one MixingUpdate for all robots per round (default)")
-    mode.add_argument("--per-robot", dest="broadcast", action="store_false",
-                      help="one MixingUpdate per robot per round")
+def _bounds(info: Any) -> str:
+    parts = []
+    for attr, sign in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")):
+        value = getattr(info, attr, None)
+        if value is not None:
+            parts.append(f"{sign} {'2**63-1' if value == 2**63 - 1 else f'{value:g}'}")
+    return " and ".join(parts)
 
 
-def add_join_timeout(parser: argparse.ArgumentParser, what: str) -> None:
-    parser.add_argument("--join-timeout", type=float, default=30.0, metavar="SECONDS",
-                        help=f"give up (exit code 3) when {what} within this many seconds "
-                             "(default 30)")
+def _mission_fields(sides: tuple[str, ...], only: tuple[str, ...] | None):
+    """(name, type info, Meta.extra, description, default) of the flagged mission fields."""
+    import msgspec
+
+    from qswarm_net.swarm import Mission
+
+    for field in msgspec.inspect.type_info(Mission).fields:
+        info = field.type
+        optional = isinstance(info, msgspec.inspect.UnionType)
+        if optional:
+            info = next(t for t in info.types if not isinstance(t, msgspec.inspect.NoneType))
+        extra = getattr(info, "extra", None) or {}
+        description = (getattr(info, "extra_json_schema", None) or {}).get("description", "")
+        inner = getattr(info, "type", info)
+        if field.name in NO_FLAG or extra.get("side") not in sides:
+            continue
+        if only is not None and field.name not in only:
+            continue
+        yield field.name, inner, extra, description, field.default
+
+
+def add_mission_flags(parser: argparse.ArgumentParser, *, robot_side_only: bool = False,
+                      only: tuple[str, ...] | None = None,
+                      exclude: tuple[str, ...] = ()) -> None:
+    """`--file` and a flag for each `Mission` field (names, help with units, ranges and
+    defaults, all from the declaration), in a group of their own. A flag given wins over
+    the file, the file over the default; so no flag has a default of its own here
+    (`mission_from_args`). `robot_side_only`: the fields every node agrees on (`agents`);
+    `only`/`exclude`: a command's own subset."""
+    import msgspec
+
+    group = parser.add_argument_group("mission (a flag wins over --file, which wins over "
+                                      "the default; docs/cli.md)")
+    group.add_argument("--file", default=None, metavar="MISSION",
+                       help="the mission's settings in a TOML (or JSON) file, keyed by these "
+                            "flags' names (time_scale = 5; tables [strategy_params], [agent], "
+                            "[coordinator])")
+    sides = (ROBOT_SIDE,) if robot_side_only else (ROBOT_SIDE, "mission")
+    for name, info, extra, description, default in _mission_fields(sides, only):
+        if name in exclude:
+            continue
+        flag = "--" + name.replace("_", "-")
+        notes = [n for n in (extra.get("unit"), _bounds(info)) if n]
+        if isinstance(info, msgspec.inspect.LiteralType):
+            notes.insert(0, "one of " + ", ".join(map(str, info.values)))
+        if isinstance(info, msgspec.inspect.DictType):
+            notes.append("repeatable")
+        elif default is not msgspec.NODEFAULT and default is not None:
+            shown = ",".join(f"{v:g}" for v in default) if isinstance(default, tuple) else (
+                str(default).lower() if isinstance(default, bool) else f"{default}")
+            notes.append(f"default {shown}")
+        text = description + (f" ({'; '.join(notes)})" if notes else "")
+        text = text.replace("%", "%%")
+        options: dict[str, Any] = {"dest": name, "default": argparse.SUPPRESS, "help": text}
+        if isinstance(info, msgspec.inspect.BoolType):
+            group.add_argument(flag, action=argparse.BooleanOptionalAction, **options)
+            if name == "broadcast":
+                group.add_argument("--per-robot", dest=name, action="store_false",
+                                   default=argparse.SUPPRESS,
+                                   help="one MixingUpdate per robot per round (= --no-broadcast)")
+            continue
+        if isinstance(info, msgspec.inspect.DictType):
+            options.update(action="append", type=_setting)
+        elif isinstance(info, msgspec.inspect.TupleType):
+            options["type"] = _pair
+        elif isinstance(info, msgspec.inspect.IntType):
+            options["type"] = int
+        elif isinstance(info, msgspec.inspect.FloatType):
+            options["type"] = float
+        elif isinstance(info, msgspec.inspect.LiteralType):
+            options["choices"] = list(info.values)
+        options["metavar"] = extra.get("metavar", name.upper() if "choices" not in options
+                                       else None)
+        if options["metavar"] is None:
+            del options["metavar"]
+        group.add_argument(flag, **options)
+
+
+def mission_from_args(args: argparse.Namespace, **changes: Any):  # -> Mission
+    """The `Mission` of `--file` and the mission flags of `args`: a flag given wins over
+    the file, the file over the default, whatever the flag's value; `changes` win over
+    both (what the command itself fixes). A table (`[agent]`, ...) is merged key by key.
+    ConfigError names the file and the key, or the flag."""
+    from qswarm_net.errors import ConfigError
+    from qswarm_net.swarm import Mission, mission_from, read_mission_file
+
+    data: dict[str, Any] = {}
+    if getattr(args, "file", None):
+        data = read_mission_file(args.file)
+        mission_from(data, source=args.file)  # the file's own errors name the file
+    given = {}
+    for name in Mission.__struct_fields__:
+        if not hasattr(args, name):
+            continue
+        value = getattr(args, name)
+        if isinstance(value, list) and value and isinstance(value[0], tuple):
+            value = {**data.get(name, {}), **dict(value)}
+        given[name] = value
+    data = {**data, **given, **changes}
+    try:
+        return mission_from(data)
+    except ConfigError as err:
+        key, _, entry = err.field.partition(".")
+        if key in given:
+            flag = "--" + key.replace("_", "-") + (f" {entry}" if entry else "")
+            raise ConfigError(flag, err.reason) from None
+        raise
 
 
 def add_output_flags(parser: argparse.ArgumentParser, *, record: bool = True) -> None:
@@ -71,31 +169,6 @@ def add_output_flags(parser: argparse.ArgumentParser, *, record: bool = True) ->
     parser.add_argument("--quiet", action="store_true", help="no progress bar, only the summary")
     parser.add_argument("--matrix", action="store_true",
                         help="print the whole final rho_swarm, not only its populations")
-
-
-def add_swarm_flags(parser: argparse.ArgumentParser, *, joining: str) -> None:
-    """Every flag of a mission run from the coordinator's side (`run`, `coordinator`,
-    `launch`): mission, robot-side, `--join-timeout` and output flags."""
-    add_mission_flags(parser)
-    add_robot_flags(parser)
-    add_join_timeout(parser, joining)
-    add_output_flags(parser)
-
-
-def swarm_config(args: argparse.Namespace, session, **extra):  # -> SwarmConfig
-    """The SwarmConfig of the mission flags in `args` (errors name the flag)."""
-    from qswarm_net.errors import ConfigError
-    from qswarm_net.swarm import SwarmConfig
-
-    if not args.join_timeout > 0:
-        raise ConfigError("join-timeout", f"{args.join_timeout!r} is not a number of seconds > 0")
-    return SwarmConfig(
-        robots=args.robots, link=args.link, strategy=args.strategy,
-        iterations=args.iterations, tolerance=args.tolerance, seed=args.seed,
-        encoding=args.encoding, target=args.target, broadcast=args.broadcast,
-        time_scale=args.time_scale, swarm=session.swarm, session=session,
-        join_timeout_s=args.join_timeout, **extra,
-    )
 
 
 def check_json_target(args: argparse.Namespace) -> None:

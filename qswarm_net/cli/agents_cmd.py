@@ -11,33 +11,37 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from qswarm_net.cli._flags import add_join_timeout, add_robot_flags
+    from qswarm_net.cli._flags import add_mission_flags
     from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 
     parser.add_argument("--ids", required=True, metavar="IDS",
                         help="the robot ids this process hosts: ids and ranges, "
                              "e.g. 1-10,15,20-30")
-    add_robot_flags(parser)
-    add_join_timeout(parser, "no coordinator has announced a mission")
+    # the robots are built from the mission the coordinator announces; these settings
+    # must agree with it (link, time scale, strategy, encoding, seed)
+    add_mission_flags(parser, robot_side_only=True,
+                      only=("link", "strategy", "seed", "encoding", "time_scale", "swarm",
+                            "join_timeout"))
     parser.add_argument("--json", default=None, metavar="FILE",
                         help="write this process's counters as JSON (- for standard output)")
-    add_zenoh_arguments(parser)
+    add_zenoh_arguments(parser, swarm=False)
     add_secure_flags(parser, node=None)
 
 
 def run(args: argparse.Namespace) -> int:
+    from qswarm_net.cli._flags import mission_from_args
     from qswarm_net.cli._secure import secure_folder, session_from_args
     from qswarm_net.errors import ConfigError
-    from qswarm_net.links import profile
     from qswarm_net.quantum import limit_blas_threads
-    from qswarm_net.swarm._agents import AgentsConfig
-    from qswarm_net.swarm._ids import parse_ids
+    from qswarm_net.swarm import AgentsConfig, mission_link, parse_ids
     from qswarm_net.transport import run as run_loop
 
     limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
 
     ids = parse_ids(args.ids)
+    mission = mission_from_args(args)
+    args.swarm = mission.swarm
     robot_session = None
     if secure_folder(args) is not None:  # one session and identity a robot
         def robot_session(robot_id: int):
@@ -51,12 +55,9 @@ def run(args: argparse.Namespace) -> int:
                 raise ConfigError("ids", err.reason) from None
     else:
         session = session_from_args(args, embedded=True)
-    config = AgentsConfig(
-        ids=ids, session=session, link=args.link,
-        time_scale=args.time_scale, strategy=args.strategy, encoding=args.encoding,
-        seed=args.seed, join_timeout_s=args.join_timeout, robot_session=robot_session,
-    )
-    profile(config.link)  # a bad --link fails here, before any session opens
+    config = AgentsConfig(ids=ids, session=session, mission=mission,
+                          robot_session=robot_session)
+    mission_link(mission)  # a bad --link fails here, before any session opens
     return run_loop(_main(config, args))
 
 
@@ -64,9 +65,7 @@ async def _main(config, args: argparse.Namespace) -> int:
     import asyncio
 
     from qswarm_net.cli._flags import until_signal, write_json
-    from qswarm_net.swarm._agents import run_agents
-    from qswarm_net.swarm._errors import EXIT_INTERRUPTED, EXIT_OK, JoinError
-    from qswarm_net.swarm._ids import format_ids
+    from qswarm_net.swarm import EXIT_INTERRUPTED, EXIT_OK, JoinError, format_ids, run_agents
 
     ready = asyncio.Event()
     hosts: list = []

@@ -13,15 +13,13 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from qswarm_net.cli._flags import add_mission_flags
     from qswarm_net.cli._secure import add_secure_flags
-    from qswarm_net.swarm._channel import DEFAULT_LAG_S, LAG_RANGE
+    from qswarm_net.swarm import DEFAULT_LAG_S, LAG_RANGE
     from qswarm_net.transport import add_zenoh_arguments
 
-    parser.add_argument("--link", required=True,
-                        help="link profile name or TOML file, as the swarm's (see `qswarm links`)")
-    parser.add_argument("--time-scale", type=float, default=None,
-                        help="the swarm's --time-scale (default: the profile's, 1)")
-    parser.add_argument("--seed", type=int, default=0, help="the swarm's --seed (default 0)")
+    # the swarm's link, time scale and seed: give the swarm's mission file, or these
+    add_mission_flags(parser, only=("link", "time_scale", "seed", "swarm"))
     parser.add_argument("--channel-lag", type=float, default=DEFAULT_LAG_S, metavar="SECONDS",
                         help="real seconds the channel's decisions trail the clock, within "
                              f"[{LAG_RANGE[0]:g}, {LAG_RANGE[1]:g}]: longer than any frame's "
@@ -29,26 +27,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", default=None, metavar="FILE",
                         help="write what the channel carried as JSON when it stops "
                              "(- for standard output)")
-    add_zenoh_arguments(parser)
+    add_zenoh_arguments(parser, swarm=False)
     add_secure_flags(parser, node=None)
 
 
 def run(args: argparse.Namespace) -> int:
+    from qswarm_net.cli._flags import mission_from_args
     from qswarm_net.cli._secure import secure_folder, session_from_args
-    from qswarm_net.swarm._channel import ChannelConfig, run_channel
+    from qswarm_net.swarm import ChannelConfig, run_channel
 
+    mission = mission_from_args(args)
+    args.swarm = mission.swarm
     secure = secure_folder(args) is not None
     session = session_from_args(args, embedded=True, node="channel" if secure else None)
-    config = ChannelConfig(session=session, link=args.link, time_scale=args.time_scale,
-                           seed=args.seed, lag_s=args.channel_lag, secure=secure)
+    config = ChannelConfig(session=session, mission=mission, lag_s=args.channel_lag,
+                           secure=secure)
     config.profile()  # a bad --link or --time-scale fails here, before any session opens
     return run_channel(lambda: _main(config, args), lag_s=config.lag_s)
 
 
 async def _main(config, args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import until_signal, write_json
-    from qswarm_net.swarm._channel import serve_channel
-    from qswarm_net.swarm._errors import EXIT_INTERRUPTED
+    from qswarm_net.swarm import EXIT_INTERRUPTED, serve_channel
 
     def ready(link: str) -> None:
         print(f"channel of swarm {config.session.swarm} on {link} "

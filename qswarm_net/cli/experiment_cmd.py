@@ -29,10 +29,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                          help="cptp (default), hybrid, pure-cptp, comma-separated")
     latency.add_argument("--repeats", default="1", metavar="R",
                          help="runs per combination; run i uses seed --seed + i (default 1)")
-    latency.add_argument("--seed", default="0", metavar="N", help="base seed (default 0)")
-    latency.add_argument("--iterations", default="30", metavar="N",
+    latency.add_argument("--file", default=None, metavar="MISSION",
+                         help="the mission of every run in a TOML file (docs/cli.md); the "
+                              "sweep's flags win over its keys")
+    latency.add_argument("--seed", default=None, metavar="N", help="base seed (default 0)")
+    latency.add_argument("--iterations", default=None, metavar="N",
                          help="round limit of each run (default 30)")
-    latency.add_argument("--tolerance", default="0.02", metavar="D",
+    latency.add_argument("--tolerance", default=None, metavar="D",
                          help="a run stops when its trace distance is below D (default 0.02, "
                               "which cptp reaches in about 15 rounds)")
     latency.add_argument("--time-scale", default=None, metavar="F|LINK=F,...",
@@ -73,8 +76,18 @@ def _float(field: str, text: str) -> float:
 def sweep_config_from_args(args: argparse.Namespace) -> Any:  # SweepConfig
     """The SweepConfig the flags describe (a bad value raises ConfigError naming the flag)."""
     from qswarm_net.experiments import SweepConfig, parse_time_scale
+    from qswarm_net.swarm import Mission, mission_from, read_mission_file
 
+    base, given = Mission(), {}
+    if args.file:  # a flag wins over the file, the file over the sweep's defaults
+        given = read_mission_file(args.file)
+        base = mission_from(given, source=args.file)
+    for name, default in (("seed", "0"), ("iterations", "30"), ("tolerance", "0.02")):
+        if getattr(args, name) is None:
+            setattr(args, name, str(given.get(name, default)))
     scale, per_link = (None, ()) if args.time_scale is None else parse_time_scale(args.time_scale)
+    if args.time_scale is None and base.time_scale is not None:
+        scale = base.time_scale
     return SweepConfig(
         links=args.links,
         robots=args.robots,
@@ -88,6 +101,8 @@ def sweep_config_from_args(args: argparse.Namespace) -> Any:  # SweepConfig
         first_port=_int("first_port", args.first_port),
         run_timeout_s=None if args.run_timeout is None else _float("run_timeout", args.run_timeout),
         processes=_int("processes", args.processes),
+        encoding=base.encoding,
+        base=base,
     )
 
 

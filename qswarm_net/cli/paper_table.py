@@ -105,18 +105,19 @@ def networked_distances(strategy: str, psis: Any, *, iterations: int = 30, seed:
     round up to `iterations` is measured. Returns None when the launcher is not installed.
     """
     try:
-        from qswarm_net.swarm import SwarmConfig, run_swarm
+        from qswarm_net.swarm import Mission, run_swarm
     except ImportError:
         return None
     import asyncio
 
     import numpy as np
 
-    states = np.asarray(psis)
-    config = SwarmConfig(robots=states.shape[0], strategy=strategy, iterations=iterations,
-                         tolerance=0.0, encoding="plane", initial_states=states,
-                         target=_ARENA, arena=_ARENA, seed=seed, swarm=swarm)
-    result = asyncio.run(run_swarm(config))
+    states = np.asarray(psis, dtype=np.complex128)
+    mission = Mission.checked(
+        robots=states.shape[0], strategy=strategy, iterations=iterations, tolerance=0.0,
+        encoding="plane", initial_states=np.stack([states.real, states.imag], -1).tolist(),
+        target=_ARENA, arena=_ARENA, seed=seed, swarm=swarm)
+    result = asyncio.run(run_swarm(mission))
     return [float(r["trace_distance"]) for r in result.rounds]
 
 

@@ -10,59 +10,61 @@ from typing import Any
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from qswarm_net.cli._flags import add_swarm_flags
+    from qswarm_net.cli._flags import add_mission_flags, add_output_flags
+    from qswarm_net.swarm import TOPOLOGIES
     from qswarm_net.transport import add_zenoh_arguments
 
-    add_swarm_flags(parser, joining="the robots have not joined")
-    parser.add_argument("--pace", action="store_true",
-                        help="run at the mission's modelled pace in wall-clock time (each "
-                             "round's motion step takes 1 s / --time-scale), to be watched "
-                             "from another terminal")
-    parser.add_argument("--topology", default="shared",
-                        help="shared (one Zenoh session for all nodes, default) or clients "
-                             "(a client session per node, of one router session)")
-    add_zenoh_arguments(parser)
+    # one process models its one radio channel itself: no --channel
+    add_mission_flags(parser, exclude=("channel",))
+    parser.add_argument("--topology", choices=TOPOLOGIES, default=TOPOLOGIES[0],
+                        help="one-session (every node on one Zenoh session, default) or "
+                             "clients (a client session per node, of one router session)")
+    add_output_flags(parser)
+    add_zenoh_arguments(parser, swarm=False)
 
 
-def swarm_config_from_args(args: argparse.Namespace):  # -> SwarmConfig
-    """The SwarmConfig the flags describe (errors name the flag)."""
-    from qswarm_net.cli._flags import swarm_config
-    from qswarm_net.swarm._join import check_listen_ports
+def mission_and_session(args: argparse.Namespace):  # -> tuple[Mission, SessionConfig]
+    """The mission the flags and `--file` describe, and the session that listens (errors
+    name the flag, or the file and its key)."""
+    from qswarm_net.cli._flags import mission_from_args
+    from qswarm_net.swarm import check_listen_ports
     from qswarm_net.transport import config_from_args
 
+    mission = mission_from_args(args)
+    args.swarm = mission.swarm
     session = config_from_args(args, embedded=True)
     check_listen_ports(session)
-    return swarm_config(args, session, topology=args.topology, pace=args.pace)
+    return mission, session
 
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import check_json_target
-    from qswarm_net.links import profile
     from qswarm_net.quantum import limit_blas_threads
+    from qswarm_net.swarm import mission_link
     from qswarm_net.transport import run as run_precise
 
     limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
-    config = swarm_config_from_args(args)
+    mission, session = mission_and_session(args)
     check_json_target(args)
-    profile(config.link)  # a bad --link fails here, before any session opens
-    return run_precise(_main(config, args))
+    mission_link(mission)  # a bad --link fails here, before any session opens
+    return run_precise(_main(mission, session, args))
 
 
-async def _main(config: Any, args: argparse.Namespace) -> int:
+async def _main(mission: Any, session: Any, args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from qswarm_net.cli._flags import summary_console, write_json
     from qswarm_net.cli._progress import RoundProgress
     from qswarm_net.cli._summary import print_summary
-    from qswarm_net.swarm import open_swarm
-    from qswarm_net.swarm._join import joining
+    from qswarm_net.swarm import joining, open_swarm
 
     console = Console(stderr=True)
     loop = asyncio.get_running_loop()
     interrupted = False
-    where = ", ".join(config.session.connect_endpoints() or config.session.listen_endpoints()
+    where = ", ".join(session.connect_endpoints() or session.listen_endpoints()
                       ) or "the endpoints"
-    opened = open_swarm(config, record=args.record, record_overwrite=args.force)
+    opened = open_swarm(mission, session=session, topology=args.topology, record=args.record,
+                        record_overwrite=args.force)
     async with joining(opened, where) as swarm:
         # The agents' long-lived objects exist now: move them out of the collector's way,
         # so that full collections during the run do not scan them (a 1 000-robot swarm's
@@ -81,12 +83,12 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
         listen = ", ".join(swarm.hub.config.listen_endpoints()) or "connect-only"
         console.print(
             f"swarm [bold]{swarm.swarm}[/] on {listen}: "
-            f"{config.robots} robots, link {swarm.link.name}, strategy {config.strategy}"
-            + (f", paced (a round's step takes {config.step_s / swarm.link.time_scale:g} s)"
-               if config.pace else "")
+            f"{mission.robots} robots, link {swarm.link.name}, strategy {mission.strategy}"
+            + (f", paced (a round's step takes {mission.step / swarm.link.time_scale:g} s)"
+               if mission.pace else "")
         )
         # rounds 0..iterations, shown as k/iterations
-        progress = None if args.quiet else RoundProgress(console, config.iterations)
+        progress = None if args.quiet else RoundProgress(console, mission.iterations)
         try:
             if progress is not None:
                 swarm.coordinator.on_round = progress.update
@@ -110,4 +112,4 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
     return 130 if interrupted else 0
 
 
-__all__ = ["add_arguments", "run", "swarm_config_from_args"]
+__all__ = ["add_arguments", "mission_and_session", "run"]

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from protocol import Encoding, Strategy
 from qswarm_net.checks import check_number, check_one_of, check_whole
 from qswarm_net.errors import ConfigError
+from qswarm_net.swarm import Mission
 
 __all__ = [
     "RunSpec",
@@ -41,6 +42,15 @@ class RunSpec:
     time_scale: float | None
     encoding: str = "plane+s"
     processes: int = 0
+    base: Mission = field(default_factory=Mission, compare=False)
+    """The sweep's mission (`--file`): every setting the sweep does not vary."""
+
+    def mission(self, swarm: str) -> Mission:
+        """This run's mission: the sweep's base with this run's settings, on `swarm`."""
+        return self.base.replace(
+            robots=self.robots, link=self.link, strategy=self.strategy, seed=self.seed,
+            iterations=self.iterations, tolerance=self.tolerance,
+            time_scale=self.time_scale, encoding=self.encoding, swarm=swarm, broadcast=True)
 
     @property
     def key(self) -> str:
@@ -88,6 +98,8 @@ class SweepConfig:
     first_port: int = 7447
     run_timeout_s: float | None = None
     processes: int = 0
+    base: Mission = field(default_factory=Mission)
+    """The mission of every run (`--file`), but for what the sweep sets."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "links", parse_links(self.links))
@@ -136,6 +148,7 @@ class SweepConfig:
             "link_time_scales": {link: scale for link, scale in self.link_time_scales},
             "encoding": self.encoding,
             "processes": self.processes,
+            "mission": self.base.as_dict(),
         }
 
 
@@ -146,7 +159,7 @@ def plan_runs(config: SweepConfig) -> list[RunSpec]:
             link=link, robots=robots, strategy=strategy, repeat=i, seed=config.seed + i,
             iterations=config.iterations, tolerance=config.tolerance,
             time_scale=config.time_scale_for(link), encoding=config.encoding,
-            processes=config.processes,
+            processes=config.processes, base=config.base,
         )
         for link in config.links
         for robots in config.robots

@@ -61,16 +61,11 @@ async def run_one(spec: RunSpec, *, port: int, swarm: str,
     Returns its result and, from the buses' raw latency samples, the quantile grid of
     each family. Raises whatever the run raises (ConfigError for a bad link file, ...).
     """
-    from qswarm_net.swarm import SwarmConfig, open_swarm
+    from qswarm_net.swarm import open_swarm
     from qswarm_net.transport import BusStats, SessionConfig
 
-    config = SwarmConfig(
-        robots=spec.robots, link=spec.link, strategy=spec.strategy,
-        iterations=spec.iterations, tolerance=spec.tolerance, seed=spec.seed,
-        encoding=spec.encoding, time_scale=spec.time_scale, swarm=swarm, broadcast=True,
-        session=SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{port}",)),
-    )
-    async with open_swarm(config) as running:
+    session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{port}",))
+    async with open_swarm(spec.mission(swarm), session=session) as running:
         result = await running.run(on_round=on_round)
         pooled = BusStats.merged(bus.snapshot() for bus in running.buses())
         samples = {f: s.samples for f, s in pooled.latency_ms.items()}
@@ -93,20 +88,15 @@ async def run_launched(spec: RunSpec, *, port: int, swarm: str,
     import shutil
     import tempfile
 
-    from qswarm_net.swarm import LaunchConfig, SwarmConfig, launch, router_config
-    from qswarm_net.transport import SessionConfig
+    from qswarm_net.swarm import LaunchConfig, launch
 
     router = f"tcp/127.0.0.1:{port}"
-    config = SwarmConfig(
-        robots=spec.robots, link=_child_link(spec.link), strategy=spec.strategy,
-        iterations=spec.iterations, tolerance=spec.tolerance, seed=spec.seed,
-        encoding=spec.encoding, time_scale=spec.time_scale, swarm=swarm, broadcast=True,
-        session=router_config(SessionConfig(swarm=swarm, listen=(router,))),
-    )
+    mission = spec.mission(swarm)
+    mission = mission.replace(link=_child_link(mission.link))
     logs = Path(tempfile.mkdtemp(prefix=f"qswarm-{swarm}-"))
     said: list[str] = []
     merged, code = await launch(
-        LaunchConfig(swarm=config, processes=spec.processes, router=router, log_dir=logs),
+        LaunchConfig(mission=mission, processes=spec.processes, router=router, log_dir=logs),
         stop=asyncio.Event(), say=said.append)
     if code != 0 or merged is None:
         last = f"; {said[-1]}" if said else ""

@@ -8,16 +8,31 @@ from qswarm_net.swarm._agents import (
     AgentsReport,
     run_agents,
 )
-from qswarm_net.swarm._announcement import (
-    MissionParams,
+from qswarm_net.swarm._announcement import Announcement
+from qswarm_net.swarm._assembly import (
+    COORDINATOR_ID,
+    MISSION_ID,
+    RobotAssembly,
+    coordinator_config,
+    mission_link,
+    ring_neighbours,
+    run_description,
+    swarm_ids,
 )
-from qswarm_net.swarm._config import SwarmConfig, ring_neighbours
+from qswarm_net.swarm._channel import (
+    DEFAULT_LAG_S,
+    LAG_RANGE,
+    ChannelConfig,
+    run_channel,
+    serve_channel,
+)
 from qswarm_net.swarm._coordinator import (
     CoordinatorRun,
     ResumePoint,
     learn_resume_point,
     run_coordinator,
 )
+from qswarm_net.swarm._description import RunDescription
 from qswarm_net.swarm._errors import (
     EXIT_CONFIG,
     EXIT_CONNECT,
@@ -31,12 +46,20 @@ from qswarm_net.swarm._ids import (
     parse_ids,
     split_ids,
 )
+from qswarm_net.swarm._join import check_listen_ports, join_session, joining
 from qswarm_net.swarm._launch import (
     LaunchConfig,
+    check_processes,
     default_log_dir,
     launch,
 )
-from qswarm_net.swarm._local import COORDINATOR_ID, Swarm, open_swarm, run_swarm
+from qswarm_net.swarm._local import TOPOLOGIES, Swarm, open_swarm, run_swarm
+from qswarm_net.swarm._mission import (
+    MAX_PER_ROBOT_ROBOTS,
+    Mission,
+    mission_from,
+    read_mission_file,
+)
 from qswarm_net.swarm._result import SwarmResult, complex_rows
 from qswarm_net.swarm._router import (
     ROUTER_SESSIONS,
@@ -51,38 +74,58 @@ from qswarm_net.swarm._supervisor import (
 
 __all__ = [
     "COORDINATOR_ID",
+    "DEFAULT_LAG_S",
     "EXIT_CONFIG",
     "EXIT_CONNECT",
     "EXIT_INTERRUPTED",
     "EXIT_OK",
+    "LAG_RANGE",
+    "MAX_PER_ROBOT_ROBOTS",
+    "MISSION_ID",
     "ROUTER_SESSIONS",
+    "TOPOLOGIES",
     "AgentsConfig",
     "AgentsHost",
     "AgentsReport",
+    "Announcement",
+    "ChannelConfig",
     "Child",
     "CoordinatorRun",
     "JoinError",
     "LaunchConfig",
+    "Mission",
     "MissionMismatchError",
-    "MissionParams",
     "ResumePoint",
+    "RobotAssembly",
+    "RunDescription",
     "Supervisor",
     "Swarm",
-    "SwarmConfig",
     "SwarmResult",
+    "check_listen_ports",
+    "check_processes",
     "complex_rows",
+    "coordinator_config",
     "default_log_dir",
     "format_ids",
+    "join_session",
+    "joining",
     "launch",
     "learn_resume_point",
+    "mission_from",
+    "mission_link",
     "open_swarm",
     "parse_ids",
     "qswarm_command",
+    "read_mission_file",
     "ring_neighbours",
     "router_config",
     "run_agents",
+    "run_channel",
     "run_coordinator",
+    "run_description",
     "run_router",
     "run_swarm",
+    "serve_channel",
     "split_ids",
+    "swarm_ids",
 ]

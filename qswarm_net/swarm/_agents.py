@@ -1,12 +1,13 @@
 """Many robots in one process, on one Zenoh session: what `qswarm agents` runs.
 
 The process reads the mission the coordinator announces before any of its robots
-announces itself, refuses a mission whose link, time scale, strategy or encoding differs
-from its own flags and robot ids that are already alive, then runs its robots until
-MissionComplete. Each robot's start state and random streams derive from (seed, robot id)
-alone, so a robot behaves the same whichever process hosts it. A queryable on
-`qswarm/<s>/host/<name>` gives the robots' last reports, so that a coordinator that
-replaces a dead one learns the round the swarm is in.
+announces itself, refuses a mission whose link, time scale, strategy, encoding or seed
+differs from its own mission and robot ids that are already alive, then builds its robots
+from the announced mission (the assembly) and runs them until MissionComplete. Each robot's
+start state and random streams derive from (seed, robot id) alone, so a robot behaves the
+same whichever process hosts it. A queryable on `qswarm/<s>/host/<name>` gives the robots'
+last reports, so that a coordinator that replaces a dead one learns the round the swarm is
+in.
 """
 
 from __future__ import annotations
@@ -23,11 +24,13 @@ from typing import Any
 import msgpack
 import numpy as np
 
-from protocol import PositionUpdate, StatusUpdate, keys
+from protocol import keys
 from qswarm_net.errors import ConfigError
-from qswarm_net.swarm._announcement import MissionParams
+from qswarm_net.swarm._announcement import Announcement
+from qswarm_net.swarm._assembly import RobotAssembly, mission_link, swarm_ids
 from qswarm_net.swarm._errors import JoinError
 from qswarm_net.swarm._join import alive_robots, join_session, wait_for_mission
+from qswarm_net.swarm._mission import Mission
 from qswarm_net.swarm._stats import process_stats
 from qswarm_net.transport import SessionConfig
 
@@ -39,44 +42,29 @@ NO_REPORTS = msgpack.packb({"robots": []})
 
 @dataclass(frozen=True, slots=True)
 class AgentsConfig:
-    """The robots `ids` of one process, with the robot-side flags of `qswarm run`.
+    """The robots `ids` of one process, and the mission they expect.
 
-    `time_scale` None takes the link profile's. `join_timeout_s` bounds the wait for a
-    coordinator's mission announcement. `name` is the host's key chunk (default
-    `agents-<pid>`). `robot_session`, when given, is the session config of each robot
-    (a secure swarm: one session and identity a robot); `session` is then the first
+    `mission` holds what this process must agree on with the coordinator's (link, time
+    scale, strategy, encoding, seed) and the swarm name and join timeout; the robots are
+    built from the mission the coordinator announces. `name` is the host's key chunk
+    (default `agents-<pid>`). `robot_session`, when given, is the session config of each
+    robot (a secure swarm: one session and identity a robot); `session` is then the first
     robot's.
     """
 
     ids: tuple[int, ...]
     session: SessionConfig
-    link: str = "ideal"
-    time_scale: float | None = None
-    strategy: str = "hybrid"
-    encoding: str = "plane+s"
-    seed: int = 0
-    join_timeout_s: float = 30.0
-    neighbours: int = 6
-    status_period_s: float = 1.0
-    position_period_s: float = 1.0
+    mission: Mission = field(default_factory=Mission)
     name: str | None = None
     robot_session: Callable[[int], SessionConfig] | None = None
 
     def __post_init__(self) -> None:
-        from protocol import Encoding, Strategy
-        from qswarm_net.checks import check_number, check_one_of, check_whole
-
         if not self.ids:
             raise ConfigError("ids", "no robot id given")
-        check_one_of("strategy", self.strategy, Strategy.names())
-        check_one_of("encoding", self.encoding, Encoding.labels())
-        if self.time_scale is not None:
-            from qswarm_net.links import TIME_SCALE_RANGE
 
-            check_number("time-scale", self.time_scale, lo=TIME_SCALE_RANGE[0],
-                         hi=TIME_SCALE_RANGE[1])
-        check_number("join-timeout", self.join_timeout_s, lo=0.0, lo_open=True)
-        check_whole("seed", self.seed, 0)
+    @property
+    def join_timeout_s(self) -> float:
+        return self.mission.join_timeout
 
 
 @dataclass(slots=True)
@@ -84,7 +72,7 @@ class AgentsReport:
     """What the process's robots did: counters summed over them, and traffic counters."""
 
     ids: tuple[int, ...]
-    mission: MissionParams | None
+    mission: Announcement | None
     completed: int
     counters: Counter = field(default_factory=Counter)
     stats: dict = field(default_factory=dict)
@@ -102,8 +90,9 @@ class AgentsReport:
             "completed": self.completed,
             "mission": None if self.mission is None else {
                 "link": self.mission.link, "time_scale": self.mission.time_scale,
-                "strategy": self.mission.strategy, "encoding": self.mission.encoding,
-                "robots": self.mission.robots,
+                "strategy": self.mission.mission.strategy,
+                "encoding": self.mission.mission.encoding,
+                "robots": self.mission.mission.robots,
             },
             "counters": dict(sorted(self.counters.items())),
             "messages": message_counters(stats) if stats else {},
@@ -117,17 +106,18 @@ class AgentsReport:
 class AgentsHost:
     """The robots of one process while they run (built by `run_agents`)."""
 
-    def __init__(self, config: AgentsConfig, session: Any, mission: MissionParams,
+    def __init__(self, config: AgentsConfig, session: Any, announced: Announcement,
                  *, sessions: dict[int, Any] | None = None) -> None:
-        from qswarm_net.links import Medium, profile, with_options
+        from qswarm_net.links import Medium
 
         self.config = config
         self.session = session
         self.sessions: dict[int, Any] = {} if sessions is None else sessions
         """A session per robot (secure swarms); empty: every robot on `session`."""
-        self.mission = mission
-        link = profile(config.link)
-        self.link = with_options(link, time_scale=config.time_scale, seed=config.seed)
+        self.announced = announced
+        self.mission = announced.mission
+        # this host's own profile (a link file lies on this host), the swarm's everything else
+        self.link = mission_link(announced.mission.replace(link=config.mission.link))
         self.medium = None if self.link.is_ideal else Medium(self.link, seed=self.link.seed)
         self.agents: dict[int, Any] = {}
         self.buses: dict[int, Any] = {}
@@ -154,38 +144,21 @@ class AgentsHost:
 
     def check(self) -> None:
         """Raise MissionMismatchError if the mission's settings differ from this process's."""
-        self.mission.check(link=self.link.name, time_scale=self.link.time_scale,
-                           strategy=self.config.strategy, encoding=self.config.encoding)
+        mine = self.config.mission
+        own = mission_link(mine)
+        self.announced.check(link=own.name, time_scale=own.time_scale, strategy=mine.strategy,
+                             encoding=mine.encoding, seed=mine.seed)
 
     def build(self) -> None:
-        from qswarm_net.strategies import strategy_params
-        from qswarm_net.swarm._config import ring_neighbours
-        from qswarm_net.swarm._tuning import answer_window, periodic_period
-        from robot_agent import AgentConfig, RobotAgent
+        from robot_agent import RobotAgent
 
-        cfg, mission = self.config, self.mission
-        every = set(range(1, mission.robots + 1)) | set(cfg.ids)
-        # consecutive ids as a range: ring_neighbours is then O(k) per robot, not a sort
-        swarm_ids = range(1, len(every) + 1) if max(every) == len(every) else sorted(every)
-        size = len(swarm_ids)
-        params = strategy_params(cfg.strategy)
-        status = periodic_period(self.link, cfg.status_period_s, StatusUpdate, robots=size)
-        position = periodic_period(self.link, cfg.position_period_s, PositionUpdate,
-                                   robots=size)
-        spread = answer_window(self.link, robots=size)
-        for robot_id in cfg.ids:
+        robots = RobotAssembly(self.mission, self.link, swarm_ids(self.mission, self.config.ids))
+        for robot_id in self.config.ids:
             session = self.sessions.get(robot_id, self.session)
             bus = session.open_bus(robot_id, link=self.link, medium=self.medium,
                                    role="robot", announce=False)
             self.buses[robot_id] = bus
-            self.agents[robot_id] = RobotAgent(bus, AgentConfig(
-                robot_id=robot_id, encoding=cfg.encoding, arena=mission.arena,
-                neighbours=ring_neighbours(robot_id, swarm_ids, cfg.neighbours),
-                strategy=cfg.strategy, beta=getattr(params, "beta", None),
-                attraction=getattr(params, "attraction", None),
-                status_period_s=status, position_period_s=position,
-                report_spread_s=spread, seed=cfg.seed,
-            ))
+            self.agents[robot_id] = RobotAgent(bus, robots.config(robot_id))
 
     async def start(self) -> None:
         """Start every robot; each announces itself once it listens."""
@@ -222,7 +195,7 @@ class AgentsHost:
             x, y = agent.position
             robots.append({
                 "id": robot_id, "round": agent.report_round, "applied": agent.last_round,
-                "encoding": self.config.encoding, "re": psi.real.tolist(),
+                "encoding": self.mission.encoding, "re": psi.real.tolist(),
                 "im": psi.imag.tolist(), "x": x, "y": y, "proximity": float(agent.proximity),
             })
         self._snapshot = msgpack.packb({"robots": robots})
@@ -274,7 +247,7 @@ class AgentsHost:
         those that lost it. Returns how many were ended."""
         from protocol import RobotMode
 
-        mission_id = self.mission.mission_id
+        mission_id = self.announced.mission_id
         if not any(a.mode is RobotMode.DONE and a.mission_id in (None, mission_id)
                    for a in self.agents.values()):
             return 0
@@ -285,7 +258,7 @@ class AgentsHost:
         for agent in self.agents.values():
             counters.update(agent.counters)
         done = sum(1 for t in self.tasks.values() if t.done() and not t.cancelled())
-        return AgentsReport(ids=self.config.ids, mission=self.mission, completed=done,
+        return AgentsReport(ids=self.config.ids, mission=self.announced, completed=done,
                             counters=counters,
                             stats=process_stats(self.buses.values(),
                                                 [self.session, *self.sessions.values()]))
@@ -308,9 +281,9 @@ async def run_agents(config: AgentsConfig, *, ready: asyncio.Event | None = None
     """
     async with contextlib.AsyncExitStack() as stack:
         session = await stack.enter_async_context(join_session(config.session))
-        mission = await wait_for_mission(session, timeout=config.join_timeout_s)
+        announced = await wait_for_mission(session, timeout=config.join_timeout_s)
         sessions: dict[int, Any] = {}
-        host = AgentsHost(config, session, mission, sessions=sessions)
+        host = AgentsHost(config, session, announced, sessions=sessions)
         if host_out is not None:
             host_out.append(host)
         host.check()
@@ -323,7 +296,7 @@ async def run_agents(config: AgentsConfig, *, ready: asyncio.Event | None = None
             for robot_id in config.ids[1:]:
                 sessions[robot_id] = await stack.enter_async_context(
                     join_session(config.robot_session(robot_id)))
-        if mission.channel == "shared":
+        if host.mission.channel == "shared":
             await host.join_channel()
         host.build()
         try:

@@ -19,7 +19,9 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 from protocol import ProtocolError, keys
 from qswarm_net.errors import ConfigError
+from qswarm_net.swarm._assembly import mission_link
 from qswarm_net.swarm._join import join_session
+from qswarm_net.swarm._mission import Mission
 from qswarm_net.transport import SessionConfig
 
 if TYPE_CHECKING:
@@ -38,33 +40,23 @@ COORDINATOR_NODE = 0
 
 @dataclass(frozen=True, slots=True)
 class ChannelConfig:
-    """The channel of `link` (with `time_scale`, `seed` as the swarm's flags) for the swarm
-    of `session`. `secure`: clients are node names and submit for their own node only."""
+    """The channel of `mission`'s link (with its time scale and seed) for the swarm of
+    `session`. `secure`: clients are node names and submit for their own node only."""
 
     session: SessionConfig
-    link: str
-    time_scale: float | None = None
-    seed: int = 0
+    mission: Mission
     lag_s: float = DEFAULT_LAG_S
     secure: bool = False
 
     def __post_init__(self) -> None:
-        from qswarm_net.checks import check_number, check_whole
+        from qswarm_net.checks import check_number
 
         check_number("channel-lag", self.lag_s, lo=LAG_RANGE[0], hi=LAG_RANGE[1])
-        check_whole("seed", self.seed, 0)
 
     def profile(self) -> LinkProfile:
         """The link profile with the swarm's time scale and seed; ConfigError for `ideal`
         (nothing on it contends, waits or is lost: there is no channel to share)."""
-        from qswarm_net.links import TIME_SCALE_RANGE, profile, with_options
-
-        if self.time_scale is not None:
-            from qswarm_net.checks import check_number
-
-            check_number("time-scale", self.time_scale, lo=TIME_SCALE_RANGE[0],
-                         hi=TIME_SCALE_RANGE[1])
-        link = with_options(profile(self.link), time_scale=self.time_scale, seed=self.seed)
+        link = mission_link(self.mission)
         if link.is_ideal:
             raise ConfigError("link", "the ideal link has no radio channel to share: give a "
                                       "profile with delay, loss or contention")

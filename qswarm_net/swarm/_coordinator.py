@@ -21,16 +21,21 @@ import numpy as np
 
 from protocol import keys
 from qswarm_net.errors import ConfigError
-from qswarm_net.swarm._announcement import MissionParams
-from qswarm_net.swarm._config import SwarmConfig
+from qswarm_net.swarm._announcement import Announcement
+from qswarm_net.swarm._assembly import (
+    COORDINATOR_ID,
+    MISSION_ID,
+    coordinator_config,
+    mission_link,
+    run_description,
+)
 from qswarm_net.swarm._errors import JoinError
 from qswarm_net.swarm._join import alive_robots, coordinator_alive, join_channel, join_session
-from qswarm_net.swarm._local import COORDINATOR_ID
+from qswarm_net.swarm._mission import Mission
 from qswarm_net.swarm._round_trip import RoundTrips
 from qswarm_net.swarm._stats import process_stats
 from qswarm_net.transport import SessionConfig
 
-MISSION_ID = 1
 COMPLETE_REPEATS = 3
 """More copies of MissionComplete on a lossy link: an agents process waits for its robots,
 and one that lost every copy would wait until its own join timeout (robots on a link losing
@@ -94,20 +99,6 @@ async def _wait_no_coordinator(session: Any, timeout: float,
         await asyncio.sleep(0.2)
 
 
-def _description(config: SwarmConfig, session: Any, link: Any) -> Any:
-    """The run's settings as the `config` block of the JSON (one node of many processes)."""
-    from qswarm_net.swarm._description import RunDescription
-
-    return RunDescription(
-        robots=config.robots, link=link.name, strategy=config.strategy, seed=config.seed,
-        iterations=config.iterations, tolerance=config.tolerance, encoding=config.encoding,
-        target=tuple(config.target_xy), arena=tuple(config.arena),
-        broadcast=config.broadcast, time_scale=link.time_scale, topology="processes",
-        swarm=session.swarm,
-        endpoints=session.config.listen_endpoints() or session.config.connect_endpoints(),
-    )
-
-
 @dataclass(slots=True)
 class CoordinatorRun:
     """The outcome of `run_coordinator`: the run's JSON dict, and whether it resumed."""
@@ -118,8 +109,9 @@ class CoordinatorRun:
 
 
 async def run_coordinator(
-    config: SwarmConfig,
+    mission: Mission,
     *,
+    session: SessionConfig | None = None,
     stop: asyncio.Event | None = None,
     on_round: Callable[[dict], None] | None = None,
     on_start: Callable[[str], None] | None = None,
@@ -127,42 +119,35 @@ async def run_coordinator(
     record: str | None = None,
     record_overwrite: bool = False,
 ) -> CoordinatorRun:
-    """Announce, wait for `config.robots` robots (JoinError after `config.join_timeout_s`),
-    run the mission and return its result. `on_start` gets one line when the mission
-    starts or resumes, `say` notes on the way. `stop` set ends it early (the result covers the
+    """Announce `mission`, wait for its robots (JoinError after its join timeout), run it
+    and return its result; `session` is the Zenoh configuration (default: a client of the
+    default endpoint). `on_start` gets one line when the mission starts or resumes, `say`
+    notes on the way. `stop` set ends it early (the result covers the
     rounds so far). `record` names an MCAP file for the swarm's traffic as this process
     hears it. Raises ConfigError if another coordinator is alive in the swarm."""
-    from coordinator import Coordinator, CoordinatorConfig
-    from qswarm_net.links import profile, with_options
-    from qswarm_net.strategies import strategy_params
+    from coordinator import Coordinator
     from qswarm_net.swarm._result import SCHEMA_VERSION, build_result, rejected_input
 
-    session_config = config.session or SessionConfig(swarm=config.swarm)
+    session_config = session or SessionConfig(swarm=mission.swarm)
     started = time.perf_counter()
     async with contextlib.AsyncExitStack() as stack:
         session = await stack.enter_async_context(join_session(session_config))
-        await _wait_no_coordinator(session, config.join_timeout_s, say)
+        await _wait_no_coordinator(session, mission.join_timeout, say)
         if record is not None:
             from qswarm_net.recording import start_recorder
 
             recorder = await start_recorder(session, record, overwrite=record_overwrite,
                                             metadata={"role": "coordinator",
-                                                      "strategy": config.strategy,
-                                                      "seed": str(config.seed)})
+                                                      "strategy": mission.strategy,
+                                                      "seed": str(mission.seed)})
             stack.push_async_callback(recorder.aclose)
-        link = with_options(profile(config.link), time_scale=config.time_scale,
-                            seed=config.seed)
-        if config.channel == "shared":
+        link = mission_link(mission)
+        if mission.channel == "shared":
             await join_channel(session, link, client="coordinator",
-                               timeout=config.join_timeout_s)
+                               timeout=mission.join_timeout)
         bus = session.open_bus(COORDINATOR_ID, link=link, role="coordinator")
-        mission = MissionParams(
-            mission_id=MISSION_ID, robots=config.robots, link=link.name,
-            time_scale=link.time_scale, strategy=config.strategy, encoding=config.encoding,
-            seed=config.seed, arena=config.arena, target=config.target_xy,
-            channel=config.channel,
-        )
-        announcement = mission.to_json()
+        announcement = Announcement(mission_id=MISSION_ID, mission=mission, link=link.name,
+                                    time_scale=link.time_scale).to_json()
         bus.declare_queryable(keys.mission_key(session.swarm), lambda: announcement)
         bus.members()  # starts watching liveliness now
         resume = await learn_resume_point(session)
@@ -175,28 +160,21 @@ async def run_coordinator(
         members = bus.members()
         if on_start is not None:
             on_start(f"resuming at round {resume.round} with {len(members)} robots"
-                     if resume is not None else f"waiting for {config.robots} robots")
-        expected = config.robots
+                     if resume is not None else f"waiting for {mission.robots} robots")
+        expected = mission.robots
         if resume is None:
             try:
-                await bus.wait_members(config.robots, timeout=config.join_timeout_s)
+                await bus.wait_members(mission.robots, timeout=mission.join_timeout)
             except TimeoutError:
                 have = len(bus.members())
-                raise JoinError(f"{have} of {config.robots} robots joined within "
-                                f"{config.join_timeout_s:g} s") from None
+                raise JoinError(f"{have} of {mission.robots} robots joined within "
+                                f"{mission.join_timeout:g} s") from None
         else:
             expected = max(len(members), 1)
         mission_start_unix = time.time()
         setup_s = time.perf_counter() - started
-        coordinator = Coordinator(bus, CoordinatorConfig(
-            strategy=config.strategy,
-            params=strategy_params(config.strategy, **dict(config.strategy_params)),
-            iterations=config.iterations, tolerance=config.tolerance,
-            encoding=config.encoding, target=config.target_xy, arena=config.arena,
-            broadcast=config.broadcast, expected_robots=expected,
-            join_timeout_s=config.join_timeout_s, mission_id=MISSION_ID,
-            complete_repeats=COMPLETE_REPEATS,
-        ))
+        coordinator = Coordinator(bus, coordinator_config(
+            mission, expected_robots=expected, complete_repeats=COMPLETE_REPEATS))
         if resume is not None:
             coordinator.resume(resume.round, resume.reports)
         trips = RoundTrips()
@@ -228,8 +206,9 @@ async def run_coordinator(
             outcome = task.result()
         stats = process_stats([bus], [session])
         stats["rejected_input"] = rejected_input(stats["rejected"], coordinator.counters, [])
-        result = build_result(_description(config, session, link), outcome, stats,
-                              wall_s=time.perf_counter() - started)
+        endpoints = session.config.listen_endpoints() or session.config.connect_endpoints()
+        description = run_description(mission, link, topology="processes", endpoints=endpoints)
+        result = build_result(description, outcome, stats, wall_s=time.perf_counter() - started)
         data = result.as_dict()
         data["schema"] = SCHEMA_VERSION
         data["role"] = "coordinator"

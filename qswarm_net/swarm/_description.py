@@ -1,70 +1,62 @@
-"""What a swarm run was asked to do, described once and written two ways: the `config` block
-of `qswarm run --json` and the MCAP metadata record of a recording."""
+"""What a swarm run was asked to do, written two ways: the `config` block of `--json` and the
+MCAP metadata record of a recording. Both are made from the run's `Mission`."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+
+from qswarm_net.swarm._mission import Mission
 
 __all__ = ["RunDescription"]
 
 
 @dataclass(frozen=True, slots=True)
 class RunDescription:
-    """A run's settings as plain data (the link's name and time scale as resolved)."""
+    """A run's mission, with the link's name and time scale as resolved, the way its nodes
+    were put on sessions (`topology`: one-session, clients or processes) and where the swarm
+    listens."""
 
-    robots: int
+    mission: Mission
     link: str
-    strategy: str
-    seed: int
-    iterations: int
-    tolerance: float
-    encoding: str
-    target: tuple[float, float]
-    arena: tuple[float, float]
-    broadcast: bool
     time_scale: float
     topology: str
-    swarm: str
     endpoints: tuple[str, ...]
-    step_s: float = 1.0
-    pace: bool = False
+
+    @property
+    def robots(self) -> int:
+        return self.mission.robots
+
+    @property
+    def swarm(self) -> str:
+        return self.mission.swarm
 
     def as_config(self) -> dict:
-        """The `config` block of the `--json` schema (docs/cli.md)."""
-        return {
-            "robots": self.robots,
-            "link": self.link,
-            "strategy": self.strategy,
-            "seed": self.seed,
-            "iterations": self.iterations,
-            "tolerance": self.tolerance,
-            "encoding": self.encoding,
-            "target": list(self.target),
-            "arena": list(self.arena),
-            "broadcast": self.broadcast,
-            "time_scale": self.time_scale,
-            "topology": self.topology,
-            "swarm": self.swarm,
-            "endpoints": list(self.endpoints),
-            "step_s": self.step_s,
-            "pace": self.pace,
-        }
+        """The `config` block of the `--json` schema (docs/cli.md): every mission field,
+        the link and time scale as resolved, the topology and the endpoints."""
+        config = self.mission.as_dict()
+        config.update(link=self.link, time_scale=self.time_scale, target=list(
+            self.mission.target_xy), topology=self.topology, endpoints=list(self.endpoints))
+        return config
 
     def as_metadata(self, *, version: str) -> dict[str, str]:
-        """The MCAP metadata record of a recording of this run (strings only)."""
+        """The MCAP metadata record of a recording of this run (strings only); `mission` is
+        the whole mission as JSON."""
+        m = self.mission
         return {
             "profile": self.link,
-            "strategy": self.strategy,
-            "seed": str(self.seed),
-            "robots": str(self.robots),
-            "encoding": self.encoding,
-            "iterations": str(self.iterations),
-            "tolerance": str(self.tolerance),
-            "broadcast": str(self.broadcast),
+            "strategy": m.strategy,
+            "seed": str(m.seed),
+            "robots": str(m.robots),
+            "encoding": m.encoding,
+            "iterations": str(m.iterations),
+            "tolerance": str(m.tolerance),
+            "broadcast": str(m.broadcast),
             "time_scale": str(self.time_scale),
             "topology": self.topology,
-            "swarm": self.swarm,
-            "step_s": str(self.step_s),
-            "pace": str(self.pace),
+            "swarm": m.swarm,
+            "step_s": str(m.step),
+            "pace": str(m.pace),
+            "mission": json.dumps(m.as_dict(), sort_keys=True),
             "version": version,
         }

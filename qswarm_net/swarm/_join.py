@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 from protocol import keys
 from qswarm_net.errors import ConfigError, TransportError
-from qswarm_net.swarm._announcement import MissionParams
+from qswarm_net.swarm._announcement import Announcement
 from qswarm_net.swarm._errors import JoinError
 from qswarm_net.transport import SessionConfig, SwarmSession, open_session
 
@@ -79,7 +79,7 @@ def _short(err: BaseException) -> str:
     return text[:cut] if cut > 0 else text
 
 
-async def wait_for_mission(session: SwarmSession, *, timeout: float) -> MissionParams:
+async def wait_for_mission(session: SwarmSession, *, timeout: float) -> Announcement:
     """The mission the coordinator announces; JoinError if none answers within `timeout`."""
     loop = asyncio.get_running_loop()
     deadline = loop.time() + timeout
@@ -90,7 +90,7 @@ async def wait_for_mission(session: SwarmSession, *, timeout: float) -> MissionP
             raise JoinError(f"no coordinator announced a mission on {key} within {timeout:g} s")
         for payload in await session.get(key, timeout=min(1.0, max(left, 0.05))):
             try:
-                return MissionParams.from_json(payload)
+                return Announcement.from_json(payload)
             except ValueError:
                 continue
         # a query with no queryable returns at once: pace the retries by a short wait

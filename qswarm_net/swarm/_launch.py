@@ -1,8 +1,11 @@
-"""A router, a coordinator and K agents processes on this machine, supervised."""
+"""The processes runner: a router, a coordinator and K agents processes on this machine
+(and the channel service on a contended link), supervised. Each child is handed the mission
+itself, as the JSON file `mission.json` in the log folder, never re-spelled as flags."""
 
 from __future__ import annotations
 
 import asyncio
+import dataclasses
 import json
 import os
 import signal
@@ -13,10 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from qswarm_net.errors import ConfigError
-from qswarm_net.swarm._config import SwarmConfig
 from qswarm_net.swarm._errors import EXIT_CONFIG, EXIT_CONNECT, EXIT_INTERRUPTED, EXIT_OK
 from qswarm_net.swarm._ids import format_ids, split_ids
 from qswarm_net.swarm._merge import merge_results
+from qswarm_net.swarm._mission import Mission
 from qswarm_net.swarm._supervisor import Child, Supervisor, tail
 
 READY_TIMEOUT_S = 20.0
@@ -25,10 +28,11 @@ AGENTS_GRACE_S = 10.0
 
 @dataclass(frozen=True, slots=True)
 class LaunchConfig:
-    """`swarm` over `processes` agents processes; the router listens on `router`
-    (a tcp/host:port endpoint); logs and per-process JSON go to `log_dir`."""
+    """`mission` over `processes` agents processes; the router listens on `router`
+    (a tcp/host:port endpoint); logs, the mission file and per-process JSON go to
+    `log_dir`. A link given as a file must be an absolute path (the children's)."""
 
-    swarm: SwarmConfig
+    mission: Mission
     processes: int
     router: str
     log_dir: Path
@@ -41,23 +45,12 @@ class LaunchConfig:
     """A secure folder (`qswarm secure init`): every child joins as its own node of it."""
 
     def __post_init__(self) -> None:
-        split_ids(self.swarm.robots, self.processes)  # raises ConfigError("processes")
+        split_ids(self.mission.robots, self.processes)  # raises ConfigError("processes")
 
-
-def mission_flags(cfg: SwarmConfig, *, robot_side: bool) -> list[str]:
-    """The command-line flags that give a child process the settings of `cfg`."""
-    flags = ["--link", cfg.link, "--strategy", cfg.strategy, "--seed", str(cfg.seed),
-             "--encoding", cfg.encoding, "--swarm", cfg.swarm,
-             "--join-timeout", repr(cfg.join_timeout_s)]
-    if cfg.time_scale is not None:
-        flags += ["--time-scale", repr(cfg.time_scale)]
-    if robot_side:
-        return flags
-    x, y = cfg.target_xy
-    flags += ["--robots", str(cfg.robots), "--iterations", str(cfg.iterations),
-              "--tolerance", repr(cfg.tolerance), "--target", f"{x!r},{y!r}",
-              "--broadcast" if cfg.broadcast else "--per-robot"]
-    return flags
+    @property
+    def mission_file(self) -> Path:
+        """Where the children read the mission (written at the launch's start)."""
+        return self.log_dir / "mission.json"
 
 
 def _endpoint_address(endpoint: str) -> tuple[str, int]:
@@ -126,20 +119,17 @@ class _Launch:
         self.router = await self.supervisor.start(
             "router", self._name("router"),
             ["router", *([] if cfg.secure else ["-l", cfg.router]), *upstream,
-             "--swarm", cfg.swarm.swarm, *self.common])
+             "--swarm", cfg.mission.swarm, *self.common])
         await _wait_listening(cfg.router, self.router, READY_TIMEOUT_S)
 
     async def start_channel(self) -> None:
         """The swarm's channel service, when its link has one channel to share."""
         cfg = self.cfg
-        if not shares_channel(cfg.swarm.link):
+        if not shares_channel(cfg.mission.link):
             return
         out = cfg.log_dir / "channel.json"
         out.unlink(missing_ok=True)
-        args = ["channel", *self.connect, "--link", cfg.swarm.link, "--seed", str(cfg.swarm.seed),
-                "--swarm", cfg.swarm.swarm, "--json", str(out)]
-        if cfg.swarm.time_scale is not None:
-            args += ["--time-scale", repr(cfg.swarm.time_scale)]
+        args = ["channel", *self.connect, "--file", str(cfg.mission_file), "--json", str(out)]
         self.channel = await self.supervisor.start("channel", "channel", args, json=out)
 
     async def start_coordinator(self) -> None:
@@ -147,10 +137,8 @@ class _Launch:
         name = self._name("coordinator")
         out = cfg.log_dir / f"{name}.json"
         out.unlink(missing_ok=True)  # a result of an earlier launch in the same --logs folder
-        args = ["coordinator", *self.connect, *mission_flags(cfg.swarm, robot_side=False),
+        args = ["coordinator", *self.connect, "--file", str(cfg.mission_file),
                 "--quiet", "--json", str(out)]
-        if self.channel is not None:
-            args += ["--channel", "shared"]
         if cfg.record:
             record = cfg.record if self.restarts["coordinator"] == 0 else _numbered(
                 cfg.record, self.restarts["coordinator"] + 1)
@@ -159,13 +147,13 @@ class _Launch:
 
     async def start_agents(self) -> None:
         cfg = self.cfg
-        for k, ids in enumerate(split_ids(cfg.swarm.robots, cfg.processes), start=1):
+        for k, ids in enumerate(split_ids(cfg.mission.robots, cfg.processes), start=1):
             out = cfg.log_dir / f"agents-{k}.json"
             out.unlink(missing_ok=True)
             self.agents.append(await self.supervisor.start(
                 "agents", f"agents-{k}",
                 ["agents", *self.connect, "--ids", format_ids(ids),
-                 *mission_flags(cfg.swarm, robot_side=True), "--json", str(out)],
+                 "--file", str(cfg.mission_file), "--json", str(out)],
                 robots=ids, json=out))
 
     def write_listing(self) -> None:
@@ -240,6 +228,9 @@ async def launch(
     """Run the swarm's processes to the mission's end (or `stop`); (merged JSON, exit code)."""
     started = time.time()
     cfg.log_dir.mkdir(parents=True, exist_ok=True)
+    if shares_channel(cfg.mission.link):  # one radio channel for every process
+        cfg = dataclasses.replace(cfg, mission=cfg.mission.replace(channel="shared"))
+    cfg.mission.write(cfg.mission_file)
 
     def on_exit(child: Child) -> None:
         if child.expected_end or child.exit_code == 0:
@@ -256,7 +247,7 @@ async def launch(
         await run.start_coordinator()
         await run.start_agents()
         run.write_listing()
-        say(f"swarm {cfg.swarm.swarm}: router on {cfg.router}, a coordinator and "
+        say(f"swarm {cfg.mission.swarm}: router on {cfg.router}, a coordinator and "
             f"{cfg.processes} agents processes; logs in {cfg.log_dir}")
         interrupted = await run.supervise(stop, say)
         coordinator, agents = run.coordinator, run.agents

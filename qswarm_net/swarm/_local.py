@@ -1,4 +1,6 @@
-"""A coordinator and N robot agents in one process, on one or many Zenoh sessions."""
+"""The one-process runner: a coordinator and N robot agents in one process, on one Zenoh
+session or a client session each (what `qswarm run`, the experiment harness and the test
+toolkit start). Its nodes come from the assembly (`_assembly`)."""
 
 from __future__ import annotations
 
@@ -10,19 +12,23 @@ from collections.abc import AsyncIterator, Callable
 from contextlib import AsyncExitStack, asynccontextmanager
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from protocol import PositionUpdate, StatusUpdate
 from qswarm_net.errors import ConfigError, TransportError
-from qswarm_net.swarm._config import SwarmConfig, ring_neighbours
+from qswarm_net.swarm._assembly import (
+    COORDINATOR_ID,
+    RobotAssembly,
+    coordinator_config,
+    mission_link,
+    run_description,
+    swarm_ids,
+)
 from qswarm_net.swarm._description import RunDescription
+from qswarm_net.swarm._mission import Mission
 from qswarm_net.swarm._result import (
     SwarmResult,
     build_result,
     message_counters,
     rejected_input,
 )
-from qswarm_net.swarm._tuning import answer_window, periodic_period
 from qswarm_net.transport import (
     Bus,
     BusStats,
@@ -35,7 +41,10 @@ from qswarm_net.transport import (
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult
 
-COORDINATOR_ID = 0
+TOPOLOGIES = ("one-session", "clients")
+"""How the one-process runner puts its nodes on Zenoh sessions: every node on one session
+(the cheapest, docs/performance.md), or a client session per node of one router session, as
+separate hosts would have."""
 
 
 class Swarm:
@@ -46,15 +55,17 @@ class Swarm:
     `add_agent()` starts a late joiner.
     """
 
-    def __init__(self, config: SwarmConfig, stack: AsyncExitStack, hub: SwarmSession) -> None:
-        from qswarm_net.links import Medium, profile, with_options
+    def __init__(self, mission: Mission, stack: AsyncExitStack, hub: SwarmSession, *,
+                 topology: str = "one-session") -> None:
+        from qswarm_net.links import Medium
 
-        self.config = config
+        self.mission = mission
+        self.topology = topology
         self._stack = stack
         self.hub = hub
         self.swarm = hub.swarm
-        link = profile(config.link)
-        self.link = with_options(link, time_scale=config.time_scale, seed=config.seed)
+        self.link = mission_link(mission)
+        self._robots: RobotAssembly | None = None
         self.medium = None if self.link.is_ideal else Medium(self.link, seed=self.link.seed)
         self.agents: dict[int, Any] = {}
         self.coordinator: Any = None
@@ -75,7 +86,7 @@ class Swarm:
 
     async def _session_for_node(self) -> SwarmSession:
         """The shared hub, or a client session of the hub for the `clients` topology."""
-        if self.config.topology == "shared":
+        if self.topology == "one-session":
             return self.hub
         endpoints = self.hub.config.listen_endpoints()
         if not endpoints:
@@ -96,32 +107,13 @@ class Swarm:
     async def start_coordinator(self, *, run: bool = True) -> None:
         """Make the coordinator and declare it (ConfigError if another coordinator is alive
         on the swarm); with `run`, start its mission too (`run_coordinator`)."""
-        from coordinator import Coordinator, CoordinatorConfig
-        from qswarm_net.strategies import strategy_params
+        from coordinator import Coordinator
 
-        cfg = self.config
         session = await self._session_for_node()
         bus = self._bus(session, COORDINATOR_ID, "coordinator")
-        params = strategy_params(cfg.strategy, **dict(cfg.strategy_params))
-        self.coordinator = Coordinator(
-            bus,
-            CoordinatorConfig(
-                strategy=cfg.strategy,
-                params=params,
-                iterations=cfg.iterations,
-                tolerance=cfg.tolerance,
-                encoding=cfg.encoding,
-                target=cfg.target_xy,
-                arena=cfg.arena,
-                broadcast=cfg.broadcast,
-                expected_robots=cfg.robots,
-                join_timeout_s=cfg.join_timeout_s,
-                step_s=cfg.step_s,
-                paced=cfg.pace,
-                # robots on the coordinator's own session: no intake thread to hand off to
-                batched_intake=cfg.topology != "shared",
-            ),
-        )
+        # robots on the coordinator's own session: no intake thread to hand off to
+        self.coordinator = Coordinator(bus, coordinator_config(
+            self.mission, batched_intake=self.topology != "one-session"))
         self._coordinator_bus = bus
         await self.coordinator.announce()  # refuses a swarm another coordinator runs
         if run:
@@ -137,47 +129,20 @@ class Swarm:
             listening.cancel()
             await task  # run() ended before it subscribed: raise its error
 
-    async def add_agent(self, *, initial_state: np.ndarray | None = None) -> Any:
+    async def add_agent(self) -> Any:
         """Start one more robot agent (a late joiner when the run is under way)."""
-        from qswarm_net.strategies import strategy_params
-        from robot_agent import AgentConfig, RobotAgent
+        from robot_agent import RobotAgent
 
-        cfg = self.config
         robot_id = self._next_id
         self._next_id += 1
         # the whole swarm's ring (1..robots and any late joiner), not those started so far:
-        # a robot's neighbours are the same whichever process hosts it (qswarm agents). Ids
-        # are consecutive from 1, so a range: O(k) per robot, not a sort of the swarm
-        ids = range(1, max(cfg.robots, robot_id) + 1)
-        swarm_size = len(ids)
+        # a robot's neighbours are the same whichever process hosts it (qswarm agents)
+        if self._robots is None or robot_id > len(self._robots.ids):
+            self._robots = RobotAssembly(self.mission, self.link,
+                                         swarm_ids(self.mission, [robot_id]))
         session = await self._session_for_node()
         bus = self._bus(session, robot_id, "robot")
-        params = strategy_params(cfg.strategy, **dict(cfg.strategy_params))
-        agent = RobotAgent(
-            bus,
-            AgentConfig(
-                robot_id=robot_id,
-                encoding=cfg.encoding,
-                arena=cfg.arena,  # start: drawn by the agent from (seed, robot id) alone
-                initial_state=(
-                    None if initial_state is None else tuple(complex(a) for a in initial_state)
-                ),
-                neighbours=ring_neighbours(robot_id, ids, cfg.neighbours),
-                strategy=cfg.strategy,
-                beta=getattr(params, "beta", None),
-                attraction=getattr(params, "attraction", None),
-                status_period_s=periodic_period(
-                    self.link, cfg.status_period_s, StatusUpdate, robots=swarm_size
-                ),
-                position_period_s=periodic_period(
-                    self.link, cfg.position_period_s, PositionUpdate, robots=swarm_size
-                ),
-                report_spread_s=answer_window(self.link, robots=swarm_size),
-                seed=cfg.seed,
-                step_s=cfg.step_s,
-                paced=cfg.pace,
-            ),
-        )
+        agent = RobotAgent(bus, self._robots.config(robot_id))
         self.agents[robot_id] = agent
         self._agent_buses[robot_id] = bus
         self._agent_sessions[robot_id] = session
@@ -268,25 +233,9 @@ class Swarm:
 
     def description(self) -> RunDescription:
         """What this run was asked to do, as plain data."""
-        cfg = self.config
-        return RunDescription(
-            robots=cfg.robots,
-            link=self.link.name,
-            strategy=cfg.strategy,
-            seed=cfg.seed,
-            iterations=cfg.iterations,
-            tolerance=cfg.tolerance,
-            encoding=cfg.encoding,
-            target=tuple(cfg.target_xy),
-            arena=tuple(cfg.arena),
-            broadcast=cfg.broadcast,
-            time_scale=self.link.time_scale,
-            topology=cfg.topology,
-            swarm=self.swarm,
-            endpoints=self.hub.config.listen_endpoints() or self.hub.config.connect_endpoints(),
-            step_s=cfg.step_s,
-            pace=cfg.pace,
-        )
+        config = self.hub.config
+        return run_description(self.mission, self.link, topology=self.topology,
+                               endpoints=config.listen_endpoints() or config.connect_endpoints())
 
     def metadata(self) -> dict[str, str]:
         """The run's configuration as strings (an MCAP metadata record)."""
@@ -315,28 +264,39 @@ class Swarm:
 
 @asynccontextmanager
 async def open_swarm(
-    config: SwarmConfig,
+    mission: Mission,
     *,
+    session: SessionConfig | None = None,
+    topology: str = "one-session",
     record: str | os.PathLike | None = None,
     record_overwrite: bool = False,
 ) -> AsyncIterator[Swarm]:
-    """Start `config.robots` agents, then a coordinator; tear everything down on exit.
+    """Start `mission.robots` agents, then a coordinator; tear everything down on exit.
 
+    `session` is the Zenoh configuration of the session that listens (None: the embedded
+    default, tcp/127.0.0.1:7447 or the next free port); `topology` one of `TOPOLOGIES`.
     `record` names an MCAP file: the recorder starts on the hub session before any node,
     so the recording holds the whole run, and is finished after the last node is closed
-    (`swarm.recorder` while running).
+    (`swarm.recorder` while running). Raises ConfigError for a mission this runner cannot
+    run (a shared channel is the processes runner's).
     """
-    session_config = config.session or embedded_config(swarm=config.swarm)
-    if session_config.swarm != config.swarm:
-        session_config = dataclasses.replace(session_config, swarm=config.swarm)
-    if config.topology == "clients" and session_config.mode == "peer":
+    if topology not in TOPOLOGIES:
+        raise ConfigError("topology", f"{topology!r}; allowed: {', '.join(TOPOLOGIES)}")
+    if mission.channel != "local":
+        raise ConfigError("channel", "one process models its one radio channel itself; "
+                                     "'shared' is for a swarm over processes (qswarm launch)")
+    session_config = session or embedded_config(swarm=mission.swarm)
+    if session_config.swarm != mission.swarm:
+        session_config = dataclasses.replace(session_config, swarm=mission.swarm)
+    if topology == "clients" and session_config.mode == "peer":
         session_config = dataclasses.replace(session_config, mode="router")
-    if session_config.max_sources < 2 * config.robots + 64:
+    if session_config.max_sources < 2 * mission.robots + 64:
         # every robot is a source of the coordinator's reports and of everyone's task bids
-        session_config = dataclasses.replace(session_config, max_sources=2 * config.robots + 64)
+        session_config = dataclasses.replace(session_config,
+                                             max_sources=2 * mission.robots + 64)
     async with AsyncExitStack() as stack:
         hub = await stack.enter_async_context(open_session(session_config))
-        swarm = Swarm(config, stack, hub)
+        swarm = Swarm(mission, stack, hub, topology=topology)
         if record is not None:
             from qswarm_net.recording import start_recorder
 
@@ -350,16 +310,15 @@ async def open_swarm(
         # not about creating the agents (10 000 of them take longer than the default 30 s);
         # the robots have subscribed and announced, so it finds them all at once.
         await swarm.start_coordinator(run=False)
-        states = None if config.initial_states is None else np.asarray(config.initial_states)
-        for i in range(config.robots):
-            await swarm.add_agent(initial_state=None if states is None else states[i])
+        for _ in range(mission.robots):
+            await swarm.add_agent()
         await swarm.run_coordinator()
         yield swarm
 
 
 async def run_swarm(
-    config: SwarmConfig, *, on_round: Callable[[dict], None] | None = None
+    mission: Mission, *, on_round: Callable[[dict], None] | None = None, **options: Any
 ) -> SwarmResult:
-    """Run a swarm to the end and return its result."""
-    async with open_swarm(config) as swarm:
+    """Run a swarm to the end and return its result (`options` as `open_swarm`'s)."""
+    async with open_swarm(mission, **options) as swarm:
         return await swarm.run(on_round=on_round)

@@ -18,10 +18,12 @@ from qswarm_net.swarm._description import RunDescription
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult
 
-SCHEMA_VERSION = 5
-"""4: `messages.stale` (frames overtaken by a newer one of their kind, normal reordering)
-counted apart from `messages.rejected` and `rejected_input` (bad input), `provenance`, and
-`config.step_s` and `config.pace`; 3: `rejected_input` (every refused input by reason, of the
+SCHEMA_VERSION = 6
+"""6: `config` holds every `Mission` field under its `--file` name (`step` for `step_s`,
+`join_timeout`, `neighbours`, `channel`, the tables), and `topology` says one-session for
+shared; 5: `channel` in launch's; 4: `messages.stale` (frames overtaken by a newer one of
+their kind, normal reordering) counted apart from `messages.rejected` and `rejected_input`
+(bad input), `provenance`, and `config.step_s` and `config.pace`; 3: `rejected_input` (every refused input by reason, of the
 buses, the coordinator and the robots) in every writer; 2: what the processes write
 (docs/cli.md); 1: `qswarm run` before."""
 

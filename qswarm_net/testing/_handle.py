@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import dataclasses
 from collections.abc import Callable
 from contextlib import AsyncExitStack
 from types import TracebackType
@@ -11,7 +10,7 @@ from typing import TYPE_CHECKING, Any, Self
 
 from qswarm_net.checks import check_number
 from qswarm_net.errors import ConfigError, InvalidStateError, TransportError
-from qswarm_net.swarm import SwarmConfig, open_swarm
+from qswarm_net.swarm import TOPOLOGIES, Mission, open_swarm
 from qswarm_net.testing._errors import SwarmTimeoutError
 from qswarm_net.testing._naming import free_endpoint, swarm_key, unique_swarm_name
 from qswarm_net.transport import SessionConfig
@@ -32,7 +31,7 @@ SHOWN_DISTANCES = 8
 
 _OPEN_TRIES = 3
 _MANAGED = frozenset({"robots", "link", "strategy", "seed", "encoding", "time_scale", "iterations",
-                      "tolerance", "swarm", "session"})
+                      "tolerance", "swarm"})
 
 
 class SwarmHandle:
@@ -45,8 +44,8 @@ class SwarmHandle:
     its iteration limit to `DEFAULT_ITERATIONS`, so the mission runs until the test stops
     it; pass `tolerance`/`iterations` to let it end by itself.
 
-    `options` are further `SwarmConfig` fields (`topology`, `broadcast`, `target`,
-    `arena`, `neighbours`, `initial_states`, `strategy_params`, ...). `swarm` and
+    `options` are further `Mission` fields (`broadcast`, `target`, `arena`, `neighbours`,
+    `initial_states`, `strategy_params`, `agent`, ...) and the runner's `topology`. `swarm` and
     `endpoint` override the generated name and endpoint (a given endpoint is not retried).
     `session_options` are further `SessionConfig` fields of the swarm's session (e.g.
     `max_sources`, `stamp_ahead_s`).
@@ -78,7 +77,7 @@ class SwarmHandle:
         session_options: dict[str, Any] | None = None,
         **options: Any,
     ) -> None:
-        allowed = sorted(f.name for f in dataclasses.fields(SwarmConfig) if f.name not in _MANAGED)
+        allowed = sorted({*Mission.__struct_fields__, "topology"} - _MANAGED)
         for name in options:
             if name not in allowed:
                 raise ConfigError(
@@ -94,7 +93,10 @@ class SwarmHandle:
         self._endpoint = endpoint
         self._session_options = dict(session_options or {})
         SessionConfig(**self._session_options)  # raises ConfigError for a bad option
-        self.config = SwarmConfig(
+        self.topology = options.pop("topology", TOPOLOGIES[0])
+        if self.topology not in TOPOLOGIES:
+            raise ConfigError("topology", f"{self.topology!r}; allowed: {', '.join(TOPOLOGIES)}")
+        self.mission = Mission.checked(
             robots=robots, link=link, strategy=strategy, seed=seed, encoding=encoding,
             time_scale=time_scale, iterations=iterations, tolerance=tolerance, swarm=self.name,
             **options,
@@ -131,11 +133,11 @@ class SwarmHandle:
         for attempt in range(tries):
             endpoint = self._endpoint or free_endpoint()
             session = SessionConfig(swarm=self.name, listen=(endpoint,), **self._session_options)
-            config = dataclasses.replace(self.config, session=session)
             stack = AsyncExitStack()
             try:
                 async with asyncio.timeout(wait):
-                    swarm = await stack.enter_async_context(open_swarm(config))
+                    swarm = await stack.enter_async_context(
+                        open_swarm(self.mission, session=session, topology=self.topology))
             except TransportError:
                 await stack.aclose()
                 if attempt + 1 == tries:
@@ -236,8 +238,8 @@ class SwarmHandle:
             return self._swarm.link.time_scale
         from qswarm_net.links import profile
 
-        scale = self.config.time_scale
-        return scale if scale is not None else profile(self.config.link).time_scale
+        scale = self.mission.time_scale
+        return scale if scale is not None else profile(self.mission.link).time_scale
 
     def stats(self) -> dict[str, Any]:
         """`{"messages": ..., "rejected_input": ..., "latency_ms": ...}` as in `qswarm run

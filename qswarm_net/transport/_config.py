@@ -144,8 +144,10 @@ def embedded_config(*, swarm: str = "default", port: int | None = None) -> Sessi
     return SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{chosen}",))
 
 
-def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
-    """The Zenoh flags that zenoh's own examples share, for every command that opens a session."""
+def add_zenoh_arguments(parser: argparse.ArgumentParser, *, swarm: bool = True) -> None:
+    """The Zenoh flags that zenoh's own examples share, for every command that opens a session.
+
+    `swarm` False leaves `--swarm` out, for a command whose mission gives it."""
     group = parser.add_argument_group("zenoh")
     group.add_argument("-m", "--mode", choices=MODES, default=None,
                        help="Zenoh session mode (default: peer when listening, client when "
@@ -157,7 +159,9 @@ def add_zenoh_arguments(parser: argparse.ArgumentParser) -> None:
                             "the next free port)")
     group.add_argument("-c", "--config", default=None, metavar="FILE",
                        help="a Zenoh JSON5 config file; the flags above override it")
-    group.add_argument("--swarm", default="default", help="swarm name, the key chunk after qswarm/")
+    if swarm:
+        group.add_argument("--swarm", default="default",
+                           help="swarm name, the key chunk after qswarm/")
 
 
 def config_from_args(args: argparse.Namespace, *, embedded: bool) -> SessionConfig:

@@ -48,15 +48,16 @@ def _wait_for(predicate, what: str, proc: subprocess.Popen, timeout: float = 60.
 def test_launch_merges_the_processes_and_a_robot_behaves_as_in_one_process(tmp_path):
     out, logs, mcap = tmp_path / "launch.json", tmp_path / "logs", tmp_path / "run.mcap"
     settings = tmp_path / "swarm.toml"  # the flags' names as keys; the command line wins
-    settings.write_text('robots = 6\nprocesses = 3\niterations = 10\nstrategy = "hybrid"\n')
+    settings.write_text('robots = 6\niterations = 10\nstrategy = "hybrid"\n')
     proc = subprocess.run(
-        _qswarm("launch", "--file", str(settings), *MISSION, "--json", str(out), "--logs",
+        _qswarm("launch", "--file", str(settings), *MISSION, "--processes", "3", "--json",
+                str(out), "--logs",
                 str(logs), "--record", str(mcap), "-l", free_endpoint()),
         capture_output=True, text=True, timeout=TIMEOUT,
     )
     assert proc.returncode == 0, proc.stderr
     data = json.loads(out.read_text())
-    assert data["schema"] == 5 and len(data["rounds"]) == 11
+    assert data["schema"] == 6 and len(data["rounds"]) == 11
     assert set(data["rejected_input"]) == {"bus", "coordinator", "robots", "total"}
     roles = [(p["role"], p["robots"], p["exit_code"]) for p in data["processes"]]
     assert roles[1:] == [("coordinator", 0, 0), ("agents", 2, 0), ("agents", 2, 0),

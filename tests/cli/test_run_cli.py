@@ -45,7 +45,7 @@ def test_run_writes_the_documented_json_schema(tmp_path):
         assert set(pct) == {"p50", "p90", "p99"}, family
         assert 0 <= pct["p50"] <= pct["p90"] <= pct["p99"]
     assert "final trace distance" in proc.stdout  # the summary table
-    assert data["schema"] == 5
+    assert data["schema"] == 6
     refused = data["rejected_input"]
     assert set(refused) == {"bus", "coordinator", "robots", "total"}
     assert {"future_stamp", "expired_stamp", "sender_mismatch", "malformed"} <= set(
@@ -116,10 +116,10 @@ def test_sigint_stops_the_run_cleanly_with_a_summary(tmp_path):
 
 
 BAD_NUMBERS = [
-    (["--time-scale", "1e6"], "time_scale", "<= 10000"),
-    (["--time-scale", "1e-300"], "time_scale", ">= 0.001"),
-    (["--robots", "1000000000"], "robots", "1..16384"),
-    (["--robots", "1000000000", "--per-robot"], "robots", "1..65535"),
+    (["--time-scale", "1e6"], "--time-scale", "<= 10000"),
+    (["--time-scale", "1e-300"], "--time-scale", ">= 0.001"),
+    (["--robots", "20000"], "--robots", "broadcast MixingUpdate carries (16384)"),
+    (["--robots", "1000000000", "--per-robot"], "--robots", "<= 65535"),
     (["--link", "{tmp}/latin1.toml"], "link", "not UTF-8"),
     (["--link", "{tmp}/duty.toml"], "duty_cycle", ">= 0.001"),
     (["--link", "{tmp}/empty.toml"], "base", "describes no link"),
@@ -143,4 +143,5 @@ def test_help_states_the_allowed_ranges():
     proc = subprocess.run(_qswarm("run", "--help"), capture_output=True, text=True,
                           timeout=TIMEOUT)
     text = " ".join(proc.stdout.split())
-    assert "[1e-3, 1e4]" in text and "1..16384" in text and "65535 with --per-robot" in text
+    assert ">= 0.001 and <= 10000" in text and "up to 16384 with broadcast" in text
+    assert ">= 1 and <= 65535" in text

@@ -32,7 +32,7 @@ from protocol import (
     keys,
 )
 from qswarm_net.errors import ConfigError
-from qswarm_net.swarm import SwarmConfig, open_swarm
+from qswarm_net.swarm import Mission, open_swarm
 from qswarm_net.testing import SwarmHandle
 from qswarm_net.transport import SessionConfig
 
@@ -61,7 +61,7 @@ def _handle(link: str, rounds: int = ROUNDS, **options) -> SwarmHandle:
 async def _finish(swarm: SwarmHandle) -> float:
     await swarm.coordinator.done.wait()
     result = swarm.coordinator.result
-    assert result is not None and len(result.rounds) == swarm.config.iterations + 1
+    assert result is not None and len(result.rounds) == swarm.mission.iterations + 1
     return float(result.final_distance)
 
 
@@ -262,12 +262,11 @@ async def test_a_second_coordinator_on_the_same_swarm_is_refused(steady):
     async with _handle(steady) as swarm:
         _be_patient(swarm)
         await swarm.coordinator.wait_round(ATTACK_ROUND, swarm.wall_timeout(30))
-        second = SwarmConfig(
-            robots=3, link=steady, seed=2, iterations=ROUNDS, swarm=swarm.name,
-            session=SessionConfig(swarm=swarm.name, connect=(swarm.endpoint,), mode="client"),
-        )
+        second = Mission.checked(robots=3, link=steady, seed=2, iterations=ROUNDS,
+                                 swarm=swarm.name)
+        session = SessionConfig(swarm=swarm.name, connect=(swarm.endpoint,), mode="client")
         with pytest.raises(ConfigError) as info:
-            async with open_swarm(second):
+            async with open_swarm(second, session=session):
                 pass
         assert info.value.field == "swarm" and repr(swarm.name) in str(info.value)
         assert not swarm.coordinator.done.is_set()

@@ -11,7 +11,7 @@ import pytest
 
 from protocol import PositionUpdate, StatusUpdate
 from qswarm_net.recording import read_recording
-from qswarm_net.swarm import SwarmConfig, open_swarm
+from qswarm_net.swarm import Mission, open_swarm
 from qswarm_net.transport import SessionConfig, free_port
 
 pytestmark = pytest.mark.asyncio
@@ -21,22 +21,23 @@ ROBOTS = 3
 ROUNDS = 5  # mixing updates, so five motion steps of 1 s
 
 
-def _config(**overrides) -> SwarmConfig:
+def _config(**overrides) -> dict:
+    """`open_swarm`'s arguments: a mission on its own loopback port and swarm name."""
     swarm = f"clock{next(_names)}"
     session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(22600)}",))
-    options = dict(robots=ROBOTS, swarm=swarm, session=session, seed=3, iterations=ROUNDS,
-                   tolerance=0.0, step_s=1.0, status_period_s=1.0, position_period_s=1.0)
+    options = dict(robots=ROBOTS, swarm=swarm, seed=3, iterations=ROUNDS, tolerance=0.0,
+                   step=1.0, agent={"status_period_s": 1.0, "position_period_s": 1.0})
     options.update(overrides)
-    return SwarmConfig(**options)
+    return {"mission": Mission.checked(**options), "session": session}
 
 
 DRAIN_PER_S = 0.01
 
 
-async def _run_recorded(config: SwarmConfig, path):
+async def _run_recorded(config: dict, path):
     """The result, and per robot: the motion time its clock skipped and the charge it used
     for time alone (driving drains nothing here)."""
-    async with open_swarm(config, record=path) as swarm:
+    async with open_swarm(**config, record=path) as swarm:
         for agent in swarm.agents.values():
             agent.state.battery.drain_per_m = 0.0
             agent.state.battery.drain_per_s = DRAIN_PER_S

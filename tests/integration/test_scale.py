@@ -9,7 +9,7 @@ import pytest
 from coordinator import Coordinator, CoordinatorConfig
 from protocol import Family, PositionUpdate, keys
 from qswarm_net.errors import JoinTimeoutError
-from qswarm_net.swarm import SwarmConfig, run_swarm
+from qswarm_net.swarm import Mission, run_swarm
 from qswarm_net.transport import SessionConfig, _session, free_port, open_session
 
 pytestmark = pytest.mark.asyncio
@@ -20,10 +20,9 @@ def _session_config(swarm: str, **options) -> SessionConfig:
 
 
 async def test_two_thousand_robots_run_two_rounds_with_every_robot_reporting():
-    config = SwarmConfig(robots=2000, link="ideal", strategy="cptp", iterations=2,
-                         tolerance=0.0, swarm="scale2k", session=_session_config("scale2k"),
-                         join_timeout_s=120.0)
-    result = await run_swarm(config)
+    mission = Mission.checked(robots=2000, link="ideal", strategy="cptp", iterations=2,
+                              tolerance=0.0, swarm="scale2k", join_timeout=120.0)
+    result = await run_swarm(mission, session=_session_config("scale2k"))
     assert [r["round"] for r in result.rounds] == [0, 1, 2]
     assert all(r["reports"] == 2000 and r["missing"] == 0 for r in result.rounds)
     assert len(result.members) == 2000

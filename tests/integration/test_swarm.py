@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from protocol import Family, StateReport, decode, encode, keys
-from qswarm_net.swarm import SwarmConfig, open_swarm, run_swarm
+from qswarm_net.swarm import Mission, open_swarm, run_swarm
 from qswarm_net.transport import SessionConfig, free_port
 
 pytestmark = pytest.mark.asyncio
@@ -16,20 +16,20 @@ pytestmark = pytest.mark.asyncio
 _names = itertools.count()
 
 
-def _config(**overrides) -> SwarmConfig:
-    """A swarm on its own loopback port and swarm name."""
+def _config(**overrides) -> dict:
+    """`open_swarm`'s arguments: a mission on its own loopback port and swarm name."""
     swarm = f"it{next(_names)}"
     session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(22000)}",))
-    options = dict(robots=10, swarm=swarm, session=session, seed=7)
+    options = dict(robots=10, swarm=swarm, seed=7)
     options.update(overrides)
-    return SwarmConfig(**options)
+    return {"mission": Mission.checked(**options), "session": session}
 
 
 @pytest.mark.parametrize(
     ("strategy", "iterations"), [("hybrid", 200), ("cptp", 60), ("pure-cptp", 3)]
 )
 async def test_ten_agents_converge_under_each_strategy(strategy, iterations):
-    result = await run_swarm(_config(strategy=strategy, iterations=iterations, tolerance=1e-3))
+    result = await run_swarm(**_config(strategy=strategy, iterations=iterations, tolerance=1e-3))
     distances = [r["trace_distance"] for r in result.rounds]
     assert result.converged, distances[-5:]
     assert distances[-1] < 1e-3 < distances[0]
@@ -40,7 +40,7 @@ async def test_ten_agents_converge_under_each_strategy(strategy, iterations):
 async def test_cptp_model_contracts_by_one_minus_eta_each_round():
     eta = 0.3
     result = await run_swarm(
-        _config(strategy="cptp", iterations=12, tolerance=0.0, strategy_params=(("eta", eta),))
+        **_config(strategy="cptp", iterations=12, tolerance=0.0, strategy_params=(("eta", eta),))
     )
     rounds = result.rounds
     # The coordinator's model maps rho -> (1 - eta) rho + eta rho_T, so its prediction for
@@ -56,7 +56,7 @@ async def test_cptp_model_contracts_by_one_minus_eta_each_round():
 
 
 async def test_pure_cptp_with_eta_and_beta_one_reaches_the_target_in_one_round():
-    result = await run_swarm(_config(strategy="pure-cptp", iterations=5, tolerance=1e-5))
+    result = await run_swarm(**_config(strategy="pure-cptp", iterations=5, tolerance=1e-5))
     distances = [r["trace_distance"] for r in result.rounds]
     assert distances[0] > 0.1
     # float32 amplitudes on the wire: "exactly" means to the wire's precision.
@@ -65,7 +65,7 @@ async def test_pure_cptp_with_eta_and_beta_one_reaches_the_target_in_one_round()
 
 
 async def test_killing_three_of_ten_leaves_the_rest_converging_with_missing_counted():
-    async with open_swarm(_config(strategy="cptp", iterations=80, tolerance=1e-3)) as swarm:
+    async with open_swarm(**_config(strategy="cptp", iterations=80, tolerance=1e-3)) as swarm:
         await swarm.coordinator.wait_round(3, timeout=20)
         # They die out of reach: silent at once, their liveliness tokens gone a second later.
         for robot_id in (2, 5, 9):
@@ -83,7 +83,7 @@ async def test_killing_three_of_ten_leaves_the_rest_converging_with_missing_coun
 
 async def test_a_late_joiner_is_taken_in_at_the_next_round():
     config = _config(robots=5, strategy="cptp", iterations=60, tolerance=1e-3)
-    async with open_swarm(config) as swarm:
+    async with open_swarm(**config) as swarm:
         await swarm.coordinator.wait_round(2, timeout=20)
         late = await swarm.add_agent()
         result = await swarm.run()
@@ -94,10 +94,10 @@ async def test_a_late_joiner_is_taken_in_at_the_next_round():
 
 
 async def test_garbage_and_replayed_frames_change_only_the_rejected_counters():
-    clean = await run_swarm(_config(strategy="cptp", iterations=15, tolerance=0.0))
+    clean = await run_swarm(**_config(strategy="cptp", iterations=15, tolerance=0.0))
 
     attacked_cfg = _config(strategy="cptp", iterations=15, tolerance=0.0)
-    async with open_swarm(attacked_cfg) as swarm:
+    async with open_swarm(**attacked_cfg) as swarm:
         swarm_name = swarm.swarm
         captured: list[tuple[str, bytes]] = []
 
@@ -133,17 +133,17 @@ async def test_garbage_and_replayed_frames_change_only_the_rejected_counters():
 
 
 async def test_the_same_seed_on_ideal_gives_the_same_final_distance():
-    first = await run_swarm(_config(strategy="hybrid", iterations=20, tolerance=0.0, seed=11))
-    second = await run_swarm(_config(strategy="hybrid", iterations=20, tolerance=0.0, seed=11))
+    first = await run_swarm(**_config(strategy="hybrid", iterations=20, tolerance=0.0, seed=11))
+    second = await run_swarm(**_config(strategy="hybrid", iterations=20, tolerance=0.0, seed=11))
     assert first.final_distance == pytest.approx(second.final_distance, abs=1e-9)
-    other = await run_swarm(_config(strategy="hybrid", iterations=20, tolerance=0.0, seed=12))
+    other = await run_swarm(**_config(strategy="hybrid", iterations=20, tolerance=0.0, seed=12))
     assert abs(other.final_distance - first.final_distance) > 1e-6
 
 
 async def test_the_queryable_answers_with_the_current_state():
     import msgpack
 
-    async with open_swarm(_config(strategy="cptp", iterations=200, tolerance=0.0)) as swarm:
+    async with open_swarm(**_config(strategy="cptp", iterations=200, tolerance=0.0)) as swarm:
         await swarm.coordinator.wait_round(2, timeout=20)
         observer = swarm.hub.open_bus(99, role=None)
         replies = await observer.query(keys.state_key(swarm.swarm), timeout=2.0)

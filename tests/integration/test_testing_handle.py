@@ -8,7 +8,7 @@ import pytest
 
 from protocol import Encoding, StateReport, encode
 from qswarm_net.errors import ConfigError, TransportError
-from qswarm_net.swarm import SwarmConfig, run_swarm
+from qswarm_net.swarm import Mission, run_swarm
 from qswarm_net.testing import (
     LeakCheck,
     SwarmHandle,
@@ -34,7 +34,7 @@ def malformed(handle: SwarmHandle) -> int:
     return handle.stats()["messages"]["rejected_by_cause"].get("malformed", 0)
 
 
-@pytest.mark.parametrize(("topology", "sessions"), [("shared", 1), ("clients", 1 + 1 + 3 + 1)])
+@pytest.mark.parametrize(("topology", "sessions"), [("one-session", 1), ("clients", 1 + 1 + 3 + 1)])
 async def test_teardown_leaves_no_thread_task_fd_or_session(topology, sessions):
     async with LeakCheck(timeout=5.0) as check:
         async with SwarmHandle(3, link="zigbee", time_scale=20.0, seed=4,
@@ -118,9 +118,9 @@ async def test_wait_converged_returns_the_first_round_below_the_tolerance():
 
 async def test_stats_have_the_shape_of_the_run_json():
     name = unique_swarm_name()
-    config = SwarmConfig(robots=2, link="ideal", iterations=2, swarm=name,
-                         session=SessionConfig(swarm=name, listen=(free_endpoint(),)))
-    reference = (await run_swarm(config)).as_dict()
+    mission = Mission.checked(robots=2, link="ideal", iterations=2, swarm=name)
+    session = SessionConfig(swarm=name, listen=(free_endpoint(),))
+    reference = (await run_swarm(mission, session=session)).as_dict()
     async with SwarmHandle(2) as swarm:
         await swarm.run_rounds(2)
         stats = swarm.stats()

@@ -1,17 +1,16 @@
 """The pure parts of a swarm across processes: id lists, the mission announcement,
-latency histograms, merged results, the launch file."""
+latency histograms, merged results."""
 
 from __future__ import annotations
-
-import argparse
 
 import numpy as np
 import pytest
 
 from qswarm_net.errors import ConfigError
 from qswarm_net.swarm import (
+    Announcement,
+    Mission,
     MissionMismatchError,
-    MissionParams,
     format_ids,
     parse_ids,
     split_ids,
@@ -45,17 +44,23 @@ def test_robots_are_split_into_near_equal_blocks():
 
 
 def test_the_mission_announcement_round_trips_and_names_what_differs():
-    mission = MissionParams(mission_id=1, robots=20, link="zigbee", time_scale=10.0,
-                            strategy="cptp", encoding="plane", seed=3)
-    assert MissionParams.from_json(mission.to_json()) == mission
-    mission.check(link="zigbee", time_scale=10.0, strategy="cptp", encoding="plane")
+    mission = Mission.checked(robots=20, link="zigbee", time_scale=10.0, strategy="cptp",
+                              encoding="plane", seed=3, agent={"max_speed": 0.7},
+                              strategy_params={"eta": 0.3})
+    announced = Announcement(mission_id=1, mission=mission, link="zigbee", time_scale=10.0)
+    assert Announcement.from_json(announced.to_json()) == announced
+    announced.check(link="zigbee", time_scale=10.0, strategy="cptp", encoding="plane", seed=3)
     with pytest.raises(MissionMismatchError) as err:
-        mission.check(link="zigbee", time_scale=1.0, strategy="hybrid", encoding="plane")
+        announced.check(link="zigbee", time_scale=1.0, strategy="hybrid", encoding="plane",
+                        seed=4)
     text = str(err.value)
     assert "--time-scale 1.0 here, 10.0 in the mission" in text
     assert "--strategy hybrid here, cptp in the mission" in text
-    with pytest.raises(ValueError):
-        MissionParams.from_json(b'{"version": 99}')
+    assert "--seed 4 here, 3 in the mission" in text
+    for payload in (b'{"version": 99}', b'{"version": 2, "mission_id": 1, "link": "ideal", '
+                    b'"time_scale": 1, "mission": {"robots": 0}}'):
+        with pytest.raises(ValueError):
+            Announcement.from_json(payload)
 
 
 def test_histogram_percentiles_follow_the_samples():
@@ -98,42 +103,6 @@ def test_messages_add_up_across_processes():
     assert out["stale"] == 2 and out["rejected_by_cause"] == {"malformed": 1}
     assert out["dropped"] == {"collision": 1, "loss": 3}
     assert out["sent_by_family"] == {"quantum": 7}
-
-
-def _launch_args(argv: list[str]) -> argparse.Namespace:
-    from qswarm_net.cli import launch_cmd
-
-    parser = argparse.ArgumentParser()
-    launch_cmd.add_arguments(parser)
-    return parser.parse_args(argv)
-
-
-def test_the_launch_file_takes_the_flags_names_and_the_command_line_wins(tmp_path):
-    from qswarm_net.cli.launch_cmd import _defaults, apply_file
-
-    path = tmp_path / "swarm.toml"
-    path.write_text('robots = 40\nprocesses = 4\ntime-scale = 20\nlink = "zigbee"\n'
-                    'target = [5, 6]\nstrategy = "cptp"\nlisten = "tcp/127.0.0.1:7500"\n')
-    args = _launch_args(["--strategy", "pure-cptp"])
-    apply_file(args, str(path), _defaults())
-    assert (args.robots, args.processes, args.time_scale, args.link) == (40, 4, 20.0, "zigbee")
-    assert args.target == (5.0, 6.0)
-    assert args.strategy == "pure-cptp"
-    assert args.listen == ["tcp/127.0.0.1:7500"]
-
-
-@pytest.mark.parametrize("text, field", [
-    ("robot = 4\n", "file: robot"), ('robots = "many"\n', "file: robots"),
-    ("robots = [\n", "file"),
-])
-def test_a_bad_launch_file_names_the_key(tmp_path, text, field):
-    from qswarm_net.cli.launch_cmd import _defaults, apply_file
-
-    path = tmp_path / "swarm.toml"
-    path.write_text(text)
-    with pytest.raises(ConfigError) as err:
-        apply_file(_launch_args([]), str(path), _defaults())
-    assert err.value.field == field
 
 
 def test_the_new_queryable_keys():

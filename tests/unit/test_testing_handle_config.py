@@ -12,15 +12,15 @@ from qswarm_net.testing.pytest_plugin import marker_scale
 
 def test_defaults_leave_the_end_of_the_mission_to_the_test():
     handle = SwarmHandle()
-    assert handle.config.tolerance == 0.0  # D_k < 0 never holds: no stop on convergence
-    assert handle.config.iterations == DEFAULT_ITERATIONS >= 100_000
-    assert handle.config.swarm == handle.name
+    assert handle.mission.tolerance == 0.0  # D_k < 0 never holds: no stop on convergence
+    assert handle.mission.iterations == DEFAULT_ITERATIONS >= 100_000
+    assert handle.mission.swarm == handle.name
     assert SwarmHandle().name != handle.name
 
 
 def test_swarm_config_fields_pass_through_and_unknown_options_name_the_allowed_ones():
     handle = SwarmHandle(3, topology="clients", broadcast=False, neighbours=2)
-    assert (handle.config.topology, handle.config.broadcast, handle.config.neighbours) == (
+    assert (handle.topology, handle.mission.broadcast, handle.mission.neighbours) == (
         "clients", False, 2)
     with pytest.raises(ConfigError) as info:
         SwarmHandle(3, robot_count=4)

@@ -1,0 +1,158 @@
+"""The one assembly: what a `Mission` makes of its link, its robots, its coordinator and the
+description of its run. Both runners (one process, `_local`; processes, `_coordinator` and
+`_agents`) build their nodes here and nowhere else, so a robot is the same robot whichever
+process hosts it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+from protocol import PositionUpdate, StatusUpdate
+from qswarm_net.swarm._description import RunDescription
+from qswarm_net.swarm._mission import Mission
+from qswarm_net.swarm._tuning import answer_window, periodic_period
+
+if TYPE_CHECKING:
+    from coordinator import CoordinatorConfig
+    from qswarm_net.links import LinkProfile
+    from robot_agent import AgentConfig
+
+__all__ = [
+    "COORDINATOR_ID",
+    "MISSION_ID",
+    "RobotAssembly",
+    "coordinator_config",
+    "mission_link",
+    "ring_neighbours",
+    "run_description",
+    "swarm_ids",
+]
+
+COORDINATOR_ID = 0
+MISSION_ID = 1
+
+
+def ring_neighbours(robot_id: int, ids: Sequence[int], k: int) -> tuple[int, ...]:
+    """The `k` radio neighbours of `robot_id`: the nearest ids on a ring of `ids`.
+
+    Everyone is a neighbour of everyone when the swarm has at most k + 1 robots. A fixed
+    k-regular ring keeps the neighbour traffic at N*k frames and is connected, so that
+    consensus over it converges. O(k) when `ids` is a `range` (the launcher's swarm of
+    consecutive ids), so that starting N agents costs O(N k), not O(N^2).
+    """
+    ordered = ids if isinstance(ids, range) and ids.step == 1 else sorted(ids)
+    n = len(ordered)
+    if n - (robot_id in ordered) <= k:
+        return tuple(i for i in ordered if i != robot_id)
+    pos = ordered.index(robot_id)
+    chosen = []
+    for step in range(1, k // 2 + 1):
+        chosen.append(ordered[(pos + step) % n])
+        chosen.append(ordered[(pos - step) % n])
+    if k % 2:
+        chosen.append(ordered[(pos + k // 2 + 1) % n])
+    return tuple(dict.fromkeys(chosen))
+
+
+def mission_link(mission: Mission) -> LinkProfile:
+    """The mission's link profile, with its time scale and seed."""
+    from qswarm_net.links import profile, with_options
+
+    return with_options(profile(mission.link), time_scale=mission.time_scale, seed=mission.seed)
+
+
+def swarm_ids(mission: Mission, hosted: Sequence[int] = ()) -> Sequence[int]:
+    """Every robot id of the swarm: 1..robots and any `hosted` id beyond (a late joiner).
+
+    Consecutive ids are a `range`, so that `ring_neighbours` is O(k) per robot."""
+    every = set(range(1, mission.robots + 1)) | set(hosted)
+    if max(every) == len(every):
+        return range(1, len(every) + 1)
+    return sorted(every)
+
+
+def coordinator_config(mission: Mission, *, expected_robots: int | None = None,
+                       batched_intake: bool = True, complete_repeats: int = 0,
+                       ) -> CoordinatorConfig:
+    """The coordinator of `mission`, waiting for `expected_robots` (default: all of them).
+
+    `batched_intake` False for robots on the coordinator's own session; `complete_repeats`
+    for robots in other processes, which wait for MissionComplete."""
+    from coordinator import CoordinatorConfig
+    from qswarm_net.strategies import strategy_params
+
+    return CoordinatorConfig(
+        strategy=mission.strategy,
+        params=strategy_params(mission.strategy, **mission.strategy_params),
+        iterations=mission.iterations,
+        tolerance=mission.tolerance,
+        encoding=mission.encoding,
+        target=mission.target_xy,
+        arena=mission.arena,
+        broadcast=mission.broadcast,
+        expected_robots=mission.robots if expected_robots is None else expected_robots,
+        join_timeout_s=mission.join_timeout,
+        step_s=mission.step,
+        paced=mission.pace,
+        mission_id=MISSION_ID,
+        complete_repeats=complete_repeats,
+        batched_intake=batched_intake,
+        **mission.coordinator,
+    )
+
+
+class RobotAssembly:
+    """The robots of `mission` on `link`: what is the same for all of them, worked out once
+    (periods tuned to the link and the swarm's size, the strategy's motion gains), and
+    `config(robot_id)` for each. `ids` is every id of the swarm (`swarm_ids`)."""
+
+    def __init__(self, mission: Mission, link: LinkProfile, ids: Sequence[int]) -> None:
+        from qswarm_net.strategies import strategy_params
+
+        self.mission = mission
+        self.ids = ids
+        size = len(ids)
+        motion = strategy_params(mission.strategy, **mission.strategy_params)
+        agent = dict(mission.agent)
+        self._common: dict[str, Any] = {
+            **agent,
+            "encoding": mission.encoding,
+            "arena": mission.arena,  # start: drawn by the agent from (seed, robot id) alone
+            "strategy": mission.strategy,
+            "beta": getattr(motion, "beta", None),
+            "attraction": getattr(motion, "attraction", None),
+            "status_period_s": periodic_period(
+                link, agent.get("status_period_s", 1.0), StatusUpdate, robots=size),
+            "position_period_s": periodic_period(
+                link, agent.get("position_period_s", 1.0), PositionUpdate, robots=size),
+            "report_spread_s": answer_window(link, robots=size),
+            "seed": mission.seed,
+            "step_s": mission.step,
+            "paced": mission.pace,
+        }
+
+    def config(self, robot_id: int) -> AgentConfig:
+        """Robot `robot_id`'s settings: its ring neighbours, and its initial state if the
+        mission gives one."""
+        from robot_agent import AgentConfig
+
+        states = self.mission.initial_states
+        state = None
+        if states is not None and 1 <= robot_id <= len(states):
+            state = tuple(complex(re, im) for re, im in states[robot_id - 1])
+        return AgentConfig(
+            robot_id=robot_id,
+            neighbours=ring_neighbours(robot_id, self.ids, self.mission.neighbours),
+            initial_state=state,
+            **self._common,
+        )
+
+
+def run_description(mission: Mission, link: LinkProfile, *, topology: str,
+                    endpoints: Sequence[str]) -> RunDescription:
+    """What the run was asked to do: the mission, its link's name and time scale as
+    resolved, how its nodes were put on sessions and where the swarm listens."""
+    return RunDescription(mission=mission, link=link.name, time_scale=link.time_scale,
+                          topology=topology, endpoints=tuple(endpoints))
