@@ -23,9 +23,9 @@ SCHEMA_VERSION = 6
 `join_timeout`, `neighbours`, `channel`, the tables), and `topology` says one-session for
 shared; 5: `channel` in launch's; 4: `messages.stale` (frames overtaken by a newer one of
 their kind, normal reordering) counted apart from `messages.rejected` and `rejected_input`
-(bad input), `provenance`, and `config.step_s` and `config.pace`; 3: `rejected_input` (every refused input by reason, of the
-buses, the coordinator and the robots) in every writer; 2: what the processes write
-(docs/cli.md); 1: `qswarm run` before."""
+(bad input), `provenance`, and `config.step_s` and `config.pace`; 3: `rejected_input`
+(every refused input by reason, of the buses, the coordinator and the robots) in every
+writer; 2: what the processes write (docs/cli.md); 1: `qswarm run` before."""
 
 NOT_REJECTED = ("stale",)
 """Bus causes that are not bad input: a frame overtaken by a newer frame of its kind (link
