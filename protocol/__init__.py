@@ -36,5 +36,5 @@ __all__ = [
     "kind_of",
     "message_class",
     "version_parts",
-    *messages.__all__,
+    *messages.MESSAGE_NAMES,
 ]

@@ -25,9 +25,7 @@ from typing import Any
 import msgspec
 import numpy as np
 
-from protocol.messages._base import field_error
-from protocol.messages._fields import Amplitudes, Reals, RobotIds
-from protocol.messages._vectors import (
+from protocol.messages import (
     AMP_COMPLEX,
     AMP_REAL,
     C16,
@@ -42,9 +40,13 @@ from protocol.messages._vectors import (
     U4,
     U4_BYTES,
     U4_OF,
+    Amplitudes,
+    Reals,
+    RobotIds,
     WireBacked,
     amplitudes_bin,
     check_norm,
+    field_error,
     frozen,
     kept_bin,
     struct_table,

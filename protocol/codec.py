@@ -20,7 +20,7 @@ from msgspec import Meta
 
 from protocol._wire import DECODERS, FIELD_COUNTS, decode_values, pack_vector, unpack_vector
 from protocol.errors import ProtocolError
-from protocol.messages._fields import U32, U32_MAX
+from protocol.messages import U32, U32_MAX
 from protocol.registry import MESSAGE_CLASSES, Message, kind_of, message_class
 
 __all__ = [

@@ -32,7 +32,7 @@ from functools import lru_cache
 
 from protocol.enums import Family
 from protocol.errors import ProtocolError
-from protocol.messages._fields import U32_MAX
+from protocol.messages import U32_MAX
 from protocol.registry import MESSAGE_CLASSES, Message
 
 __all__ = [
