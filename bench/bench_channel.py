@@ -35,7 +35,7 @@ LOADS = {
 
 
 def main() -> None:
-    from qswarm_net.swarm._ids import format_ids, split_ids
+    from qswarm_net.swarm import format_ids, split_ids
     from qswarm_net.testing.channel_load import compare, run_split
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])

@@ -79,7 +79,7 @@ def floor_rate(frames: list[tuple[str, bytes]], n: int) -> float:
 
 def file_rate(frames: list[tuple[str, bytes]], n: int, folder: Path) -> float:
     """Frames/s of the recorder's write path without Zenoh: decode, then McapFile.write."""
-    from qswarm_net.recording._file import McapFile
+    from qswarm_net.recording import McapFile
 
     file = McapFile(folder / "file.mcap", metadata={"bench": "file"}, overwrite=True)
     t0 = time.perf_counter()

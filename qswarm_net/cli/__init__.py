@@ -14,6 +14,8 @@ from collections.abc import Sequence
 
 from qswarm_net.errors import QswarmError
 
+__all__ = ["COMMANDS", "build_parser", "main"]
+
 # (subcommand, module, one-line help). The order is the order of `qswarm --help`.
 COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("run", "run_cmd", "run a coordinator and N robot agents in one process"),

@@ -95,7 +95,7 @@ def histogram_quantiles(histograms: Mapping[str, Mapping[str, int]]) -> dict[str
     """`latency_quantiles` from the merged log-bucket histograms of a swarm run over
     processes (`latency_histograms` of `qswarm launch --json`): each quantile is read off
     the buckets (6 % wide), as the launcher reads its percentiles."""
-    from qswarm_net.swarm._histogram import dense, percentiles
+    from qswarm_net.swarm import dense, percentiles
 
     out: dict[str, dict] = {}
     grid = [float(round(q * 100.0, 6)) for q in QUANTILE_GRID]

@@ -2,7 +2,13 @@
 
 from qswarm_net.recording._analyze import analyze
 from qswarm_net.recording._export import export_json
-from qswarm_net.recording._file import CHUNK_SIZE, METADATA_NAME, STATS_METADATA_NAME, part_path
+from qswarm_net.recording._file import (
+    CHUNK_SIZE,
+    METADATA_NAME,
+    STATS_METADATA_NAME,
+    McapFile,
+    part_path,
+)
 from qswarm_net.recording._reader import (
     Frame,
     RecordedMessage,
@@ -29,6 +35,7 @@ __all__ = [
     "SCHEMA_ENCODING",
     "STATS_METADATA_NAME",
     "Frame",
+    "McapFile",
     "RecordedMessage",
     "Recorder",
     "ReplayStats",

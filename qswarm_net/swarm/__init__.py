@@ -26,6 +26,7 @@ from qswarm_net.swarm._errors import (
     JoinError,
     MissionMismatchError,
 )
+from qswarm_net.swarm._histogram import dense, percentiles
 from qswarm_net.swarm._ids import (
     format_ids,
     parse_ids,
@@ -72,11 +73,13 @@ __all__ = [
     "SwarmResult",
     "complex_rows",
     "default_log_dir",
+    "dense",
     "format_ids",
     "launch",
     "learn_resume_point",
     "open_swarm",
     "parse_ids",
+    "percentiles",
     "qswarm_command",
     "ring_neighbours",
     "router_config",

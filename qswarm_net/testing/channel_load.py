@@ -110,7 +110,7 @@ async def run_load(args: argparse.Namespace) -> dict:
     """
     from protocol import encode, keys
     from qswarm_net.links import LinkStats, TxShaper, profile, with_options
-    from qswarm_net.swarm._ids import parse_ids
+    from qswarm_net.swarm import parse_ids
     from qswarm_net.transport import SessionConfig, connect_channel, open_session
 
     ids = parse_ids(args.ids)

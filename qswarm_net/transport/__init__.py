@@ -8,6 +8,10 @@ from qswarm_net.transport._channel import (
     ChannelInfo,
     ChannelTimeoutError,
     connect_channel,
+    decode_grants,
+    decode_jobs,
+    encode_grants,
+    encode_jobs,
 )
 from qswarm_net.transport._config import (
     DEFAULT_PORT,
@@ -49,7 +53,11 @@ __all__ = [
     "add_zenoh_arguments",
     "config_from_args",
     "connect_channel",
+    "decode_grants",
+    "decode_jobs",
     "embedded_config",
+    "encode_grants",
+    "encode_jobs",
     "expected_sender",
     "free_port",
     "live_tokens",
