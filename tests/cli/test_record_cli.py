@@ -25,8 +25,7 @@ from protocol import (
     encode,
     keys,
 )
-from qswarm_net.recording import part_path
-from qswarm_net.recording._file import McapFile
+from qswarm_net.recording import McapFile, part_path
 from qswarm_net.transport import SessionConfig, free_port, open_session
 
 from testkit import read_mcap, wait_matching

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import pytest
 
-from qswarm_net.swarm._ids import format_ids, split_ids
+from qswarm_net.swarm import format_ids, split_ids
 from qswarm_net.testing.channel_load import compare, run_split
 
 # (link, time scale, nodes, frames per node per modelled s, modelled s, processes)

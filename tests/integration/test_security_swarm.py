@@ -154,7 +154,7 @@ def _submit_as_robot_1(config, swarm: str, timeout: float) -> list:
 
     import zenoh
 
-    from qswarm_net.transport._channel import decode_grants, encode_jobs
+    from qswarm_net.transport import decode_grants, encode_jobs
 
     answers: list = []
     got = threading.Event()

@@ -23,7 +23,7 @@ from qswarm_net.links import (
     profile,
     with_options,
 )
-from qswarm_net.transport._channel import (
+from qswarm_net.transport import (
     ChannelInfo,
     decode_grants,
     decode_jobs,

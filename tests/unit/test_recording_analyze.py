@@ -16,8 +16,7 @@ from protocol import (
     encode,
     keys,
 )
-from qswarm_net.recording import analyze
-from qswarm_net.recording._file import McapFile
+from qswarm_net.recording import McapFile, analyze
 
 SWARM = "ana"
 T0 = 1_700_000_000_000_000_000

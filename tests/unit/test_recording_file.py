@@ -25,6 +25,7 @@ from protocol import (
 )
 from qswarm_net.errors import RecordingError
 from qswarm_net.recording import (
+    McapFile,
     export_json,
     message_to_json,
     part_path,
@@ -32,7 +33,6 @@ from qswarm_net.recording import (
     read_recording,
     summarize,
 )
-from qswarm_net.recording._file import McapFile
 
 from testkit import read_mcap
 
@@ -222,7 +222,7 @@ WRITE_FAILS = textwrap.dedent("""
     import numpy as np
     from protocol import StateReport, Encoding, encode, decode
     from qswarm_net.errors import RecordingError
-    from qswarm_net.recording._file import McapFile
+    from qswarm_net.recording import McapFile
     rng = np.random.default_rng(3)
     file = McapFile(sys.argv[1], metadata={}, chunk_size=4096)
     try:
