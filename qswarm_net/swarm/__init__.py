@@ -41,6 +41,7 @@ from qswarm_net.swarm._errors import (
     JoinError,
     MissionMismatchError,
 )
+from qswarm_net.swarm._histogram import dense, percentiles
 from qswarm_net.swarm._ids import (
     format_ids,
     parse_ids,
@@ -106,6 +107,7 @@ __all__ = [
     "complex_rows",
     "coordinator_config",
     "default_log_dir",
+    "dense",
     "format_ids",
     "join_session",
     "joining",
@@ -115,6 +117,7 @@ __all__ = [
     "mission_link",
     "open_swarm",
     "parse_ids",
+    "percentiles",
     "qswarm_command",
     "read_mission_file",
     "ring_neighbours",
