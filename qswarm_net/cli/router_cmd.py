@@ -52,8 +52,7 @@ def listen_endpoints(session) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import until_signal
     from qswarm_net.cli._secure import session_from_args
-    from qswarm_net.swarm._errors import EXIT_INTERRUPTED
-    from qswarm_net.swarm._router import run_router
+    from qswarm_net.swarm import EXIT_INTERRUPTED, run_router
     from qswarm_net.transport import run as run_loop
 
     session = session_from_args(args, embedded=True)

@@ -121,7 +121,7 @@ class ChannelService:
         self._flush_due = False
 
     def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
-        from qswarm_net.transport._channel import decode_jobs
+        from qswarm_net.transport import decode_jobs
 
         client = key.rsplit("/", 1)[1]
         try:
@@ -160,7 +160,7 @@ class ChannelService:
 
     def _flush(self) -> None:
         """Send each client what was decided at this instant, in one batch."""
-        from qswarm_net.transport._channel import encode_grants
+        from qswarm_net.transport import encode_grants
 
         self._flush_due = False
         on_air, done = self._on_air, self._done

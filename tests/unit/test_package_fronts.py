@@ -33,24 +33,9 @@ LIBRARY = ("protocol", "robot_agent", "coordinator", "qswarm_net")
 SCANNED = (*LIBRARY, "bench", "examples")
 EVERYONE = (*SCANNED, "tests")
 
-# (file, private module it imports) pairs tolerated for now, in files being rewritten.
-# This list must shrink to empty: never add to it.
-ALLOWED: frozenset[tuple[str, str]] = frozenset({
-    ("qswarm_net/cli/agents_cmd.py", "qswarm_net.swarm._agents"),
-    ("qswarm_net/cli/agents_cmd.py", "qswarm_net.swarm._errors"),
-    ("qswarm_net/cli/agents_cmd.py", "qswarm_net.swarm._ids"),
-    ("qswarm_net/cli/channel_cmd.py", "qswarm_net.swarm._channel"),
-    ("qswarm_net/cli/channel_cmd.py", "qswarm_net.swarm._errors"),
-    ("qswarm_net/cli/coordinator_cmd.py", "qswarm_net.swarm._coordinator"),
-    ("qswarm_net/cli/coordinator_cmd.py", "qswarm_net.swarm._errors"),
-    ("qswarm_net/cli/launch_cmd.py", "qswarm_net.swarm._join"),
-    ("qswarm_net/cli/launch_cmd.py", "qswarm_net.swarm._launch"),
-    ("qswarm_net/cli/launch_cmd.py", "qswarm_net.swarm._router"),
-    ("qswarm_net/cli/router_cmd.py", "qswarm_net.swarm._errors"),
-    ("qswarm_net/cli/router_cmd.py", "qswarm_net.swarm._router"),
-    ("qswarm_net/cli/run_cmd.py", "qswarm_net.swarm._join"),
-    ("qswarm_net/swarm/_channel.py", "qswarm_net.transport._channel"),
-})
+# (file, private module it imports) pairs tolerated: none. Keep it empty; a pair named here
+# must also still occur (the test below), so it cannot outlive its import.
+ALLOWED: frozenset[tuple[str, str]] = frozenset()
 
 
 @dataclass(frozen=True)
