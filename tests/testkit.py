@@ -1,23 +1,37 @@
-"""Waits and checks that several test files share (bench/bench_recording.py uses them too).
+"""What several test files share: waits and checks, the `qswarm` command as a subprocess,
+a message collector, a virtual-clock runner, seeded random states, free ports. The benches
+under bench/ use it too (they put this folder on sys.path).
 
-tests/conftest.py puts this folder on sys.path, so a test file imports them with
-`from testkit import ...`.
+pyproject.toml puts this folder on the pytest pythonpath, so a test file imports them with
+`from testkit import ...`. tests/unit/test_test_helpers.py fails when a test file defines
+one of these again.
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import signal
+import socket
 import struct
 import subprocess
+import threading
+from collections.abc import AsyncIterator, Callable, Coroutine, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 from mcap.reader import make_reader
 
-__all__ = ["McapContents", "check_png", "put_matched", "read_mcap", "stop_process",
+from qswarm_net.swarm import qswarm_command
+
+__all__ = ["Collector", "McapContents", "check_png", "collect", "free_port", "process",
+           "put_matched", "qswarm_process", "qswarm_process_async", "random_rho",
+           "random_states", "read_mcap", "run_qswarm", "run_virtual", "stop_process",
            "wait_matching"]
+
+TIMEOUT = 90.0
+"""Seconds a `qswarm` subprocess may take unless a test says otherwise."""
 
 
 def put_matched(session: Any, key: str, payload: bytes, timeout: float = 10.0) -> None:
@@ -101,3 +115,177 @@ def stop_process(proc: subprocess.Popen, *, grace: float = 30.0) -> None:
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()
+
+
+def run_qswarm(*args: str, timeout: float = TIMEOUT,
+               **options: Any) -> subprocess.CompletedProcess[str]:
+    """`qswarm <args>` with this interpreter, as a user runs it: its output captured as text,
+    its exit code not checked. `options` go to `subprocess.run` (cwd, env, ...).
+
+    Raises subprocess.TimeoutExpired (the child killed) after `timeout` seconds.
+    """
+    return subprocess.run(qswarm_command(*args), capture_output=True, text=True,
+                          timeout=timeout, check=False, **options)
+
+
+@contextlib.contextmanager
+def process(argv: Sequence[str], *, grace: float = 30.0,
+            **options: Any) -> Iterator[subprocess.Popen]:
+    """A child running `argv` (text streams) for the block; `options` go to `Popen`
+    (stdin, stdout, stderr, env, ...). At the end it is stopped by its pid if it still runs
+    (`stop_process`: SIGINT, SIGKILL after `grace` seconds) and its pipes are closed."""
+    proc = subprocess.Popen(list(argv), text=True, **options)
+    try:
+        yield proc
+    finally:
+        stop_process(proc, grace=grace)
+        for stream in (proc.stdin, proc.stdout, proc.stderr):
+            if stream is not None:
+                stream.close()
+
+
+def qswarm_process(*args: str, grace: float = 30.0,
+                   **options: Any) -> contextlib.AbstractContextManager[subprocess.Popen]:
+    """`qswarm <args>` running for a `with` block: `process` of the `qswarm` command."""
+    return process(qswarm_command(*args), grace=grace, **options)
+
+
+@contextlib.asynccontextmanager
+async def qswarm_process_async(*args: str, grace: float = 30.0,
+                               **options: Any) -> AsyncIterator[asyncio.subprocess.Process]:
+    """`qswarm <args>` as an asyncio subprocess for an `async with` block, its stderr piped
+    unless `options` say otherwise (they go to `create_subprocess_exec`). At the end it is
+    stopped by its pid if it still runs: SIGINT, SIGKILL after `grace` seconds."""
+    options.setdefault("stderr", asyncio.subprocess.PIPE)
+    proc = await asyncio.create_subprocess_exec(*qswarm_command(*args), **options)
+    try:
+        yield proc
+    finally:
+        if proc.returncode is None:
+            with contextlib.suppress(ProcessLookupError):
+                proc.send_signal(signal.SIGINT)
+            try:
+                await asyncio.wait_for(proc.wait(), grace)
+            except TimeoutError:
+                proc.kill()
+                await proc.wait()
+
+
+class Collector:
+    """A handler that keeps what it is called with, from any thread, and lets a test wait
+    on the event loop until enough has come.
+
+    Hand it where a callback goes: a subscription's `(env, key)`, a bridge's `(item)`, or
+    as a session receiver (`on_payload(key, payload, attachment)`). `items` holds each
+    call's first argument, `calls` all its arguments, `threads` the thread it ran on.
+    Create it on the event loop.
+    """
+
+    def __init__(self) -> None:
+        self.items: list = []
+        self.calls: list[tuple] = []
+        self.threads: list[threading.Thread] = []
+        self.sub: Any = None
+        """The subscription that feeds it, when `collect` made it."""
+        self._loop = asyncio.get_running_loop()
+        self._loop_thread = threading.get_ident()
+        self._lock = threading.Lock()
+        self._more = asyncio.Event()
+
+    def __call__(self, *args: Any) -> None:
+        with self._lock:
+            self.calls.append(args)
+            self.items.append(args[0])
+            self.threads.append(threading.current_thread())
+        if threading.get_ident() == self._loop_thread:
+            self._more.set()
+        else:
+            with contextlib.suppress(RuntimeError):  # the loop closed: nobody waits any more
+                self._loop.call_soon_threadsafe(self._more.set)
+
+    def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        self(key, payload, attachment)
+
+    def matching(self, pred: Callable[[Any], bool]) -> list:
+        """The items for which `pred` is true, in arrival order."""
+        return [item for item in self.items if pred(item)]
+
+    async def wait_until(self, condition: Callable[[list], Any], timeout: float = 5.0) -> list:
+        """Wait until `condition(items)` is true; the items. TimeoutError after `timeout` s."""
+        async with asyncio.timeout(timeout):
+            while not condition(self.items):
+                self._more.clear()
+                await self._more.wait()
+        return self.items
+
+    async def wait(self, count: int = 1, timeout: float = 5.0) -> list:
+        """Wait until `count` items have come; all the items (TimeoutError after `timeout`)."""
+        return await self.wait_until(lambda items: len(items) >= count, timeout)
+
+    async def wait_for(self, pred: Callable[[Any], bool], count: int = 1,
+                       timeout: float = 5.0) -> list:
+        """Wait until `count` items match `pred`; the matching ones (TimeoutError after
+        `timeout`)."""
+        await self.wait_until(lambda items: len(self.matching(pred)) >= count, timeout)
+        return self.matching(pred)
+
+
+def collect(bus: Any, keyexpr: str, kinds: Any = None, **options: Any) -> Collector:
+    """A `Collector` subscribed on `bus` to `keyexpr` (`kinds`, `options`: as
+    `bus.subscribe`); the subscription is its `sub`. Call it on the event loop."""
+    collector = Collector()
+    collector.sub = bus.subscribe(keyexpr, collector, kinds=kinds, **options)
+    return collector
+
+
+def run_virtual(coro: Coroutine[Any, Any, Any]) -> Any:
+    """Run `coro` on a loop whose clock jumps to the next timer (modelled time); its result."""
+    from qswarm_net.links import VirtualClockLoop
+
+    with asyncio.Runner(loop_factory=VirtualClockLoop) as runner:
+        return runner.run(coro)
+
+
+def _rng(rng: np.random.Generator | int) -> np.random.Generator:
+    return rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+
+
+def random_rho(rng: np.random.Generator | int, d: int, rank: int | None = None, *,
+               uneven: bool = False) -> np.ndarray:
+    """A random d x d density matrix X X^dag / Tr of rank `rank` (default d), built without
+    the code under test; `uneven` scales X's columns by u^2 (u uniform) for uneven spectra.
+    `rng` is a generator, or a seed for a fresh one."""
+    rng = _rng(rng)
+    k = rank or d
+    x = rng.normal(size=(d, k)) + 1j * rng.normal(size=(d, k))
+    if uneven:
+        x *= rng.random(k) ** 2
+    rho = x @ x.conj().T
+    return rho / np.trace(rho).real
+
+
+def random_states(rng: np.random.Generator | int, n: int, d: int, *,
+                  normalised: bool = True) -> np.ndarray:
+    """n random complex states of dimension d, shape (n, d): each of norm 1 unless not
+    `normalised` (then Gaussian amplitudes as drawn). `rng` is a generator, or a seed."""
+    rng = _rng(rng)
+    psi = rng.normal(size=(n, d)) + 1j * rng.normal(size=(n, d))
+    return psi / np.linalg.norm(psi, axis=1, keepdims=True) if normalised else psi
+
+
+_handed_out: set[int] = set()
+_ports_lock = threading.Lock()
+
+
+def free_port() -> int:
+    """A loopback TCP port free now, the kernel's pick (bind to port 0): parallel test
+    processes do not race for one hand-picked range, and this process never gets the same
+    port twice. Another process may still take it before it is bound."""
+    with _ports_lock:
+        while True:
+            with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+                sock.bind(("127.0.0.1", 0))
+                port = sock.getsockname()[1]
+            if port not in _handed_out:
+                _handed_out.add(port)
+                return port

@@ -16,13 +16,11 @@ draw every start from one stream of the seed. The run's final distance moved fro
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
-from qswarm_net.transport import free_port
+from testkit import free_port, run_qswarm
 
 TIMEOUT = 90
 RECORDED = json.loads((Path(__file__).parent / "data" / "behaviour_before_refactor.json")
@@ -30,17 +28,11 @@ RECORDED = json.loads((Path(__file__).parent / "data" / "behaviour_before_refact
 TOL = 1e-12  # reordering float arithmetic may move the last bits, nothing more
 
 
-def _qswarm(*args: str) -> list[str]:
-    return [sys.executable, "-m", "qswarm_net", *args]
-
-
 def test_the_seeded_cptp_run_follows_the_recorded_distances(tmp_path):
     out = tmp_path / "run.json"
-    listen = ["--listen", f"tcp/127.0.0.1:{free_port(23000)}"]
-    proc = subprocess.run(
-        _qswarm(*RECORDED["run"]["command"], "--quiet", "--json", str(out), *listen),
-        capture_output=True, text=True, timeout=TIMEOUT,
-    )
+    listen = ["--listen", f"tcp/127.0.0.1:{free_port()}"]
+    proc = run_qswarm(*RECORDED["run"]["command"], "--quiet", "--json", str(out), *listen,
+                      timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(out.read_text())
     expected = RECORDED["run"]
@@ -59,8 +51,7 @@ def test_the_seeded_cptp_run_follows_the_recorded_distances(tmp_path):
 
 
 def test_the_paper_table_rows_are_the_recorded_ones():
-    proc = subprocess.run(_qswarm("paper", "--table", "--json", "-"),
-                          capture_output=True, text=True, timeout=TIMEOUT)
+    proc = run_qswarm("paper", "--table", "--json", "-", timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)
     expected = RECORDED["paper_table"]

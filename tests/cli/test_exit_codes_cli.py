@@ -4,19 +4,14 @@ connect or join in time (0 and 130 are covered by the run and launch tests)."""
 from __future__ import annotations
 
 import socket
-import subprocess
-import sys
 
 import pytest
 
 from qswarm_net.testing import free_endpoint
 
+from testkit import run_qswarm
+
 TIMEOUT = 60
-
-
-def _qswarm(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "qswarm_net", *args], capture_output=True,
-                          text=True, timeout=TIMEOUT)
 
 
 @pytest.fixture
@@ -32,7 +27,7 @@ def busy_endpoint():
     ["agents", "--ids", "1-2"], ["launch", "--robots", "2"],
 ])
 def test_a_busy_listen_port_is_an_error_not_a_move(command, busy_endpoint):
-    proc = _qswarm(*command, "-l", busy_endpoint)
+    proc = run_qswarm(*command, "-l", busy_endpoint, timeout=TIMEOUT)
     assert proc.returncode == 2, proc.stderr
     assert "listen" in proc.stderr and busy_endpoint in proc.stderr
     assert "/root/" not in proc.stderr and ".rs:" not in proc.stderr
@@ -40,28 +35,29 @@ def test_a_busy_listen_port_is_an_error_not_a_move(command, busy_endpoint):
 
 def test_nothing_to_connect_to_is_exit_code_3():
     nowhere = free_endpoint()
-    proc = _qswarm("agents", "--ids", "1-3", "-e", nowhere)
+    proc = run_qswarm("agents", "--ids", "1-3", "-e", nowhere, timeout=TIMEOUT)
     assert proc.returncode == 3, proc.stderr
     assert f"could not connect to {nowhere}" in proc.stderr
-    proc = _qswarm("coordinator", "--robots", "3", "-e", nowhere)
+    proc = run_qswarm("coordinator", "--robots", "3", "-e", nowhere, timeout=TIMEOUT)
     assert proc.returncode == 3, proc.stderr
-    proc = _qswarm("run", "--robots", "2", "-e", nowhere)
+    proc = run_qswarm("run", "--robots", "2", "-e", nowhere, timeout=TIMEOUT)
     assert proc.returncode == 3, proc.stderr
 
 
 def test_a_swarm_that_does_not_assemble_in_time_is_exit_code_3():
-    proc = _qswarm("coordinator", "--robots", "3", "--join-timeout", "0.5", "-l",
-                   free_endpoint())
+    proc = run_qswarm("coordinator", "--robots", "3", "--join-timeout", "0.5", "-l",
+                      free_endpoint(), timeout=TIMEOUT)
     assert proc.returncode == 3, proc.stderr
     assert "0 of 3 robots joined within 0.5 s" in proc.stderr
-    proc = _qswarm("agents", "--ids", "1-3", "--join-timeout", "0.5", "-l", free_endpoint())
+    proc = run_qswarm("agents", "--ids", "1-3", "--join-timeout", "0.5", "-l", free_endpoint(),
+                      timeout=TIMEOUT)
     assert proc.returncode == 3, proc.stderr
     assert "no coordinator announced a mission" in proc.stderr
 
 
 def test_a_shared_channel_without_its_service_is_exit_code_3():
-    proc = _qswarm("coordinator", "--robots", "3", "--link", "zigbee", "--channel", "shared",
-                   "--join-timeout", "0.5", "-l", free_endpoint())
+    proc = run_qswarm("coordinator", "--robots", "3", "--link", "zigbee", "--channel", "shared",
+                      "--join-timeout", "0.5", "-l", free_endpoint(), timeout=TIMEOUT)
     assert proc.returncode == 3, proc.stderr
     assert "no channel service" in proc.stderr and "qswarm channel" in proc.stderr
 
@@ -81,8 +77,7 @@ def test_bad_arguments_are_exit_code_2_and_name_the_flag(args, words, tmp_path):
     import os
 
     env = {**os.environ, "TMPDIR": str(tmp_path)}
-    proc = subprocess.run([sys.executable, "-m", "qswarm_net", *args], capture_output=True,
-                          text=True, timeout=TIMEOUT, env=env)
+    proc = run_qswarm(*args, timeout=TIMEOUT, env=env)
     assert proc.returncode == 2, proc.stderr
     for word in words:
         assert word in proc.stderr

@@ -8,7 +8,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -16,12 +15,10 @@ import pytest
 
 from qswarm_net.testing import free_endpoint
 
+from testkit import qswarm_process, run_qswarm
+
 TIMEOUT = 90
 MISSION = ["--strategy", "cptp", "--seed", "3", "--quiet"]
-
-
-def _qswarm(*args: str) -> list[str]:
-    return [sys.executable, "-m", "qswarm_net", *args]
 
 
 def _gone(pid: int) -> bool:
@@ -49,11 +46,9 @@ def test_launch_merges_the_processes_and_a_robot_behaves_as_in_one_process(tmp_p
     out, logs, mcap = tmp_path / "launch.json", tmp_path / "logs", tmp_path / "run.mcap"
     settings = tmp_path / "swarm.toml"  # the flags' names as keys; the command line wins
     settings.write_text('robots = 6\nprocesses = 3\niterations = 10\nstrategy = "hybrid"\n')
-    proc = subprocess.run(
-        _qswarm("launch", "--file", str(settings), *MISSION, "--json", str(out), "--logs",
-                str(logs), "--record", str(mcap), "-l", free_endpoint()),
-        capture_output=True, text=True, timeout=TIMEOUT,
-    )
+    proc = run_qswarm("launch", "--file", str(settings), *MISSION, "--json", str(out),
+                      "--logs", str(logs), "--record", str(mcap), "-l", free_endpoint(),
+                      timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(out.read_text())
     assert data["schema"] == 5 and len(data["rounds"]) == 11
@@ -78,11 +73,8 @@ def test_launch_merges_the_processes_and_a_robot_behaves_as_in_one_process(tmp_p
     assert reports >= 6 * 11
     # robots draw their start from (seed, robot id): the same mission in one process
     single = tmp_path / "run.json"
-    run = subprocess.run(
-        _qswarm("run", "--robots", "6", "--iterations", "10", *MISSION, "--json", str(single),
-                "-l", free_endpoint()),
-        capture_output=True, text=True, timeout=TIMEOUT,
-    )
+    run = run_qswarm("run", "--robots", "6", "--iterations", "10", *MISSION, "--json",
+                     str(single), "-l", free_endpoint(), timeout=TIMEOUT)
     assert run.returncode == 0, run.stderr
     one = json.loads(single.read_text())["final"]["trace_distance"]
     assert data["final"]["trace_distance"] == pytest.approx(one, abs=1e-9)
@@ -90,12 +82,10 @@ def test_launch_merges_the_processes_and_a_robot_behaves_as_in_one_process(tmp_p
 
 def test_launch_on_a_contended_link_shares_one_channel_across_its_processes(tmp_path):
     out, logs = tmp_path / "launch.json", tmp_path / "logs"
-    proc = subprocess.run(
-        _qswarm("launch", "--robots", "6", "--processes", "2", "--link", "zigbee",
-                "--time-scale", "2", "--iterations", "3", "--tolerance", "0", *MISSION,
-                "--json", str(out), "--logs", str(logs), "-l", free_endpoint()),
-        capture_output=True, text=True, timeout=TIMEOUT,
-    )
+    proc = run_qswarm("launch", "--robots", "6", "--processes", "2", "--link", "zigbee",
+                      "--time-scale", "2", "--iterations", "3", "--tolerance", "0", *MISSION,
+                      "--json", str(out), "--logs", str(logs), "-l", free_endpoint(),
+                      timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(out.read_text())
     roles = [p["role"] for p in data["processes"]]
@@ -115,24 +105,18 @@ def test_launch_on_a_contended_link_shares_one_channel_across_its_processes(tmp_
 @contextlib.contextmanager
 def _launch_at_round_2(tmp_path: Path, *extra: str):
     """A launch of a slow mission, once its coordinator has finished round 2: (launcher,
-    its JSON path, {child name: pid}). The launcher is killed after, if it still runs (its
+    its JSON path, {child name: pid}). The launcher is stopped after, if it still runs (its
     children die with it)."""
     out, logs, router = tmp_path / "launch.json", tmp_path / "logs", free_endpoint()
-    proc = subprocess.Popen(
-        _qswarm("launch", "--robots", "4", "--processes", "2", "--link", "ble", "--tolerance",
-                "0", *MISSION, "--json", str(out), "--logs", str(logs), "-l", router, *extra),
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )
-    try:
+    with qswarm_process("launch", "--robots", "4", "--processes", "2", "--link", "ble",
+                        "--tolerance", "0", *MISSION, "--json", str(out), "--logs", str(logs),
+                        "-l", router, *extra, stdout=subprocess.PIPE,
+                        stderr=subprocess.PIPE) as proc:
         listing = logs / "processes.json"
         _wait_for(listing.is_file, "the processes", proc)
         children = {p["name"]: p["pid"] for p in json.loads(listing.read_text())}
         _wait_for(lambda: _coordinator_round(router) >= 2, "round 2", proc)
         yield proc, out, children
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        proc.communicate(timeout=TIMEOUT)  # reaps it and closes its pipes
 
 
 def test_sigint_stops_every_process_and_leaves_no_orphan(tmp_path):

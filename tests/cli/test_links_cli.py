@@ -4,20 +4,13 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from testkit import run_qswarm
+
 TIMEOUT = 60
-
-
-def qswarm(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "qswarm_net", *args],
-        cwd=cwd, capture_output=True, text=True, timeout=TIMEOUT, check=False,
-    )
 
 
 def semtech_ms(pl: int, sf: int) -> float:
@@ -29,7 +22,7 @@ def semtech_ms(pl: int, sf: int) -> float:
 
 
 def test_links_payload_table_lists_every_profile_with_its_airtime(tmp_path: Path) -> None:
-    done = qswarm("links", "--payload", "24", cwd=tmp_path)
+    done = run_qswarm("links", "--payload", "24", cwd=tmp_path, timeout=TIMEOUT)
     assert done.returncode == 0, done.stderr
     out = done.stdout
     for name in ("ideal", "wifi", "zigbee", "ble", "lora", "lora-sf7", "lora-sf12"):
@@ -44,7 +37,8 @@ def test_links_payload_table_lists_every_profile_with_its_airtime(tmp_path: Path
 def test_links_json_for_one_toml_profile(tmp_path: Path) -> None:
     path = tmp_path / "slow.toml"
     path.write_text('base = "zigbee"\nmax_payload_bytes = 20\n', encoding="utf-8")
-    done = qswarm("links", "--link", str(path), "--payload", "50", "--json", cwd=tmp_path)
+    done = run_qswarm("links", "--link", str(path), "--payload", "50", "--json", cwd=tmp_path,
+                      timeout=TIMEOUT)
     assert done.returncode == 0, done.stderr
     (row,) = json.loads(done.stdout)
     assert row["name"] == "slow"
@@ -53,30 +47,28 @@ def test_links_json_for_one_toml_profile(tmp_path: Path) -> None:
 
 
 def test_links_json_writes_an_unlimited_rate_as_null(tmp_path: Path) -> None:
-    done = qswarm("links", "--link", "ideal", "--payload", "10", "--json", cwd=tmp_path)
+    done = run_qswarm("links", "--link", "ideal", "--payload", "10", "--json", cwd=tmp_path,
+                      timeout=TIMEOUT)
     assert done.returncode == 0, done.stderr
     (row,) = json.loads(done.stdout)
     assert row["max_rate_per_s"] is None and row["airtime_s"] == 0.0
 
 
 def test_links_bad_arguments_name_the_field(tmp_path: Path) -> None:
-    done = qswarm("links", "--link", "smoke-signals", cwd=tmp_path)
+    done = run_qswarm("links", "--link", "smoke-signals", cwd=tmp_path, timeout=TIMEOUT)
     assert done.returncode == 2
     assert "link" in done.stderr and "wifi" in done.stderr and "lora-sf12" in done.stderr
-    bad = qswarm("links", "--payload", "-4", cwd=tmp_path)
+    bad = run_qswarm("links", "--payload", "-4", cwd=tmp_path, timeout=TIMEOUT)
     assert bad.returncode == 2 and "payload" in bad.stderr
-    scale = qswarm("links", "--time-scale", "0", cwd=tmp_path)
+    scale = run_qswarm("links", "--time-scale", "0", cwd=tmp_path, timeout=TIMEOUT)
     assert scale.returncode == 2 and "time_scale" in scale.stderr
 
 
 def test_links_tables_fit_80_columns_without_cutting_a_value(tmp_path: Path) -> None:
     import os
 
-    done = subprocess.run(
-        [sys.executable, "-m", "qswarm_net", "links", "--payload", "89", "--time-scale", "10"],
-        cwd=tmp_path, capture_output=True, text=True, timeout=TIMEOUT, check=False,
-        env={**os.environ, "COLUMNS": "80"},
-    )
+    done = run_qswarm("links", "--payload", "89", "--time-scale", "10", cwd=tmp_path,
+                      timeout=TIMEOUT, env={**os.environ, "COLUMNS": "80"})
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
     assert max(len(line) for line in lines) <= 80 and "…" not in done.stdout

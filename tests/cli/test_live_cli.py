@@ -8,9 +8,7 @@ from __future__ import annotations
 
 import json
 import platform
-import signal
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -18,18 +16,12 @@ import pytest
 
 from protocol import RobotMode, StateReport, encode, keys
 from qswarm_net.links import profile
-from qswarm_net.transport import free_port
 
-from testkit import stop_process
+from testkit import free_port, qswarm_process, run_qswarm
 
-QSWARM = [sys.executable, "-m", "qswarm_net"]
 TIMEOUT = 60
 SWARM = "live"
 ROBOTS = {1, 2, 3}
-
-
-def qswarm(*args: str, timeout: float = TIMEOUT) -> subprocess.CompletedProcess:
-    return subprocess.run([*QSWARM, *args], capture_output=True, text=True, timeout=timeout)
 
 
 def json_lines(stdout: str) -> list[dict]:
@@ -39,23 +31,18 @@ def json_lines(stdout: str) -> list[dict]:
 @pytest.fixture(scope="module")
 def endpoint():
     """The endpoint of a running swarm (qswarm run, until the module ends)."""
-    where = f"tcp/127.0.0.1:{free_port(24100)}"
-    proc = subprocess.Popen(
-        [*QSWARM, "run", "--robots", str(len(ROBOTS)), "--link", "ble", "--iterations",
-         "1000000", "--tolerance", "0", "--listen", where, "--swarm", SWARM, "--quiet"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
+    where = f"tcp/127.0.0.1:{free_port()}"
+    with qswarm_process("run", "--robots", str(len(ROBOTS)), "--link", "ble", "--iterations",
+                        "1000000", "--tolerance", "0", "--listen", where, "--swarm", SWARM,
+                        "--quiet", stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) as proc:
         banner = proc.stderr.readline()  # printed once the swarm's nodes are up
         assert where in banner, banner
         yield where
-    finally:
-        stop_process(proc)
-        proc.stderr.close()
 
 
 def live(endpoint: str, *args: str, timeout: float = TIMEOUT) -> subprocess.CompletedProcess:
     """A live verb against the module's swarm, with --json; asserts a clean exit."""
-    result = qswarm(*args, "-e", endpoint, "--swarm", SWARM, "--json", timeout=timeout)
+    result = run_qswarm(*args, "-e", endpoint, "--swarm", SWARM, "--json", timeout=timeout)
     assert result.returncode == 0, result.stderr
     return result
 
@@ -90,27 +77,24 @@ def test_nodes_lists_the_coordinator_and_every_robot_with_its_status(endpoint):
 def test_nodes_watch_follows_a_join_and_a_leave(endpoint):
     import zenoh
 
-    proc = subprocess.Popen(
-        [*QSWARM, "nodes", "--watch", "--duration", "30", "--wait", "0", "--json",
-         "-e", endpoint, "--swarm", SWARM],
-        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     conf = zenoh.Config()
     conf.insert_json5("mode", '"client"')
     conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
-    session = zenoh.open(conf)
-    try:
-        # The snapshot is printed after the watch is declared: a token declared now is news.
-        snapshot = [json.loads(proc.stdout.readline()) for _ in range(1 + len(ROBOTS))]
-        assert {n["id"] for n in snapshot if n["role"] == "robot"} == ROBOTS
-        token = session.liveliness().declare_token(keys.alive_robot_key(SWARM, 77))
-        joined = json.loads(proc.stdout.readline())
-        token.undeclare()
-        left = json.loads(proc.stdout.readline())
-    finally:
-        session.close()
-        proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=TIMEOUT)
-        proc.stdout.close()
+    with qswarm_process("nodes", "--watch", "--duration", "30", "--wait", "0", "--json",
+                        "-e", endpoint, "--swarm", SWARM, grace=TIMEOUT,
+                        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL) as proc:
+        session = zenoh.open(conf)
+        try:
+            # The snapshot is printed after the watch is declared: a token declared now is
+            # news.
+            snapshot = [json.loads(proc.stdout.readline()) for _ in range(1 + len(ROBOTS))]
+            assert {n["id"] for n in snapshot if n["role"] == "robot"} == ROBOTS
+            token = session.liveliness().declare_token(keys.alive_robot_key(SWARM, 77))
+            joined = json.loads(proc.stdout.readline())
+            token.undeclare()
+            left = json.loads(proc.stdout.readline())
+        finally:
+            session.close()
     assert (joined["event"], joined["role"], joined["id"]) == ("join", "robot", 77)
     assert (left["event"], left["role"], left["id"]) == ("leave", "robot", 77)
 
@@ -172,11 +156,9 @@ def test_bw_measures_the_frames_and_the_fragments_they_took(endpoint):
 
 
 def test_pub_sends_one_typed_message_that_echo_receives(endpoint):
-    watch = subprocess.Popen(
-        [*QSWARM, "echo", f"qswarm/{SWARM}/status/*", "--duration", "30", "--json",
-         "-e", endpoint, "--swarm", SWARM],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
+    with qswarm_process("echo", f"qswarm/{SWARM}/status/*", "--duration", "30", "--json",
+                        "-e", endpoint, "--swarm", SWARM, grace=TIMEOUT,
+                        stdout=subprocess.PIPE, stderr=subprocess.PIPE) as watch:
         assert "echoing" in watch.stderr.readline()
         sent = json_lines(live(endpoint, "pub", "StatusUpdate",
                                '{"battery": 0.25, "mode": "FAULT", "error_code": 7}').stdout)[0]
@@ -184,11 +166,6 @@ def test_pub_sends_one_typed_message_that_echo_receives(endpoint):
             got = json.loads(line)
             if got["sender"] == sent["sender"]:
                 break
-    finally:
-        watch.send_signal(signal.SIGINT)
-        watch.wait(timeout=TIMEOUT)
-        watch.stdout.close()
-        watch.stderr.close()
     assert got["message"] == {"battery": 0.25, "mode": int(RobotMode.FAULT), "error_code": 7}
     assert got["sender"] not in (0, *ROBOTS)  # an id of its own
     assert got["key"] == keys.robot_key(SWARM, "status", got["sender"])
@@ -196,7 +173,8 @@ def test_pub_sends_one_typed_message_that_echo_receives(endpoint):
 
 
 def test_interface_describes_the_fields_echo_prints(endpoint):
-    kind = json_lines(qswarm("interface", "StateReport", "--json").stdout)[0]
+    kind = json_lines(run_qswarm("interface", "StateReport", "--json", timeout=TIMEOUT)
+                      .stdout)[0]
     assert kind["kind"] == 70 and kind["family"] == "quantum"
     names = [f["name"] for f in kind["fields"]]
     assert names == ["round", "encoding", "amplitudes", "x", "y", "proximity"]  # docs/protocol.md
@@ -219,10 +197,11 @@ UNREACHABLE = [
 
 @pytest.mark.parametrize("verb", UNREACHABLE, ids=[v[0] for v in UNREACHABLE])
 def test_an_unreachable_swarm_is_one_clear_line_and_exit_status_3(verb, tmp_path):
-    nowhere = f"tcp/127.0.0.1:{free_port(24300)}"
+    nowhere = f"tcp/127.0.0.1:{free_port()}"
     args = [a.replace("{tmp}", str(tmp_path)) for a in verb]
     started = time.monotonic()
-    result = qswarm(*args, "-m", "client", "-e", nowhere, "--connect-timeout", "0.5")
+    result = run_qswarm(*args, "-m", "client", "-e", nowhere, "--connect-timeout", "0.5",
+                        timeout=TIMEOUT)
     assert result.returncode == 3, result.stderr
     assert time.monotonic() - started >= 0.5  # it did retry
     lines = result.stderr.strip().splitlines()
@@ -242,21 +221,14 @@ def _globals(path) -> list:
 def _record_until_complete(path, flags: list[str], run_flags: list[str], tmp_path) -> dict:
     """`qswarm record --until-complete` started first, then a short `qswarm run`; the
     recorder must stop by itself. Returns the run's --json result."""
-    recorder = subprocess.Popen(
-        [*QSWARM, "record", str(path), "--until-complete", "--swarm", "rec", *flags],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
+    with qswarm_process("record", str(path), "--until-complete", "--swarm", "rec", *flags,
+                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) as recorder:
         if "--listen" in flags:
             assert "recording" in recorder.stderr.readline()  # subscribed before the swarm
-        result = qswarm("run", "--robots", "3", "--swarm", "rec", "--quiet",
-                        "--json", str(tmp_path / "run.json"), *run_flags)
+        result = run_qswarm("run", "--robots", "3", "--swarm", "rec", "--quiet",
+                            "--json", str(tmp_path / "run.json"), *run_flags, timeout=TIMEOUT)
         assert result.returncode == 0, result.stderr
         assert recorder.wait(timeout=TIMEOUT) == 0
-    finally:
-        if recorder.poll() is None:
-            recorder.kill()
-            recorder.wait()
-        recorder.stderr.close()
     return json.loads((tmp_path / "run.json").read_text())
 
 
@@ -264,7 +236,7 @@ def test_record_until_complete_started_before_the_swarm_gets_the_whole_mission(t
     from protocol import MissionComplete, MissionStart, RoundSummary, decode
     from qswarm_net.recording import iter_frames
 
-    where = f"tcp/127.0.0.1:{free_port(24400)}"
+    where = f"tcp/127.0.0.1:{free_port()}"
     path = tmp_path / "mission.mcap"
     run = _record_until_complete(path, ["--listen", where],
                                  ["--connect", where, "--iterations", "5", "--tolerance", "0"],
@@ -287,7 +259,7 @@ def test_record_until_complete_started_before_the_swarm_gets_the_whole_mission(t
 def test_record_until_complete_retries_until_the_swarm_listens(tmp_path):
     from protocol import MissionComplete
 
-    where = f"tcp/127.0.0.1:{free_port(24500)}"
+    where = f"tcp/127.0.0.1:{free_port()}"
     path = tmp_path / "late.mcap"
     _record_until_complete(path, ["--connect", where, "--connect-timeout", "30"],
                            ["--listen", where, "--link", "ble", "--iterations", "15",

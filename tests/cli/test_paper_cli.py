@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+
+from testkit import run_qswarm
 
 TIMEOUT = 60
 
@@ -49,17 +49,6 @@ EXPECTED = {
 }
 
 
-def qswarm(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "qswarm_net", *args],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=TIMEOUT,
-        check=False,
-    )
-
-
 def check_rows(data: object) -> None:
     assert isinstance(data, list)
     for item in data:
@@ -71,7 +60,7 @@ def check_rows(data: object) -> None:
 
 def test_json_file(tmp_path: Path) -> None:
     out = tmp_path / "out.json"
-    result = qswarm("paper", "--json", "out.json", cwd=tmp_path)
+    result = run_qswarm("paper", "--json", "out.json", cwd=tmp_path, timeout=TIMEOUT)
     assert result.returncode == 0, result.stderr
     data = json.loads(out.read_text(encoding="utf-8"))
     check_rows(data)
@@ -86,13 +75,13 @@ def test_json_file(tmp_path: Path) -> None:
 
 
 def test_json_stdout(tmp_path: Path) -> None:
-    result = qswarm("paper", "--json", "-", cwd=tmp_path)
+    result = run_qswarm("paper", "--json", "-", cwd=tmp_path, timeout=TIMEOUT)
     assert result.returncode == 0, result.stderr
     check_rows(json.loads(result.stdout))
 
 
 def test_json_into_missing_folder(tmp_path: Path) -> None:
-    result = qswarm("paper", "--json", "nowhere/out.json", cwd=tmp_path)
+    result = run_qswarm("paper", "--json", "nowhere/out.json", cwd=tmp_path, timeout=TIMEOUT)
     assert result.returncode == 2
     assert "--json" in result.stderr
     assert "does not exist" in result.stderr
@@ -110,7 +99,7 @@ def table_available() -> bool:
 
 @pytest.mark.skipif(not table_available(), reason="no convergence table installed")
 def test_table_is_handed_over(tmp_path: Path) -> None:
-    result = qswarm("paper", "--table", "--variant", "printed", cwd=tmp_path)
+    result = run_qswarm("paper", "--table", "--variant", "printed", cwd=tmp_path, timeout=TIMEOUT)
     assert result.returncode == 0, result.stderr
     assert "CPTP" in result.stdout
 
@@ -141,6 +130,6 @@ def test_variants_agree_with_the_examples() -> None:
     ],
 )
 def test_bad_flags_name_the_field(tmp_path: Path, args: list[str], message: str) -> None:
-    result = qswarm("paper", *args, cwd=tmp_path)
+    result = run_qswarm("paper", *args, cwd=tmp_path, timeout=TIMEOUT)
     assert result.returncode == 2
     assert message in result.stderr

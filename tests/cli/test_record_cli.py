@@ -7,8 +7,6 @@ import contextlib
 import json
 import resource
 import signal
-import subprocess
-import sys
 from collections import Counter
 
 import numpy as np
@@ -27,18 +25,18 @@ from protocol import (
 )
 from qswarm_net.recording import part_path
 from qswarm_net.recording._file import McapFile
-from qswarm_net.transport import SessionConfig, free_port, open_session
+from qswarm_net.transport import SessionConfig, open_session
 
-from testkit import read_mcap, wait_matching
+from testkit import (
+    Collector,
+    free_port,
+    qswarm_process_async,
+    read_mcap,
+    run_qswarm,
+    wait_matching,
+)
 
 TIMEOUT = 60
-QSWARM = [sys.executable, "-m", "qswarm_net"]
-
-
-def qswarm(*args: str, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [*QSWARM, *args], capture_output=True, text=True, timeout=TIMEOUT, cwd=cwd
-    )
 
 
 def unit(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -58,29 +56,16 @@ async def read_line(stream, contains: str, timeout: float = TIMEOUT) -> str:
 
 
 @contextlib.asynccontextmanager
-async def qswarm_process(*args: str, **options):
-    """`qswarm <args>` as a subprocess with its stderr piped; killed if still running at exit."""
-    proc = await asyncio.create_subprocess_exec(
-        *QSWARM, *args, stderr=asyncio.subprocess.PIPE, **options)
-    try:
-        yield proc
-    finally:
-        if proc.returncode is None:
-            proc.kill()
-            await proc.wait()
-
-
-@contextlib.asynccontextmanager
-async def recording_hub(path, swarm: str, port: int, *flags: str, **options):
+async def recording_hub(path, swarm: str, *flags: str, **options):
     """A hub on a fresh endpoint and `qswarm record <path> --connect` to it, subscribed.
 
     Yields (the recorder's process, robot 1's bus on the hub).
     """
-    endpoint = f"tcp/127.0.0.1:{free_port(port)}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     command = ("record", str(path), "--connect", endpoint, "--swarm", swarm, *flags)
     async with (
         open_session(SessionConfig(swarm=swarm, listen=(endpoint,))) as hub,
-        qswarm_process(*command, **options) as proc,
+        qswarm_process_async(*command, **options) as proc,
     ):
         await read_line(proc.stderr, "recording")
         await wait_matching(hub, keys.robot_key(swarm, "quantum", 1), timeout=20.0)
@@ -91,7 +76,7 @@ async def recording_hub(path, swarm: str, port: int, *flags: str, **options):
 async def test_record_stopped_with_sigint_mid_run_leaves_a_readable_file(tmp_path):
     path = tmp_path / "run.mcap"
     rng = np.random.default_rng(12)
-    async with recording_hub(path, "clirec", 19000, "--meta", "profile=ideal") as (proc, bus):
+    async with recording_hub(path, "clirec", "--meta", "profile=ideal") as (proc, bus):
         sent = []
         exited = asyncio.ensure_future(proc.wait())
         while not exited.done():  # SIGINT arrives while the robot keeps publishing
@@ -125,7 +110,7 @@ def _limit_file_size() -> None:
 async def test_record_write_error_is_reported_and_leaves_no_file(tmp_path):
     path = tmp_path / "run.mcap"
     rng = np.random.default_rng(13)
-    async with recording_hub(path, "clifull", 19050, preexec_fn=_limit_file_size) as (proc, bus):
+    async with recording_hub(path, "clifull", preexec_fn=_limit_file_size) as (proc, bus):
         exited = asyncio.ensure_future(proc.wait())
         k = 0
         while not exited.done():  # until the recorder gives up on the full "disk"
@@ -167,13 +152,13 @@ def make_file(path, *, lost: set[int]) -> dict:
 def test_info_prints_tables_and_json(tmp_path):
     path = tmp_path / "run.mcap"
     kinds = make_file(path, lost=set())
-    proc = qswarm("info", str(path), "--json")
+    proc = run_qswarm("info", str(path), "--json", timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     info = json.loads(proc.stdout)
     assert info["messages"] == sum(kinds.values())
     assert {k["kind"]: k["messages"] for k in info["kinds"]} == kinds
     assert info["metadata"]["qswarm"]["seed"] == "4"
-    table = qswarm("info", str(path))
+    table = run_qswarm("info", str(path), timeout=TIMEOUT)
     assert table.returncode == 0, table.stderr
     for text in ("qswarm.StatusUpdate", "qswarm/cli/status/1", "seed", "per channel"):
         assert text in table.stdout
@@ -182,7 +167,7 @@ def test_info_prints_tables_and_json(tmp_path):
 def test_analyze_prints_loss_latency_and_convergence(tmp_path):
     path = tmp_path / "run.mcap"
     make_file(path, lost={3, 4, 17})
-    proc = qswarm("analyze", str(path), "--json")
+    proc = run_qswarm("analyze", str(path), "--json", timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout)
     robot = next(r for r in result["delivery"]["per_sender"] if r["sender"] == 1)
@@ -190,7 +175,7 @@ def test_analyze_prints_loss_latency_and_convergence(tmp_path):
     assert result["latency_ms"]["status"]["p50"] == pytest.approx(0.5)
     curve = result["convergence"]["curve"]
     assert [p["trace_distance"] for p in curve] == [0.5 ** k for k in range(6)]
-    table = qswarm("analyze", str(path))
+    table = run_qswarm("analyze", str(path), timeout=TIMEOUT)
     assert table.returncode == 0, table.stderr
     for text in ("latency", "convergence", "3 lost"):
         assert text in table.stdout
@@ -202,23 +187,20 @@ async def test_replay_process_loops_the_recording_in_order(tmp_path):
     path = tmp_path / "run.mcap"
     make_file(path, lost=set())
     recorded = [(c.topic, m.data) for _, c, m in read_mcap(path).records]
-    endpoint = f"tcp/127.0.0.1:{free_port(19100)}"
-    got: list[tuple[str, bytes]] = []
-    whole_pass = asyncio.Event()
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
 
-    class Inbox:
-        def on_payload(self, key, payload, attachment):
-            got.append((key, payload))
-            n = len(recorded)
-            if len(got) >= n and any(got[i:i + n] == recorded for i in range(len(got) - n + 1)):
-                whole_pass.set()
+    def whole_pass(calls: list) -> bool:
+        got = [(key, payload) for key, payload, _ in calls]
+        n = len(recorded)
+        return len(got) >= n and any(got[i:i + n] == recorded for i in range(len(got) - n + 1))
 
     command = ("replay", str(path), "--connect", endpoint, "--swarm", swarm,
                "--rate", "50", "--loop", "--delay", "0")
     async with open_session(SessionConfig(swarm=swarm, listen=(endpoint,))) as sink:
-        sink.add_receiver(keys.swarm_pattern(swarm), Inbox())
-        async with qswarm_process(*command) as proc:
-            await asyncio.wait_for(whole_pass.wait(), TIMEOUT)  # some pass arrives whole
+        inbox = Collector()
+        sink.add_receiver(keys.swarm_pattern(swarm), inbox)
+        async with qswarm_process_async(*command) as proc:
+            await inbox.wait_until(lambda _: whole_pass(inbox.calls), TIMEOUT)  # a whole pass
             proc.send_signal(signal.SIGINT)
             last = await read_line(proc.stderr, "published")
             assert await asyncio.wait_for(proc.wait(), TIMEOUT) == 0
@@ -238,15 +220,16 @@ async def test_replay_process_loops_the_recording_in_order(tmp_path):
     ],
 )
 def test_a_bad_argument_names_the_field(tmp_path, args, field):
-    proc = qswarm(*args, cwd=tmp_path)
+    proc = run_qswarm(*args, cwd=tmp_path, timeout=TIMEOUT)
     assert proc.returncode == 2
     assert f"error: {field}:" in proc.stderr
 
 
 def test_record_into_a_missing_folder_fails_clearly(tmp_path):
-    endpoint = f"tcp/127.0.0.1:{free_port(19150)}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     target = tmp_path / "missing" / "run.mcap"
-    proc = qswarm("record", str(target), "--listen", endpoint, "--duration", "5")
+    proc = run_qswarm("record", str(target), "--listen", endpoint, "--duration", "5",
+                      timeout=TIMEOUT)
     assert proc.returncode == 2
     assert "cannot record" in proc.stderr and str(target) in proc.stderr
     assert not (tmp_path / "missing").exists()

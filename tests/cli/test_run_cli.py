@@ -6,28 +6,20 @@ import json
 import os
 import signal
 import subprocess
-import sys
 
-from qswarm_net.transport import free_port
+from testkit import free_port, qswarm_process, run_qswarm
 
 TIMEOUT = 90
 
 
-def _qswarm(*args: str) -> list[str]:
-    return [sys.executable, "-m", "qswarm_net", *args]
-
-
 def _listen() -> list[str]:
-    return ["--listen", f"tcp/127.0.0.1:{free_port(23000)}"]
+    return ["--listen", f"tcp/127.0.0.1:{free_port()}"]
 
 
 def test_run_writes_the_documented_json_schema(tmp_path):
     out = tmp_path / "run.json"
-    proc = subprocess.run(
-        _qswarm("run", "--robots", "5", "--iterations", "8", "--strategy", "cptp", "--quiet",
-                "--json", str(out), *_listen()),
-        capture_output=True, text=True, timeout=TIMEOUT,
-    )
+    proc = run_qswarm("run", "--robots", "5", "--iterations", "8", "--strategy", "cptp",
+                      "--quiet", "--json", str(out), *_listen(), timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(out.read_text())
     assert (data["robots"], data["link"], data["strategy"], data["seed"]) == (5, "ideal", "cptp", 0)
@@ -58,12 +50,10 @@ def test_run_writes_the_documented_json_schema(tmp_path):
 
 
 def test_a_bad_argument_names_the_field_and_the_allowed_values():
-    proc = subprocess.run(_qswarm("run", "--strategy", "fastest"), capture_output=True,
-                          text=True, timeout=TIMEOUT)
+    proc = run_qswarm("run", "--strategy", "fastest", timeout=TIMEOUT)
     assert proc.returncode == 2
     assert "strategy" in proc.stderr and "hybrid" in proc.stderr and "pure-cptp" in proc.stderr
-    proc = subprocess.run(_qswarm("run", "--link", "carrier-pigeon"), capture_output=True,
-                          text=True, timeout=TIMEOUT)
+    proc = run_qswarm("run", "--link", "carrier-pigeon", timeout=TIMEOUT)
     assert proc.returncode == 2
     assert "carrier-pigeon" in proc.stderr and "zigbee" in proc.stderr
 
@@ -92,21 +82,15 @@ def test_sigint_stops_the_run_cleanly_with_a_summary(tmp_path):
 
     out = tmp_path / "partial.json"
     listen = _listen()
-    proc = subprocess.Popen(
-        _qswarm("run", "--robots", "5", "--iterations", "100000", "--tolerance", "0",
-                "--quiet", "--json", str(out), "--swarm", "sigint", *listen),
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
-    try:
+    with qswarm_process("run", "--robots", "5", "--iterations", "100000", "--tolerance", "0",
+                        "--quiet", "--json", str(out), "--swarm", "sigint", *listen,
+                        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                        env={**os.environ, "PYTHONUNBUFFERED": "1"}) as proc:
         banner = proc.stderr.readline()  # printed once the swarm is up
         assert "swarm" in banner, banner
         asyncio.run(_wait_for_round(listen[1], "sigint", 2, timeout=30))
         proc.send_signal(signal.SIGINT)
         stdout, stderr = proc.communicate(timeout=TIMEOUT)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr
     assert "final trace distance" in stdout
@@ -140,7 +124,6 @@ def test_bad_numbers_are_refused_in_one_line_naming_the_field_and_range(tmp_path
 
 
 def test_help_states_the_allowed_ranges():
-    proc = subprocess.run(_qswarm("run", "--help"), capture_output=True, text=True,
-                          timeout=TIMEOUT)
+    proc = run_qswarm("run", "--help", timeout=TIMEOUT)
     text = " ".join(proc.stdout.split())
     assert "[1e-3, 1e4]" in text and "1..16384" in text and "65535 with --per-robot" in text

@@ -6,21 +6,16 @@ from __future__ import annotations
 import json
 import platform
 import subprocess
-import sys
 from importlib import metadata
 from pathlib import Path
 
 import pytest
 
 from qswarm_net.swarm._result import message_counters
-from qswarm_net.transport import free_port
+
+from testkit import free_port, run_qswarm
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def _qswarm(*args: str, timeout: float = 90) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "qswarm_net", *args],
-                          capture_output=True, text=True, timeout=timeout)
 
 
 def _checkout_commit() -> str | None:
@@ -40,12 +35,12 @@ def _check_provenance(entries: dict, *words: str) -> None:
 
 
 def test_json_to_stdout_is_alone_there_and_shows_the_config_files_endpoints(tmp_path):
-    endpoint = f"tcp/127.0.0.1:{free_port(24820)}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     zenoh_file = tmp_path / "z.json5"
     zenoh_file.write_text(json.dumps({"mode": "peer", "listen": {"endpoints": [endpoint]},
                                       "scouting": {"multicast": {"enabled": False}}}))
-    done = _qswarm("run", "-c", str(zenoh_file), "--robots", "2", "--iterations", "3",
-                   "--quiet", "--json", "-")
+    done = run_qswarm("run", "-c", str(zenoh_file), "--robots", "2", "--iterations", "3",
+                      "--quiet", "--json", "-")
     assert done.returncode == 0, done.stderr
     data = json.loads(done.stdout)  # nothing but the JSON on standard output
     assert data["schema"] == 5 and len(data["rounds"]) == 4
@@ -60,9 +55,9 @@ def test_json_to_stdout_is_alone_there_and_shows_the_config_files_endpoints(tmp_
 def test_an_existing_json_file_is_refused_without_force(command, tmp_path):
     out = tmp_path / "result.json"
     out.write_text("earlier result\n")
-    done = _qswarm(*command, "--robots", "2", "--iterations", "2", "--json", str(out),
-                   "--logs", str(tmp_path / "logs")) if command[0] == "launch" else \
-        _qswarm(*command, "--robots", "2", "--iterations", "2", "--json", str(out))
+    done = run_qswarm(*command, "--robots", "2", "--iterations", "2", "--json", str(out),
+                      "--logs", str(tmp_path / "logs")) if command[0] == "launch" else \
+        run_qswarm(*command, "--robots", "2", "--iterations", "2", "--json", str(out))
     assert done.returncode == 2
     assert "json" in done.stderr and "-f/--force" in done.stderr
     assert out.read_text() == "earlier result\n"
@@ -75,9 +70,9 @@ def test_force_overwrites_the_json_and_run_record_keeps_the_provenance(tmp_path)
     out = tmp_path / "result.json"
     out.write_text("earlier result\n")
     mcap = tmp_path / "run.mcap"
-    done = _qswarm("run", "--robots", "2", "--iterations", "2", "--quiet", "-f",
-                   "--json", str(out), "--record", str(mcap),
-                   "-l", f"tcp/127.0.0.1:{free_port(24840)}")
+    done = run_qswarm("run", "--robots", "2", "--iterations", "2", "--quiet", "-f",
+                      "--json", str(out), "--record", str(mcap),
+                      "-l", f"tcp/127.0.0.1:{free_port()}")
     assert done.returncode == 0, done.stderr
     assert json.loads(out.read_text())["schema"] == 5
     assert "final trace distance" in done.stdout  # with a file, the summary stays on stdout

@@ -5,21 +5,17 @@ from __future__ import annotations
 import json
 import os
 import re
-import subprocess
-import sys
 
 import numpy as np
 
-from qswarm_net.transport import free_port
+from testkit import free_port, run_qswarm
 
 
 def test_summary_fits_80_columns_and_progress_shows_without_a_terminal(tmp_path):
     env = {**os.environ, "COLUMNS": "80"}
-    done = subprocess.run(
-        [sys.executable, "-m", "qswarm_net", "run", "--robots", "3", "--iterations", "150",
-         "--tolerance", "1e-12", "--time-scale", "4",
-         "--listen", f"tcp/127.0.0.1:{free_port(24700)}", "--json", str(tmp_path / "run.json")],
-        capture_output=True, text=True, timeout=120, env=env)
+    done = run_qswarm("run", "--robots", "3", "--iterations", "150", "--tolerance", "1e-12",
+                      "--time-scale", "4", "--listen", f"tcp/127.0.0.1:{free_port()}",
+                      "--json", str(tmp_path / "run.json"), timeout=120, env=env)
     assert done.returncode == 0, done.stderr
     assert all(len(line) <= 80 for line in done.stdout.splitlines())
     assert re.search(r"^round 150/150  D = \S+  reports 3  missing 0", done.stderr, re.MULTILINE)

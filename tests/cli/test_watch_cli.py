@@ -5,49 +5,38 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 
 from protocol import MissionComplete, RoundSummary, StateReport, decode
 from qswarm_net.recording import iter_frames
-from qswarm_net.transport import free_port
 
-from testkit import stop_process
+from testkit import free_port, qswarm_process
 
-QSWARM = [sys.executable, "-m", "qswarm_net"]
 ROUNDS = 20
 SCALE = 4.0  # a round's 1 s step takes 0.25 s: the mission lasts about 5 s
 
 
 def test_a_paced_run_can_be_watched_and_recorded_from_other_processes(tmp_path):
-    where = f"tcp/127.0.0.1:{free_port(24900)}"
+    where = f"tcp/127.0.0.1:{free_port()}"
     path = tmp_path / "mission.mcap"
     result = tmp_path / "run.json"
-    run = subprocess.Popen(
-        [*QSWARM, "run", "--pace", "--time-scale", str(SCALE), "--robots", "3",
-         "--iterations", str(ROUNDS), "--tolerance", "0", "--swarm", "watch", "-l", where,
-         "--quiet", "--json", str(result)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    watchers: list[subprocess.Popen] = []
-    try:
+    with qswarm_process("run", "--pace", "--time-scale", str(SCALE), "--robots", "3",
+                        "--iterations", str(ROUNDS), "--tolerance", "0", "--swarm", "watch",
+                        "-l", where, "--quiet", "--json", str(result), grace=20,
+                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) as run:
         banner = run.stderr.readline()  # the swarm is up and its mission about to start
         assert where in banner and "paced" in banner, banner
-        recorder = subprocess.Popen(
-            [*QSWARM, "record", str(path), "--until-complete", "--swarm", "watch",
-             "-e", where], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        echo = subprocess.Popen(
-            [*QSWARM, "echo", "quantum", "--json", "--count", "6", "--swarm", "watch",
-             "-e", where], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        watchers += [recorder, echo]
-        out, err = echo.communicate(timeout=60)
-        assert echo.returncode == 0, err
-        assert run.wait(timeout=60) == 0
-        assert recorder.wait(timeout=60) == 0  # it stopped by itself at MissionComplete
-    finally:
-        for proc in (*watchers, run):
-            stop_process(proc, grace=20)
-            for stream in (proc.stdout, proc.stderr):
-                if stream is not None:
-                    stream.close()
+        with (
+            qswarm_process("record", str(path), "--until-complete", "--swarm", "watch",
+                           "-e", where, grace=20, stdout=subprocess.DEVNULL,
+                           stderr=subprocess.PIPE) as recorder,
+            qswarm_process("echo", "quantum", "--json", "--count", "6", "--swarm", "watch",
+                           "-e", where, grace=20, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE) as echo,
+        ):
+            out, err = echo.communicate(timeout=60)
+            assert echo.returncode == 0, err
+            assert run.wait(timeout=60) == 0
+            assert recorder.wait(timeout=60) == 0  # it stopped by itself at MissionComplete
 
     seen = [json.loads(line) for line in out.splitlines()]
     assert len(seen) == 6 and all(line["kind"] in ("StateReport", "RoundSummary")

@@ -11,7 +11,6 @@ import asyncio
 import dataclasses
 import math
 import time
-import zlib
 from contextlib import asynccontextmanager
 
 import msgpack
@@ -46,8 +45,10 @@ from protocol import (
     keys,
 )
 from qswarm_net.links import LossConfig, profile
-from qswarm_net.transport import SessionConfig, free_port, open_session
+from qswarm_net.transport import SessionConfig, open_session
 from robot_agent import AgentConfig, RobotAgent
+
+from testkit import free_port
 
 pytestmark = [pytest.mark.asyncio, pytest.mark.timeout(30)]
 
@@ -56,7 +57,7 @@ QUIET = dict(status_period_s=0.0, position_period_s=0.0, sensor_sigma=0.0)
 
 
 def _endpoint(swarm: str) -> str:
-    return f"tcp/127.0.0.1:{free_port(19000 + zlib.crc32(swarm.encode()) % 3000)}"
+    return f"tcp/127.0.0.1:{free_port()}"
 
 
 def _unit(v) -> np.ndarray:

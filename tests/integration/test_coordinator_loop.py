@@ -8,7 +8,6 @@ model does, so a networked run must reproduce `simulate` up to the wire's float3
 from __future__ import annotations
 
 import asyncio
-import random
 from contextlib import asynccontextmanager
 
 import msgpack
@@ -37,7 +36,9 @@ from protocol import (
     keys,
 )
 from qswarm_net.quantum import mix_states
-from qswarm_net.transport import SessionConfig, free_port, open_session
+from qswarm_net.transport import SessionConfig, open_session
+
+from testkit import free_port
 
 pytestmark = [pytest.mark.asyncio, pytest.mark.timeout(60)]
 
@@ -53,7 +54,7 @@ def seeded_states(seed: int, n: int, d: int = 8) -> np.ndarray:
 
 @asynccontextmanager
 async def swarm_session(swarm: str):
-    port = free_port(19000 + random.Random(swarm).randrange(3000))
+    port = free_port()
     async with open_session(SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{port}",))) as s:
         yield s
 

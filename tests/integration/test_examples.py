@@ -10,7 +10,8 @@ from pathlib import Path
 from statistics import mean
 
 from qswarm_net.experiments import SweepConfig, run_sweep
-from qswarm_net.transport import free_port
+
+from testkit import free_port, qswarm_process
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -36,7 +37,7 @@ def test_spawn_swarm_prints_each_round_and_the_outcome():
 
 def test_load_results_prints_a_table_per_link(tmp_path):
     config = SweepConfig(links=("ideal",), robots=(2, 3), strategies=("cptp", "hybrid"),
-                         iterations=2, first_port=free_port(17930))
+                         iterations=2, first_port=free_port())
     run_sweep(config, tmp_path)
     runs = json.loads((tmp_path / "results.json").read_text())["runs"]
 
@@ -57,18 +58,12 @@ def test_load_results_prints_a_table_per_link(tmp_path):
 def test_outside_subscriber_reads_a_fragmenting_swarm_without_the_package():
     import numpy as np
 
-    where = f"tcp/127.0.0.1:{free_port(24600)}"
-    swarm = subprocess.Popen(
-        [sys.executable, "-m", "qswarm_net", "run", "--robots", "3", "--link", "ble",
-         "--iterations", "1000000", "--tolerance", "0", "--listen", where, "--swarm", "outside",
-         "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
+    where = f"tcp/127.0.0.1:{free_port()}"
+    with qswarm_process("run", "--robots", "3", "--link", "ble", "--iterations", "1000000",
+                        "--tolerance", "0", "--listen", where, "--swarm", "outside", "--quiet",
+                        grace=60, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) as swarm:
         assert where in swarm.stderr.readline()
         done = _example("outside_subscriber.py", where, "--swarm", "outside", "--count", "60")
-    finally:
-        swarm.send_signal(2)  # SIGINT: the run stops cleanly
-        swarm.wait(timeout=60)
-        swarm.stderr.close()
     assert done.returncode == 0, done.stderr
     *lines, last = [json.loads(line) for line in done.stdout.splitlines()]
     assert len(lines) == 60

@@ -6,29 +6,22 @@ import csv
 import json
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
 
 from qswarm_net.cli import main
-from qswarm_net.transport import free_port
 
-from testkit import check_png
-
-
-def _qswarm(*args: str, timeout: float = 90.0) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "qswarm_net", *args], capture_output=True,
-                          text=True, timeout=timeout, check=False)
+from testkit import check_png, free_port, qswarm_process, run_qswarm
 
 
 def test_sweep_writes_csv_json_and_plots_then_resume_skips_it(tmp_path):
     out = tmp_path / "sweep"
     flags = ["experiment", "latency", "--links", "ideal,zigbee", "--robots", "3,5",
              "--strategies", "cptp", "--iterations", "3", "--time-scale", "10", "--seed", "4",
-             "--out", str(out), "--first-port", str(free_port(17890))]
+             "--out", str(out), "--first-port", str(free_port())]
 
-    first = _qswarm(*flags)
+    first = run_qswarm(*flags)
 
     assert first.returncode == 0, first.stderr
     assert "4 runs executed (0 failed), 0 skipped" in first.stderr
@@ -55,7 +48,7 @@ def test_sweep_writes_csv_json_and_plots_then_resume_skips_it(tmp_path):
         assert len(run["round_modelled_s"]) == run["rounds"]
         assert sum(run["round_modelled_s"]) == pytest.approx(run["modelled_s"])
 
-    second = _qswarm(*flags, "--resume", "--quiet")
+    second = run_qswarm(*flags, "--resume", "--quiet")
 
     assert second.returncode == 0, second.stderr
     assert "0 runs executed (0 failed), 4 skipped" in second.stderr
@@ -97,10 +90,8 @@ def test_ctrl_c_keeps_the_finished_runs_and_exits_130(tmp_path):
     # lora-sf7 in real time: its first round alone waits two minutes for reports.
     flags = ["experiment", "latency", "--links", "ideal,lora-sf7", "--robots", "2,3",
              "--iterations", "5", "--tolerance", "0", "--out", str(out), "--quiet",
-             "--first-port", str(free_port(17910))]
-    proc = subprocess.Popen([sys.executable, "-m", "qswarm_net", *flags],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
+             "--first-port", str(free_port())]
+    with qswarm_process(*flags, stdout=subprocess.PIPE, stderr=subprocess.PIPE) as proc:
         # Wait (bounded) until the two ideal runs are on disk.
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
@@ -115,9 +106,6 @@ def test_ctrl_c_keeps_the_finished_runs_and_exits_130(tmp_path):
             pytest.fail("no run finished within 60 s")
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
-    finally:
-        proc.kill()
-        proc.wait()
     assert proc.returncode == 130, err
     assert "interrupted" in err
     runs = json.loads((out / "results.json").read_text())["runs"]

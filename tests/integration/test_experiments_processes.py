@@ -13,7 +13,8 @@ import pytest
 
 from qswarm_net.errors import ConfigError
 from qswarm_net.experiments import SweepConfig, load_results, run_sweep
-from qswarm_net.transport import free_port
+
+from testkit import free_port
 
 pytestmark = pytest.mark.timeout(120)
 

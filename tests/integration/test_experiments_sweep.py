@@ -18,9 +18,8 @@ from qswarm_net.experiments import (
     run_sweep,
     write_plots,
 )
-from qswarm_net.transport import free_port
 
-from testkit import check_png
+from testkit import check_png, free_port
 
 BAD_TOML = 'base = "zigbee"\nbandwidth = 3\n'  # not a profile field
 
@@ -38,7 +37,7 @@ class Counting:
 
 def _config(links, robots, **extra) -> SweepConfig:
     base = {"strategies": ("cptp",), "iterations": 3, "tolerance": 1e-3, "time_scale": 10.0,
-            "first_port": free_port(17870)}
+            "first_port": free_port()}
     return SweepConfig(links=links, robots=robots, **{**base, **extra})
 
 

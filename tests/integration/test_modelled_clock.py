@@ -12,7 +12,9 @@ import pytest
 from protocol import PositionUpdate, StatusUpdate
 from qswarm_net.recording import read_recording
 from qswarm_net.swarm import SwarmConfig, open_swarm
-from qswarm_net.transport import SessionConfig, free_port
+from qswarm_net.transport import SessionConfig
+
+from testkit import free_port
 
 pytestmark = pytest.mark.asyncio
 
@@ -23,7 +25,7 @@ ROUNDS = 5  # mixing updates, so five motion steps of 1 s
 
 def _config(**overrides) -> SwarmConfig:
     swarm = f"clock{next(_names)}"
-    session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(22600)}",))
+    session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port()}",))
     options = dict(robots=ROBOTS, swarm=swarm, session=session, seed=3, iterations=ROUNDS,
                    tolerance=0.0, step_s=1.0, status_period_s=1.0, position_period_s=1.0)
     options.update(overrides)

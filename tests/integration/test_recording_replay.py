@@ -19,9 +19,9 @@ from protocol import (
 )
 from qswarm_net.errors import ConfigError
 from qswarm_net.recording import iter_frames, replay, start_recorder
-from qswarm_net.transport import SessionConfig, free_port, open_session
+from qswarm_net.transport import SessionConfig, open_session
 
-from testkit import wait_matching
+from testkit import free_port, wait_matching
 
 pytestmark = pytest.mark.asyncio
 
@@ -45,10 +45,10 @@ class Inbox:
         return self.items
 
 
-async def make_recording(path, swarm: str, port: int) -> list[tuple[str, bytes]]:
+async def make_recording(path, swarm: str) -> list[tuple[str, bytes]]:
     """Record real traffic of a few kinds, spaced in time; returns (topic, data) in file order."""
     rng = np.random.default_rng(9)
-    cfg = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(port)}",))
+    cfg = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port()}",))
     async with open_session(cfg) as session:
         recorder = await start_recorder(session, path)
         robots = [session.open_bus(i) for i in (1, 2, 3)]
@@ -74,7 +74,7 @@ async def make_recording(path, swarm: str, port: int) -> list[tuple[str, bytes]]
 async def endpoints():
     """A replaying session and a fresh subscriber session connected to it."""
     swarm = "replay"
-    endpoint = f"tcp/127.0.0.1:{free_port(18850)}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     source = SessionConfig(swarm=swarm, listen=(endpoint,))
     sink = SessionConfig(swarm=swarm, mode="client", connect=(endpoint,))
     async with open_session(source) as player, open_session(sink) as listener:
@@ -86,7 +86,7 @@ async def endpoints():
 
 async def test_replay_reproduces_messages_and_order(tmp_path, endpoints):
     player, inbox = endpoints
-    recorded = await make_recording(tmp_path / "run.mcap", "replay", 18900)
+    recorded = await make_recording(tmp_path / "run.mcap", "replay")
     first, last = (f.log_time for f in (next(iter_frames(tmp_path / "run.mcap")),
                                          list(iter_frames(tmp_path / "run.mcap"))[-1]))
     rate = 2.0
@@ -99,7 +99,7 @@ async def test_replay_reproduces_messages_and_order(tmp_path, endpoints):
 async def test_replay_filters_keys_and_loops(tmp_path, endpoints):
     player, inbox = endpoints
     path = tmp_path / "run.mcap"
-    recorded = await make_recording(path, "replay", 18950)
+    recorded = await make_recording(path, "replay")
     quantum = [r for r in recorded if "/quantum/" in r[0]]
     published = 0
     done = asyncio.Event()

@@ -28,15 +28,15 @@ from protocol import (
 from qswarm_net.errors import RecordingError
 from qswarm_net.links import pack_header, split
 from qswarm_net.recording import part_path, read_recording, start_recorder, summarize
-from qswarm_net.transport import SessionConfig, free_port, open_session
+from qswarm_net.transport import SessionConfig, open_session
 
-from testkit import read_mcap
+from testkit import free_port, read_mcap
 
 pytestmark = pytest.mark.asyncio
 
 
-def config(swarm: str, base: int) -> SessionConfig:
-    return SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(base)}",))
+def config(swarm: str) -> SessionConfig:
+    return SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port()}",))
 
 
 def unit(rng: np.random.Generator, n: int) -> np.ndarray:
@@ -89,7 +89,7 @@ async def test_recording_holds_what_the_recorder_received(tmp_path):
     rng = np.random.default_rng(31)
     path = tmp_path / "run.mcap"
     metadata = {"profile": "ideal", "strategy": "hybrid", "seed": "31"}
-    async with open_session(config(swarm, 18600)) as session:
+    async with open_session(config(swarm)) as session:
         recorder = await start_recorder(session, path, metadata=metadata)
         sent = await publish_traffic(session, swarm, rng)
         truncated = encode(StatusUpdate(0.5, RobotMode.IDLE, 0), 9, 0, 1)[:-3]
@@ -145,7 +145,7 @@ async def test_recording_holds_what_the_recorder_received(tmp_path):
 async def test_a_key_expression_limits_what_is_recorded(tmp_path):
     swarm = "reckeys"
     path = tmp_path / "status.mcap"
-    async with open_session(config(swarm, 18650)) as session:
+    async with open_session(config(swarm)) as session:
         recorder = await start_recorder(session, path, keys=keys.family_pattern(swarm, "status"))
         sent = await publish_traffic(session, swarm, np.random.default_rng(2))
         status = [(s, key, m) for s, key, m in sent if "/status/" in key]
@@ -159,7 +159,7 @@ async def test_a_key_expression_limits_what_is_recorded(tmp_path):
 async def test_an_exception_still_finishes_the_file(tmp_path):
     swarm = "recexc"
     path = tmp_path / "run.mcap"
-    async with open_session(config(swarm, 18700)) as session:
+    async with open_session(config(swarm)) as session:
         recorder = await start_recorder(session, path)
         bus = session.open_bus(4)
         with pytest.raises(KeyError):
@@ -176,7 +176,7 @@ async def test_a_crash_loses_at_most_the_chunk_in_progress(tmp_path):
     path = tmp_path / "run.mcap"
     rng = np.random.default_rng(4)
     chunk = 1024
-    async with open_session(config(swarm, 18750)) as session:
+    async with open_session(config(swarm)) as session:
         recorder = await start_recorder(session, path, chunk_size=chunk)
         bus = session.open_bus(1)
         frames = 300
@@ -196,7 +196,7 @@ async def test_a_crash_loses_at_most_the_chunk_in_progress(tmp_path):
 
 async def test_an_unwritable_path_is_a_clear_error(tmp_path):
     swarm = "recbad"
-    async with open_session(config(swarm, 18800)) as session:
+    async with open_session(config(swarm)) as session:
         missing = tmp_path / "no-such-folder" / "run.mcap"
         with pytest.raises(RecordingError, match="no-such-folder"):
             await start_recorder(session, missing)

@@ -10,13 +10,15 @@ from coordinator import Coordinator, CoordinatorConfig
 from protocol import Family, PositionUpdate, keys
 from qswarm_net.errors import JoinTimeoutError
 from qswarm_net.swarm import SwarmConfig, run_swarm
-from qswarm_net.transport import SessionConfig, _session, free_port, open_session
+from qswarm_net.transport import SessionConfig, _session, open_session
+
+from testkit import free_port
 
 pytestmark = pytest.mark.asyncio
 
 
 def _session_config(swarm: str, **options) -> SessionConfig:
-    return SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(27000)}",), **options)
+    return SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port()}",), **options)
 
 
 async def test_two_thousand_robots_run_two_rounds_with_every_robot_reporting():

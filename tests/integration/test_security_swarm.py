@@ -7,7 +7,6 @@ from __future__ import annotations
 import asyncio
 import json
 import signal
-import sys
 import time
 
 import pytest
@@ -23,7 +22,7 @@ from protocol import (
     keys,
 )
 
-from testkit import put_matched
+from testkit import put_matched, run_qswarm
 
 pytestmark = pytest.mark.asyncio
 
@@ -33,16 +32,9 @@ MISSION = ("--strategy", "cptp", "--iterations", "400", "--tolerance", "0", "--s
 async def _clean_run(tmp_path) -> dict:
     """The same mission in one process, without security: the distance to match."""
     out = tmp_path / "clean.json"
-    proc = await asyncio.create_subprocess_exec(
-        sys.executable, "-m", "qswarm_net", "run", "--robots", "3", *MISSION, "--quiet",
-        "--json", str(out), stdout=asyncio.subprocess.DEVNULL, stderr=asyncio.subprocess.PIPE)
-    try:
-        _, err = await asyncio.wait_for(proc.communicate(), 120)
-    finally:
-        if proc.returncode is None:
-            proc.kill()
-            await proc.wait()
-    assert proc.returncode == 0, err.decode()[-2000:]
+    proc = await asyncio.to_thread(run_qswarm, "run", "--robots", "3", *MISSION, "--quiet",
+                                   "--json", str(out), timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
     return json.loads(out.read_text())
 
 

@@ -9,7 +9,9 @@ import pytest
 
 from protocol import Family, StateReport, decode, encode, keys
 from qswarm_net.swarm import SwarmConfig, open_swarm, run_swarm
-from qswarm_net.transport import SessionConfig, free_port
+from qswarm_net.transport import SessionConfig
+
+from testkit import free_port
 
 pytestmark = pytest.mark.asyncio
 
@@ -19,7 +21,7 @@ _names = itertools.count()
 def _config(**overrides) -> SwarmConfig:
     """A swarm on its own loopback port and swarm name."""
     swarm = f"it{next(_names)}"
-    session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(22000)}",))
+    session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port()}",))
     options = dict(robots=10, swarm=swarm, session=session, seed=7)
     options.update(overrides)
     return SwarmConfig(**options)

@@ -19,14 +19,16 @@ from protocol import (
     keys,
 )
 from qswarm_net.errors import TransportError
-from qswarm_net.transport import SessionConfig, free_port, open_bus, open_session
+from qswarm_net.transport import SessionConfig, open_bus, open_session
+
+from testkit import free_port
 
 pytestmark = pytest.mark.asyncio
 
 
 def _configs(swarm: str) -> tuple[SessionConfig, SessionConfig]:
     """A listening peer and a client that connects to it, on a fresh loopback port."""
-    endpoint = f"tcp/127.0.0.1:{free_port(18000 + random.Random(swarm).randrange(2000))}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     return (
         SessionConfig(swarm=swarm, listen=(endpoint,)),
         SessionConfig(swarm=swarm, mode="client", connect=(endpoint,)),
@@ -205,7 +207,7 @@ async def test_a_taken_port_is_a_transport_error():
 async def test_a_zenoh_json5_config_file_is_used_and_the_flags_override_it(tmp_path):
     import socket
 
-    in_file, in_flag = free_port(18500), free_port(18600)
+    in_file, in_flag = free_port(), free_port()
     conf = tmp_path / "zenoh.json5"
     conf.write_text(
         "{\n  // a user's own Zenoh configuration\n"
@@ -221,7 +223,7 @@ async def test_a_zenoh_json5_config_file_is_used_and_the_flags_override_it(tmp_p
             await client.membership.wait_for(lambda m: 1 in m.robots(), timeout=5)
     # A --listen flag wins over the file's endpoint (a file naming a port nobody used yet,
     # so that the probe below is not fooled by the TIME_WAIT of the first server's port).
-    unused = free_port(18700)
+    unused = free_port()
     conf.write_text(conf.read_text().replace(f":{in_file}", f":{unused}"))
     flag_endpoint = f"tcp/127.0.0.1:{in_flag}"
     flagged = SessionConfig(swarm="conf", config_file=str(conf), listen=(flag_endpoint,))

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
-import random
 import threading
 from contextlib import AsyncExitStack
 
@@ -13,13 +12,15 @@ import pytest
 from protocol import Family, PositionUpdate, TaskClaim, encode, keys
 from qswarm_net.errors import TransportError
 from qswarm_net.links import LossConfig, profile
-from qswarm_net.transport import SessionConfig, free_port, open_session
+from qswarm_net.transport import SessionConfig, open_session
+
+from testkit import free_port
 
 pytestmark = pytest.mark.asyncio
 
 
 async def _two_sessions(stack: AsyncExitStack, swarm: str):
-    endpoint = f"tcp/127.0.0.1:{free_port(22000 + random.Random(swarm).randrange(2000))}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     a = await stack.enter_async_context(
         open_session(SessionConfig(swarm=swarm, listen=(endpoint,))))
     b = await stack.enter_async_context(

@@ -12,7 +12,9 @@ import pytest
 
 from protocol import Family, TaskClaim, keys
 from qswarm_net.links import LossConfig, profile
-from qswarm_net.transport import SessionConfig, free_port, open_session
+from qswarm_net.transport import SessionConfig, open_session
+
+from testkit import free_port
 
 pytestmark = pytest.mark.asyncio
 
@@ -29,7 +31,7 @@ class _Link:
         self.measured: list[float] = []
 
     async def open(self, stack: AsyncExitStack) -> None:
-        endpoint = f"tcp/127.0.0.1:{free_port(21000)}"
+        endpoint = f"tcp/127.0.0.1:{free_port()}"
         listen = SessionConfig(swarm=self.swarm, listen=(endpoint,))
         connect = SessionConfig(swarm=self.swarm, mode="client", connect=(endpoint,))
         sa = await stack.enter_async_context(open_session(listen))
