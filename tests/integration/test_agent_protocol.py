@@ -48,7 +48,7 @@ from qswarm_net.links import LossConfig, profile
 from qswarm_net.transport import SessionConfig, open_session
 from robot_agent import AgentConfig, RobotAgent
 
-from testkit import free_port
+from testkit import collect, free_port
 
 pytestmark = [pytest.mark.asyncio, pytest.mark.timeout(30)]
 
@@ -75,36 +75,13 @@ def _qubit(p: float) -> np.ndarray:
     return np.array([math.sqrt(1 - p), math.sqrt(p)])
 
 
-class Collector:
-    """Keeps every message on a key expression and lets a test wait for one that matches."""
-
-    def __init__(self, bus, keyexpr: str, kinds=None) -> None:
-        self.items: list = []
-        self._more = asyncio.Event()
-        self.sub = bus.subscribe(keyexpr, self._on, kinds=kinds)
-
-    def _on(self, env, key) -> None:
-        self.items.append(env)
-        self._more.set()
-
-    def matching(self, pred) -> list:
-        return [env for env in self.items if pred(env)]
-
-    async def wait_for(self, pred, count: int = 1, timeout: float = 5.0) -> list:
-        async with asyncio.timeout(timeout):
-            while len(self.matching(pred)) < count:
-                self._more.clear()
-                await self._more.wait()
-        return self.matching(pred)
-
-
 class Coordinator:
     """The scripted coordinator: publishes what a test tells it to, collects StateReports."""
 
     def __init__(self, bus) -> None:
         self.bus = bus
         quantum = keys.family_pattern(bus.swarm, Family.QUANTUM)
-        self.reports = Collector(bus, quantum, (StateReport,))
+        self.reports = collect(bus, quantum, (StateReport,))
 
     async def report(self, robot: int, round_: int, timeout: float = 5.0) -> StateReport:
         envs = await self.reports.wait_for(
@@ -214,7 +191,7 @@ async def test_stale_duplicate_wrong_dimension_and_unaddressed_updates_are_ignor
 async def test_pause_ignores_updates_and_resume_carries_on():
     cfg = AgentConfig(robot_id=6, start=(1.0, 1.0), initial_state=PSI0, strategy="cptp", **QUIET)
     async with swarm("ag-pause", cfg) as (coord, (agent,), _):
-        status = Collector(coord.bus, keys.robot_key("ag-pause", Family.STATUS, 6), (StatusUpdate,))
+        status = collect(coord.bus, keys.robot_key("ag-pause", Family.STATUS, 6), (StatusUpdate,))
         await coord.start(mission=7)
         await coord.report(6, 0)
         await coord.bus.publish(MissionPause(7))
@@ -235,7 +212,7 @@ async def test_pause_ignores_updates_and_resume_carries_on():
 async def test_mission_complete_ends_run_with_a_done_status():
     cfg = AgentConfig(robot_id=7, start=(1.0, 1.0), **QUIET)
     async with swarm("ag-done", cfg) as (coord, (agent,), (run,)):
-        status = Collector(coord.bus, keys.robot_key("ag-done", Family.STATUS, 7), (StatusUpdate,))
+        status = collect(coord.bus, keys.robot_key("ag-done", Family.STATUS, 7), (StatusUpdate,))
         await coord.start(mission=3)
         await coord.report(7, 0)
         await coord.bus.publish(MissionComplete(4, True))  # another mission: not ours
@@ -253,7 +230,7 @@ async def test_end_mission_ends_a_robot_of_that_mission_or_of_none_as_a_host_ask
     and an idle one, end with a DONE status; for another mission, or once done, nothing."""
     cfg = AgentConfig(robot_id=1, start=(1.0, 1.0), **QUIET)
     async with swarm("ag-end", cfg) as (coord, (agent,), (run,)):
-        status = Collector(coord.bus, keys.robot_key("ag-end", Family.STATUS, 1),
+        status = collect(coord.bus, keys.robot_key("ag-end", Family.STATUS, 1),
                            (StatusUpdate,))
         await coord.start(mission=3)
         await coord.report(1, 0)
@@ -277,7 +254,7 @@ async def test_the_nearest_robot_wins_the_task_and_completes_it():
     near = AgentConfig(robot_id=1, start=(2.0, 2.0), strategy="cptp", beta=0.0, **QUIET)
     far = AgentConfig(robot_id=2, start=(7.0, 7.0), strategy="cptp", beta=0.0, **QUIET)
     async with swarm("ag-task", near, far) as (coord, (a, b), _):
-        tasks = Collector(coord.bus, keys.family_pattern("ag-task", Family.TASK))
+        tasks = collect(coord.bus, keys.family_pattern("ag-task", Family.TASK))
         await coord.start()
         await coord.report(1, 0)
         await coord.report(2, 0)
@@ -313,7 +290,7 @@ async def test_low_battery_is_sent_once_when_the_charge_crosses_the_threshold():
         battery_critical=0.01, **QUIET,
     )
     async with swarm("ag-battery", cfg) as (coord, (agent,), _):
-        status = Collector(coord.bus, keys.robot_key("ag-battery", Family.STATUS, 8), (LowBattery,))
+        status = collect(coord.bus, keys.robot_key("ag-battery", Family.STATUS, 8), (LowBattery,))
         await coord.start(target=(9.0, 9.0))
         await coord.report(8, 0)
         for k in range(3):
@@ -331,7 +308,7 @@ async def test_low_battery_is_sent_once_when_the_charge_crosses_the_threshold():
 async def test_sensor_faults_raise_one_error_alert_and_keep_the_last_reading():
     cfg = AgentConfig(robot_id=9, start=(1.0, 1.0), fault_probability=1.0, **QUIET)
     async with swarm("ag-fault", cfg) as (coord, (agent,), _):
-        alerts = Collector(coord.bus, keys.robot_key("ag-fault", Family.STATUS, 9), (ErrorAlert,))
+        alerts = collect(coord.bus, keys.robot_key("ag-fault", Family.STATUS, 9), (ErrorAlert,))
         await coord.start()
         r0 = await coord.report(9, 0)
         await coord.update(0, T8, {9: 0.1})
@@ -421,7 +398,7 @@ async def test_hybrid_moves_by_consensus_over_the_neighbours_it_hears_only():
                           position_period_s=0.02)
     async with swarm(name, me, heard, unheard) as (coord, (a, _, _), _):
         localization = keys.family_pattern(name, Family.LOCALIZATION)
-        positions = Collector(coord.bus, localization, (PositionUpdate,))
+        positions = collect(coord.bus, localization, (PositionUpdate,))
         await positions.wait_for(lambda e: e.sender == 3, count=3)
         await a.wait_until(lambda r: r.heard() == {2}, timeout=5)
         assert 3 not in a.state.heard
@@ -440,7 +417,7 @@ async def test_scout_role_doubles_the_step_and_an_alert_sends_it_home():
     cfg = AgentConfig(robot_id=13, start=(1.0, 1.0), strategy="cptp", beta=1.0, max_speed=0.5,
                       step_s=1.0, alert_level=2, min_separation=0.0, **QUIET)
     async with swarm(name, cfg) as (coord, (agent,), _):
-        intents = Collector(coord.bus, keys.robot_key(name, Family.MOTION, 13), (MoveIntent,))
+        intents = collect(coord.bus, keys.robot_key(name, Family.MOTION, 13), (MoveIntent,))
         await coord.start(target=(9.0, 1.0))
         await coord.report(13, 0)
         await coord.update(0, T8, {13: 0.1})
@@ -504,7 +481,7 @@ async def test_rounds_over_a_shaped_radio_link_with_timers_running():
         for i in (1, 2)
     ]
     async with swarm(name, *configs, link=link) as (coord, agents, _):
-        status = Collector(coord.bus, keys.family_pattern(name, Family.STATUS), (StatusUpdate,))
+        status = collect(coord.bus, keys.family_pattern(name, Family.STATUS), (StatusUpdate,))
         await coord.start()
         for k in range(3):
             if k:

@@ -21,7 +21,7 @@ from protocol import (
 from qswarm_net.errors import TransportError
 from qswarm_net.transport import SessionConfig, open_bus, open_session
 
-from testkit import free_port
+from testkit import Collector, free_port
 
 pytestmark = pytest.mark.asyncio
 
@@ -33,25 +33,6 @@ def _configs(swarm: str) -> tuple[SessionConfig, SessionConfig]:
         SessionConfig(swarm=swarm, listen=(endpoint,)),
         SessionConfig(swarm=swarm, mode="client", connect=(endpoint,)),
     )
-
-
-class Collector:
-    """A subscription handler that keeps what it got and lets a test wait for a count."""
-
-    def __init__(self) -> None:
-        self.items: list = []
-        self._more = asyncio.Event()
-
-    def __call__(self, env, key) -> None:
-        self.items.append(env)
-        self._more.set()
-
-    async def wait(self, count: int = 1, timeout: float = 5.0) -> list:
-        async with asyncio.timeout(timeout):
-            while len(self.items) < count:
-                self._more.clear()
-                await self._more.wait()
-        return self.items
 
 
 async def test_message_crosses_two_sessions_and_keeps_its_fields():

@@ -14,7 +14,7 @@ from qswarm_net.errors import TransportError
 from qswarm_net.links import LossConfig, profile
 from qswarm_net.transport import SessionConfig, open_session
 
-from testkit import free_port
+from testkit import Collector, free_port
 
 pytestmark = pytest.mark.asyncio
 
@@ -43,51 +43,29 @@ async def wait_routed(session, key: str, family: Family, timeout: float = 10.0) 
         listener.undeclare()
 
 
-class Inbox:
-    """Records (envelope, key, thread) and wakes the loop when `count` have arrived."""
-
-    def __init__(self, count: int) -> None:
-        self.loop = asyncio.get_running_loop()
-        self.items: list = []
-        self.count = count
-        self.full = asyncio.Event()
-        self._lock = threading.Lock()
-
-    def __call__(self, env, key) -> None:
-        with self._lock:
-            self.items.append((env, key, threading.current_thread()))
-            if len(self.items) == self.count:
-                self.loop.call_soon_threadsafe(self.full.set)
-
-    async def wait(self, timeout: float = 10.0) -> list:
-        await asyncio.wait_for(self.full.wait(), timeout)
-        return self.items
-
-
 async def test_a_batched_subscription_gets_a_burst_in_order_and_still_rejects_bad_frames():
     swarm = "batched"
     async with AsyncExitStack() as stack:
         a, b = await _two_sessions(stack, swarm)
         sender, receiver = a.open_bus(1), b.open_bus(2)
-        inbox = Inbox(2000)
+        inbox = Collector()
         sub = receiver.subscribe(keys.family_pattern(swarm, Family.TASK), inbox, batched=True)
         key = keys.robot_key(swarm, Family.TASK, 1)
         await wait_routed(a, key, Family.TASK)
         for i in range(2000):
             sender.send(TaskClaim(task_id=i, cost=1.0))
-        items = await inbox.wait()
-        assert [env.message.task_id for env, _, _ in items] == list(range(2000))
-        assert all(k == key for _, k, _ in items)
-        assert all(t is threading.main_thread() for _, _, t in items)  # handlers on the loop
+        items = await inbox.wait(2000, timeout=10.0)
+        assert [env.message.task_id for env in items] == list(range(2000))
+        assert all(k == key for _, k in inbox.calls)
+        assert all(t is threading.main_thread() for t in inbox.threads)  # handlers on the loop
         # A malformed frame and a replayed old one: counted, not delivered.
         a.put_raw(key, b"\xc1 not a frame")
-        oldest = items[0][0].stamp_ns - 1  # older than all of them, within the age window
+        oldest = items[0].stamp_ns - 1  # older than all of them, within the age window
         replay = encode(TaskClaim(task_id=1999, cost=1.0), 1, 0, oldest)
         a.put_raw(key, replay)
         sender.send(TaskClaim(task_id=5000, cost=1.0))
-        inbox.count, inbox.full = 2001, asyncio.Event()
-        items = await inbox.wait()
-        assert items[-1][0].message.task_id == 5000 and len(items) == 2001
+        items = await inbox.wait(2001, timeout=10.0)
+        assert items[-1].message.task_id == 5000 and len(items) == 2001
         assert receiver.stats.rejected["malformed"] == 1
         assert receiver.stats.rejected["stale"] == 1
         assert receiver.stats.delivered["task"] == 2001
@@ -103,31 +81,30 @@ async def test_a_threadsafe_handler_runs_off_the_loop_and_can_answer():
     async with AsyncExitStack() as stack:
         a, b = await _two_sessions(stack, swarm)
         ping, pong = a.open_bus(1), b.open_bus(2)
-        seen = Inbox(1)
+        seen = Collector()
 
         def answer(env, key):
             seen(env, key)
             pong.send(PositionUpdate(x=env.message.x + 1, y=0.0, heading=0.0))
 
         pong.subscribe(keys.robot_key(swarm, Family.LOCALIZATION, 1), answer, threadsafe=True)
-        back = Inbox(1)
+        back = Collector()
         ping.subscribe(keys.robot_key(swarm, Family.LOCALIZATION, 2), back)
         await wait_routed(a, keys.robot_key(swarm, Family.LOCALIZATION, 1), Family.LOCALIZATION)
         await wait_routed(b, keys.robot_key(swarm, Family.LOCALIZATION, 2), Family.LOCALIZATION)
         ping.send(PositionUpdate(x=1.0, y=0.0, heading=0.0))
-        (env, _, _), = await back.wait()
+        (env,) = await back.wait(1, timeout=10.0)
         assert env.message.x == 2.0 and env.sender == 2
-        assert seen.items[0][2] is not threading.main_thread()  # it ran on Zenoh's thread
+        assert seen.threads[0] is not threading.main_thread()  # it ran on Zenoh's thread
         assert pong.stats.delivered["localization"] == 1 and pong.stats.sent["localization"] == 1
         # Bad input is still counted off the loop; a fresh frame behind it still answers.
         key = keys.robot_key(swarm, Family.LOCALIZATION, 1)
         a.put_raw(key, b"garbage")
-        older = seen.items[0][0].stamp_ns - 1  # a replay: older than what ping sent
+        older = seen.items[0].stamp_ns - 1  # a replay: older than what ping sent
         a.put_raw(key, encode(PositionUpdate(x=0.0, y=0.0, heading=0.0), 1, 0, older))
-        back.count, back.full = 2, asyncio.Event()
         ping.send(PositionUpdate(x=5.0, y=0.0, heading=0.0))
-        items = await back.wait()
-        assert items[-1][0].message.x == 6.0
+        items = await back.wait(2, timeout=10.0)
+        assert items[-1].message.x == 6.0
         assert pong.stats.rejected["malformed"] == 1 and pong.stats.rejected["stale"] == 1
         assert pong.stats.delivered["localization"] == 2
 
@@ -139,13 +116,13 @@ async def test_a_threadsafe_handler_on_a_shaped_link_runs_on_the_loop_through_th
         a, b = await _two_sessions(stack, swarm)
         sender = a.open_bus(1, link=link)
         receiver = b.open_bus(2, link=link, keep_link_samples=10)
-        inbox = Inbox(1)
+        inbox = Collector()
         receiver.subscribe(keys.family_pattern(swarm, Family.TASK), inbox, threadsafe=True)
         await wait_routed(a, keys.robot_key(swarm, Family.TASK, 1), Family.TASK)
         await sender.publish(TaskClaim(task_id=7, cost=1.0))
-        (env, _, thread), = await inbox.wait()
+        (env,) = await inbox.wait(1, timeout=10.0)
         assert env.message.task_id == 7
-        assert thread is threading.main_thread()
+        assert inbox.threads[0] is threading.main_thread()
         assert len(receiver.link_stats.rx_delay.samples) == 1  # the receive shaper saw it
 
 

@@ -10,8 +10,6 @@ import asyncio
 import dataclasses
 import itertools
 import math
-from collections.abc import Coroutine
-from typing import Any
 
 import numpy as np
 import pytest
@@ -24,17 +22,13 @@ from qswarm_net.links import (
     Medium,
     RxShaper,
     TxShaper,
-    VirtualClockLoop,
     profile,
 )
 
+from testkit import run_virtual
+
 ALPHA = 0.01
 N = 2500
-
-
-def run_virtual(coro: Coroutine[Any, Any, Any]) -> Any:
-    with asyncio.Runner(loop_factory=VirtualClockLoop) as runner:
-        return runner.run(coro)
 
 
 def rx_delays(link: LinkProfile, n: int) -> list[float]:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import math
-from collections.abc import Coroutine
 from typing import Any
 
 import numpy as np
@@ -19,9 +18,10 @@ from qswarm_net.links import (
     Medium,
     MediumConfig,
     TxShaper,
-    VirtualClockLoop,
     profile,
 )
+
+from testkit import run_virtual
 
 
 class FixedDraws:
@@ -32,11 +32,6 @@ class FixedDraws:
 
     def random(self) -> float:
         return self.values.pop(0) if len(self.values) > 1 else self.values[0]
-
-
-def run_virtual(coro: Coroutine[Any, Any, Any]) -> Any:
-    with asyncio.Runner(loop_factory=VirtualClockLoop) as runner:
-        return runner.run(coro)
 
 
 def aloha_profile(channels: int = 1) -> LinkProfile:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import itertools
-from collections.abc import Coroutine
 from typing import Any
 
 import pytest
@@ -20,18 +19,13 @@ from qswarm_net.links import (
     Medium,
     RxShaper,
     TxShaper,
-    VirtualClockLoop,
     profile,
     with_options,
 )
 
+from testkit import run_virtual
+
 NO_LOSS = LossConfig()
-
-
-def run_virtual(coro: Coroutine[Any, Any, Any]) -> Any:
-    """Run a coroutine on a loop whose clock jumps to the next timer (modelled time)."""
-    with asyncio.Runner(loop_factory=VirtualClockLoop) as runner:
-        return runner.run(coro)
 
 
 def lossless(name: str, **changes: Any) -> LinkProfile:

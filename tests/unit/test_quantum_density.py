@@ -15,11 +15,9 @@ from qswarm_net.quantum import (
     validate_density,
 )
 
+from testkit import random_states
+
 SEEDS = [0, 1, 2]
-
-
-def random_states(rng: np.random.Generator, n: int, d: int) -> np.ndarray:
-    return rng.normal(size=(n, d)) + 1j * rng.normal(size=(n, d))
 
 
 def unit(v: np.ndarray) -> np.ndarray:
@@ -29,7 +27,7 @@ def unit(v: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("seed", SEEDS)
 def test_density_matrix_is_the_outer_product(seed: int) -> None:
     rng = np.random.default_rng(seed)
-    psis = random_states(rng, 5, 8)
+    psis = random_states(rng, 5, 8, normalised=False)
     rhos = density_matrix(psis)
     assert rhos.shape == (5, 8, 8)
     for psi, rho in zip(psis, rhos, strict=True):
@@ -52,7 +50,7 @@ def test_density_matrix_normalises_and_refuses_zero() -> None:
 @pytest.mark.parametrize("seed", SEEDS)
 def test_swarm_density_is_the_weighted_sum(seed: int) -> None:
     rng = np.random.default_rng(seed)
-    psis = random_states(rng, 7, 4)
+    psis = random_states(rng, 7, 4, normalised=False)
     w = rng.random(7)
     expected = sum(
         wi / w.sum() * np.outer(unit(p), unit(p).conj()) for wi, p in zip(w, psis, strict=True)
@@ -98,7 +96,7 @@ def test_swarm_density_bad_states() -> None:
 @pytest.mark.parametrize("seed", SEEDS)
 def test_tensor_swarm_and_back(seed: int) -> None:
     rng = np.random.default_rng(seed)
-    rhos = np.stack([swarm_density(random_states(rng, 2, 2)) for _ in range(3)])
+    rhos = np.stack([swarm_density(random_states(rng, 2, 2, normalised=False)) for _ in range(3)])
     big = tensor_swarm(rhos)
     assert big.shape == (8, 8)
     np.testing.assert_allclose(big, np.kron(np.kron(rhos[0], rhos[1]), rhos[2]), atol=1e-15)

@@ -10,6 +10,8 @@ import pytest
 from qswarm_net.errors import InvalidStateError
 from qswarm_net.quantum import evolve_lindblad, evolve_unitary, lindblad_rhs, liouvillian
 
+from testkit import random_rho
+
 SEEDS = [0, 1, 2]
 SZ = np.diag([1.0, -1.0])
 SX = np.array([[0, 1.0], [1, 0]])
@@ -20,12 +22,6 @@ P0 = np.diag([1.0, 0])
 def random_hermitian(rng: np.random.Generator, d: int) -> np.ndarray:
     a = rng.normal(size=(d, d)) + 1j * rng.normal(size=(d, d))
     return (a + a.conj().T) / 2
-
-
-def random_rho(rng: np.random.Generator, d: int) -> np.ndarray:
-    x = rng.normal(size=(d, d)) + 1j * rng.normal(size=(d, d))
-    rho = x @ x.conj().T
-    return rho / np.trace(rho).real
 
 
 def random_jumps(rng: np.random.Generator, k: int, d: int) -> np.ndarray:

@@ -8,6 +8,8 @@ import pytest
 from qswarm_net.errors import ConfigError, InvalidStateError
 from qswarm_net.quantum import ESTIMATION_METHODS, estimate_evolution
 
+from testkit import random_rho
+
 SEEDS = [0, 1, 2]
 # The paper's 2-D example (E4), printed matrices.
 RHO0 = np.array([[0.75, 0, 0, 0.25], [0] * 4, [0] * 4, [0.25, 0, 0, 0.25]])
@@ -21,12 +23,6 @@ def tdist(a: np.ndarray, b: np.ndarray) -> float:
 def haar(rng: np.random.Generator, d: int) -> np.ndarray:
     q, r = np.linalg.qr(rng.normal(size=(d, d)) + 1j * rng.normal(size=(d, d)))
     return q * (np.diag(r) / abs(np.diag(r)))
-
-
-def random_rho(rng: np.random.Generator, d: int, rank: int | None = None) -> np.ndarray:
-    x = rng.normal(size=(d, rank or d)) + 1j * rng.normal(size=(d, rank or d))
-    rho = x @ x.conj().T
-    return rho / np.trace(rho).real
 
 
 def test_methods() -> None:

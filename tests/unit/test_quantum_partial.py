@@ -10,13 +10,9 @@ import pytest
 from qswarm_net.errors import InvalidStateError
 from qswarm_net.quantum import marginal, partial_trace
 
+from testkit import random_rho
+
 SEEDS = [0, 1, 2]
-
-
-def random_rho(rng: np.random.Generator, d: int, rank: int | None = None) -> np.ndarray:
-    x = rng.normal(size=(d, rank or d)) + 1j * rng.normal(size=(d, rank or d))
-    rho = x @ x.conj().T
-    return rho / np.trace(rho).real
 
 
 def reference_partial_trace(rho: np.ndarray, keep: list[int], dims: list[int]) -> np.ndarray:

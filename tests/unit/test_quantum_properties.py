@@ -8,6 +8,8 @@ from hypothesis import strategies as st
 
 from qswarm_net.quantum import fidelity, swarm_density, trace_distance, validate_density
 
+from testkit import random_rho
+
 # Deterministic and modest: the whole module runs in a few seconds.
 PROPERTIES = settings(
     max_examples=60,
@@ -19,17 +21,9 @@ PROPERTIES = settings(
 DIMS = st.sampled_from([2, 4, 8])
 
 
-def random_rho(seed: int, d: int, rank: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    x = rng.normal(size=(d, rank)) + 1j * rng.normal(size=(d, rank))
-    x *= rng.random(rank) ** 2  # uneven spectra
-    rho = x @ x.conj().T
-    return rho / np.trace(rho).real
-
-
 @st.composite
 def densities(draw: st.DrawFn, d: int) -> np.ndarray:
-    return random_rho(draw(st.integers(0, 2**32 - 1)), d, draw(st.integers(1, d)))
+    return random_rho(draw(st.integers(0, 2**32 - 1)), d, draw(st.integers(1, d)), uneven=True)
 
 
 @PROPERTIES

@@ -18,19 +18,9 @@ from qswarm_net.strategies import (
     strategy_params,
 )
 
+from testkit import random_rho, random_states
+
 unit = st.floats(0.0, 1.0, allow_nan=False)
-
-
-def random_density(rng: np.random.Generator, d: int, rank: int | None = None) -> np.ndarray:
-    """A random density matrix A A^dag / Tr, built without the code under test."""
-    a = rng.normal(size=(d, rank or d)) + 1j * rng.normal(size=(d, rank or d))
-    rho = a @ a.conj().T
-    return rho / np.trace(rho).real
-
-
-def random_states(rng: np.random.Generator, n: int, d: int) -> np.ndarray:
-    psi = rng.normal(size=(n, d)) + 1j * rng.normal(size=(n, d))
-    return psi / np.linalg.norm(psi, axis=1, keepdims=True)
 
 
 def pure(psi: np.ndarray) -> np.ndarray:
@@ -160,7 +150,7 @@ def test_cloud_sigma_shrinks_with_the_distance_and_has_a_floor():
 def test_cptp_model_decays_geometrically_exactly(cls, eta):
     rng = np.random.default_rng(11)
     rho_t = pure(random_states(rng, 1, 8)[0])
-    rho = random_density(rng, 8)
+    rho = random_rho(rng, 8)
     p = cls(eta=eta)
     d0 = trace_distance(rho, rho_t)
     for k in range(1, 31):
@@ -173,7 +163,7 @@ def test_pure_cptp_with_eta_one_reaches_the_target_in_one_step():
     target = random_states(rng, 1, 4)[0]
     p = PureCptpParams()  # eta = beta = 1 by default
     assert p.eta == 1.0 and p.beta == 1.0
-    projected = p.predict(random_density(rng, 4), pure(target))
+    projected = p.predict(random_rho(rng, 4), pure(target))
     np.testing.assert_allclose(projected, pure(target), atol=1e-15)
     # ... and on the robots: one update puts every robot on the target ray
     psis = random_states(rng, 12, 4)
@@ -186,7 +176,7 @@ def test_pure_cptp_with_eta_one_reaches_the_target_in_one_step():
        st.sampled_from(["hybrid", "cptp", "pure-cptp"]))
 def test_predictions_stay_valid_density_matrices(seed, d, rate, name):
     rng = np.random.default_rng(seed)
-    rho = random_density(rng, d, rank=int(rng.integers(1, d + 1)))
+    rho = random_rho(rng, d, rank=int(rng.integers(1, d + 1)))
     rho_t = pure(random_states(rng, 1, d)[0])
     if name == "hybrid":  # the most aggressive allowed corner: gamma_max + 3 noise = 1
         p = HybridParams(noise_rate=0.1, gamma_max=0.7, gamma_min=0.0)
@@ -200,7 +190,7 @@ def test_predictions_stay_valid_density_matrices(seed, d, rate, name):
 def test_hybrid_dephasing_shrinks_each_coherence_by_its_hamming_distance():
     # rho + r sum_q (Z_q rho Z_q - rho): element (i, j) gets the factor 1 - 2 r |i xor j|.
     rng = np.random.default_rng(3)
-    rho = random_density(rng, 8)
+    rho = random_rho(rng, 8)
     r = 0.04
     p = HybridParams(alpha=0.0, noise_rate=r)
     out = p.predict(rho, rho, rate=None)
@@ -211,7 +201,7 @@ def test_hybrid_dephasing_shrinks_each_coherence_by_its_hamming_distance():
 
 def test_hybrid_relaxation_without_noise_is_the_convex_map():
     rng = np.random.default_rng(8)
-    rho, rho_t = random_density(rng, 4), pure(random_states(rng, 1, 4)[0])
+    rho, rho_t = random_rho(rng, 4), pure(random_states(rng, 1, 4)[0])
     fixed = HybridParams(alpha=0.3, noise_rate=0.0)
     np.testing.assert_allclose(fixed.predict(rho, rho_t, rate=0.9), 0.7 * rho + 0.3 * rho_t,
                                atol=1e-15)

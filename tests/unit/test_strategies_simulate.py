@@ -11,11 +11,7 @@ from coordinator import CptpParams, HybridParams, simulate, strategy_params
 from qswarm_net.errors import ConfigError
 from qswarm_net.paper_examples import ten_robot_states, ten_robot_target_state
 
-
-def random_states(seed: int, n: int, d: int) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    psi = rng.normal(size=(n, d)) + 1j * rng.normal(size=(n, d))
-    return psi / np.linalg.norm(psi, axis=1, keepdims=True)
+from testkit import random_states
 
 
 def mixture_distance_bound(psis, target, weights, g_min, k):

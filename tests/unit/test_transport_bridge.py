@@ -9,31 +9,13 @@ import pytest
 
 from qswarm_net.transport import ThreadBridge
 
+from testkit import Collector
+
 pytestmark = pytest.mark.asyncio
 
 
-class Sink:
-    """The bridge's dispatch: keeps what arrives (on the loop), wakes a waiter per item."""
-
-    def __init__(self) -> None:
-        self.items: list = []
-        self.more = asyncio.Event()
-
-    def __call__(self, item) -> None:
-        assert threading.current_thread() is threading.main_thread()  # on the loop
-        self.items.append(item)
-        self.more.set()
-
-    async def wait(self, count: int) -> list:
-        async with asyncio.timeout(5):
-            while len(self.items) < count:
-                self.more.clear()
-                await self.more.wait()
-        return self.items
-
-
 async def test_items_from_another_thread_arrive_in_order_and_overflow_is_counted():
-    sink = Sink()
+    sink = Collector()  # the bridge's dispatch
     bridge = ThreadBridge(asyncio.get_running_loop(), sink, capacity=5)
 
     def producer() -> None:
@@ -48,10 +30,11 @@ async def test_items_from_another_thread_arrive_in_order_and_overflow_is_counted
     assert bridge.dropped == 2 and bridge.passed == 5
     bridge.push_many([8, 9])  # room again once drained
     assert (await sink.wait(7))[5:] == [8, 9]
+    assert all(t is threading.main_thread() for t in sink.threads)  # on the loop
 
 
 async def test_a_closed_bridge_drops_and_counts_everything():
-    sink = Sink()
+    sink = Collector()  # the bridge's dispatch
     bridge = ThreadBridge(asyncio.get_running_loop(), sink, capacity=10)
     bridge.push_many([1, 2])
     bridge.close()  # before the loop drained them: discarded, counted
