@@ -173,30 +173,38 @@ async def qswarm_process_async(*args: str, grace: float = 30.0,
 
 class Collector:
     """A handler that keeps what it is called with, from any thread, and lets a test wait
-    on the event loop until enough has come.
+    until enough has come: on the event loop (`wait`, `wait_for`, `wait_until`) or, in a
+    test without one, blocking (`block_until`).
 
-    Hand it where a callback goes: a subscription's `(env, key)`, a bridge's `(item)`, or
-    as a session receiver (`on_payload(key, payload, attachment)`). `items` holds each
-    call's first argument, `calls` all its arguments, `threads` the thread it ran on.
-    Create it on the event loop.
+    Hand it where a callback goes: a subscription's `(env, key)`, a bridge's `(item)`, a
+    raw Zenoh subscriber's `(sample)`, or as a session receiver (`on_payload(key, payload,
+    attachment)`). `items` holds `keep(*args)` of each call (default: its first argument),
+    `calls` all its arguments, `threads` the thread it ran on.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, keep: Callable[..., Any] | None = None) -> None:
         self.items: list = []
         self.calls: list[tuple] = []
         self.threads: list[threading.Thread] = []
         self.sub: Any = None
         """The subscription that feeds it, when `collect` made it."""
-        self._loop = asyncio.get_running_loop()
+        self._keep = keep if keep is not None else (lambda *args: args[0])
+        try:
+            self._loop: asyncio.AbstractEventLoop | None = asyncio.get_running_loop()
+        except RuntimeError:
+            self._loop = None
         self._loop_thread = threading.get_ident()
-        self._lock = threading.Lock()
+        self._cond = threading.Condition()
         self._more = asyncio.Event()
 
     def __call__(self, *args: Any) -> None:
-        with self._lock:
+        with self._cond:
             self.calls.append(args)
-            self.items.append(args[0])
+            self.items.append(self._keep(*args))
             self.threads.append(threading.current_thread())
+            self._cond.notify_all()
+        if self._loop is None:
+            return
         if threading.get_ident() == self._loop_thread:
             self._more.set()
         else:
@@ -211,7 +219,9 @@ class Collector:
         return [item for item in self.items if pred(item)]
 
     async def wait_until(self, condition: Callable[[list], Any], timeout: float = 5.0) -> list:
-        """Wait until `condition(items)` is true; the items. TimeoutError after `timeout` s."""
+        """Wait until `condition(items)` is true; the items. TimeoutError after `timeout` s.
+        Only for a collector made on the running event loop."""
+        assert self._loop is asyncio.get_running_loop(), "made outside this event loop"
         async with asyncio.timeout(timeout):
             while not condition(self.items):
                 self._more.clear()
@@ -229,11 +239,21 @@ class Collector:
         await self.wait_until(lambda items: len(self.matching(pred)) >= count, timeout)
         return self.matching(pred)
 
+    def block_until(self, condition: Callable[[list], Any], timeout: float = 5.0) -> list:
+        """Block this thread until `condition(items)` is true; the items. TimeoutError
+        after `timeout` s. Never on the event loop: it would stall it."""
+        with self._cond:
+            if not self._cond.wait_for(lambda: condition(self.items), timeout):
+                raise TimeoutError(f"not within {timeout:g} s; got {self.items!r}")
+            return self.items
 
-def collect(bus: Any, keyexpr: str, kinds: Any = None, **options: Any) -> Collector:
-    """A `Collector` subscribed on `bus` to `keyexpr` (`kinds`, `options`: as
-    `bus.subscribe`); the subscription is its `sub`. Call it on the event loop."""
-    collector = Collector()
+
+def collect(bus: Any, keyexpr: str, kinds: Any = None, *,
+            keep: Callable[..., Any] | None = None, **options: Any) -> Collector:
+    """A `Collector` (`keep`: what it keeps of a call) subscribed on `bus` to `keyexpr`
+    (`kinds`, `options`: as `bus.subscribe`); the subscription is its `sub`. Call it on the
+    event loop."""
+    collector = Collector(keep)
     collector.sub = bus.subscribe(keyexpr, collector, kinds=kinds, **options)
     return collector
 

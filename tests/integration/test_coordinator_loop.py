@@ -38,7 +38,7 @@ from protocol import (
 from qswarm_net.quantum import mix_states
 from qswarm_net.transport import SessionConfig, open_session
 
-from testkit import free_port
+from testkit import collect, free_port
 
 pytestmark = [pytest.mark.asyncio, pytest.mark.timeout(60)]
 
@@ -105,23 +105,9 @@ class ScriptedRobot:
             await self.bus.publish(StateReport(k, self.encoding, self.psi, 1.0, 2.0, 0.5))
 
 
-class Inbox:
-    """Every message of some kinds heard on a key, with an event per arrival."""
-
-    def __init__(self, bus, keyexpr: str, kinds: tuple) -> None:
-        self.items: list = []
-        self._more = asyncio.Event()
-        bus.subscribe(keyexpr, self._on, kinds=kinds)
-
-    def _on(self, env, key) -> None:
-        self.items.append(env.message)
-        self._more.set()
-
-    async def wait_for(self, predicate, timeout: float = 10.0) -> None:
-        async with asyncio.timeout(timeout):
-            while not predicate(self.items):
-                self._more.clear()
-                await self._more.wait()
+def _message(env, key):
+    """What the collectors keep of each envelope heard."""
+    return env.message
 
 
 def mission_config(n: int, **changes) -> CoordinatorConfig:
@@ -148,14 +134,16 @@ async def test_networked_loop_reproduces_the_offline_model(broadcast):
     async with swarm_session(f"coord-loop-{int(broadcast)}") as session:
         robots = [ScriptedRobot(session, i + 1, psis[i]) for i in range(n)]
         observer = session.open_bus(500, role=None)
-        summaries = Inbox(observer, keys.robot_key(session.swarm, "quantum", 0), (RoundSummary,))
-        complete = Inbox(observer, keys.global_key(session.swarm), (MissionComplete,))
+        summaries = collect(observer, keys.robot_key(session.swarm, "quantum", 0),
+                            (RoundSummary,), keep=_message)
+        complete = collect(observer, keys.global_key(session.swarm),
+                           (MissionComplete,), keep=_message)
         cfg = mission_config(n, strategy="hybrid", params=params, iterations=iterations,
                              arena=ARENA, broadcast=broadcast)
         _, task = await run_mission(session, robots, cfg)
         result = await asyncio.wait_for(task, 30)
-        await complete.wait_for(lambda items: len(items) == 1)
-        await summaries.wait_for(lambda items: len(items) == iterations + 1)
+        await complete.wait_until(lambda items: len(items) == 1, timeout=10.0)
+        await summaries.wait_until(lambda items: len(items) == iterations + 1, timeout=10.0)
 
     offline = simulate(psis, target_state("plane+s", TARGET, ARENA), "hybrid", params, iterations)
     ours = [r.trace_distance for r in result.rounds]
@@ -186,11 +174,12 @@ async def test_cptp_converges_to_the_tolerance_and_says_so():
     async with swarm_session("coord-cptp") as session:
         robots = [ScriptedRobot(session, i + 1, psis[i]) for i in range(n)]
         observer = session.open_bus(500, role=None)
-        complete = Inbox(observer, keys.global_key(session.swarm), (MissionComplete,))
+        complete = collect(observer, keys.global_key(session.swarm),
+                           (MissionComplete,), keep=_message)
         cfg = mission_config(n, iterations=60, tolerance=1e-3)
         coordinator, task = await run_mission(session, robots, cfg)
         result = await asyncio.wait_for(task, 30)
-        await complete.wait_for(lambda items: len(items) == 1)
+        await complete.wait_until(lambda items: len(items) == 1, timeout=10.0)
     assert result.converged and complete.items[0].success is True
     assert result.final_distance < 1e-3 <= result.rounds[-2].trace_distance
     assert len(result.rounds) < 61
@@ -271,12 +260,13 @@ async def test_mission_complete_is_repeated_on_a_lossy_link_while_robots_are_mem
         for i in range(n):  # members until the session closes
             ScriptedRobot(session, i + 1, psis[i])
         observer = session.open_bus(500, role=None)
-        complete = Inbox(observer, keys.global_key(session.swarm), (MissionComplete,))
+        complete = collect(observer, keys.global_key(session.swarm),
+                           (MissionComplete,), keep=_message)
         bus = session.open_bus(0, role="coordinator", link=profile(link))
         coordinator = Coordinator(bus, mission_config(n, iterations=1, deadline_s=None,
                                                       complete_repeats=2))
         result = await asyncio.wait_for(coordinator.run(), 30)
-        await complete.wait_for(lambda items: len(items) >= copies)
+        await complete.wait_until(lambda items: len(items) >= copies, timeout=10.0)
         await observer.aclose()  # what else it would hear comes after the mission's end
     assert len(result.rounds) == 2
     assert len(complete.items) == copies
@@ -385,12 +375,14 @@ async def test_tasks_and_roles_are_announced_and_claims_counted():
     async with swarm_session("coord-tasks") as session:
         robots = [ScriptedRobot(session, i + 1, psis[i]) for i in range(n)]
         observer = session.open_bus(500, role=None)
-        tasks = Inbox(observer, keys.family_pattern(session.swarm, "task"), (TaskAnnounce,))
-        roles = Inbox(observer, keys.family_pattern(session.swarm, "roles"), (RoleAssignment,))
+        tasks = collect(observer, keys.family_pattern(session.swarm, "task"),
+                        (TaskAnnounce,), keep=_message)
+        roles = collect(observer, keys.family_pattern(session.swarm, "roles"),
+                        (RoleAssignment,), keep=_message)
         cfg = mission_config(n, iterations=10_000, tasks=((1.0, 2.0), (5.0, 5.0)), leader=2)
         coordinator, task = await run_mission(session, robots, cfg)
-        await tasks.wait_for(lambda items: len(items) == 2)
-        await roles.wait_for(lambda items: len(items) == 1)
+        await tasks.wait_until(lambda items: len(items) == 2, timeout=10.0)
+        await roles.wait_until(lambda items: len(items) == 1, timeout=10.0)
         await robots[0].bus.publish(TaskClaim(2, 3.5))
         await robots[1].bus.publish(TaskClaim(2, 1.25))
         tally = coordinator.tasks.tasks[2]

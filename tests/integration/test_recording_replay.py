@@ -21,28 +21,9 @@ from qswarm_net.errors import ConfigError
 from qswarm_net.recording import iter_frames, replay, start_recorder
 from qswarm_net.transport import SessionConfig, open_session
 
-from testkit import free_port, wait_matching
+from testkit import Collector, free_port, wait_matching
 
 pytestmark = pytest.mark.asyncio
-
-
-class Inbox:
-    """A session receiver that keeps (key, payload) in arrival order."""
-
-    def __init__(self) -> None:
-        self.items: list[tuple[str, bytes]] = []
-        self._more = asyncio.Event()
-
-    def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
-        self.items.append((key, payload))
-        self._more.set()
-
-    async def wait(self, count: int, timeout: float = 10.0) -> list[tuple[str, bytes]]:
-        async with asyncio.timeout(timeout):
-            while len(self.items) < count:
-                self._more.clear()
-                await self._more.wait()
-        return self.items
 
 
 async def make_recording(path, swarm: str) -> list[tuple[str, bytes]]:
@@ -78,7 +59,7 @@ async def endpoints():
     source = SessionConfig(swarm=swarm, listen=(endpoint,))
     sink = SessionConfig(swarm=swarm, mode="client", connect=(endpoint,))
     async with open_session(source) as player, open_session(sink) as listener:
-        inbox = Inbox()
+        inbox = Collector(keep=lambda key, payload, attachment: (key, payload))
         listener.add_receiver(keys.swarm_pattern(swarm), inbox)
         await wait_matching(player, keys.robot_key(swarm, "status", 1))
         yield player, inbox
@@ -93,7 +74,7 @@ async def test_replay_reproduces_messages_and_order(tmp_path, endpoints):
     stats = await replay(player, tmp_path / "run.mcap", rate=rate)
     assert stats.published == len(recorded) and stats.passes == 1
     assert stats.duration_s >= (last - first) / 1e9 / rate  # it keeps the recorded spacing
-    assert await inbox.wait(len(recorded)) == recorded
+    assert await inbox.wait(len(recorded), timeout=10.0) == recorded
 
 
 async def test_replay_filters_keys_and_loops(tmp_path, endpoints):
@@ -117,7 +98,7 @@ async def test_replay_filters_keys_and_loops(tmp_path, endpoints):
     task.cancel()
     with pytest.raises(asyncio.CancelledError):
         await task
-    got = await inbox.wait(2 * len(quantum))
+    got = await inbox.wait(2 * len(quantum), timeout=10.0)
     assert got[: 2 * len(quantum)] == quantum + quantum
 
 

@@ -12,7 +12,7 @@ from qswarm_net.errors import JoinTimeoutError
 from qswarm_net.swarm import SwarmConfig, run_swarm
 from qswarm_net.transport import SessionConfig, _session, open_session
 
-from testkit import free_port
+from testkit import Collector, free_port
 
 pytestmark = pytest.mark.asyncio
 
@@ -47,23 +47,6 @@ async def test_a_mission_without_every_expected_robot_fails_and_names_how_many_c
         await robot.aclose()
 
 
-class Inbox:
-    def __init__(self) -> None:
-        self.keys: list[str] = []
-        self.more = asyncio.Event()
-
-    def __call__(self, env, key) -> None:
-        self.keys.append(key)
-        self.more.set()
-
-    async def wait(self, count: int) -> list[str]:
-        async with asyncio.timeout(5):
-            while len(self.keys) < count:
-                self.more.clear()
-                await self.more.wait()
-        return self.keys
-
-
 @pytest.mark.parametrize("grouped", [True, False])
 async def test_exact_keys_get_their_own_frames_grouped_or_not(grouped, monkeypatch):
     monkeypatch.setattr(_session, "PUBLISHER_LIMIT", 1)  # the second key is sent by KeyPut
@@ -71,10 +54,10 @@ async def test_exact_keys_get_their_own_frames_grouped_or_not(grouped, monkeypat
     async with open_session(_session_config(swarm, group_subscriptions=grouped)) as session:
         senders = {i: session.open_bus(i) for i in (3, 4, 5)}
         listener = session.open_bus(9)
-        inboxes = {i: Inbox() for i in (3, 4)}
+        inboxes = {i: Collector(keep=lambda env, key: key) for i in (3, 4)}
         subs = [listener.subscribe(keys.robot_key(swarm, Family.LOCALIZATION, i), inboxes[i])
                 for i in (3, 4)]
-        wildcard = Inbox()
+        wildcard = Collector(keep=lambda env, key: key)
         listener.subscribe(keys.family_pattern(swarm, Family.LOCALIZATION), wildcard)
         for i in (5, 3, 4, 4):
             senders[i].send(PositionUpdate(float(i), 0.0, 0.0))
@@ -82,7 +65,7 @@ async def test_exact_keys_get_their_own_frames_grouped_or_not(grouped, monkeypat
                                           for i in (5, 3, 4, 4)]
         assert await inboxes[3].wait(1) == [keys.robot_key(swarm, Family.LOCALIZATION, 3)]
         assert len(await inboxes[4].wait(2)) == 2
-        assert len(inboxes[3].keys) == 1  # nothing of 4 or 5
+        assert len(inboxes[3].items) == 1  # nothing of 4 or 5
         groups = session._groups
         assert bool(groups) is grouped
         for sub in subs:
@@ -90,4 +73,4 @@ async def test_exact_keys_get_their_own_frames_grouped_or_not(grouped, monkeypat
         assert not session._groups  # the family's subscriber went with its last key
         senders[3].send(PositionUpdate(3.0, 1.0, 0.0))
         assert len(await wildcard.wait(5)) == 5
-        assert len(inboxes[3].keys) == 1
+        assert len(inboxes[3].items) == 1

@@ -4,7 +4,6 @@ may connect, and what each identity may say (docs/security.md)."""
 from __future__ import annotations
 
 import json
-import threading
 from collections.abc import Iterator
 
 import pytest
@@ -13,7 +12,7 @@ import zenoh
 from qswarm_net.security import SecureFolder, init_secure, plan
 from qswarm_net.testing import free_endpoint
 
-from testkit import put_matched
+from testkit import Collector, put_matched
 
 SWARM = "sec"
 WAIT_S = 5.0
@@ -62,22 +61,11 @@ def _client(endpoint: str, **tls: str) -> zenoh.Config:
     return conf
 
 
-class Inbox:
-    """What a subscriber of `qswarm/<swarm>/**` received, with a wait for one key."""
-
-    def __init__(self, session: zenoh.Session) -> None:
-        self.keys: list[str] = []
-        self._cond = threading.Condition()
-        self._sub = session.declare_subscriber(f"qswarm/{SWARM}/**", self._on)
-
-    def _on(self, sample) -> None:
-        with self._cond:
-            self.keys.append(str(sample.key_expr))
-            self._cond.notify_all()
-
-    def wait_for(self, key: str) -> None:
-        with self._cond:
-            assert self._cond.wait_for(lambda: key in self.keys, WAIT_S), (key, self.keys)
+def _heard(session: zenoh.Session) -> Collector:
+    """The keys a subscriber of `qswarm/<swarm>/**` on `session` receives."""
+    inbox = Collector(keep=lambda sample: str(sample.key_expr))
+    inbox.sub = session.declare_subscriber(f"qswarm/{SWARM}/**", inbox)
+    return inbox
 
 
 def eventually(probe, what: str):
@@ -129,14 +117,14 @@ def test_a_tls_client_without_a_certificate_or_with_another_cas_is_refused(
 
 def test_a_robot_says_only_what_its_own_keys_allow(open_node):
     coordinator = open_node("coordinator")
-    inbox = Inbox(coordinator)
+    inbox = _heard(coordinator)
     robot = open_node("robot-2")
     forged = ["update/all", "update/2", "quantum/3", "global", "quantum/0", "status/3"]
     for key in forged:
         put_matched(robot, f"qswarm/{SWARM}/{key}", b"forged")
     put_matched(robot, f"qswarm/{SWARM}/quantum/2", b"own")  # after the forgeries, on the same link
-    inbox.wait_for(f"qswarm/{SWARM}/quantum/2")
-    assert inbox.keys == [f"qswarm/{SWARM}/quantum/2"]
+    inbox.block_until(lambda heard: f"qswarm/{SWARM}/quantum/2" in heard, WAIT_S)
+    assert inbox.items == [f"qswarm/{SWARM}/quantum/2"]
     fake = robot.liveliness().declare_token(f"qswarm/{SWARM}/alive/robot/3")
     own = robot.liveliness().declare_token(f"qswarm/{SWARM}/alive/robot/2")
     try:  # the forged token went first on the same link: it would be there by now
@@ -149,7 +137,7 @@ def test_a_robot_says_only_what_its_own_keys_allow(open_node):
 
 def test_only_the_coordinator_serves_its_state_and_commands_the_robots(open_node):
     robot = open_node("robot-1")
-    inbox = Inbox(robot)
+    inbox = _heard(robot)
     impostor = open_node("robot-2")
     key = f"qswarm/{SWARM}/coordinator/state"
     fake = impostor.declare_queryable(key, lambda q: q.reply(key, b"fake"))
@@ -161,15 +149,15 @@ def test_only_the_coordinator_serves_its_state_and_commands_the_robots(open_node
     fake.undeclare()
     put_matched(coordinator, f"qswarm/{SWARM}/update/all", b"u")
     put_matched(coordinator, f"qswarm/{SWARM}/global", b"g")
-    inbox.wait_for(f"qswarm/{SWARM}/global")
-    assert inbox.keys == [f"qswarm/{SWARM}/update/all", f"qswarm/{SWARM}/global"]
+    inbox.block_until(lambda heard: f"qswarm/{SWARM}/global" in heard, WAIT_S)
+    assert inbox.items == [f"qswarm/{SWARM}/update/all", f"qswarm/{SWARM}/global"]
 
 
 def test_an_observer_can_watch_but_not_publish(open_node):
     robot = open_node("robot-3")
     observer = open_node("observer")
-    inbox = Inbox(robot)
-    watching = Inbox(observer)
+    inbox = _heard(robot)
+    watching = _heard(observer)
     for key in ("global", "update/all", "quantum/0", "status/3"):
         put_matched(observer, f"qswarm/{SWARM}/{key}", b"observer")
     token = observer.liveliness().declare_token(f"qswarm/{SWARM}/alive/coordinator")
@@ -179,11 +167,12 @@ def test_an_observer_can_watch_but_not_publish(open_node):
     queryable = robot.declare_queryable(host, lambda q: q.reply(host, b"reports"))
     assert eventually(lambda: _replies(observer, host), "reply") == [b"reports"]
     queryable.undeclare()
-    assert inbox.keys == []
+    assert inbox.items == []
     assert f"qswarm/{SWARM}/alive/coordinator" not in _alive(robot)
     token.undeclare()
     put_matched(robot, f"qswarm/{SWARM}/quantum/3", b"robot")
-    watching.wait_for(f"qswarm/{SWARM}/quantum/3")  # the observer hears the robot
+    # the observer hears the robot
+    watching.block_until(lambda heard: f"qswarm/{SWARM}/quantum/3" in heard, WAIT_S)
 
 
 def test_two_routers_mesh_over_mutual_tls_and_both_apply_the_rules(tmp_path):
@@ -195,11 +184,12 @@ def test_two_routers_mesh_over_mutual_tls_and_both_apply_the_rules(tmp_path):
     coordinator = zenoh.open(mesh.session_config("coordinator").to_zenoh())  # on router-1
     robot = zenoh.open(mesh.session_config("robot-2").to_zenoh())  # prefers router-2
     try:
-        inbox = Inbox(coordinator)
+        inbox = _heard(coordinator)
         put_matched(robot, f"qswarm/{SWARM}/update/all", b"forged")
         put_matched(robot, f"qswarm/{SWARM}/quantum/2", b"own")
-        inbox.wait_for(f"qswarm/{SWARM}/quantum/2")  # across the mesh
-        assert inbox.keys == [f"qswarm/{SWARM}/quantum/2"]
+        # across the mesh
+        inbox.block_until(lambda heard: f"qswarm/{SWARM}/quantum/2" in heard, WAIT_S)
+        assert inbox.items == [f"qswarm/{SWARM}/quantum/2"]
         assert str(second.zid()) in {str(z) for z in robot.info.routers_zid()}
     finally:
         for session in (robot, coordinator, second, first):
