@@ -4,7 +4,7 @@ Run by hand: `python bench/bench_channel.py [--links lora-sf7,zigbee] [--process
 [--scale 1.0]`.
 
 For each link, four runs of the same seeded Poisson load of PositionUpdates
-(`qswarm_net.testing.channel_load`, the load of tests/integration/test_channel_processes.py,
+(tests/channel_load.py, the load of tests/integration/test_channel_processes.py,
 times `--scale` in nodes): all nodes in one process on a virtual clock (the model's exact
 answer: the reference), all nodes in one process in real time (what `qswarm run` does; its
 CPU is the baseline of the cost column), the nodes over K processes through a `qswarm
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # channel_load
 
 # (link, time scale, nodes, frames per node per modelled s, modelled s)
 LOADS = {
@@ -35,8 +35,9 @@ LOADS = {
 
 
 def main() -> None:
-    from qswarm_net.swarm._ids import format_ids, split_ids
-    from qswarm_net.testing.channel_load import compare, run_split
+    from qswarm_net.swarm import format_ids, split_ids
+
+    from channel_load import compare, run_split
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--links", default="lora-sf7,zigbee")

@@ -4,7 +4,7 @@ distribution as the same N nodes in one process (binomial and Kolmogorov-Smirnov
 for pure ALOHA on `lora-sf7` and 802.15.4 CSMA-CA on `zigbee`; and the same bounds tell
 apart K processes that each model their own channel, so the comparison can fail.
 
-Each run offers the same seeded Poisson load (`qswarm_net.testing.channel_load`:
+Each run offers the same seeded Poisson load (tests/channel_load.py:
 PositionUpdates from (seed, node) alone, each handed to its radio ahead of its time with its
 arrival time), so the runs differ only in how the channel is modelled. The one process runs
 on a virtual clock: the model's own answer, which the host's load cannot bend (a one-process
@@ -24,8 +24,9 @@ from __future__ import annotations
 
 import pytest
 
-from qswarm_net.swarm._ids import format_ids, split_ids
-from qswarm_net.testing.channel_load import compare, run_split
+from qswarm_net.swarm import format_ids, split_ids
+
+from channel_load import compare, run_split
 
 # (link, time scale, nodes, frames per node per modelled s, modelled s, processes)
 LOADS = {

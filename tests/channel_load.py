@@ -1,7 +1,8 @@
-"""A Poisson load on a swarm's radio channel from one process: tests and benches of the
-channel shared across processes run it as real processes.
+"""A Poisson load on a swarm's radio channel from one process: the test and the bench of the
+channel shared across processes (tests/integration/test_channel_processes.py,
+bench/bench_channel.py) run it as real processes with `run_split`.
 
-    python -m qswarm_net.testing.channel_load --ids 1-40 --link lora-sf7 --rate 0.1 \
+    python tests/channel_load.py --ids 1-40 --link lora-sf7 --rate 0.1 \
         --duration 60 [--channel shared -e tcp/127.0.0.1:PORT] --json OUT
 
 Each node sends PositionUpdates at exponential gaps of mean 1/`rate` modelled seconds,
@@ -17,10 +18,16 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import json
 import math
+import os
+import resource
+import selectors
+import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -110,7 +117,7 @@ async def run_load(args: argparse.Namespace) -> dict:
     """
     from protocol import encode, keys
     from qswarm_net.links import LinkStats, TxShaper, profile, with_options
-    from qswarm_net.swarm._ids import parse_ids
+    from qswarm_net.swarm import parse_ids
     from qswarm_net.transport import SessionConfig, connect_channel, open_session
 
     ids = parse_ids(args.ids)
@@ -215,16 +222,23 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+def _read_line(name: str, proc: subprocess.Popen, want: str, log: Path,
+               deadline: float) -> None:
+    """Read `proc`'s standard output until a line starts with `want`; RuntimeError naming
+    `name` if it ends first or `deadline` (time.monotonic) passes."""
+    assert proc.stdout is not None
+    with selectors.DefaultSelector() as sel:
+        sel.register(proc.stdout, selectors.EVENT_READ)
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0 or not sel.select(left):
+                raise RuntimeError(f"{name} did not say {want!r} in time")
+            line = proc.stdout.readline()
+            if not line:
+                raise RuntimeError(f"{name} exited with {proc.wait()} before {want!r}: "
+                                   f"{log.read_text()[-2000:]}")
+            if line.startswith(want):
+                return
 
 
 def run_split(folder, *, link: str, splits: list[str], channel: str, rate: float,
@@ -234,104 +248,67 @@ def run_split(folder, *, link: str, splits: list[str], channel: str, rate: float
     """Run the load over one process per id range of `splits` (real processes), with a
     channel service when `channel` is "shared" (`virtual`: one process on a virtual clock,
     the model's exact answer); the merged result of the processes, plus the service's
-    report under "service". Each process is stopped by its own pid.
+    report under "service". Each process is started and stopped by testkit's process
+    helpers (by its own pid, with a timeout).
 
     Raises RuntimeError naming the process that failed or timed out.
     """
-    import os
-    import resource
-    import signal
-    import subprocess
-    from pathlib import Path
+    from testkit import free_port, process, qswarm_process  # not needed by the children
 
     usage = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu_before = usage.ru_utime + usage.ru_stime
     wall_before = time.monotonic()
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    swarm = f"load{os.getpid()}x{_free_port()}"
+    swarm = f"load{os.getpid()}x{free_port()}"
     common = ["--link", link, "--seed", str(seed)]
     if time_scale is not None:
         common += ["--time-scale", repr(time_scale)]
-    procs: list[tuple[str, subprocess.Popen]] = []
-    logs: list = []
-
-    def log(name: str):
-        logs.append(open(folder / f"{name}.log", "w"))  # noqa: SIM115 (closed below)
-        return logs[-1]
-
-    service = None
-    connect: list[str] = []
     deadline = time.monotonic() + timeout
+    shared = channel == "shared"
+    with contextlib.ExitStack() as stack:
+        def log(name: str):
+            return stack.enter_context(open(folder / f"{name}.log", "w"))
 
-    def read_line(name: str, proc: subprocess.Popen, want: str) -> None:
-        import selectors
-
-        assert proc.stdout is not None
-        with selectors.DefaultSelector() as sel:
-            sel.register(proc.stdout, selectors.EVENT_READ)
-            while True:
-                left = deadline - time.monotonic()
-                if left <= 0 or not sel.select(left):
-                    raise RuntimeError(f"{name} did not say {want!r} in time")
-                line = proc.stdout.readline()
-                if not line:
-                    raise RuntimeError(f"{name} exited with {proc.wait()} before {want!r}: "
-                                       f"{(folder / (name + '.log')).read_text()[-2000:]}")
-                if line.startswith(want):
-                    return
-
-    try:
-        if channel == "shared":
-            endpoint = f"tcp/127.0.0.1:{_free_port()}"
-            args = [sys.executable, "-m", "qswarm_net", "channel", *common, "--swarm", swarm,
-                    "-l", endpoint, "--json", str(folder / "channel.json")]
-            if lag_s is not None:
-                args += ["--channel-lag", repr(lag_s)]
-            service = subprocess.Popen(args, stdout=subprocess.PIPE,
-                                       stderr=log("channel"), text=True)
-            read_line("channel", service, "channel of swarm")
+        connect: list[str] = []
+        service = None
+        if shared:
+            endpoint = f"tcp/127.0.0.1:{free_port()}"
+            lag = ["--channel-lag", repr(lag_s)] if lag_s is not None else []
+            service = stack.enter_context(qswarm_process(
+                "channel", *common, "--swarm", swarm, "-l", endpoint, "--json",
+                str(folder / "channel.json"), *lag, stdout=subprocess.PIPE,
+                stderr=log("channel")))
+            _read_line("channel", service, "channel of swarm", folder / "channel.log",
+                       deadline)
             connect = ["-e", endpoint]
+        procs: list[tuple[str, subprocess.Popen]] = []
         for k, ids in enumerate(splits):
             name = f"load-{k + 1}"
-            proc = subprocess.Popen(
-                [sys.executable, "-m", "qswarm_net.testing.channel_load", "--ids", ids, *common,
-                 "--rate", repr(rate), "--duration", repr(duration), "--channel", channel,
-                 "--swarm", swarm, *connect, "--json", str(folder / f"{name}.json"),
+            procs.append((name, stack.enter_context(process(
+                [sys.executable, __file__, "--ids", ids, *common, "--rate", repr(rate),
+                 "--duration", repr(duration), "--channel", channel, "--swarm", swarm,
+                 *connect, "--json", str(folder / f"{name}.json"),
                  *(["--virtual"] if virtual else [])],
-                stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                stderr=log(name), text=True)
-            procs.append((name, proc))
+                grace=5.0, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                stderr=log(name)))))
+        if not virtual:
+            for name, proc in procs:
+                _read_line(name, proc, "ready", folder / f"{name}.log", deadline)
+            go = f"go {time.time() + 0.5 + LEAD_S!r}\n"
+            for _, proc in procs:
+                assert proc.stdin is not None
+                proc.stdin.write(go)
+                proc.stdin.flush()
         for name, proc in procs:
-            if not virtual:
-                read_line(name, proc, "ready")
-        go = f"go {time.time() + 0.5 + LEAD_S!r}\n"
-        for _, proc in procs if not virtual else ():
-            assert proc.stdin is not None
-            proc.stdin.write(go)
-            proc.stdin.flush()
-        for name, proc in procs:
-            left = max(deadline - time.monotonic(), 0.1)
             try:
-                code = proc.wait(left)
+                code = proc.wait(max(deadline - time.monotonic(), 0.1))
             except subprocess.TimeoutExpired:
                 raise RuntimeError(f"{name} did not finish within {timeout:g} s") from None
             if code != 0:
                 raise RuntimeError(f"{name} exited with {code}: "
                                    f"{(folder / (name + '.log')).read_text()[-2000:]}")
-        if service is not None:
-            service.send_signal(signal.SIGINT)
-            service.wait(max(deadline - time.monotonic(), 5.0))
-    finally:
-        for _, proc in [*procs, *([("channel", service)] if service is not None else [])]:
-            if proc.poll() is None:
-                os.kill(proc.pid, signal.SIGKILL)
-                proc.wait()
-            for stream in (proc.stdin, proc.stdout):
-                if stream is not None:
-                    stream.close()
-        for f in logs:
-            f.close()
+        # leaving the block stops the service (SIGINT): it writes its report and ends
     parts = [json.loads((folder / f"load-{k + 1}.json").read_text())
              for k in range(len(splits))]
     out = {"offered": sum(p["offered"] for p in parts), "sent": sum(p["sent"] for p in parts),
@@ -341,5 +318,12 @@ def run_split(folder, *, link: str, splits: list[str], channel: str, rate: float
     out["cpu_s"] = usage.ru_utime + usage.ru_stime - cpu_before
     out["wall_s"] = time.monotonic() - wall_before
     if service is not None:
+        if service.returncode != 130:
+            raise RuntimeError(f"the channel service exited with {service.returncode}: "
+                               f"{(folder / 'channel.log').read_text()[-2000:]}")
         out["service"] = json.loads((folder / "channel.json").read_text())
     return out
+
+
+if __name__ == "__main__":
+    sys.exit(main())
