@@ -16,16 +16,13 @@ from __future__ import annotations
 import argparse
 import json
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-
-def _qswarm(*args: str) -> list[str]:
-    return [sys.executable, "-m", "qswarm_net", *args]
+from qswarm_net.swarm import qswarm_command
 
 
 def _flags(args: argparse.Namespace) -> list[str]:
@@ -40,7 +37,7 @@ def _round_p50(data: dict) -> float:
 def one_process(args: argparse.Namespace, folder: Path) -> dict:
     out = folder / "run.json"
     t0 = time.perf_counter()
-    subprocess.run(_qswarm("run", *_flags(args), "--json", str(out)), check=True,
+    subprocess.run(qswarm_command("run", *_flags(args), "--json", str(out)), check=True,
                    capture_output=True, timeout=600)
     total = time.perf_counter() - t0
     data = json.loads(out.read_text())
@@ -51,8 +48,8 @@ def one_process(args: argparse.Namespace, folder: Path) -> dict:
 
 def launched(args: argparse.Namespace, folder: Path, processes: int) -> dict:
     out = folder / f"launch-{processes}.json"
-    subprocess.run(_qswarm("launch", *_flags(args), "--processes", str(processes), "--json",
-                           str(out), "--logs", str(folder / f"logs-{processes}")),
+    subprocess.run(qswarm_command("launch", *_flags(args), "--processes", str(processes),
+                                  "--json", str(out), "--logs", str(folder / f"logs-{processes}")),
                    check=True, capture_output=True, timeout=600)
     data = json.loads(out.read_text())
     return {"processes": processes, "setup_s": data["time"]["setup_s"],

@@ -111,19 +111,19 @@ class _Counter:
             await asyncio.wait_for(self._reached.wait(), timeout)
 
 
-async def zenoh_rate(mode: str, n: int, buses: int, window: int, port: int, folder: Path,
+async def zenoh_rate(mode: str, n: int, buses: int, window: int, folder: Path,
                      *, record: bool = True) -> dict:
     """Frames/s through Zenoh into the recorder (or only a counter), flow-controlled so that
     nothing is dropped."""
     from contextlib import AsyncExitStack
 
     from qswarm_net.recording import start_recorder
-    from qswarm_net.transport import SessionConfig, free_port, open_session
+    from qswarm_net.transport import SessionConfig, open_session
 
-    from testkit import wait_matching
+    from testkit import free_port, wait_matching
 
     swarm = f"bench{mode}"
-    endpoint = f"tcp/127.0.0.1:{free_port(port)}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     async with AsyncExitStack() as stack:
         hub = await stack.enter_async_context(open_session(SessionConfig(swarm=swarm, listen=(endpoint,))))
         tap = hub
@@ -164,12 +164,14 @@ async def zenoh_rate(mode: str, n: int, buses: int, window: int, port: int, fold
                 "dropped": sink.bridge_dropped, "rejected": sink.rejected}
 
 
-async def burst_run(robots: int, rounds: int, port: int, folder: Path) -> dict:
+async def burst_run(robots: int, rounds: int, folder: Path) -> dict:
     """A 1 000-robot round at once (3 frames each), `rounds` times, no flow control."""
     from qswarm_net.recording import start_recorder
-    from qswarm_net.transport import SessionConfig, free_port, open_session
+    from qswarm_net.transport import SessionConfig, open_session
 
-    cfg = SessionConfig(swarm="benchburst", listen=(f"tcp/127.0.0.1:{free_port(port)}",))
+    from testkit import free_port
+
+    cfg = SessionConfig(swarm="benchburst", listen=(f"tcp/127.0.0.1:{free_port()}",))
     async with open_session(cfg) as hub:
         recorder = await start_recorder(hub, folder / "burst.mcap", overwrite=True)
         nodes = [hub.open_bus(i + 1, role=None) for i in range(robots)]
@@ -215,10 +217,10 @@ def main() -> None:
         file = file_rate(frames, args.messages, folder)
         print(f"floor (mcap add_message only)   {floor:>10,.0f} frames/s")
         print(f"file  (decode + McapFile.write) {file:>10,.0f} frames/s   {file / floor:5.2f} x floor")
-        for i, mode in enumerate(("hub", "tcp")):
-            bare = run(zenoh_rate(mode, args.messages, args.buses, args.window, 17900 + 50 * i,
-                                  folder, record=False))
-            r = run(zenoh_rate(mode, args.messages, args.buses, args.window, 17925 + 50 * i, folder))
+        for mode in ("hub", "tcp"):
+            bare = run(zenoh_rate(mode, args.messages, args.buses, args.window, folder,
+                                  record=False))
+            r = run(zenoh_rate(mode, args.messages, args.buses, args.window, folder))
             ok = r["received"] == r["written"] == args.messages and r["dropped"] == 0
             print(f"{mode:<5} (Zenoh only, counting)      {bare['rate']:>10,.0f} frames/s")
             print(f"{mode:<5} (Zenoh + recorder)          {r['rate']:>10,.0f} frames/s   "
@@ -226,7 +228,7 @@ def main() -> None:
                   f"{r['rate'] / bare['rate']:5.2f} x Zenoh only   "
                   f"received {r['received']} written {r['written']} dropped {r['dropped']} "
                   f"{'ok' if ok else 'FAILED'}")
-        b = run(burst_run(args.robots, args.rounds, 18000, folder))
+        b = run(burst_run(args.robots, args.rounds, folder))
         ok = b["received"] == b["written"] == b["frames"] and b["dropped"] == 0
         print(f"burst ({args.robots} robots x 3 frames x {args.rounds} rounds, no flow control) "
               f"{b['rate']:,.0f} frames/s end to end; published in {b['publish_s']:.2f} s; "

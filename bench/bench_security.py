@@ -30,23 +30,21 @@ from pathlib import Path
 
 import numpy as np
 
+from qswarm_net.swarm import qswarm_command
 
-def _qswarm(*args: str) -> list[str]:
-    return [sys.executable, "-m", "qswarm_net", *args]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # for testkit
 
 
-def _free_port() -> int:
-    import socket
+def _port() -> int:
+    from testkit import free_port
 
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
+    return free_port()
 
 
 def _secure_folder(folder: Path, robots: int, name: str) -> Path:
     from qswarm_net.security import init_secure, plan
 
-    return init_secure(folder / name, plan(robots=robots, port=_free_port()), force=True)
+    return init_secure(folder / name, plan(robots=robots, port=_port()), force=True)
 
 
 def _round_p50(data: dict) -> float:
@@ -59,7 +57,7 @@ def launched(args: argparse.Namespace, folder: Path, robots: int, secure: bool) 
     extra = ["--secure", str(_secure_folder(folder, robots, f"sec-{tag}"))] if secure else []
     t0 = time.perf_counter()
     proc = subprocess.run(
-        _qswarm("launch", "--robots", str(robots), "--processes", str(args.processes),
+        qswarm_command("launch", "--robots", str(robots), "--processes", str(args.processes),
                 "--iterations", str(args.rounds), "--tolerance", "0", "--strategy", "cptp",
                 "--join-timeout", "300", "--quiet", "--json", str(out),
                 "--logs", str(folder / f"logs-{tag}"), *extra),
@@ -89,12 +87,12 @@ def per_robot_sessions(args: argparse.Namespace, folder: Path, robots: int) -> d
     from qswarm_net.swarm import format_ids, split_ids
 
     out = folder / f"tcp-robot-{robots}.json"
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
-    children = [subprocess.Popen(_qswarm("router", "-l", endpoint), stdout=subprocess.DEVNULL)]
+    endpoint = f"tcp/127.0.0.1:{_port()}"
+    children = [subprocess.Popen(qswarm_command("router", "-l", endpoint), stdout=subprocess.DEVNULL)]
     try:
         time.sleep(1.0)
         coordinator = subprocess.Popen(
-            _qswarm("coordinator", "-e", endpoint, "--robots", str(robots), "--iterations",
+            qswarm_command("coordinator", "-e", endpoint, "--robots", str(robots), "--iterations",
                     str(args.rounds), "--tolerance", "0", "--strategy", "cptp",
                     "--join-timeout", "300", "--quiet", "--json", str(out)),
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -145,10 +143,10 @@ def sessions(args: argparse.Namespace, folder: Path, secure: bool) -> dict:
         router_args = ["router", "--secure", str(sec.path)]
         configs = [sec.session_config(f"robot-{i}") for i in range(1, n + 1)]
     else:
-        endpoint = f"tcp/127.0.0.1:{_free_port()}"
+        endpoint = f"tcp/127.0.0.1:{_port()}"
         router_args = ["router", "-l", endpoint]
         configs = [SessionConfig(mode="client", connect=(endpoint,))] * n
-    router = subprocess.Popen(_qswarm(*router_args), stdout=subprocess.PIPE,
+    router = subprocess.Popen(qswarm_command(*router_args), stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT)
     try:
         assert router.stdout is not None

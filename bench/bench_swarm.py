@@ -42,6 +42,8 @@ import numpy as np
 
 REPORT_BYTES = 89  # a StateReport of plane+s amplitudes (docs/protocol.md)
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # for testkit
+
 
 def mixing_bytes(robots: int) -> int:
     """The frame size of a MixingUpdate for `robots` robots."""
@@ -156,16 +158,15 @@ def measure_launch(robots: int, link: str, rounds: int) -> dict:
     processes). RSS is the largest of the processes (the children's peak)."""
     import tempfile
 
+    from testkit import run_qswarm
+
     with tempfile.TemporaryDirectory() as folder:
         out_json = f"{folder}/launch.json"
         t0 = time.perf_counter()
-        proc = subprocess.run(
-            [sys.executable, "-m", "qswarm_net", "launch", "--robots", str(robots),
-             "--processes", str(PROCESSES[0]), "--iterations", str(rounds), "--tolerance", "0",
-             "--link", link, "--strategy", "cptp", "--quiet", "--join-timeout", "300",
-             "--json", out_json],
-            capture_output=True, text=True, timeout=900 + robots * 0.1,
-        )
+        proc = run_qswarm("launch", "--robots", str(robots), "--processes", str(PROCESSES[0]),
+                          "--iterations", str(rounds), "--tolerance", "0", "--link", link,
+                          "--strategy", "cptp", "--quiet", "--join-timeout", "300",
+                          "--json", out_json, timeout=900 + robots * 0.1)
         total = time.perf_counter() - t0
         if proc.returncode != 0:
             raise RuntimeError(f"the launch of {robots} robots failed:\n{proc.stderr[-2000:]}")
@@ -193,7 +194,9 @@ def child(robots: int, link: str, rounds: int) -> None:
 
     from qswarm_net.quantum import limit_blas_threads
     from qswarm_net.swarm import SwarmConfig, open_swarm
-    from qswarm_net.transport import SessionConfig, free_port, run
+    from qswarm_net.transport import SessionConfig, run
+
+    from testkit import free_port
 
     limit_blas_threads(1)  # as `qswarm run` does it
     cpu: list[float] = []  # the process's CPU time (every thread) at each round's end
@@ -205,7 +208,7 @@ def child(robots: int, link: str, rounds: int) -> None:
             return await swarm.run(on_round=lambda record: cpu.append(time.process_time()))
 
     swarm = f"bench{robots}{link.replace('-', '')}"
-    session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(24000)}",))
+    session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port()}",))
     config = SwarmConfig(robots=robots, link=link, strategy="cptp", iterations=rounds,
                          tolerance=0.0, swarm=swarm, session=session, join_timeout_s=300.0)
     t0 = time.perf_counter()
@@ -238,7 +241,7 @@ def main() -> None:
     if args.child:
         child(args.child, args.links, args.rounds)
         return
-    from qswarm_net.transport import free_port
+    from testkit import free_port
 
     print(f"{'mode':>5} {'robots':>7} {'link':>8} {'floor ms':>9} {'p50 ms':>9} {'p99 ms':>9} "
           f"{'p50/floor':>9} {'p99/p50':>8} {'cpu/floor':>9} {'setup s':>8} {'RSS MB':>7}  "
@@ -249,7 +252,7 @@ def main() -> None:
                 rounds = args.rounds if robots < 10_000 else min(args.rounds, 5)
                 floors, ours = [], []
                 for _ in range(args.repeats):  # alternate, so that both see the same load
-                    floors.append(measure_floor(robots, max(rounds, 10), free_port(26000)))
+                    floors.append(measure_floor(robots, max(rounds, 10), free_port()))
                     ours.append(MODES[mode](robots, link, rounds))
                 floor = float(np.median([f["p50_ms"] for f in floors]))
                 p50 = float(np.median([o["p50_ms"] for o in ours]))

@@ -20,20 +20,23 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import random
+import sys
 import threading
 import time
 from collections.abc import Callable
 from contextlib import AsyncExitStack
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import zenoh
 
 from protocol import Family, PositionUpdate, TaskClaim, keys
-from qswarm_net.transport import SessionConfig, free_port, open_session, run
+from qswarm_net.transport import SessionConfig, open_session, run
 
 PAYLOAD = 100  # bytes, as in the raw figures in the spec
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))  # for testkit
 
 
 def _zconf(mode: str, listen: str | None = None, connect: str | None = None) -> zenoh.Config:
@@ -311,7 +314,9 @@ THROUGHPUTS: dict[str, Callable] = {
 
 
 def _endpoint() -> str:
-    return f"tcp/127.0.0.1:{free_port(19000 + random.randrange(10_000))}"
+    from testkit import free_port
+
+    return f"tcp/127.0.0.1:{free_port()}"
 
 
 def main() -> None:
