@@ -19,36 +19,17 @@ from protocol import (
 )
 from qswarm_net.errors import ConfigError
 from qswarm_net.recording import iter_frames, replay, start_recorder
-from qswarm_net.transport import SessionConfig, free_port, open_session
+from qswarm_net.transport import SessionConfig, open_session
 
-from testkit import wait_matching
+from testkit import Collector, free_port, wait_matching
 
 pytestmark = pytest.mark.asyncio
 
 
-class Inbox:
-    """A session receiver that keeps (key, payload) in arrival order."""
-
-    def __init__(self) -> None:
-        self.items: list[tuple[str, bytes]] = []
-        self._more = asyncio.Event()
-
-    def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
-        self.items.append((key, payload))
-        self._more.set()
-
-    async def wait(self, count: int, timeout: float = 10.0) -> list[tuple[str, bytes]]:
-        async with asyncio.timeout(timeout):
-            while len(self.items) < count:
-                self._more.clear()
-                await self._more.wait()
-        return self.items
-
-
-async def make_recording(path, swarm: str, port: int) -> list[tuple[str, bytes]]:
+async def make_recording(path, swarm: str) -> list[tuple[str, bytes]]:
     """Record real traffic of a few kinds, spaced in time; returns (topic, data) in file order."""
     rng = np.random.default_rng(9)
-    cfg = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port(port)}",))
+    cfg = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port()}",))
     async with open_session(cfg) as session:
         recorder = await start_recorder(session, path)
         robots = [session.open_bus(i) for i in (1, 2, 3)]
@@ -74,11 +55,11 @@ async def make_recording(path, swarm: str, port: int) -> list[tuple[str, bytes]]
 async def endpoints():
     """A replaying session and a fresh subscriber session connected to it."""
     swarm = "replay"
-    endpoint = f"tcp/127.0.0.1:{free_port(18850)}"
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     source = SessionConfig(swarm=swarm, listen=(endpoint,))
     sink = SessionConfig(swarm=swarm, mode="client", connect=(endpoint,))
     async with open_session(source) as player, open_session(sink) as listener:
-        inbox = Inbox()
+        inbox = Collector(keep=lambda key, payload, attachment: (key, payload))
         listener.add_receiver(keys.swarm_pattern(swarm), inbox)
         await wait_matching(player, keys.robot_key(swarm, "status", 1))
         yield player, inbox
@@ -86,20 +67,20 @@ async def endpoints():
 
 async def test_replay_reproduces_messages_and_order(tmp_path, endpoints):
     player, inbox = endpoints
-    recorded = await make_recording(tmp_path / "run.mcap", "replay", 18900)
+    recorded = await make_recording(tmp_path / "run.mcap", "replay")
     first, last = (f.log_time for f in (next(iter_frames(tmp_path / "run.mcap")),
                                          list(iter_frames(tmp_path / "run.mcap"))[-1]))
     rate = 2.0
     stats = await replay(player, tmp_path / "run.mcap", rate=rate)
     assert stats.published == len(recorded) and stats.passes == 1
     assert stats.duration_s >= (last - first) / 1e9 / rate  # it keeps the recorded spacing
-    assert await inbox.wait(len(recorded)) == recorded
+    assert await inbox.wait(len(recorded), timeout=10.0) == recorded
 
 
 async def test_replay_filters_keys_and_loops(tmp_path, endpoints):
     player, inbox = endpoints
     path = tmp_path / "run.mcap"
-    recorded = await make_recording(path, "replay", 18950)
+    recorded = await make_recording(path, "replay")
     quantum = [r for r in recorded if "/quantum/" in r[0]]
     published = 0
     done = asyncio.Event()
@@ -117,7 +98,7 @@ async def test_replay_filters_keys_and_loops(tmp_path, endpoints):
     task.cancel()
     with pytest.raises(asyncio.CancelledError):
         await task
-    got = await inbox.wait(2 * len(quantum))
+    got = await inbox.wait(2 * len(quantum), timeout=10.0)
     assert got[: 2 * len(quantum)] == quantum + quantum
 
 
