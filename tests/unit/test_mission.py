@@ -222,3 +222,9 @@ def test_no_mission_is_respelled_as_flags_for_a_child():
     for flag in ("--robots", "--strategy", "--seed", "--iterations", "--time-scale",
                  "--tolerance", "--encoding", "--target"):
         assert f'"{flag}"' not in source
+
+
+def test_the_example_mission_file_is_a_valid_mission():
+    path = ROOT / "examples" / "mission.toml"
+    mission = mission_from(read_mission_file(path), source=str(path))
+    assert mission.strategy_params and mission.agent  # it shows the tables too
