@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from enum import IntEnum
+
 from protocol.errors import ProtocolError, QswarmError
 
 __all__ = [
     "ConfigError",
+    "ExitCode",
     "InvalidStateError",
     "JoinTimeoutError",
     "LinkError",
@@ -14,6 +17,27 @@ __all__ = [
     "RecordingError",
     "TransportError",
 ]
+
+
+class ExitCode(IntEnum):
+    """The exit status of every `qswarm` command (a contract: values never change;
+    docs/cli.md tables which command returns which)."""
+
+    OK = 0
+    """The command did what it was asked (a mission completed, a router or service stopped
+    when asked, a helper found what it waited for)."""
+    FAILURE = 1
+    """The command ran but failed: a sweep with failed runs, an unexpected error, a helper
+    that timed out."""
+    CONFIG = 2
+    """Bad arguments or configuration: a flag out of range, a busy `--listen` port, flags
+    that differ from the mission's, a robot id already alive, another coordinator alive."""
+    UNREACHABLE = 3
+    """The swarm could not be reached or did not come together: no connection, no mission,
+    no channel service or no coordinator answer in time, or fewer robots than expected
+    within `--join-timeout`."""
+    INTERRUPTED = 130
+    """Stopped by SIGINT or SIGTERM (128 + SIGINT, as shells report it)."""
 
 
 class InvalidStateError(QswarmError, ValueError):
@@ -46,9 +70,10 @@ class ConfigError(QswarmError, ValueError):
 
 class JoinTimeoutError(QswarmError, TimeoutError):
     """Fewer robots than a mission expects became members within its join timeout: the
-    mission does not start with part of the swarm. Commands exit with code 3."""
+    mission does not start with part of the swarm. Commands exit with
+    ExitCode.UNREACHABLE."""
 
-    exit_code = 3
+    exit_code = ExitCode.UNREACHABLE
 
     def __init__(self, joined: int, expected: int, timeout_s: float) -> None:
         self.joined = joined

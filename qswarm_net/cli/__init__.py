@@ -12,7 +12,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from qswarm_net.errors import QswarmError
+from qswarm_net.errors import ExitCode, QswarmError
 
 # (subcommand, module, one-line help). The order is the order of `qswarm --help`.
 COMMANDS: tuple[tuple[str, str, str], ...] = (
@@ -69,14 +69,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()
-        return 2
+        return ExitCode.CONFIG
     try:
-        return int(args._run(args) or 0)
+        return int(args._run(args) or ExitCode.OK)
     except QswarmError as err:
         print(f"qswarm {args.command}: error: {err}", file=sys.stderr)
-        return int(getattr(err, "exit_code", 2))  # 2 bad input; 3 could not join (JoinError)
+        return int(getattr(err, "exit_code", ExitCode.CONFIG))
     except KeyboardInterrupt:
-        return 130
+        return ExitCode.INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

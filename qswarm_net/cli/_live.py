@@ -18,7 +18,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from typing import Any
 
-from qswarm_net.errors import ConfigError, ProtocolError, TransportError
+from qswarm_net.errors import ConfigError, ExitCode, ProtocolError, TransportError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 """Where `qswarm run` listens by default: a live verb given no endpoint connects there."""
@@ -28,8 +28,6 @@ QUEUE_CAPACITY = 65_536
 """Most samples a Tap holds for its reader; more are dropped and counted."""
 FRAGMENT_TIMEOUT_S = 30.0
 """Wall seconds after which an incomplete fragmented message is given up."""
-EXIT_UNREACHABLE = 3
-"""Exit status of a command that could not reach the swarm."""
 
 _RUST_LOCATION = re.compile(r"\s*\bat /\S+?\.rs:\d+\.?")
 
@@ -37,7 +35,7 @@ _RUST_LOCATION = re.compile(r"\s*\bat /\S+?\.rs:\d+\.?")
 class UnreachableError(TransportError):
     """No Zenoh session could be opened, or nothing answered, within the time allowed."""
 
-    exit_code = EXIT_UNREACHABLE
+    exit_code = ExitCode.UNREACHABLE
 
 
 def zenoh_reason(err: BaseException) -> str:
@@ -325,4 +323,4 @@ def print_line(text: str) -> None:
     except BrokenPipeError:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so that the flush at exit does not fail again
-        raise SystemExit(0) from None
+        raise SystemExit(ExitCode.OK) from None

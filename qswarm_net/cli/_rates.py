@@ -18,6 +18,7 @@ from qswarm_net.cli._live import (
     print_line,
     topic_keyexpr,
 )
+from qswarm_net.errors import ExitCode
 
 
 class RateMeter:
@@ -96,7 +97,7 @@ def run_rates(args: argparse.Namespace, text_row: Callable[[str, dict], str]) ->
         tap.close()
     finally:
         zsession.close()
-    return 0
+    return ExitCode.OK
 
 
 def _print_report(args: argparse.Namespace, report: dict, text_row) -> None:

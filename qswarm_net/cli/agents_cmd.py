@@ -64,8 +64,9 @@ async def _main(config, args: argparse.Namespace) -> int:
     import asyncio
 
     from qswarm_net.cli._flags import until_signal, write_json
+    from qswarm_net.errors import ExitCode
     from qswarm_net.swarm._agents import run_agents
-    from qswarm_net.swarm._errors import EXIT_INTERRUPTED, EXIT_OK, JoinError
+    from qswarm_net.swarm._errors import JoinError
     from qswarm_net.swarm._ids import format_ids
 
     ready = asyncio.Event()
@@ -105,7 +106,7 @@ async def _main(config, args: argparse.Namespace) -> int:
                 write_json(args.json, report.as_dict())
         if failure is not None:
             raise failure
-        return EXIT_INTERRUPTED if interrupted else EXIT_OK
+        return ExitCode.INTERRUPTED if interrupted else ExitCode.OK
 
     return await until_signal(work)
 

@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from qswarm_net.errors import ConfigError
+from qswarm_net.errors import ConfigError, ExitCode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,9 +28,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         json.dump(result, sys.stdout, indent=2)
         sys.stdout.write("\n")
-        return 0
+        return ExitCode.OK
     print_analysis(result, senders=args.senders, rounds=args.rounds)
-    return 0
+    return ExitCode.OK
 
 
 def _pick(points: list, n: int) -> list:

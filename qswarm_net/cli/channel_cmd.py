@@ -47,8 +47,8 @@ def run(args: argparse.Namespace) -> int:
 
 async def _main(config, args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import until_signal, write_json
+    from qswarm_net.errors import ExitCode
     from qswarm_net.swarm._channel import serve_channel
-    from qswarm_net.swarm._errors import EXIT_INTERRUPTED
 
     def ready(link: str) -> None:
         print(f"channel of swarm {config.session.swarm} on {link} "
@@ -61,7 +61,7 @@ async def _main(config, args: argparse.Namespace) -> int:
               flush=True)
         if args.json:
             write_json(args.json, report.as_dict())
-        return EXIT_INTERRUPTED
+        return ExitCode.INTERRUPTED
 
     return await until_signal(work)
 

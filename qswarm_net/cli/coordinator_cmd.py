@@ -46,8 +46,8 @@ async def _main(config, args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import summary_console, until_signal, write_json
     from qswarm_net.cli._progress import RoundProgress
     from qswarm_net.cli._summary import print_summary
+    from qswarm_net.errors import ExitCode
     from qswarm_net.swarm._coordinator import run_coordinator
-    from qswarm_net.swarm._errors import EXIT_INTERRUPTED, EXIT_OK
 
     console = Console(stderr=True)
     endpoints = ", ".join(config.session.listen_endpoints()
@@ -75,7 +75,7 @@ async def _main(config, args: argparse.Namespace) -> int:
         print_summary(summary_console(args), run.result, matrix=args.matrix)
         if args.json:
             write_json(args.json, run.result)
-        return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
+        return ExitCode.INTERRUPTED if run.interrupted else ExitCode.OK
 
     return await until_signal(work)
 

@@ -17,6 +17,7 @@ from qswarm_net.cli._live import (
     print_line,
     topic_keyexpr,
 )
+from qswarm_net.errors import ExitCode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -99,4 +100,4 @@ def run(args: argparse.Namespace) -> int:
     if malformed or tap.dropped or tap.incomplete:
         print(f"{malformed} malformed frames, {tap.dropped} samples dropped (output too slow), "
               f"{tap.incomplete} fragmented frames incomplete", file=sys.stderr, flush=True)
-    return 0
+    return ExitCode.OK

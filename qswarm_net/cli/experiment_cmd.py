@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from qswarm_net.errors import ConfigError
+from qswarm_net.errors import ConfigError, ExitCode
 
 EXPERIMENTS = ("latency",)
 
@@ -94,7 +94,7 @@ def sweep_config_from_args(args: argparse.Namespace) -> Any:  # SweepConfig
 def run(args: argparse.Namespace) -> int:
     if getattr(args, "experiment", None) is None:
         print(args._experiment_help())
-        return 2
+        return ExitCode.CONFIG
     if args.experiment not in EXPERIMENTS:  # pragma: no cover - argparse refuses it first
         allowed = ", ".join(EXPERIMENTS)
         raise ConfigError("experiment", f"{args.experiment!r} is not one of {allowed}")
@@ -122,7 +122,7 @@ def _latency(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         console.print("[yellow]interrupted: the files keep every finished run[/]")
         _plots_of(args, config)
-        return 130
+        return ExitCode.INTERRUPTED
     if not args.no_plots:
         for path in write_plots(report.rows, args.out, tolerance=config.tolerance,
                                 iterations=config.iterations):
@@ -132,7 +132,7 @@ def _latency(args: argparse.Namespace) -> int:
         f"{report.executed} runs executed ({report.failed} failed), {report.skipped} skipped; "
         f"wrote {report.csv_path} and {report.json_path}"
     )
-    return 1 if report.failed else 0
+    return ExitCode.FAILURE if report.failed else ExitCode.OK
 
 
 def _print_summary(rows: list, *, tolerance: float) -> None:

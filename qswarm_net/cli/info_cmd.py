@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from qswarm_net.errors import ConfigError
+from qswarm_net.errors import ConfigError, ExitCode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -25,9 +25,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         json.dump(summary, sys.stdout, indent=2)
         sys.stdout.write("\n")
-        return 0
+        return ExitCode.OK
     print_summary(summary, channels=args.channels)
-    return 0
+    return ExitCode.OK
 
 
 def _size(n: int) -> str:

@@ -6,6 +6,7 @@ import argparse
 import json
 
 from qswarm_net.cli._live import print_json, print_line
+from qswarm_net.errors import ExitCode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -59,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
                 print_json(kind_json(cls))
             else:
                 print_line(f"{cls.KIND:>3}  {cls.__name__:<18} {cls.FAMILY.value}")
-        return 0
+        return ExitCode.OK
     cls = resolve_kind(args.kind)
     if args.schema:
         print_line(json.dumps(json_schema(cls), indent=2))
@@ -69,4 +70,4 @@ def run(args: argparse.Namespace) -> int:
         print_line("\n".join(_kind_text(cls)))
         print_line("JSON Schema (--schema for it alone):")
         print_line(json.dumps(json_schema(cls), indent=2))
-    return 0
+    return ExitCode.OK

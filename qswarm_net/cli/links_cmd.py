@@ -7,7 +7,7 @@ import json
 import math
 from typing import TYPE_CHECKING, Any
 
-from qswarm_net.errors import ConfigError
+from qswarm_net.errors import ConfigError, ExitCode
 
 if TYPE_CHECKING:
     from qswarm_net.links import LinkProfile
@@ -40,9 +40,9 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         clean = [{k: _finite(v) for k, v in row.items()} for row in rows]
         print(json.dumps(clean, indent=2))
-        return 0
+        return ExitCode.OK
     _print_table(rows, args.payload, show_real=args.time_scale is not None)
-    return 0
+    return ExitCode.OK
 
 
 def _finite(value: Any) -> Any:

@@ -18,6 +18,7 @@ from qswarm_net.cli._live import (
     print_json,
     print_line,
 )
+from qswarm_net.errors import ExitCode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -129,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
             watcher.undeclare()
     finally:
         zsession.close()
-    return 0
+    return ExitCode.OK
 
 
 def _watch(events: queue.SimpleQueue, nodes: set[tuple[str, int]],

@@ -8,7 +8,7 @@ import json
 import sys
 from typing import TYPE_CHECKING
 
-from qswarm_net.errors import ConfigError
+from qswarm_net.errors import ConfigError, ExitCode
 from qswarm_net.files import write_text_atomic
 
 if TYPE_CHECKING:
@@ -63,10 +63,10 @@ def run(args: argparse.Namespace) -> int:
         text = json.dumps(rows_as_json(rows), indent=2) + "\n"
         if args.json == "-":
             sys.stdout.write(text)
-            return 0
+            return ExitCode.OK
         write_text_atomic(args.json, text, field="--json")
     _print_table(rows)
-    return 0
+    return ExitCode.OK
 
 
 def _run_table(args: argparse.Namespace) -> int:

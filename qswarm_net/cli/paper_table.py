@@ -17,6 +17,8 @@ import sys
 from dataclasses import dataclass
 from typing import Any
 
+from qswarm_net.errors import ExitCode
+
 __all__ = [
     "CHECKPOINTS",
     "PAPER_INITIAL",
@@ -168,9 +170,9 @@ def run_table(args: argparse.Namespace) -> int:
         text = json.dumps(data, indent=2) + "\n"
         if target == "-":
             sys.stdout.write(text)
-            return 0
+            return ExitCode.OK
         from qswarm_net.files import write_text_atomic
 
         write_text_atomic(target, text, field="--json")
     _print(initial, rows, variant)
-    return 0
+    return ExitCode.OK

@@ -16,7 +16,7 @@ from qswarm_net.cli._live import (
     print_json,
     zenoh_reason,
 )
-from qswarm_net.errors import ConfigError
+from qswarm_net.errors import ConfigError, ExitCode
 
 PUB_SENDER = 2**32 - 1
 """The default sender id of `qswarm pub`: the largest u32, which no robot of `qswarm run`
@@ -109,4 +109,4 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"published {cls.__name__} from {args.sender} #{seq} on {key} ({len(frame)} B)",
               file=sys.stderr, flush=True)
-    return 0
+    return ExitCode.OK

@@ -9,7 +9,7 @@ import signal
 import sys
 from typing import Any
 
-from qswarm_net.errors import ConfigError
+from qswarm_net.errors import ConfigError, ExitCode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -120,4 +120,4 @@ async def _main(args: argparse.Namespace, config: Any, metadata: dict[str, str])
             f"{recorder.bridge_dropped} dropped, {recorder.fragments} fragments)",
             file=sys.stderr, flush=True,
         )
-    return 0
+    return ExitCode.OK

@@ -8,6 +8,8 @@ import signal
 import sys
 from typing import Any
 
+from qswarm_net.errors import ExitCode
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._live import add_connect_timeout
@@ -104,4 +106,4 @@ async def _main(args: argparse.Namespace, config: Any) -> int:
     print(f"published {stats.published} messages{passes}"
           + (f", at most {stats.max_late_s * 1e3:.1f} ms late" if stats.passes else ""),
           file=sys.stderr, flush=True)
-    return 130 if interrupted and not args.loop else 0
+    return ExitCode.INTERRUPTED if interrupted and not args.loop else ExitCode.OK

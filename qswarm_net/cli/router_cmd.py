@@ -52,7 +52,7 @@ def listen_endpoints(session) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import until_signal
     from qswarm_net.cli._secure import session_from_args
-    from qswarm_net.swarm._errors import EXIT_INTERRUPTED
+    from qswarm_net.errors import ExitCode
     from qswarm_net.swarm._router import run_router
     from qswarm_net.transport import run as run_loop
 
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     async def work(stop) -> int:
         await run_router(session, stop, on_ready=ready)
         print("router stopped", flush=True)
-        return EXIT_INTERRUPTED
+        return ExitCode.INTERRUPTED
 
     return run_loop(until_signal(work))
 

@@ -8,6 +8,8 @@ import gc
 import signal
 from typing import Any
 
+from qswarm_net.errors import ExitCode
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._flags import add_swarm_flags
@@ -107,7 +109,7 @@ async def _main(config: Any, args: argparse.Namespace) -> int:
     print_summary(summary_console(args), result, matrix=args.matrix)
     if args.json:
         write_json(args.json, result.as_dict())
-    return 130 if interrupted else 0
+    return ExitCode.INTERRUPTED if interrupted else ExitCode.OK
 
 
 __all__ = ["add_arguments", "run", "swarm_config_from_args"]

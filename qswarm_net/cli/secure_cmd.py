@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 
+from qswarm_net.errors import ExitCode
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="secure_command", metavar="ACTION", required=True)
@@ -40,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"secure swarm {layout.swarm!r} in {path}: {len(layout.nodes())} nodes "
           f"({routers}; coordinator, channel, robot-1 .. robot-{layout.robots}, observer)")
     print(f"start with: qswarm router --secure {args.dir}", flush=True)
-    return 0
+    return ExitCode.OK
 
 
 __all__ = ["add_arguments", "run"]

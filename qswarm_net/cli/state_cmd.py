@@ -18,6 +18,7 @@ from qswarm_net.cli._live import (
     print_line,
 )
 from qswarm_net.cli._matrix import matrix_lines, population_lines
+from qswarm_net.errors import ExitCode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -86,4 +87,4 @@ def run(args: argparse.Namespace) -> int:
         print_json({name: json_value(value) for name, value in state.items()})
     else:
         print_line("\n".join(_text(state, args.matrix)))
-    return 0
+    return ExitCode.OK

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from qswarm_net.errors import ConfigError, QswarmError
+from qswarm_net.errors import ConfigError, ExitCode, QswarmError
 from qswarm_net.experiments._grid import RunSpec, SweepConfig, plan_runs
 from qswarm_net.experiments._metrics import histogram_quantiles, latency_quantiles
 from qswarm_net.experiments._results import (
@@ -108,7 +108,7 @@ async def run_launched(spec: RunSpec, *, port: int, swarm: str,
     merged, code = await launch(
         LaunchConfig(swarm=config, processes=spec.processes, router=router, log_dir=logs),
         stop=asyncio.Event(), say=said.append)
-    if code != 0 or merged is None:
+    if code != ExitCode.OK or merged is None:
         last = f"; {said[-1]}" if said else ""
         raise QswarmError(f"the launched swarm exited with code {code} (logs in {logs}){last}")
     shutil.rmtree(logs, ignore_errors=True)

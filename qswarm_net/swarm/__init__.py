@@ -19,10 +19,6 @@ from qswarm_net.swarm._coordinator import (
     run_coordinator,
 )
 from qswarm_net.swarm._errors import (
-    EXIT_CONFIG,
-    EXIT_CONNECT,
-    EXIT_INTERRUPTED,
-    EXIT_OK,
     JoinError,
     MissionMismatchError,
 )
@@ -51,10 +47,6 @@ from qswarm_net.swarm._supervisor import (
 
 __all__ = [
     "COORDINATOR_ID",
-    "EXIT_CONFIG",
-    "EXIT_CONNECT",
-    "EXIT_INTERRUPTED",
-    "EXIT_OK",
     "ROUTER_SESSIONS",
     "AgentsConfig",
     "AgentsHost",

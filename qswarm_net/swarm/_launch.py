@@ -12,9 +12,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from qswarm_net.errors import ConfigError
+from qswarm_net.errors import ConfigError, ExitCode
 from qswarm_net.swarm._config import SwarmConfig
-from qswarm_net.swarm._errors import EXIT_CONFIG, EXIT_CONNECT, EXIT_INTERRUPTED, EXIT_OK
 from qswarm_net.swarm._ids import format_ids, split_ids
 from qswarm_net.swarm._merge import merge_results
 from qswarm_net.swarm._supervisor import Child, Supervisor, tail
@@ -176,8 +175,9 @@ class _Launch:
 
     def may_restart(self, child: Child) -> bool:
         """A router or coordinator that crashed (a signal, or an unexpected error), while
-        restarts are left: 2 and 3 are refusals that a restart would only repeat."""
-        crashed = child.exit_code is not None and (child.exit_code < 0 or child.exit_code == 1)
+        restarts are left: CONFIG and UNREACHABLE are refusals that a restart would only repeat."""
+        crashed = child.exit_code is not None and (child.exit_code < 0
+                                                   or child.exit_code == ExitCode.FAILURE)
         return crashed and not child.expected_end and self.restarts[child.role] < MAX_RESTARTS
 
     async def supervise(self, stop: asyncio.Event, say: Callable[[str], None]) -> bool:
@@ -242,7 +242,7 @@ async def launch(
     cfg.log_dir.mkdir(parents=True, exist_ok=True)
 
     def on_exit(child: Child) -> None:
-        if child.expected_end or child.exit_code == 0:
+        if child.expected_end or child.exit_code == ExitCode.OK:
             return
         lines = tail(child.log)
         say(describe_exit(child) + "; last lines of its log:\n  " + "\n  ".join(lines))
@@ -266,7 +266,7 @@ async def launch(
             await supervisor.stop(agents, grace_s=AGENTS_GRACE_S)
         else:
             alive = [a for a in agents if a.exit_code is None]
-            if coordinator.exit_code == EXIT_OK and alive:
+            if coordinator.exit_code == ExitCode.OK and alive:
                 waits = [a.waiter for a in alive if a.waiter is not None]
                 await asyncio.wait(waits, timeout=AGENTS_GRACE_S)
     finally:
@@ -274,7 +274,8 @@ async def launch(
     coordinator = run.coordinator
     channel_died = run.channel is not None and run.channel.exit_code is not None and not (
         run.channel.expected_end)
-    code = 1 if channel_died and not stop.is_set() else _exit_code(coordinator, interrupted)
+    code = (ExitCode.FAILURE if channel_died and not stop.is_set()
+            else _exit_code(coordinator, interrupted))
     processes = [c.entry() for c in supervisor.children]
     merged = None
     if coordinator is not None and coordinator.json is not None and coordinator.json.is_file():
@@ -312,14 +313,15 @@ def channel_summary(channel: Child | None) -> dict | None:
             "busy_s": stats.get("busy_s"), "drops": stats.get("drops")}
 
 
-def _exit_code(coordinator: Child | None, interrupted: bool) -> int:
+def _exit_code(coordinator: Child | None, interrupted: bool) -> ExitCode:
     if interrupted:
-        return EXIT_INTERRUPTED
+        return ExitCode.INTERRUPTED
     if coordinator is None or coordinator.exit_code is None:
-        return EXIT_CONNECT
-    if coordinator.exit_code in (EXIT_OK, EXIT_CONFIG, EXIT_CONNECT, EXIT_INTERRUPTED):
-        return coordinator.exit_code
-    return 1
+        return ExitCode.UNREACHABLE
+    if coordinator.exit_code in (ExitCode.OK, ExitCode.CONFIG, ExitCode.UNREACHABLE,
+                                 ExitCode.INTERRUPTED):
+        return ExitCode(coordinator.exit_code)
+    return ExitCode.FAILURE
 
 
 def default_log_dir() -> Path:

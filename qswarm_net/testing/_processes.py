@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from qswarm_net.errors import ExitCode
 from qswarm_net.testing._errors import SwarmTimeoutError
 from qswarm_net.testing._naming import free_endpoint, unique_swarm_name
 
@@ -188,7 +189,7 @@ class ProcessSwarm:
             if proc.returncode is None:
                 proc.kill()
                 await proc.wait()
-        if proc.returncode != 0:
+        if proc.returncode != ExitCode.OK:
             raise SwarmTimeoutError(f"no round {k} within {timeout:g} s: {out.decode()} "
                                     f"{err.decode()[-2000:]}; logs in {self.log_dir}")
         return json.loads(out.decode().strip().splitlines()[-1])

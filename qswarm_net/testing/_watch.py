@@ -10,9 +10,11 @@ import asyncio
 import json
 import sys
 
+from qswarm_net.errors import ExitCode
+
 
 async def _watch(endpoint: str, swarm: str, k: int, timeout: float,
-                 members: list[int] | None = None) -> int:
+                 members: list[int] | None = None) -> ExitCode:
     import msgpack
 
     from protocol import keys
@@ -28,11 +30,11 @@ async def _watch(endpoint: str, swarm: str, k: int, timeout: float,
                     last.pop("rho_swarm", None)
                     if last["round"] >= k and (members is None or last["members"] == members):
                         print(json.dumps(last), flush=True)
-                        return 0
+                        return ExitCode.OK
                 await asyncio.sleep(0.05)
     except TimeoutError:
         print(json.dumps({"timeout": timeout, "last": last}), flush=True)
-        return 1
+        return ExitCode.FAILURE
 
 
 if __name__ == "__main__":  # pragma: no cover - a helper process

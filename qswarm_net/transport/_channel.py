@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import msgpack
 
 from protocol import ProtocolError, keys
-from qswarm_net.errors import LinkError, TransportError
+from qswarm_net.errors import ExitCode, LinkError, TransportError
 from qswarm_net.links import Fragmenter
 
 if TYPE_CHECKING:
@@ -78,15 +78,16 @@ class ChannelHost(Protocol):
 
 
 class ChannelError(TransportError):
-    """The shared channel's service models another link, time scale or seed (exit code 2)."""
+    """The shared channel's service models another link, time scale or seed (ExitCode.CONFIG)."""
 
-    exit_code = 2
+    exit_code = ExitCode.CONFIG
 
 
 class ChannelTimeoutError(ChannelError, TimeoutError):
-    """No channel service answered in time (exit code 3, as for a swarm that did not join)."""
+    """No channel service answered in time (ExitCode.UNREACHABLE, as for a swarm that did not
+    join)."""
 
-    exit_code = 3
+    exit_code = ExitCode.UNREACHABLE
 
 
 @dataclass(frozen=True, slots=True)
