@@ -5,6 +5,7 @@ Layout (`<s>` a swarm name, `<id>` a robot id in decimal, 0 = the coordinator):
     qswarm/<s>/<family>/<id>        robot traffic, by its sender (family: a Family value)
     qswarm/<s>/update/<id>          an update addressed to one robot
     qswarm/<s>/update/all           an update for every robot
+    qswarm/<s>/update/**            every update (pattern)
     qswarm/<s>/global               mission control, from the coordinator
     qswarm/<s>/alive/robot/<id>     a robot's liveliness token
     qswarm/<s>/alive/coordinator    the coordinator's liveliness token
@@ -19,6 +20,7 @@ its bookkeeping:
     qswarm-channel/<s>/info             the channel service: its profile and clock (queryable)
     qswarm-channel/<s>/job/<client>     frames a process's senders ask the channel to carry
     qswarm-channel/<s>/grant/<client>   the channel's answers to that process
+    qswarm-channel/<s>/**               all of it (pattern)
 
 A swarm name is 1 to 64 of `A-Z a-z 0-9 _ -`, so it is one key chunk with no wildcard or
 special character. A robot id is written in canonical decimal (no sign, no leading zero).
@@ -42,9 +44,11 @@ __all__ = [
     "alive_pattern",
     "alive_robot_key",
     "channel_grant_key",
+    "channel_grant_pattern",
     "channel_info_key",
     "channel_job_key",
     "channel_job_pattern",
+    "channel_pattern",
     "family_pattern",
     "global_key",
     "host_key",
@@ -55,7 +59,9 @@ __all__ = [
     "robot_key",
     "state_key",
     "swarm_pattern",
+    "swarm_prefix",
     "update_key",
+    "update_pattern",
     "validate_swarm",
 ]
 
@@ -116,6 +122,11 @@ def update_key(swarm: str, robot: int | None) -> str:
     return f"{p}update/{ALL}" if robot is None else f"{p}update/{_id('robot', robot)}"
 
 
+def update_pattern(swarm: str) -> str:
+    """`qswarm/<swarm>/update/**`: every update, addressed or for all."""
+    return f"{_prefix(swarm)}update/**"
+
+
 def global_key(swarm: str) -> str:
     """`qswarm/<swarm>/global`."""
     return f"{_prefix(swarm)}global"
@@ -164,6 +175,11 @@ def _channel_prefix(swarm: str) -> str:
     return f"{CHANNEL_ROOT}/{validate_swarm(swarm)}/"
 
 
+def channel_pattern(swarm: str) -> str:
+    """`qswarm-channel/<swarm>/**`: all of the swarm's channel traffic."""
+    return f"{_channel_prefix(swarm)}**"
+
+
 def channel_info_key(swarm: str) -> str:
     """`qswarm-channel/<swarm>/info`, the queryable of the swarm's channel service."""
     return f"{_channel_prefix(swarm)}info"
@@ -185,9 +201,19 @@ def channel_grant_key(swarm: str, client: str) -> str:
     return f"{_channel_prefix(swarm)}grant/{_chunk('client', client)}"
 
 
+def channel_grant_pattern(swarm: str) -> str:
+    """`qswarm-channel/<swarm>/grant/**`: the channel service's answers to every client."""
+    return f"{_channel_prefix(swarm)}grant/**"
+
+
 def host_pattern(swarm: str) -> str:
     """`qswarm/<swarm>/host/*`: every robot-hosting process of the swarm."""
     return f"{_prefix(swarm)}host/*"
+
+
+def swarm_prefix(swarm: str) -> str:
+    """`qswarm/<swarm>/`: what every key of the swarm starts with (not a key itself)."""
+    return _prefix(swarm)
 
 
 def swarm_pattern(swarm: str) -> str:

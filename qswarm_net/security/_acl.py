@@ -24,7 +24,7 @@ on every key.
 
 from __future__ import annotations
 
-from protocol import Family
+from protocol import Family, keys
 from qswarm_net.security._names import CHANNEL, COORDINATOR, OBSERVER, robot_name
 
 MESSAGES = ("put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
@@ -44,38 +44,38 @@ def _rule(rule_id: str, messages: tuple[str, ...], flows: tuple[str, ...],
 def robot_put_keys(swarm: str, robot_id: int) -> list[str]:
     """The keys robot `robot_id` may publish on: its own `<family>/<id>` keys, and its
     frames for the shared channel."""
-    return [*(f"qswarm/{swarm}/{family}/{robot_id}" for family in ROBOT_FAMILIES),
-            f"qswarm-channel/{swarm}/job/{robot_name(robot_id)}"]
+    return [*(keys.robot_key(swarm, family, robot_id) for family in ROBOT_FAMILIES),
+            keys.channel_job_key(swarm, robot_name(robot_id))]
 
 
 def coordinator_put_keys(swarm: str) -> list[str]:
     """The keys the coordinator may publish on: mission control, updates, and its own
     sender-0 keys (RoundSummary on quantum/0, task announcements, role assignments), and
     its frames for the shared channel."""
-    p = f"qswarm/{swarm}"
-    return [f"{p}/global", f"{p}/update/**", *(f"{p}/{family}/0" for family in ROBOT_FAMILIES),
-            f"qswarm-channel/{swarm}/job/{COORDINATOR}"]
+    return [keys.global_key(swarm), keys.update_pattern(swarm),
+            *(keys.robot_key(swarm, family, 0) for family in ROBOT_FAMILIES),
+            keys.channel_job_key(swarm, COORDINATOR)]
 
 
 def channel_put_keys(swarm: str) -> list[str]:
     """The keys the channel service may publish on: its answers to every client."""
-    return [f"qswarm-channel/{swarm}/grant/**"]
+    return [keys.channel_grant_pattern(swarm)]
 
 
 def access_control(swarm: str, *, robots: int, routers: list[str]) -> dict:
     """The `access_control` section of a router's config for a swarm of robots 1..`robots`."""
-    p = f"qswarm/{swarm}"
-    c = f"qswarm-channel/{swarm}"
-    coordinator_services = [f"{p}/coordinator/state", f"{p}/coordinator/mission"]
+    everything = [keys.swarm_pattern(swarm), keys.channel_pattern(swarm)]
+    coordinator_services = [keys.state_key(swarm), keys.mission_key(swarm)]
     rules = [
         _rule("mesh", MESSAGES, ("ingress", "egress"), ["**"]),
-        _rule("read", READ_MESSAGES, ("ingress",), [f"{p}/**", f"{c}/**"]),
-        _rule("deliver", MESSAGES, ("egress",), [f"{p}/**", f"{c}/**"]),
+        _rule("read", READ_MESSAGES, ("ingress",), everything),
+        _rule("deliver", MESSAGES, ("egress",), everything),
         _rule("channel-put", ("put",), ("ingress",), channel_put_keys(swarm)),
-        _rule("channel-serve", ("declare_queryable", "reply"), ("ingress",), [f"{c}/info"]),
+        _rule("channel-serve", ("declare_queryable", "reply"), ("ingress",),
+              [keys.channel_info_key(swarm)]),
         _rule("coordinator-put", ("put",), ("ingress",), coordinator_put_keys(swarm)),
         _rule("coordinator-token", ("liveliness_token",), ("ingress",),
-              [f"{p}/alive/coordinator"]),
+              [keys.alive_coordinator_key(swarm)]),
         _rule("coordinator-serve", ("declare_queryable", "reply"), ("ingress",),
               coordinator_services),
     ]
@@ -99,9 +99,9 @@ def access_control(swarm: str, *, robots: int, routers: list[str]) -> dict:
         rules += [
             _rule(f"{name}-put", ("put",), ("ingress",), robot_put_keys(swarm, robot_id)),
             _rule(f"{name}-token", ("liveliness_token",), ("ingress",),
-                  [f"{p}/alive/robot/{robot_id}"]),
+                  [keys.alive_robot_key(swarm, robot_id)]),
             _rule(f"{name}-serve", ("declare_queryable", "reply"), ("ingress",),
-                  [f"{p}/host/{name}"]),
+                  [keys.host_key(swarm, name)]),
         ]
         subjects.append({"id": name, "cert_common_names": [name]})
         policies.append({"id": name, "rules": [f"{name}-put", f"{name}-token", f"{name}-serve"],

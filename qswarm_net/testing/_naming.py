@@ -6,7 +6,7 @@ import os
 import secrets
 import socket
 
-from protocol.keys import swarm_pattern, validate_swarm
+from protocol.keys import ROOT, swarm_prefix, validate_swarm
 from qswarm_net.errors import ConfigError, ProtocolError
 
 LOOPBACK = "127.0.0.1"
@@ -44,10 +44,10 @@ def swarm_key(swarm: str, key: str) -> str:
     ConfigError for an empty key, a key with empty chunks or wildcards, or a full key of
     another swarm.
     """
-    base = swarm_pattern(swarm)[: -len("**")]  # "qswarm/<swarm>/"
+    base = swarm_prefix(swarm)
     if not isinstance(key, str) or not key.strip("/"):
         raise ConfigError("key", f"{key!r} is not a key such as 'quantum/3' or '{base}quantum/3'")
-    if key.startswith("qswarm/"):
+    if key.startswith(f"{ROOT}/"):
         if not key.startswith(base):
             raise ConfigError("key", f"{key!r} is not under this swarm's prefix {base!r}")
         full = key

@@ -22,6 +22,8 @@ from __future__ import annotations
 from collections import OrderedDict
 from dataclasses import dataclass
 
+from protocol.keys import ROOT
+
 __all__ = [
     "DEFAULT_AHEAD_S",
     "DEFAULT_MAX_AGE_S",
@@ -52,7 +54,7 @@ def expected_sender(key: str) -> int | None:
     coordinator's keys (`update/...`, `global`), None when the key does not say (a key
     that is not one of the swarm's data keys)."""
     parts = key.split("/")
-    if len(parts) < 3 or parts[0] != "qswarm":
+    if len(parts) < 3 or parts[0] != ROOT:
         return None
     family = parts[2]
     if family in _COORDINATOR_FAMILIES:
