@@ -158,10 +158,10 @@ class Coordinator:
         bus = self.bus
         if bus.announced:
             return
-        from qswarm_net.transport import live_tokens
+        from qswarm_net.transport import coordinator_alive
 
         key = keys.alive_coordinator_key(bus.swarm)
-        if await live_tokens(bus.session, key, timeout=timeout):
+        if await coordinator_alive(bus.session, timeout=timeout):
             raise ConfigError(
                 "swarm", f"another coordinator is alive on swarm {bus.swarm!r} ({key}); "
                 "stop it or choose another --swarm name")

@@ -46,12 +46,13 @@ def _node_of(key: str) -> tuple[str, int] | None:
 
 
 def _alive(zsession: Any, pattern: str, timeout: float) -> set[tuple[str, int]]:
+    from qswarm_net.transport import query_live_tokens
+
     nodes = set()
-    for reply in zsession.liveliness().get(pattern, timeout=timeout):
-        if reply.ok is not None:
-            node = _node_of(str(reply.ok.key_expr))
-            if node is not None:
-                nodes.add(node)
+    for key in query_live_tokens(zsession, pattern, timeout=timeout):
+        node = _node_of(key)
+        if node is not None:
+            nodes.add(node)
     return nodes
 
 

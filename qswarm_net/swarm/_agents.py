@@ -27,9 +27,9 @@ from protocol import PositionUpdate, StatusUpdate, keys
 from qswarm_net.errors import ConfigError
 from qswarm_net.swarm._announcement import MissionParams
 from qswarm_net.swarm._errors import JoinError
-from qswarm_net.swarm._join import alive_robots, join_session, wait_for_mission
+from qswarm_net.swarm._join import join_session, wait_for_mission
 from qswarm_net.swarm._stats import process_stats
-from qswarm_net.transport import SessionConfig
+from qswarm_net.transport import SessionConfig, alive_robots
 
 SNAPSHOT_PERIOD_S = 0.05
 """Wall seconds between refreshes of the host queryable's snapshot (when a report changed)."""

@@ -24,11 +24,11 @@ from qswarm_net.errors import ConfigError
 from qswarm_net.swarm._announcement import MissionParams
 from qswarm_net.swarm._config import SwarmConfig
 from qswarm_net.swarm._errors import JoinError
-from qswarm_net.swarm._join import alive_robots, coordinator_alive, join_channel, join_session
+from qswarm_net.swarm._join import join_channel, join_session
 from qswarm_net.swarm._local import COORDINATOR_ID
 from qswarm_net.swarm._round_trip import RoundTrips
 from qswarm_net.swarm._stats import process_stats
-from qswarm_net.transport import SessionConfig
+from qswarm_net.transport import SessionConfig, alive_robots, coordinator_alive
 
 MISSION_ID = 1
 COMPLETE_REPEATS = 3

@@ -97,39 +97,6 @@ async def wait_for_mission(session: SwarmSession, *, timeout: float) -> MissionP
         await asyncio.sleep(min(0.05, max(deadline - loop.time(), 0.0)))
 
 
-async def alive_tokens(session: SwarmSession, *, timeout: float = 1.0) -> list[str]:
-    """The key expressions of every liveliness token of the swarm alive now (a snapshot)."""
-    import zenoh
-
-    pattern = keys.alive_pattern(session.swarm)
-
-    def snapshot() -> list[str]:
-        out = []
-        replies = session.zenoh.liveliness().get(pattern, timeout=timeout)
-        for reply in replies:
-            ok = reply.ok
-            if ok is not None and ok.kind == zenoh.SampleKind.PUT:
-                out.append(str(ok.key_expr))
-        return out
-
-    return await asyncio.to_thread(snapshot)
-
-
-async def alive_robots(session: SwarmSession, *, timeout: float = 1.0) -> set[int]:
-    """Ids of the robots whose tokens are alive now."""
-    out = set()
-    for key in await alive_tokens(session, timeout=timeout):
-        head, _, tail = key.rpartition("/")
-        if head.endswith("/alive/robot") and tail.isdigit():
-            out.add(int(tail))
-    return out
-
-
-async def coordinator_alive(session: SwarmSession, *, timeout: float = 1.0) -> bool:
-    target = keys.alive_coordinator_key(session.swarm)
-    return target in await alive_tokens(session, timeout=timeout)
-
-
 async def join_channel(session: SwarmSession, link: LinkProfile, *, client: str,
                        timeout: float) -> None:
     """Send the frames of `session`'s nodes through the swarm's channel service (`qswarm

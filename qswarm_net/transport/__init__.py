@@ -20,7 +20,12 @@ from qswarm_net.transport._config import (
 from qswarm_net.transport._freshness import FrameOrder, expected_sender
 from qswarm_net.transport._loop import PreciseEventLoopPolicy, new_event_loop, run
 from qswarm_net.transport._membership import Membership, MembershipEvent
-from qswarm_net.transport._presence import live_tokens
+from qswarm_net.transport._presence import (
+    alive_robots,
+    coordinator_alive,
+    live_tokens,
+    query_live_tokens,
+)
 from qswarm_net.transport._qos import FAMILY_QOS, FamilyQos
 from qswarm_net.transport._session import SwarmSession, open_bus, open_session
 from qswarm_net.transport._stats import REJECTION_CAUSES, BusStats, LatencySamples
@@ -47,8 +52,10 @@ __all__ = [
     "SwarmSession",
     "ThreadBridge",
     "add_zenoh_arguments",
+    "alive_robots",
     "config_from_args",
     "connect_channel",
+    "coordinator_alive",
     "embedded_config",
     "expected_sender",
     "free_port",
@@ -56,5 +63,6 @@ __all__ = [
     "new_event_loop",
     "open_bus",
     "open_session",
+    "query_live_tokens",
     "run",
 ]

@@ -1,36 +1,56 @@
-"""Asking Zenoh which liveliness tokens are alive now (a query, not a subscription)."""
+"""Asking Zenoh which liveliness tokens are alive now (a query, not a subscription): the one
+liveliness query of the project, and the questions built on it (which robots, whether a
+coordinator). `SwarmSession.membership` and `SwarmSession.coordinator_alive` watch the same
+tokens instead, for a caller that asks often."""
 
 from __future__ import annotations
 
 import asyncio
 from typing import TYPE_CHECKING, Any
 
+from protocol import ProtocolError, keys
+
 if TYPE_CHECKING:
     from qswarm_net.transport._session import SwarmSession
 
-__all__ = ["live_tokens"]
+__all__ = ["alive_robots", "coordinator_alive", "live_tokens", "query_live_tokens"]
+
+
+def query_live_tokens(zsession: Any, keyexpr: str, *, timeout: float = 1.0) -> list[str]:
+    """The keys of the liveliness tokens matching `keyexpr` alive now, sorted, this
+    session's own included; blocks until every reachable node has answered or `timeout`
+    (s) has passed. `zsession` is a `zenoh.Session` (`SwarmSession.zenoh`)."""
+    import zenoh
+
+    found = set()
+    for reply in zsession.liveliness().get(keyexpr, timeout=timeout):
+        ok = reply.ok
+        if ok is not None and ok.kind == zenoh.SampleKind.PUT:
+            found.add(str(ok.key_expr))
+    return sorted(found)
 
 
 async def live_tokens(session: SwarmSession, keyexpr: str, *, timeout: float = 1.0) -> list[str]:
-    """The keys of the liveliness tokens matching `keyexpr` alive now, this session's own
-    included. Zenoh answers once every reachable node has; `timeout` bounds the wait (s)."""
-    import zenoh
+    """`query_live_tokens` on `session`, without blocking the event loop."""
+    return await asyncio.to_thread(query_live_tokens, session.zenoh, keyexpr, timeout=timeout)
 
-    loop = asyncio.get_running_loop()
-    done = loop.create_future()
-    found: list[str] = []
 
-    def on_reply(reply: Any) -> None:
-        ok = reply.ok
-        if ok is not None:
-            loop.call_soon_threadsafe(found.append, str(ok.key_expr))
+async def alive_robots(session: SwarmSession, *, timeout: float = 1.0) -> set[int]:
+    """Ids of the swarm's robots whose liveliness tokens are alive now."""
+    out = set()
+    for key in await live_tokens(session, keys.alive_pattern(session.swarm), timeout=timeout):
+        try:
+            parsed = keys.parse_key(key)
+        except ProtocolError:
+            continue
+        if parsed.family == keys.ALIVE and key != keys.alive_coordinator_key(parsed.swarm):
+            assert parsed.node is not None
+            out.add(parsed.node)
+    return out
 
-    def on_done() -> None:
-        loop.call_soon_threadsafe(lambda: done.done() or done.set_result(None))
 
-    session.zenoh.liveliness().get(
-        keyexpr, zenoh.handlers.Callback(on_reply, on_done, indirect=False), timeout=timeout
-    )
-    await asyncio.wait_for(done, timeout + 1.0)
-    await asyncio.sleep(0)  # let replies scheduled before `done` land
-    return sorted(set(found))
+async def coordinator_alive(session: SwarmSession, *, timeout: float = 1.0) -> bool:
+    """Whether a coordinator's token is alive in the swarm now (this session's own
+    included): the question to ask once, before announcing a coordinator."""
+    key = keys.alive_coordinator_key(session.swarm)
+    return bool(await live_tokens(session, key, timeout=timeout))

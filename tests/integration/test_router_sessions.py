@@ -29,8 +29,7 @@ async def test_three_hundred_client_sessions_on_one_router(process_swarm):
     import resource
 
     from protocol import keys
-    from qswarm_net.swarm._join import alive_robots
-    from qswarm_net.transport import open_session
+    from qswarm_net.transport import alive_robots, open_session
 
     soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
     need = 4 * CLIENTS + 256  # ~2 fds per client session here, and the suite's own
