@@ -30,23 +30,17 @@ from pathlib import Path
 
 import numpy as np
 
+from qswarm_net.transport import free_port
+
 
 def _qswarm(*args: str) -> list[str]:
     return [sys.executable, "-m", "qswarm_net", *args]
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
-
 def _secure_folder(folder: Path, robots: int, name: str) -> Path:
     from qswarm_net.security import init_secure, plan
 
-    return init_secure(folder / name, plan(robots=robots, port=_free_port()), force=True)
+    return init_secure(folder / name, plan(robots=robots, port=free_port(0)), force=True)
 
 
 def _round_p50(data: dict) -> float:
@@ -89,7 +83,7 @@ def per_robot_sessions(args: argparse.Namespace, folder: Path, robots: int) -> d
     from qswarm_net.swarm import format_ids, split_ids
 
     out = folder / f"tcp-robot-{robots}.json"
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    endpoint = f"tcp/127.0.0.1:{free_port(0)}"
     children = [subprocess.Popen(_qswarm("router", "-l", endpoint), stdout=subprocess.DEVNULL)]
     try:
         time.sleep(1.0)
@@ -145,7 +139,7 @@ def sessions(args: argparse.Namespace, folder: Path, secure: bool) -> dict:
         router_args = ["router", "--secure", str(sec.path)]
         configs = [sec.session_config(f"robot-{i}") for i in range(1, n + 1)]
     else:
-        endpoint = f"tcp/127.0.0.1:{_free_port()}"
+        endpoint = f"tcp/127.0.0.1:{free_port(0)}"
         router_args = ["router", "-l", endpoint]
         configs = [SessionConfig(mode="client", connect=(endpoint,))] * n
     router = subprocess.Popen(_qswarm(*router_args), stdout=subprocess.PIPE,

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import secrets
-import socket
 
 from protocol.keys import ROOT, swarm_prefix, validate_swarm
 from qswarm_net.errors import ConfigError, ProtocolError
@@ -19,10 +18,9 @@ def free_endpoint(host: str = LOOPBACK) -> str:
     for the same one; another process may still take it before Zenoh binds it, which
     `SwarmHandle` answers by retrying on a new port.
     """
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind((host, 0))
-        port = sock.getsockname()[1]
-    return f"tcp/{host}:{port}"
+    from qswarm_net.transport import free_port
+
+    return f"tcp/{host}:{free_port(0, host)}"
 
 
 def unique_swarm_name(prefix: str = "test") -> str:

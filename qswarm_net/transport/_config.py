@@ -122,10 +122,16 @@ def _check_endpoint(name: str, endpoint: str) -> None:
 
 
 def free_port(start: int = DEFAULT_PORT, host: str = "127.0.0.1", tries: int = 200) -> int:
-    """The first TCP port at or above `start` that can be bound on `host`.
+    """The first TCP port at or above `start` that can be bound on `host`; with `start` 0,
+    the port the kernel picks (so that parallel processes do not race for the same one).
 
-    Raises ConfigError when none of `tries` ports is free.
+    The port is free when this returns: another process may still take it before it is
+    bound again. Raises ConfigError when none of `tries` ports is free.
     """
+    if start == 0:
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+            sock.bind((host, 0))
+            return sock.getsockname()[1]
     for port in range(start, min(start + tries, 65_536)):
         with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
             try:
