@@ -107,7 +107,7 @@ async def join_channel(session: SwarmSession, link: LinkProfile, *, client: str,
     """
     from qswarm_net.transport import connect_channel
 
-    if link.is_ideal or session.shared.channel is not None:
+    if link.is_ideal or session.commons.channel is not None:
         return
-    session.shared.channel = await connect_channel(session, link, client=client,
+    session.commons.channel = await connect_channel(session, link, client=client,
                                                    timeout=timeout)

@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING, Any
 from protocol import Envelope, ProtocolError, encode, keys
 from protocol.registry import FAMILY_OF_KIND
 from qswarm_net.errors import TransportError
+from qswarm_net.transport._bus_host import BusHost, SessionCommons
 from qswarm_net.transport._membership import MembershipEvent
-from qswarm_net.transport._shared import BusHost, BusShared
 from qswarm_net.transport._stats import BusStats
 
 if TYPE_CHECKING:
@@ -45,8 +45,8 @@ class Subscription:
     subscription everything it uses when it makes it.
     """
 
-    __slots__ = ("_handler", "_lag_ns", "_lock", "_ms_per_ns", "_order", "_release", "_rx",
-                 "_shared", "_spawn", "_stats", "active", "keyexpr", "kinds", "off_loop")
+    __slots__ = ("_commons", "_handler", "_lag_ns", "_lock", "_ms_per_ns", "_order", "_release",
+                 "_rx", "_spawn", "_stats", "active", "keyexpr", "kinds", "off_loop")
 
     def __init__(
         self,
@@ -56,7 +56,7 @@ class Subscription:
         *,
         stats: BusStats,
         lock: threading.Lock,
-        shared: BusShared,
+        commons: SessionCommons,
         ms_per_ns: float,
         rx: RxShaper | None,
         spawn: Callable[[Awaitable[Any]], None],
@@ -70,15 +70,15 @@ class Subscription:
         self._handler = handler
         self._stats = stats
         self._lock = lock
-        self._shared = shared
+        self._commons = commons
         self._ms_per_ns = ms_per_ns
         self._rx = rx
         self._spawn = spawn
         self._release = release
-        self._order = shared.frame_order()
+        self._order = commons.frame_order()
         # frames through a shared channel reach Zenoh its lag after their modelled time
         # (docs/links.md): that is the swarm's timeline, not latency
-        channel = shared.channel
+        channel = commons.channel
         self._lag_ns = 0 if channel is None else round(channel.info.lag_s * 1e9)
 
     def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
@@ -96,13 +96,13 @@ class Subscription:
     def _reject_malformed(self, key: str, err: ProtocolError) -> None:
         with self._lock:
             self._stats.rejected["malformed"] += 1
-        self._shared.note_malformed(key, err)
+        self._commons.note_malformed(key, err)
 
     def _on_frame(self, key: str, frame: bytes) -> None:
         if not self.active:
             return
         try:
-            env = self._shared.decode(frame)
+            env = self._commons.decode(frame)
         except ProtocolError as err:
             self._reject_malformed(key, err)
             return
@@ -216,7 +216,7 @@ class Bus:
         if role not in ("robot", "coordinator", None):
             raise TransportError(f"role {role!r} is not 'robot', 'coordinator' or None")
         self._session = session
-        self._shared = session.shared
+        self._commons = session.commons
         self.node_id = node_id
         self.swarm = session.swarm
         self.role = role
@@ -232,7 +232,7 @@ class Bus:
         self._closed = False
         self._shaped = not self.link.is_ideal
         self._tx = None
-        channel = self._shared.channel
+        channel = self._commons.channel
         if self._shaped and medium is None and channel is not None:
             if channel.profile != self.link:
                 raise TransportError(f"node {node_id} is on link {self.link.name!r}, the "
@@ -240,9 +240,9 @@ class Bus:
             self.medium = None
             self._tx = channel.transmitter(node_id, self.link_stats)
         elif self._shaped:
-            self.medium = medium if medium is not None else self._shared.medium_for(self.link)
+            self.medium = medium if medium is not None else self._commons.medium_for(self.link)
             self._tx = TxShaper(self.link, self.medium, node_id=node_id, stats=self.link_stats,
-                                slack=self._shared.timer_slack())
+                                slack=self._commons.timer_slack())
         else:
             self.medium = medium
         self._token = None
@@ -294,8 +294,8 @@ class Bus:
         from qswarm_net.links import RxShaper
 
         return RxShaper(self.link, node_id=self.node_id, stats=self.link_stats,
-                        slack=self._shared.timer_slack(),
-                        max_sources=self._shared.trust.max_sources)
+                        slack=self._commons.timer_slack(),
+                        max_sources=self._commons.trust.max_sources)
 
     def _track(self, awaitable: Any) -> None:
         task = asyncio.ensure_future(awaitable)
@@ -391,7 +391,7 @@ class Bus:
                                  "async")
         codes = None if kinds is None else frozenset(cls.KIND for cls in kinds)
         sub = Subscription(
-            keyexpr, handler, codes, stats=self.stats, lock=self._lock, shared=self._shared,
+            keyexpr, handler, codes, stats=self.stats, lock=self._lock, commons=self._commons,
             ms_per_ns=self._ms_per_ns, rx=self._new_rx(), spawn=self._track,
             release=self._remove, off_loop=threadsafe,
         )

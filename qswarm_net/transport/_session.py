@@ -12,12 +12,12 @@ from protocol import Family, ProtocolError, keys
 from qswarm_net.errors import TransportError
 from qswarm_net.transport._bridge import ThreadBridge
 from qswarm_net.transport._bus import Bus
+from qswarm_net.transport._bus_host import SessionCommons
 from qswarm_net.transport._config import SessionConfig
 from qswarm_net.transport._freshness import Freshness
 from qswarm_net.transport._intake import Fanout, KeyGroup, group_of
 from qswarm_net.transport._membership import Membership
 from qswarm_net.transport._qos import FAMILY_QOS, RAW_QOS, FamilyQos
-from qswarm_net.transport._shared import BusShared
 
 if TYPE_CHECKING:
     from qswarm_net.links import LinkProfile, Medium
@@ -70,7 +70,7 @@ class SwarmSession:
         self._publishers: dict[str, Any] = {}
         self._buses: set[Bus] = set()
         self._queryables: list[Any] = []
-        self._shared = BusShared(Freshness(config.stamp_ahead_s, config.stamp_max_age_s,
+        self._commons = SessionCommons(Freshness(config.stamp_ahead_s, config.stamp_max_age_s,
                                            config.max_sources))
         self._membership: Membership | None = None
         self._closed = False
@@ -135,9 +135,9 @@ class SwarmSession:
         return self._bridge.dropped
 
     @property
-    def shared(self) -> BusShared:
+    def commons(self) -> SessionCommons:
         """What the buses of this session share (decoder memo, timer slack, media)."""
-        return self._shared
+        return self._commons
 
     @property
     def zenoh(self) -> Any:
@@ -252,7 +252,7 @@ class SwarmSession:
 
     def medium_for(self, profile: LinkProfile) -> Medium:
         """The radio medium every node on `profile` in this session shares."""
-        return self._shared.medium_for(profile)
+        return self._commons.medium_for(profile)
 
     def put_raw(self, key: str, payload: bytes, *, attachment: bytes | None = None) -> None:
         """Put raw bytes on `key`, bypassing codec and link (injection, replay)."""
@@ -339,8 +339,8 @@ class SwarmSession:
         """Close every bus, undeclare everything, close the Zenoh session."""
         if self._closed:
             return
-        if self._shared.channel is not None:
-            self._shared.channel.close()  # frames waiting for the channel service end now
+        if self._commons.channel is not None:
+            self._commons.channel.close()  # frames waiting for the channel service end now
         for bus in list(self._buses):
             await bus.aclose()
         self._closed = True

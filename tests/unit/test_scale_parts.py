@@ -10,8 +10,8 @@ from protocol import MixingUpdate, MoveIntent, PositionUpdate, StatusUpdate, enc
 from qswarm_net.links import profile
 from qswarm_net.swarm import ring_neighbours
 from qswarm_net.swarm._tuning import PERIODIC_HOST_RATE, periodic_period
+from qswarm_net.transport._bus_host import DECODE_MEMO, SessionCommons
 from qswarm_net.transport._intake import Fanout, group_of
-from qswarm_net.transport._shared import DECODE_MEMO, BusShared
 from robot_agent._handlers import gamma_in
 
 
@@ -100,20 +100,20 @@ def test_periodic_messages_keep_to_the_host_budget_on_any_link():
 
 
 def test_a_broadcast_is_decoded_once_though_other_frames_come_between_its_deliveries():
-    shared = BusShared()
+    commons = SessionCommons()
     target = np.full(8, 8**-0.5, dtype=np.complex128)
     broadcast = encode(MixingUpdate(3, target, np.arange(1, 101, dtype=np.uint32),
                                     np.full(100, 0.5)), 0, 1, 10**18)
-    first = shared.decode(broadcast)
+    first = commons.decode(broadcast)
     for robot in range(1, 101):  # each robot takes it, then its intent reaches 6 neighbours
-        assert shared.decode(broadcast) is first
+        assert commons.decode(broadcast) is first
         intent = encode(MoveIntent(1.0, 2.0, 0.0, 0.0, 1.0), robot, 1, 10**18)
-        env = shared.decode(intent)
-        assert all(shared.decode(intent) is env for _ in range(6))
+        env = commons.decode(intent)
+        assert all(commons.decode(intent) is env for _ in range(6))
         assert env.sender == robot
     others = [encode(MoveIntent(1.0, 2.0, 0.0, 0.0, 1.0), i, 2, 10**18)
               for i in range(DECODE_MEMO)]
     for frame in others:  # as many other frames as the memo holds push it out
-        shared.decode(frame)
-    again = shared.decode(broadcast)
+        commons.decode(frame)
+    again = commons.decode(broadcast)
     assert again is not first and again.message == first.message

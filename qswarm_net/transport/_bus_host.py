@@ -1,9 +1,10 @@
-"""What a session shares with the buses it hosts, and the interface a bus sees of it.
+"""The session a bus lives on, as the bus sees it: `BusHost`, and the `SessionCommons` it
+holds for all of its buses.
 
 A `Bus` knows its session only through `BusHost`, so the bus module never imports the
 session module; `SwarmSession` satisfies it. What the buses of one session have in common
 (one decoder memo, one log of malformed senders, one timer-slack estimate, one radio medium
-per link profile) lives in one `BusShared` that the session owns.
+per link profile, the channel client) lives in one `SessionCommons` that the session owns.
 """
 
 from __future__ import annotations
@@ -23,13 +24,13 @@ if TYPE_CHECKING:
 log = logging.getLogger("qswarm_net.transport")
 
 DECODE_MEMO = 4
-"""Frames a session's decoder memo holds (`BusShared.decode`)."""
+"""Frames a session's decoder memo holds (`SessionCommons.decode`)."""
 MALFORMED_LOG_LIMIT = 10_000
 """Most sender keys remembered for 'logged once' warnings about malformed frames."""
 
 
-class BusShared:
-    """State shared by every bus of one session. Safe to use from Zenoh's threads too
+class SessionCommons:
+    """What every bus of one session has in common. Safe to use from Zenoh's threads too
     (`decode` and `note_malformed`), since off-loop receivers decode there."""
 
     __slots__ = ("_malformed_logged", "_mediums", "_memo", "_timer_slack", "channel", "trust")
@@ -109,7 +110,7 @@ class BusHost(Protocol):
     def closed(self) -> bool: ...
 
     @property
-    def shared(self) -> BusShared: ...
+    def commons(self) -> SessionCommons: ...
 
     @property
     def membership(self) -> Membership: ...
