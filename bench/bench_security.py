@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from protocol.keys import robot_name
 from qswarm_net.transport import free_port
 
 
@@ -137,7 +138,7 @@ def sessions(args: argparse.Namespace, folder: Path, secure: bool) -> dict:
     if secure:
         sec = SecureFolder.open(_secure_folder(folder, n, "sec-sessions"))
         router_args = ["router", "--secure", str(sec.path)]
-        configs = [sec.session_config(f"robot-{i}") for i in range(1, n + 1)]
+        configs = [sec.session_config(robot_name(i)) for i in range(1, n + 1)]
     else:
         endpoint = f"tcp/127.0.0.1:{free_port(0)}"
         router_args = ["router", "-l", endpoint]

@@ -13,6 +13,9 @@ Layout (`<s>` a swarm name, `<id>` a robot id in decimal, 0 = the coordinator):
     qswarm/<s>/coordinator/mission  the mission's parameters (queryable, JSON)
     qswarm/<s>/host/<name>          a process hosting robots: their last reports (queryable)
 
+A robot's node name (`robot_name`: `robot-<id>`) is the key chunk of its process's host
+queryable and of its channel client, and its certificate's common name in a secure swarm.
+
 Beside the swarm's tree, the shared radio channel of a swarm split over processes
 (docs/links.md) has its own, so that recorders and observers of `qswarm/<s>/**` never see
 its bookkeeping:
@@ -57,6 +60,7 @@ __all__ = [
     "mission_key",
     "parse_key",
     "robot_key",
+    "robot_name",
     "state_key",
     "swarm_pattern",
     "swarm_prefix",
@@ -70,6 +74,7 @@ CHANNEL_ROOT = "qswarm-channel"
 ALIVE = "alive"
 COORDINATOR = "coordinator"
 ALL = "all"
+ROBOT_PREFIX = "robot-"
 
 _SWARM = re.compile(r"[A-Za-z0-9_-]{1,64}")
 _ROBOT_FAMILIES = frozenset(f.value for f in Family) - {Family.UPDATE.value, Family.GLOBAL.value}
@@ -109,6 +114,14 @@ def _family(family: Family | str) -> str:
     except ValueError:
         allowed = ", ".join(f.value for f in Family)
         raise ProtocolError("family", f"{family!r} is not a family; allowed: {allowed}") from None
+
+
+def robot_name(robot_id: int) -> str:
+    """`robot-<robot_id>`, the node name of robot `robot_id` (see the module docstring).
+
+    Raises ProtocolError for an id that is not an int in [0, 2**32 - 1].
+    """
+    return f"{ROBOT_PREFIX}{_id('robot_id', robot_id)}"
 
 
 def robot_key(swarm: str, family: Family | str, sender: int) -> str:

@@ -206,7 +206,8 @@ class RobotAgent:
         self.bus.announce()  # presence only once it can hear MissionStart (idempotent)
         try:
             async with asyncio.TaskGroup() as tg:
-                sender = tg.create_task(self._outbox.run(), name=f"robot-{self.robot_id}-send")
+                sender = tg.create_task(self._outbox.run(),
+                                        name=f"{keys.robot_name(self.robot_id)}-send")
                 timers = self._start_timers(tg)
                 self.started.set()
                 self._notify()
@@ -297,7 +298,7 @@ class RobotAgent:
             run_periodic(jobs, phase=state.timer_phase, stop=self._timers_stop,
                          clock=state.clock, wall_until=state.steps.wall_until,
                          watch=state.steps.watch),
-            name=f"robot-{self.robot_id}-timers",
+            name=f"{keys.robot_name(self.robot_id)}-timers",
         )
 
     def _timers_stop(self) -> bool:

@@ -27,6 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from protocol import keys
     from qswarm_net.cli._secure import secure_folder, session_from_args
     from qswarm_net.errors import ConfigError
     from qswarm_net.links import profile
@@ -41,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
     robot_session = None
     if secure_folder(args) is not None:  # one session and identity a robot
         def robot_session(robot_id: int):
-            return session_from_args(args, embedded=False, node=f"robot-{robot_id}")
+            return session_from_args(args, embedded=False, node=keys.robot_name(robot_id))
 
         session = robot_session(ids[0])
         for robot_id in ids[1:]:  # every robot has an identity, before any session opens

@@ -6,15 +6,18 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from protocol.keys import ROBOT_PREFIX, robot_name
 from qswarm_net.errors import ConfigError
+
+__all__ = ["CHANNEL", "COORDINATOR", "OBSERVER", "ROUTER", "Node", "parse_node", "robot_name",
+           "router_names"]
 
 ROUTER = "router"
 COORDINATOR = "coordinator"
 CHANNEL = "channel"
 OBSERVER = "observer"
-ROBOT_PREFIX = "robot-"
 
-_ROBOT = re.compile(r"robot-([1-9][0-9]*)")
+_ROBOT = re.compile(re.escape(ROBOT_PREFIX) + r"([1-9][0-9]*)")
 _ROUTER = re.compile(r"router(?:-([1-9][0-9]*))?")
 
 
@@ -27,10 +30,6 @@ class Node:
     name: str
     role: str
     robot_id: int | None = None
-
-
-def robot_name(robot_id: int) -> str:
-    return f"{ROBOT_PREFIX}{robot_id}"
 
 
 def router_names(count: int) -> list[str]:

@@ -144,7 +144,7 @@ class AgentsHost:
         timeout = self.config.join_timeout_s
         if self.sessions:
             for robot_id, session in self.sessions.items():
-                await join_channel(session, self.link, client=f"robot-{robot_id}",
+                await join_channel(session, self.link, client=keys.robot_name(robot_id),
                                    timeout=timeout)
         else:
             name = self.config.name or f"agents-{os.getpid()}"
@@ -190,7 +190,7 @@ class AgentsHost:
     async def start(self) -> None:
         """Start every robot; each announces itself once it listens."""
         for robot_id, agent in self.agents.items():
-            self.tasks[robot_id] = asyncio.create_task(agent.run(), name=f"robot-{robot_id}")
+            self.tasks[robot_id] = asyncio.create_task(agent.run(), name=keys.robot_name(robot_id))
         started = asyncio.gather(*(a.started.wait() for a in self.agents.values()))
         await asyncio.wait([started, *self.tasks.values()], return_when=asyncio.FIRST_COMPLETED)
         if not started.done():
@@ -202,7 +202,7 @@ class AgentsHost:
         self._refresh()
         if self.sessions:  # each robot answers for itself alone, under its own name
             for robot_id, session in self.sessions.items():
-                session.declare_queryable(keys.host_key(session.swarm, f"robot-{robot_id}"),
+                session.declare_queryable(keys.host_key(session.swarm, keys.robot_name(robot_id)),
                                           lambda robot_id=robot_id: self.provide_own(robot_id))
             return
         name = self.config.name or f"agents-{os.getpid()}"

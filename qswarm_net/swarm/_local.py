@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from protocol import PositionUpdate, StatusUpdate
+from protocol import PositionUpdate, StatusUpdate, keys
 from qswarm_net.errors import ConfigError, TransportError
 from qswarm_net.swarm._config import SwarmConfig, ring_neighbours
 from qswarm_net.swarm._description import RunDescription
@@ -181,7 +181,7 @@ class Swarm:
         self.agents[robot_id] = agent
         self._agent_buses[robot_id] = bus
         self._agent_sessions[robot_id] = session
-        task = asyncio.create_task(agent.run(), name=f"robot-{robot_id}")
+        task = asyncio.create_task(agent.run(), name=keys.robot_name(robot_id))
         self._agent_tasks[robot_id] = task
         started = asyncio.ensure_future(agent.started.wait())
         await asyncio.wait([started, task], return_when=asyncio.FIRST_COMPLETED)
