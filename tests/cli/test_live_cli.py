@@ -131,7 +131,8 @@ def test_echo_decodes_fragmented_broadcast_updates(endpoint):
 
 
 def test_echo_of_a_key_expression_follows_the_rounds(endpoint):
-    lines = json_lines(live(endpoint, "echo", f"qswarm/{SWARM}/quantum/0", "--count", "3").stdout)
+    key = keys.robot_key(SWARM, "quantum", 0)
+    lines = json_lines(live(endpoint, "echo", key, "--count", "3").stdout)
     assert [m["kind"] for m in lines] == ["RoundSummary"] * 3
     rounds = [m["message"]["round"] for m in lines]
     assert rounds == sorted(rounds) and len(set(rounds)) == 3
@@ -173,7 +174,7 @@ def test_bw_measures_the_frames_and_the_fragments_they_took(endpoint):
 
 def test_pub_sends_one_typed_message_that_echo_receives(endpoint):
     watch = subprocess.Popen(
-        [*QSWARM, "echo", f"qswarm/{SWARM}/status/*", "--duration", "30", "--json",
+        [*QSWARM, "echo", keys.family_pattern(SWARM, "status"), "--duration", "30", "--json",
          "-e", endpoint, "--swarm", SWARM],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -202,7 +203,7 @@ def test_interface_describes_the_fields_echo_prints(endpoint):
     assert names == ["round", "encoding", "amplitudes", "x", "y", "proximity"]  # docs/protocol.md
     assert "m" in next(f for f in kind["fields"] if f["name"] == "x")["description"]
     schema = kind["schema"]
-    report = json_lines(live(endpoint, "echo", f"qswarm/{SWARM}/quantum/2", "--count", "1")
+    report = json_lines(live(endpoint, "echo", keys.robot_key(SWARM, "quantum", 2), "--count", "1")
                         .stdout)[0]["message"]
     assert set(report) == set(schema["properties"]) and set(schema["required"]) <= set(report)
     types = {"integer": int, "number": (int, float), "array": list}

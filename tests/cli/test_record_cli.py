@@ -175,7 +175,7 @@ def test_info_prints_tables_and_json(tmp_path):
     assert info["metadata"]["qswarm"]["seed"] == "4"
     table = qswarm("info", str(path))
     assert table.returncode == 0, table.stderr
-    for text in ("qswarm.StatusUpdate", "qswarm/cli/status/1", "seed", "per channel"):
+    for text in ("qswarm.StatusUpdate", keys.robot_key("cli", "status", 1), "seed", "per channel"):
         assert text in table.stdout
 
 

@@ -215,7 +215,7 @@ async def test_a_flood_of_new_senders_costs_bounded_tables(steady):
             for lo in range(0, senders, batch):
                 now = time.time_ns()
                 for i in range(lo, lo + batch):
-                    z.put(f"qswarm/{swarm.name}/task/{1000 + i}",
+                    z.put(keys.robot_key(swarm.name, "task", 1000 + i),
                           encode(TaskClaim(100_000 + i, 1.0), 1000 + i, 0, now),
                           congestion_control=_BLOCK)
                 await swarm.wait_until(lambda n=lo + batch: delivered() >= n * len(buses),
@@ -239,7 +239,7 @@ async def test_fragment_headers_claiming_huge_frames_allocate_nothing(steady, tm
         _be_patient(swarm)
         recorder = await start_recorder(swarm.swarm.hub, tmp_path / "r.mcap")
         try:
-            key = f"qswarm/{swarm.name}/quantum/5"
+            key = keys.robot_key(swarm.name, "quantum", 5)
             header = struct.Struct("<BIHH")  # tag, message id, index, count (docs/links.md)
             chunk = b"\x00" * 1472
             puts = [(key, chunk, header.pack(0xF1, 7000 + i, 0, 65_535)) for i in range(300)]

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from statistics import mean
 
+from protocol import keys
 from qswarm_net.experiments import SweepConfig, run_sweep
 from qswarm_net.transport import free_port
 
@@ -79,7 +80,7 @@ def test_outside_subscriber_reads_a_fragmenting_swarm_without_the_package():
         if line["kind"] == "StateReport":
             psi = np.asarray(body["amplitudes"])
             assert psi.shape == (8, 2) and abs(np.sum(psi**2) - 1) < 1e-3
-            assert line["key"] == f"qswarm/outside/quantum/{line['sender']}"
+            assert line["key"] == keys.robot_key("outside", "quantum", line['sender'])
         elif line["kind"] == "MixingUpdate":
             assert body["robot_ids"] == [1, 2, 3] and len(body["gammas"]) == 3
     by_sender: dict[int, list[int]] = {}

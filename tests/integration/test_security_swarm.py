@@ -98,7 +98,7 @@ async def test_robot_2s_credentials_cannot_stop_steer_or_inflate_a_secure_swarm(
     state = await procs.wait_round(1)
     observer = await procs.observer()
     mission = json.loads((await observer.query(keys.mission_key(swarm), timeout=2.0))[0])
-    held = await asyncio.to_thread(_attack, procs.session_config("robot-2"), swarm,
+    held = await asyncio.to_thread(_attack, procs.session_config(keys.robot_name(2)), swarm,
                                    mission["mission_id"], state["round"])
     try:
         members = await procs.wait_state(lambda s: s["round"] >= state["round"] + 5,
@@ -140,8 +140,9 @@ async def test_robot_2s_credentials_cannot_stop_steer_or_inflate_a_secure_swarm(
     assert "observer may not publish on" in procs.log(refused)
     own = await procs.supervisor.start(  # robot 1's own topics, as robot 1: allowed
         "replay", "replay-robot-1", ["replay", str(tmp_path / "run.mcap"), "--secure",
-                                     str(procs.folder.path), "--as", "robot-1", "--keys",
-                                     f"qswarm/{swarm}/*/1", "--rate", "1000", "--delay", "0"])
+                                     str(procs.folder.path), "--as", keys.robot_name(1), "--keys",
+                                     f"{keys.swarm_prefix(swarm)}*/1", "--rate", "1000",
+                                     "--delay", "0"])
     assert await procs.wait_exit(own) == 0, procs.log(own)
     assert "published" in procs.log(own)
 
@@ -167,12 +168,13 @@ def _submit_as_robot_1(config, swarm: str, timeout: float) -> list:
 
     session = zenoh.open(config.to_zenoh())
     try:
-        sub = session.declare_subscriber(keys.channel_grant_key(swarm, "robot-1"), on_grant)
-        put_matched(session, keys.channel_job_key(swarm, "robot-2"),
+        grants = keys.channel_grant_key(swarm, keys.robot_name(1))
+        sub = session.declare_subscriber(grants, on_grant)
+        put_matched(session, keys.channel_job_key(swarm, keys.robot_name(2)),
                     encode_jobs([(2, 5, 0.0, [40])]))
-        put_matched(session, keys.channel_job_key(swarm, "robot-1"),
+        put_matched(session, keys.channel_job_key(swarm, keys.robot_name(1)),
                     encode_jobs([(2, 6, 0.0, [40])]))
-        put_matched(session, keys.channel_job_key(swarm, "robot-1"),
+        put_matched(session, keys.channel_job_key(swarm, keys.robot_name(1)),
                     encode_jobs([(1, 7, 0.0, [40])]))
         assert got.wait(timeout), answers
         sub.undeclare()
@@ -190,11 +192,12 @@ async def test_the_channel_service_carries_a_robots_frames_for_its_own_node_only
         "channel", "channel", ["channel", "--secure", str(procs.folder.path), "--link",
                                "zigbee", "--json", str(out)])
     await procs.supervisor.wait_log(channel, "channel of swarm", procs.timeout)
-    answers = await asyncio.to_thread(_submit_as_robot_1, procs.session_config("robot-1"),
+    answers = await asyncio.to_thread(_submit_as_robot_1, procs.session_config(keys.robot_name(1)),
                                       procs.swarm, procs.timeout)
     assert [a[:3] for a in answers] == [[1, 7, None]]   # its own frame went out
     procs.kill(channel, signal.SIGINT)
     assert await procs.wait_exit(channel) == 130
     report = json.loads(out.read_text())
     assert report["refused"] == 1                       # the job for robot 2's node
-    assert report["frames"] == 1 and report["clients"] == ["robot-1"]  # robot-2's key: dropped
+    # robot 2's key: dropped
+    assert report["frames"] == 1 and report["clients"] == [keys.robot_name(1)]

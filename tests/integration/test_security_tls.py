@@ -10,6 +10,7 @@ from collections.abc import Iterator
 import pytest
 import zenoh
 
+from protocol import keys
 from qswarm_net.security import SecureFolder, init_secure, plan
 from qswarm_net.testing import free_endpoint
 
@@ -68,7 +69,7 @@ class Inbox:
     def __init__(self, session: zenoh.Session) -> None:
         self.keys: list[str] = []
         self._cond = threading.Condition()
-        self._sub = session.declare_subscriber(f"qswarm/{SWARM}/**", self._on)
+        self._sub = session.declare_subscriber(keys.swarm_pattern(SWARM), self._on)
 
     def _on(self, sample) -> None:
         with self._cond:
@@ -99,7 +100,7 @@ def _replies(session: zenoh.Session, key: str) -> list[bytes]:
 
 
 def _alive(session: zenoh.Session) -> list[str]:
-    replies = session.liveliness().get(f"qswarm/{SWARM}/alive/**", timeout=2.0)
+    replies = session.liveliness().get(keys.alive_pattern(SWARM), timeout=2.0)
     return sorted(str(r.ok.key_expr) for r in replies if r.ok is not None)
 
 
@@ -118,40 +119,43 @@ def test_a_tls_client_without_a_certificate_or_with_another_cas_is_refused(
     other = init_secure(tmp_path / "other", plan(robots=2, swarm=SWARM))
     with pytest.raises(zenoh.ZError):  # trusts our router, but its own CA signed its cert
         zenoh.open(_client(endpoint, root_ca_certificate=ca,
-                           connect_certificate=str(other / "robot-2.crt"),
-                           connect_private_key=str(other / "robot-2.key")))
+                           connect_certificate=str(other / f"{keys.robot_name(2)}.crt"),
+                           connect_private_key=str(other / f"{keys.robot_name(2)}.key")))
     # the same client with this folder's certificate connects: the refusals were the CA's
     ok = zenoh.open(_client(endpoint, root_ca_certificate=ca,
-                            connect_certificate=str(folder.path / "robot-2.crt"),
-                            connect_private_key=str(folder.path / "robot-2.key")))
+                            connect_certificate=str(folder.path / f"{keys.robot_name(2)}.crt"),
+                            connect_private_key=str(folder.path / f"{keys.robot_name(2)}.key")))
     ok.close()
 
 
 def test_a_robot_says_only_what_its_own_keys_allow(open_node):
     coordinator = open_node("coordinator")
     inbox = Inbox(coordinator)
-    robot = open_node("robot-2")
-    forged = ["update/all", "update/2", "quantum/3", "global", "quantum/0", "status/3"]
+    robot = open_node(keys.robot_name(2))
+    forged = [keys.update_key(SWARM, None), keys.update_key(SWARM, 2),
+              keys.robot_key(SWARM, "quantum", 3), keys.global_key(SWARM),
+              keys.robot_key(SWARM, "quantum", 0), keys.robot_key(SWARM, "status", 3)]
     for key in forged:
-        put_matched(robot, f"qswarm/{SWARM}/{key}", b"forged")
-    put_matched(robot, f"qswarm/{SWARM}/quantum/2", b"own")  # after the forgeries, on the same link
-    inbox.wait_for(f"qswarm/{SWARM}/quantum/2")
-    assert inbox.keys == [f"qswarm/{SWARM}/quantum/2"]
-    fake = robot.liveliness().declare_token(f"qswarm/{SWARM}/alive/robot/3")
-    own = robot.liveliness().declare_token(f"qswarm/{SWARM}/alive/robot/2")
+        put_matched(robot, key, b"forged")
+    # after the forgeries, on the same link
+    put_matched(robot, keys.robot_key(SWARM, "quantum", 2), b"own")
+    inbox.wait_for(keys.robot_key(SWARM, "quantum", 2))
+    assert inbox.keys == [keys.robot_key(SWARM, "quantum", 2)]
+    fake = robot.liveliness().declare_token(keys.alive_robot_key(SWARM, 3))
+    own = robot.liveliness().declare_token(keys.alive_robot_key(SWARM, 2))
     try:  # the forged token went first on the same link: it would be there by now
         alive = eventually(lambda: _alive(coordinator), "token")
-        assert alive == [f"qswarm/{SWARM}/alive/robot/2"]
+        assert alive == [keys.alive_robot_key(SWARM, 2)]
     finally:
         fake.undeclare()
         own.undeclare()
 
 
 def test_only_the_coordinator_serves_its_state_and_commands_the_robots(open_node):
-    robot = open_node("robot-1")
+    robot = open_node(keys.robot_name(1))
     inbox = Inbox(robot)
-    impostor = open_node("robot-2")
-    key = f"qswarm/{SWARM}/coordinator/state"
+    impostor = open_node(keys.robot_name(2))
+    key = keys.state_key(SWARM)
     fake = impostor.declare_queryable(key, lambda q: q.reply(key, b"fake"))
     coordinator = open_node("coordinator")  # declared after the impostor's
     real = coordinator.declare_queryable(key, lambda q: q.reply(key, b"real"))
@@ -159,31 +163,32 @@ def test_only_the_coordinator_serves_its_state_and_commands_the_robots(open_node
     assert _replies(robot, key) == [b"real"]
     real.undeclare()
     fake.undeclare()
-    put_matched(coordinator, f"qswarm/{SWARM}/update/all", b"u")
-    put_matched(coordinator, f"qswarm/{SWARM}/global", b"g")
-    inbox.wait_for(f"qswarm/{SWARM}/global")
-    assert inbox.keys == [f"qswarm/{SWARM}/update/all", f"qswarm/{SWARM}/global"]
+    put_matched(coordinator, keys.update_key(SWARM, None), b"u")
+    put_matched(coordinator, keys.global_key(SWARM), b"g")
+    inbox.wait_for(keys.global_key(SWARM))
+    assert inbox.keys == [keys.update_key(SWARM, None), keys.global_key(SWARM)]
 
 
 def test_an_observer_can_watch_but_not_publish(open_node):
-    robot = open_node("robot-3")
+    robot = open_node(keys.robot_name(3))
     observer = open_node("observer")
     inbox = Inbox(robot)
     watching = Inbox(observer)
-    for key in ("global", "update/all", "quantum/0", "status/3"):
-        put_matched(observer, f"qswarm/{SWARM}/{key}", b"observer")
-    token = observer.liveliness().declare_token(f"qswarm/{SWARM}/alive/coordinator")
+    for key in (keys.global_key(SWARM), keys.update_key(SWARM, None),
+                keys.robot_key(SWARM, "quantum", 0), keys.robot_key(SWARM, "status", 3)):
+        put_matched(observer, key, b"observer")
+    token = observer.liveliness().declare_token(keys.alive_coordinator_key(SWARM))
     # a query the observer may send, on the link its puts took: when the robot answers it,
     # any put the router had let through would already have reached the robot
-    host = f"qswarm/{SWARM}/host/robot-3"
+    host = keys.host_key(SWARM, keys.robot_name(3))
     queryable = robot.declare_queryable(host, lambda q: q.reply(host, b"reports"))
     assert eventually(lambda: _replies(observer, host), "reply") == [b"reports"]
     queryable.undeclare()
     assert inbox.keys == []
-    assert f"qswarm/{SWARM}/alive/coordinator" not in _alive(robot)
+    assert keys.alive_coordinator_key(SWARM) not in _alive(robot)
     token.undeclare()
-    put_matched(robot, f"qswarm/{SWARM}/quantum/3", b"robot")
-    watching.wait_for(f"qswarm/{SWARM}/quantum/3")  # the observer hears the robot
+    put_matched(robot, keys.robot_key(SWARM, "quantum", 3), b"robot")
+    watching.wait_for(keys.robot_key(SWARM, "quantum", 3))  # the observer hears the robot
 
 
 def test_two_routers_mesh_over_mutual_tls_and_both_apply_the_rules(tmp_path):
@@ -193,13 +198,13 @@ def test_two_routers_mesh_over_mutual_tls_and_both_apply_the_rules(tmp_path):
     first = zenoh.open(mesh.session_config("router-1").to_zenoh())
     second = zenoh.open(mesh.session_config("router-2").to_zenoh())  # connects to router-1
     coordinator = zenoh.open(mesh.session_config("coordinator").to_zenoh())  # on router-1
-    robot = zenoh.open(mesh.session_config("robot-2").to_zenoh())  # prefers router-2
+    robot = zenoh.open(mesh.session_config(keys.robot_name(2)).to_zenoh())  # prefers router-2
     try:
         inbox = Inbox(coordinator)
-        put_matched(robot, f"qswarm/{SWARM}/update/all", b"forged")
-        put_matched(robot, f"qswarm/{SWARM}/quantum/2", b"own")
-        inbox.wait_for(f"qswarm/{SWARM}/quantum/2")  # across the mesh
-        assert inbox.keys == [f"qswarm/{SWARM}/quantum/2"]
+        put_matched(robot, keys.update_key(SWARM, None), b"forged")
+        put_matched(robot, keys.robot_key(SWARM, "quantum", 2), b"own")
+        inbox.wait_for(keys.robot_key(SWARM, "quantum", 2))  # across the mesh
+        assert inbox.keys == [keys.robot_key(SWARM, "quantum", 2)]
         assert str(second.zid()) in {str(z) for z in robot.info.routers_zid()}
     finally:
         for session in (robot, coordinator, second, first):

@@ -6,7 +6,7 @@ import time
 
 import pytest
 
-from protocol import Encoding, StateReport, encode
+from protocol import Encoding, StateReport, encode, keys
 from qswarm_net.errors import ConfigError, TransportError
 from qswarm_net.swarm import SwarmConfig, run_swarm
 from qswarm_net.testing import (
@@ -136,10 +136,10 @@ async def test_stats_have_the_shape_of_the_run_json():
 
 async def test_inject_takes_full_keys_and_refuses_other_swarms():
     async with SwarmHandle(2) as swarm:
-        swarm.inject(GARBAGE, f"qswarm/{swarm.name}/quantum/2")
+        swarm.inject(GARBAGE, keys.robot_key(swarm.name, "quantum", 2))
         await swarm.wait_until(lambda: malformed(swarm) >= 1, what="the malformed frame")
         with pytest.raises(ConfigError) as info:
-            swarm.inject(GARBAGE, "qswarm/another-swarm/quantum/2")
+            swarm.inject(GARBAGE, keys.robot_key("another-swarm", "quantum", 2))
         assert info.value.field == "key"
 
 

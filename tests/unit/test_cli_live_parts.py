@@ -12,7 +12,7 @@ import msgspec
 import numpy as np
 import pytest
 
-from protocol import decode
+from protocol import decode, keys
 from qswarm_net.cli._interface import (
     field_infos,
     json_schema,
@@ -114,17 +114,18 @@ def local_zenoh():
 
 
 def test_the_tap_reassembles_fragments_out_of_order_and_passes_whole_frames(local_zenoh):
-    tap = Tap(local_zenoh, "qswarm/s/**")
+    tap = Tap(local_zenoh, keys.swarm_pattern("s"))
     frame = bytes(range(200))
     chunks = split(frame, 64)
     for i in (2, 0, 3, 1):
-        local_zenoh.put("qswarm/s/update/all", chunks[i], attachment=pack_header(9, i, 4))
-    local_zenoh.put("qswarm/s/status/1", b"whole")
+        local_zenoh.put(keys.update_key("s", None), chunks[i], attachment=pack_header(9, i, 4))
+    local_zenoh.put(keys.robot_key("s", "status", 1), b"whole")
     frames = tap.frames()
     got = [next(frames) for _ in range(2)]
     tap.close()
     assert [(f.key, f.data, f.samples, f.wire_bytes) for f in got] == [
-        ("qswarm/s/update/all", frame, 4, 200), ("qswarm/s/status/1", b"whole", 1, 5)]
+        (keys.update_key("s", None), frame, 4, 200),
+        (keys.robot_key("s", "status", 1), b"whole", 1, 5)]
     assert tap.fragments == 4 and tap.incomplete == 0
 
 

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import scipy.stats
 
+from protocol import keys
 from qswarm_net.links import (
     LinkProfile,
     LinkStats,
@@ -46,7 +47,7 @@ def rx_delays(link: LinkProfile, n: int) -> list[float]:
         delays: list[float] = []
         for i in range(n):
             t0 = loop.time()
-            rx.receive("qswarm/s/quantum/3", i.to_bytes(4, "little"), None,
+            rx.receive(keys.robot_key("s", "quantum", 3), i.to_bytes(4, "little"), None,
                        lambda frame, t0=t0: delays.append(loop.time() - t0))
             await asyncio.sleep(1e-3)
         await asyncio.sleep(1e4)

@@ -10,6 +10,7 @@ from typing import Any
 
 import pytest
 
+from protocol import keys
 from qswarm_net.errors import LinkError, ProtocolError
 from qswarm_net.links import (
     FRAGMENT_HEADER_BYTES,
@@ -52,7 +53,7 @@ def test_ideal_send_and_receive_are_synchronous() -> None:
     assert (stats.frames_sent, stats.fragments_sent, stats.bytes_sent) == (1, 1, 5)
     rx = RxShaper(ideal, node_id=2, stats=stats)
     got: list[bytes] = []
-    rx.receive("qswarm/s/quantum/1", b"hello", None, got.append)
+    rx.receive(keys.robot_key("s", "quantum", 1), b"hello", None, got.append)
     assert got == [b"hello"]
     assert (stats.frames_received, stats.frames_delivered) == (1, 1)
 
@@ -154,7 +155,7 @@ def fragment_run(drop_index: int | None) -> tuple[list[tuple[bytes, bytes | None
         def put(payload: bytes, att: bytes | None) -> None:
             puts.append((payload, att))
             if len(puts) - 1 != drop_index:
-                rx.receive("qswarm/s/quantum/1", payload, att, got.append)
+                rx.receive(keys.robot_key("s", "quantum", 1), payload, att, got.append)
 
         assert await tx.send(frame, put)
         marks.append(loop.time())

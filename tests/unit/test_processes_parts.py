@@ -134,13 +134,3 @@ def test_a_bad_launch_file_names_the_key(tmp_path, text, field):
     with pytest.raises(ConfigError) as err:
         apply_file(_launch_args([]), str(path), _defaults())
     assert err.value.field == field
-
-
-def test_the_new_queryable_keys():
-    from protocol import ProtocolError, keys
-
-    assert keys.mission_key("lab") == "qswarm/lab/coordinator/mission"
-    assert keys.host_key("lab", "agents-12") == "qswarm/lab/host/agents-12"
-    assert keys.host_pattern("lab") == "qswarm/lab/host/*"
-    with pytest.raises(ProtocolError):
-        keys.host_key("lab", "a/b")

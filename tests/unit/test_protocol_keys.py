@@ -26,6 +26,36 @@ def test_builders() -> None:
     assert keys.family_pattern("s1", p.Family.QUANTUM) == "qswarm/s1/quantum/*"
     assert keys.family_pattern("s1", "update") == "qswarm/s1/update/*"
     assert keys.family_pattern("s1", p.Family.GLOBAL) == "qswarm/s1/global"
+    assert keys.update_pattern("s1") == "qswarm/s1/update/**"
+    assert keys.swarm_prefix("s1") == "qswarm/s1/"
+
+
+def test_queryable_keys() -> None:
+    assert keys.mission_key("lab") == "qswarm/lab/coordinator/mission"
+    assert keys.host_key("lab", "agents-12") == "qswarm/lab/host/agents-12"
+    assert keys.host_pattern("lab") == "qswarm/lab/host/*"
+    with pytest.raises(p.ProtocolError):
+        keys.host_key("lab", "a/b")
+
+
+def test_channel_keys() -> None:
+    assert keys.channel_info_key("lab") == "qswarm-channel/lab/info"
+    assert keys.channel_job_key("lab", "robot-1") == "qswarm-channel/lab/job/robot-1"
+    assert keys.channel_job_pattern("lab") == "qswarm-channel/lab/job/*"
+    assert keys.channel_grant_key("lab", "coordinator") == "qswarm-channel/lab/grant/coordinator"
+    assert keys.channel_grant_pattern("lab") == "qswarm-channel/lab/grant/**"
+    assert keys.channel_pattern("lab") == "qswarm-channel/lab/**"
+
+
+def test_robot_name_is_the_one_node_name_of_a_robot() -> None:
+    from qswarm_net import security
+
+    assert keys.robot_name(7) == "robot-7"
+    assert security.robot_name is keys.robot_name
+    assert security.parse_node(keys.robot_name(12)).robot_id == 12
+    for bad in (-1, 1.0, "3", 2**32):
+        with pytest.raises(p.ProtocolError):
+            keys.robot_name(bad)  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("name", ["a", "Swarm_01", "x-y", "A" * 64, "0"])

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from coordinator.coordinator import ascending
-from protocol import MixingUpdate, MoveIntent, PositionUpdate, StatusUpdate, encode
+from protocol import MixingUpdate, MoveIntent, PositionUpdate, StatusUpdate, encode, keys
 from qswarm_net.links import profile
 from qswarm_net.swarm import ring_neighbours
 from qswarm_net.swarm._tuning import PERIODIC_HOST_RATE, periodic_period
@@ -16,12 +16,14 @@ from robot_agent._handlers import gamma_in
 
 
 def test_only_exact_keys_of_one_sender_or_addressee_are_grouped():
-    assert group_of("qswarm/s/localization/17") == "qswarm/s/localization/*"
-    assert group_of("qswarm/s/update/4") == "qswarm/s/update/*"
-    for key in ("qswarm/s/update/all", "qswarm/s/global", "qswarm/s/alive/robot/3",
-                "qswarm/s/alive/coordinator", "qswarm/s/coordinator/state",
-                "qswarm/s/localization/*", "qswarm/s/**", "other/s/localization/3",
-                "qswarm/s/localization/03"):
+    assert group_of(keys.robot_key("s", "localization", 17)) == keys.family_pattern(
+        "s", "localization")
+    assert group_of(keys.update_key("s", 4)) == keys.family_pattern("s", "update")
+    for key in (keys.update_key("s", None), keys.global_key("s"), keys.alive_robot_key("s", 3),
+                keys.alive_coordinator_key("s"), keys.state_key("s"),
+                keys.family_pattern("s", "localization"), keys.swarm_pattern("s"),
+                "other/s/localization/3",
+                "qswarm/s/localization/03"):  # raw key: an id that is not canonical
         assert group_of(key) is None, key
 
 

@@ -7,6 +7,7 @@ import stat
 
 import pytest
 
+from protocol import keys
 from qswarm_net.errors import ConfigError
 from qswarm_net.security import (
     SecureFolder,
@@ -88,13 +89,13 @@ def test_a_robot_may_publish_only_its_own_keys_and_hold_only_its_own_token():
     rules = _policy_rules(acl, "robot-2")
     puts = [k for r in rules if "put" in r["messages"] and "ingress" in r["flows"]
             for k in r["key_exprs"]]
-    assert sorted(puts) == sorted([*(f"qswarm/lab/{f}/2" for f in
+    assert sorted(puts) == sorted([*(keys.robot_key("lab", f, 2) for f in
                                      ("status", "localization", "task", "motion", "info",
                                       "roles", "quantum")),
-                                   "qswarm-channel/lab/job/robot-2"])
+                                   keys.channel_job_key("lab", keys.robot_name(2))])
     tokens = [k for r in rules if "liveliness_token" in r["messages"] for k in r["key_exprs"]
               if "ingress" in r["flows"]]
-    assert tokens == ["qswarm/lab/alive/robot/2"]
+    assert tokens == [keys.alive_robot_key("lab", 2)]
     observer = _policy_rules(acl, "observer")
     assert not [r for r in observer if "put" in r["messages"] and "ingress" in r["flows"]]
     assert {s["id"]: s["cert_common_names"] for s in acl["subjects"]}["robot-3"] == ["robot-3"]
@@ -105,24 +106,26 @@ def test_the_channel_service_may_answer_every_client_and_nothing_else():
     rules = _policy_rules(acl, "channel")
     puts = [k for r in rules if "put" in r["messages"] and "ingress" in r["flows"]
             for k in r["key_exprs"]]
-    assert puts == ["qswarm-channel/lab/grant/**"]
+    assert puts == [keys.channel_grant_pattern("lab")]
     serves = [k for r in rules if "declare_queryable" in r["messages"] and "ingress" in r["flows"]
               and r["id"] != "read" for k in r["key_exprs"]]
-    assert serves == ["qswarm-channel/lab/info"]
+    assert serves == [keys.channel_info_key("lab")]
     assert not [r for r in rules if "liveliness_token" in r["messages"]
                 and "ingress" in r["flows"]]
-    topics = ["qswarm-channel/lab/grant/robot-1", "qswarm-channel/lab/job/robot-1",
-              "qswarm/lab/quantum/1", "qswarm/lab/update/all"]
+    robot_1 = keys.robot_name(1)
+    topics = [keys.channel_grant_key("lab", robot_1), keys.channel_job_key("lab", robot_1),
+              keys.robot_key("lab", "quantum", 1), keys.update_key("lab", None)]
     assert forbidden_puts("lab", "channel", topics) == topics[1:]
     assert forbidden_puts("lab", "robot-1", topics) == [topics[0], topics[3]]
-    assert forbidden_puts("lab", "coordinator", ["qswarm-channel/lab/job/coordinator",
-                                                 "qswarm-channel/lab/job/robot-1"]) == [
-        "qswarm-channel/lab/job/robot-1"]
+    assert forbidden_puts("lab", "coordinator", [keys.channel_job_key("lab", "coordinator"),
+                                                 keys.channel_job_key("lab", robot_1)]) == [
+        keys.channel_job_key("lab", robot_1)]
 
 
 def test_forbidden_puts_name_what_the_routers_would_drop():
-    topics = ["qswarm/lab/update/all", "qswarm/lab/quantum/3", "qswarm/lab/global",
-              "qswarm/lab/quantum/2", "qswarm/lab/status/2"]
+    topics = [keys.update_key("lab", None), keys.robot_key("lab", "quantum", 3),
+              keys.global_key("lab"), keys.robot_key("lab", "quantum", 2),
+              keys.robot_key("lab", "status", 2)]
     assert forbidden_puts("lab", "robot-2", topics) == topics[:3]
     assert forbidden_puts("lab", "coordinator", topics) == topics[1:2] + topics[3:]
     assert forbidden_puts("lab", "observer", topics) == topics

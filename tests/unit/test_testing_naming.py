@@ -6,6 +6,7 @@ import socket
 
 import pytest
 
+from protocol import keys
 from protocol.keys import validate_swarm
 from qswarm_net.errors import ConfigError
 from qswarm_net.testing import free_endpoint, swarm_key, unique_swarm_name
@@ -39,9 +40,9 @@ def test_unique_swarm_name_rejects_a_prefix_that_makes_it_invalid():
 @pytest.mark.parametrize(
     ("key", "full"),
     [
-        ("quantum/3", "qswarm/s1/quantum/3"),
-        ("/update/all", "qswarm/s1/update/all"),
-        ("qswarm/s1/global", "qswarm/s1/global"),
+        ("quantum/3", keys.robot_key("s1", "quantum", 3)),
+        ("/update/all", keys.update_key("s1", None)),
+        (keys.global_key("s1"), keys.global_key("s1")),
     ],
 )
 def test_swarm_key_resolves_relative_and_full_keys(key, full):
@@ -49,7 +50,8 @@ def test_swarm_key_resolves_relative_and_full_keys(key, full):
 
 
 @pytest.mark.parametrize(
-    "key", ["", "/", "qswarm/other/quantum/3", "quantum//3", "quantum/*", "update/**", "a?b"]
+    "key", ["", "/", keys.robot_key("other", "quantum", 3), "quantum//3", "quantum/*", "update/**",
+            "a?b"]
 )
 def test_swarm_key_refuses_keys_outside_the_swarm_or_with_wildcards(key):
     with pytest.raises(ConfigError) as info:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from coordinator import Admission, ReportTable
-from protocol import MAX_FRAME_BYTES, ProtocolError
+from protocol import MAX_FRAME_BYTES, ProtocolError, keys
 from qswarm_net.links import Reassembler, check_fragment
 from qswarm_net.transport import FrameOrder, expected_sender
 from robot_agent import TaskBoard
@@ -15,7 +15,7 @@ from robot_agent._follow import RoundFollower, Verdict
 
 S = 10**9
 NOW = 1_700_000_000 * S
-KEY = "qswarm/s/status/9"
+KEY = keys.robot_key("s", "status", 9)
 
 
 # -- freshness -------------------------------------------------------------------------------
@@ -46,26 +46,26 @@ def test_order_is_per_key_sender_and_kind_and_replays_are_stale():
 
 
 def test_senders_must_be_the_node_their_key_names():
-    assert expected_sender("qswarm/s/quantum/12") == 12
-    assert expected_sender("qswarm/s/update/12") == 0
-    assert expected_sender("qswarm/s/update/all") == 0
-    assert expected_sender("qswarm/s/global") == 0
+    assert expected_sender(keys.robot_key("s", "quantum", 12)) == 12
+    assert expected_sender(keys.update_key("s", 12)) == 0
+    assert expected_sender(keys.update_key("s", None)) == 0
+    assert expected_sender(keys.global_key("s")) == 0
     assert expected_sender("other/s/x") is None
     order = FrameOrder()
-    assert order.admit("qswarm/s/quantum/3", 4, 70, NOW, 0, NOW) == "sender_mismatch"
-    assert order.admit("qswarm/s/update/all", 3, 71, NOW, 0, NOW) == "sender_mismatch"
-    assert order.admit("qswarm/s/global", 0, 63, NOW, 0, NOW) is None
+    assert order.admit(keys.robot_key("s", "quantum", 3), 4, 70, NOW, 0, NOW) == "sender_mismatch"
+    assert order.admit(keys.update_key("s", None), 3, 71, NOW, 0, NOW) == "sender_mismatch"
+    assert order.admit(keys.global_key("s"), 0, 63, NOW, 0, NOW) is None
 
 
 def test_the_order_table_is_bounded_and_forgets_the_least_recently_heard():
     order = FrameOrder(capacity=100)
     for i in range(1_000):
-        assert order.admit(f"qswarm/s/task/{i}", i, 21, NOW, 0, NOW) is None
+        assert order.admit(keys.robot_key("s", "task", i), i, 21, NOW, 0, NOW) is None
     assert len(order) == 100 and order.evicted == 900
-    keep = "qswarm/s/task/950"
+    keep = keys.robot_key("s", "task", 950)
     assert order.admit(keep, 950, 21, NOW, 1, NOW) is None  # heard again: most recent
     for i in range(2_000, 2_099):
-        order.admit(f"qswarm/s/task/{i}", i, 21, NOW, 0, NOW)
+        order.admit(keys.robot_key("s", "task", i), i, 21, NOW, 0, NOW)
     assert order.admit(keep, 950, 21, NOW, 1, NOW) == "stale"  # still remembered
 
 
