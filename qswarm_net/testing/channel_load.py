@@ -119,11 +119,11 @@ async def run_load(args: argparse.Namespace) -> dict:
                            listen=tuple(args.listen))
     async with open_session(config) as session:
         if args.channel == "shared":
-            session.shared.channel = await connect_channel(
+            session.commons.channel = await connect_channel(
                 session, link, client=f"load-{ids[0]}", timeout=args.timeout)
         stats = {i: LinkStats(keep_samples=10**6) for i in ids}
-        if session.shared.channel is not None:
-            radios = {i: session.shared.channel.transmitter(i, stats[i]) for i in ids}
+        if session.commons.channel is not None:
+            radios = {i: session.commons.channel.transmitter(i, stats[i]) for i in ids}
         else:
             medium = session.medium_for(link)
             radios = {i: TxShaper(link, medium, node_id=i, stats=stats[i]) for i in ids}
@@ -139,8 +139,8 @@ async def run_load(args: argparse.Namespace) -> dict:
             start_loop = loop.time() + (start_at - time.time())
             if start_loop - LEAD_S < loop.time():
                 raise SystemExit(f"channel_load: the start {start_at} has passed")
-        if session.shared.channel is not None:   # the swarm's clock, from the service
-            base_s = link.real_to_modelled(start_loop - session.shared.channel.epoch)
+        if session.commons.channel is not None:   # the swarm's clock, from the service
+            base_s = link.real_to_modelled(start_loop - session.commons.channel.epoch)
         else:                                     # this process's medium: t = 0 at start
             session.medium_for(link).epoch = start_loop
             base_s = 0.0
@@ -165,7 +165,7 @@ async def run_load(args: argparse.Namespace) -> dict:
                                link, start_loop, base_s, args.duration, args.rate, offered))
         await asyncio.gather(*tasks)
         merged = LinkStats.merged(stats.values())
-        shared = session.shared.channel is not None
+        shared = session.commons.channel is not None
         result = {
             "ids": list(ids), "channel": args.channel, "virtual": args.virtual,
             "offered": offered[0], "sent": merged.frames_sent, "drops": dict(merged.drops),
