@@ -6,6 +6,8 @@ tokens instead, for a caller that asks often."""
 from __future__ import annotations
 
 import asyncio
+import threading
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from protocol import ProtocolError, keys
@@ -16,23 +18,49 @@ if TYPE_CHECKING:
 __all__ = ["alive_robots", "coordinator_alive", "live_tokens", "query_live_tokens"]
 
 
+def _query(zsession: Any, keyexpr: str, timeout: float, on_key: Callable[[str], None],
+           on_done: Callable[[], None]) -> None:
+    """The liveliness query: `on_key` for each live token's key, then `on_done`, both on
+    Zenoh's threads."""
+    import zenoh
+
+    def on_reply(reply: Any) -> None:
+        ok = reply.ok
+        if ok is not None and ok.kind == zenoh.SampleKind.PUT:
+            on_key(str(ok.key_expr))
+
+    zsession.liveliness().get(
+        keyexpr, zenoh.handlers.Callback(on_reply, on_done, indirect=False), timeout=timeout)
+
+
 def query_live_tokens(zsession: Any, keyexpr: str, *, timeout: float = 1.0) -> list[str]:
     """The keys of the liveliness tokens matching `keyexpr` alive now, sorted, this
     session's own included; blocks until every reachable node has answered or `timeout`
-    (s) has passed. `zsession` is a `zenoh.Session` (`SwarmSession.zenoh`)."""
-    import zenoh
-
-    found = set()
-    for reply in zsession.liveliness().get(keyexpr, timeout=timeout):
-        ok = reply.ok
-        if ok is not None and ok.kind == zenoh.SampleKind.PUT:
-            found.add(str(ok.key_expr))
+    (s) has passed. `zsession` is a `zenoh.Session`; from the event loop use `live_tokens`."""
+    found: set[str] = set()
+    done = threading.Event()
+    _query(zsession, keyexpr, timeout, found.add, done.set)
+    done.wait(timeout + 1.0)
     return sorted(found)
 
 
 async def live_tokens(session: SwarmSession, keyexpr: str, *, timeout: float = 1.0) -> list[str]:
-    """`query_live_tokens` on `session`, without blocking the event loop."""
-    return await asyncio.to_thread(query_live_tokens, session.zenoh, keyexpr, timeout=timeout)
+    """`query_live_tokens` on `session`, awaited without blocking the event loop (nor
+    starting a thread)."""
+    loop = asyncio.get_running_loop()
+    done = loop.create_future()
+    found: set[str] = set()
+
+    def on_key(key: str) -> None:
+        loop.call_soon_threadsafe(found.add, key)
+
+    def on_done() -> None:
+        loop.call_soon_threadsafe(lambda: done.done() or done.set_result(None))
+
+    _query(session.zenoh, keyexpr, timeout, on_key, on_done)
+    await asyncio.wait_for(done, timeout + 1.0)
+    await asyncio.sleep(0)  # let replies scheduled before `done` land
+    return sorted(found)
 
 
 async def alive_robots(session: SwarmSession, *, timeout: float = 1.0) -> set[int]:
