@@ -5,12 +5,16 @@ Layout (`<s>` a swarm name, `<id>` a robot id in decimal, 0 = the coordinator):
     qswarm/<s>/<family>/<id>        robot traffic, by its sender (family: a Family value)
     qswarm/<s>/update/<id>          an update addressed to one robot
     qswarm/<s>/update/all           an update for every robot
+    qswarm/<s>/update/**            every update (pattern)
     qswarm/<s>/global               mission control, from the coordinator
     qswarm/<s>/alive/robot/<id>     a robot's liveliness token
     qswarm/<s>/alive/coordinator    the coordinator's liveliness token
     qswarm/<s>/coordinator/state    the coordinator's state (queryable)
     qswarm/<s>/coordinator/mission  the mission's parameters (queryable, JSON)
     qswarm/<s>/host/<name>          a process hosting robots: their last reports (queryable)
+
+A robot's node name (`robot_name`: `robot-<id>`) is the key chunk of its process's host
+queryable and of its channel client, and its certificate's common name in a secure swarm.
 
 Beside the swarm's tree, the shared radio channel of a swarm split over processes
 (docs/links.md) has its own, so that recorders and observers of `qswarm/<s>/**` never see
@@ -19,6 +23,7 @@ its bookkeeping:
     qswarm-channel/<s>/info             the channel service: its profile and clock (queryable)
     qswarm-channel/<s>/job/<client>     frames a process's senders ask the channel to carry
     qswarm-channel/<s>/grant/<client>   the channel's answers to that process
+    qswarm-channel/<s>/**               all of it (pattern)
 
 A swarm name is 1 to 64 of `A-Z a-z 0-9 _ -`, so it is one key chunk with no wildcard or
 special character. A robot id is written in canonical decimal (no sign, no leading zero).
@@ -42,9 +47,11 @@ __all__ = [
     "alive_pattern",
     "alive_robot_key",
     "channel_grant_key",
+    "channel_grant_pattern",
     "channel_info_key",
     "channel_job_key",
     "channel_job_pattern",
+    "channel_pattern",
     "family_pattern",
     "global_key",
     "host_key",
@@ -53,9 +60,12 @@ __all__ = [
     "mission_key",
     "parse_key",
     "robot_key",
+    "robot_name",
     "state_key",
     "swarm_pattern",
+    "swarm_prefix",
     "update_key",
+    "update_pattern",
     "validate_swarm",
 ]
 
@@ -64,6 +74,7 @@ CHANNEL_ROOT = "qswarm-channel"
 ALIVE = "alive"
 COORDINATOR = "coordinator"
 ALL = "all"
+ROBOT_PREFIX = "robot-"
 
 _SWARM = re.compile(r"[A-Za-z0-9_-]{1,64}")
 _ROBOT_FAMILIES = frozenset(f.value for f in Family) - {Family.UPDATE.value, Family.GLOBAL.value}
@@ -105,6 +116,14 @@ def _family(family: Family | str) -> str:
         raise ProtocolError("family", f"{family!r} is not a family; allowed: {allowed}") from None
 
 
+def robot_name(robot_id: int) -> str:
+    """`robot-<robot_id>`, the node name of robot `robot_id` (see the module docstring).
+
+    Raises ProtocolError for an id that is not an int in [0, 2**32 - 1].
+    """
+    return f"{ROBOT_PREFIX}{_id('robot_id', robot_id)}"
+
+
 def robot_key(swarm: str, family: Family | str, sender: int) -> str:
     """`qswarm/<swarm>/<family>/<sender>`. Raises ProtocolError for a bad swarm, family or id."""
     return f"{_prefix(swarm)}{_family(family)}/{_id('sender', sender)}"
@@ -114,6 +133,11 @@ def update_key(swarm: str, robot: int | None) -> str:
     """`qswarm/<swarm>/update/<robot>`, or `qswarm/<swarm>/update/all` for None."""
     p = _prefix(swarm)
     return f"{p}update/{ALL}" if robot is None else f"{p}update/{_id('robot', robot)}"
+
+
+def update_pattern(swarm: str) -> str:
+    """`qswarm/<swarm>/update/**`: every update, addressed or for all."""
+    return f"{_prefix(swarm)}update/**"
 
 
 def global_key(swarm: str) -> str:
@@ -164,6 +188,11 @@ def _channel_prefix(swarm: str) -> str:
     return f"{CHANNEL_ROOT}/{validate_swarm(swarm)}/"
 
 
+def channel_pattern(swarm: str) -> str:
+    """`qswarm-channel/<swarm>/**`: all of the swarm's channel traffic."""
+    return f"{_channel_prefix(swarm)}**"
+
+
 def channel_info_key(swarm: str) -> str:
     """`qswarm-channel/<swarm>/info`, the queryable of the swarm's channel service."""
     return f"{_channel_prefix(swarm)}info"
@@ -185,9 +214,19 @@ def channel_grant_key(swarm: str, client: str) -> str:
     return f"{_channel_prefix(swarm)}grant/{_chunk('client', client)}"
 
 
+def channel_grant_pattern(swarm: str) -> str:
+    """`qswarm-channel/<swarm>/grant/**`: the channel service's answers to every client."""
+    return f"{_channel_prefix(swarm)}grant/**"
+
+
 def host_pattern(swarm: str) -> str:
     """`qswarm/<swarm>/host/*`: every robot-hosting process of the swarm."""
     return f"{_prefix(swarm)}host/*"
+
+
+def swarm_prefix(swarm: str) -> str:
+    """`qswarm/<swarm>/`: what every key of the swarm starts with (not a key itself)."""
+    return _prefix(swarm)
 
 
 def swarm_pattern(swarm: str) -> str:

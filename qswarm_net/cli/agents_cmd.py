@@ -30,6 +30,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from protocol import keys
     from qswarm_net.cli._flags import mission_from_args
     from qswarm_net.cli._secure import secure_folder, session_from_args
     from qswarm_net.errors import ConfigError
@@ -45,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     robot_session = None
     if secure_folder(args) is not None:  # one session and identity a robot
         def robot_session(robot_id: int):
-            return session_from_args(args, embedded=False, node=f"robot-{robot_id}")
+            return session_from_args(args, embedded=False, node=keys.robot_name(robot_id))
 
         session = robot_session(ids[0])
         for robot_id in ids[1:]:  # every robot has an identity, before any session opens
@@ -65,7 +66,8 @@ async def _main(config, args: argparse.Namespace) -> int:
     import asyncio
 
     from qswarm_net.cli._flags import until_signal, write_json
-    from qswarm_net.swarm import EXIT_INTERRUPTED, EXIT_OK, JoinError, format_ids, run_agents
+    from qswarm_net.errors import ExitCode
+    from qswarm_net.swarm import JoinError, format_ids, run_agents
 
     ready = asyncio.Event()
     hosts: list = []
@@ -104,7 +106,7 @@ async def _main(config, args: argparse.Namespace) -> int:
                 write_json(args.json, report.as_dict())
         if failure is not None:
             raise failure
-        return EXIT_INTERRUPTED if interrupted else EXIT_OK
+        return ExitCode.INTERRUPTED if interrupted else ExitCode.OK
 
     return await until_signal(work)
 

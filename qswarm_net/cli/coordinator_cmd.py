@@ -44,7 +44,8 @@ async def _main(mission, session, args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import summary_console, until_signal, write_json
     from qswarm_net.cli._progress import RoundProgress
     from qswarm_net.cli._summary import print_summary
-    from qswarm_net.swarm import EXIT_INTERRUPTED, EXIT_OK, run_coordinator
+    from qswarm_net.errors import ExitCode
+    from qswarm_net.swarm import run_coordinator
 
     console = Console(stderr=True)
     endpoints = ", ".join(session.listen_endpoints() or session.connect_endpoints())
@@ -71,7 +72,7 @@ async def _main(mission, session, args: argparse.Namespace) -> int:
         print_summary(summary_console(args), run.result, matrix=args.matrix)
         if args.json:
             write_json(args.json, run.result)
-        return EXIT_INTERRUPTED if run.interrupted else EXIT_OK
+        return ExitCode.INTERRUPTED if run.interrupted else ExitCode.OK
 
     return await until_signal(work)
 

@@ -8,6 +8,8 @@ import gc
 import signal
 from typing import Any
 
+from qswarm_net.errors import ExitCode
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._flags import add_mission_flags, add_output_flags
@@ -109,7 +111,7 @@ async def _main(mission: Any, session: Any, args: argparse.Namespace) -> int:
     print_summary(summary_console(args), result, matrix=args.matrix)
     if args.json:
         write_json(args.json, result.as_dict())
-    return 130 if interrupted else 0
+    return ExitCode.INTERRUPTED if interrupted else ExitCode.OK
 
 
 __all__ = ["add_arguments", "mission_and_session", "run"]

@@ -34,10 +34,6 @@ from qswarm_net.swarm._coordinator import (
 )
 from qswarm_net.swarm._description import RunDescription
 from qswarm_net.swarm._errors import (
-    EXIT_CONFIG,
-    EXIT_CONNECT,
-    EXIT_INTERRUPTED,
-    EXIT_OK,
     JoinError,
     MissionMismatchError,
 )
@@ -76,10 +72,6 @@ from qswarm_net.swarm._supervisor import (
 __all__ = [
     "COORDINATOR_ID",
     "DEFAULT_LAG_S",
-    "EXIT_CONFIG",
-    "EXIT_CONNECT",
-    "EXIT_INTERRUPTED",
-    "EXIT_OK",
     "LAG_RANGE",
     "MAX_PER_ROBOT_ROBOTS",
     "MISSION_ID",

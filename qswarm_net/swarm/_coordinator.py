@@ -30,11 +30,11 @@ from qswarm_net.swarm._assembly import (
     run_description,
 )
 from qswarm_net.swarm._errors import JoinError
-from qswarm_net.swarm._join import alive_robots, coordinator_alive, join_channel, join_session
+from qswarm_net.swarm._join import join_channel, join_session
 from qswarm_net.swarm._mission import Mission
 from qswarm_net.swarm._round_trip import RoundTrips
 from qswarm_net.swarm._stats import process_stats
-from qswarm_net.transport import SessionConfig
+from qswarm_net.transport import SessionConfig, alive_robots, coordinator_alive
 
 COMPLETE_REPEATS = 3
 """More copies of MissionComplete on a lossy link: an agents process waits for its robots,

@@ -12,6 +12,7 @@ from collections.abc import AsyncIterator, Callable
 from contextlib import AsyncExitStack, asynccontextmanager
 from typing import TYPE_CHECKING, Any
 
+from protocol import keys
 from qswarm_net.errors import ConfigError, TransportError
 from qswarm_net.swarm._assembly import (
     COORDINATOR_ID,
@@ -146,7 +147,7 @@ class Swarm:
         self.agents[robot_id] = agent
         self._agent_buses[robot_id] = bus
         self._agent_sessions[robot_id] = session
-        task = asyncio.create_task(agent.run(), name=f"robot-{robot_id}")
+        task = asyncio.create_task(agent.run(), name=keys.robot_name(robot_id))
         self._agent_tasks[robot_id] = task
         started = asyncio.ensure_future(agent.started.wait())
         await asyncio.wait([started, task], return_when=asyncio.FIRST_COMPLETED)

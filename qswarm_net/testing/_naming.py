@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import os
 import secrets
-import socket
 
-from protocol.keys import swarm_pattern, validate_swarm
+from protocol.keys import ROOT, swarm_prefix, validate_swarm
 from qswarm_net.errors import ConfigError, ProtocolError
 
 LOOPBACK = "127.0.0.1"
@@ -19,10 +18,9 @@ def free_endpoint(host: str = LOOPBACK) -> str:
     for the same one; another process may still take it before Zenoh binds it, which
     `SwarmHandle` answers by retrying on a new port.
     """
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
-        sock.bind((host, 0))
-        port = sock.getsockname()[1]
-    return f"tcp/{host}:{port}"
+    from qswarm_net.transport import free_port
+
+    return f"tcp/{host}:{free_port(0, host)}"
 
 
 def unique_swarm_name(prefix: str = "test") -> str:
@@ -44,10 +42,10 @@ def swarm_key(swarm: str, key: str) -> str:
     ConfigError for an empty key, a key with empty chunks or wildcards, or a full key of
     another swarm.
     """
-    base = swarm_pattern(swarm)[: -len("**")]  # "qswarm/<swarm>/"
+    base = swarm_prefix(swarm)
     if not isinstance(key, str) or not key.strip("/"):
         raise ConfigError("key", f"{key!r} is not a key such as 'quantum/3' or '{base}quantum/3'")
-    if key.startswith("qswarm/"):
+    if key.startswith(f"{ROOT}/"):
         if not key.startswith(base):
             raise ConfigError("key", f"{key!r} is not under this swarm's prefix {base!r}")
         full = key

@@ -103,13 +103,3 @@ def test_messages_add_up_across_processes():
     assert out["stale"] == 2 and out["rejected_by_cause"] == {"malformed": 1}
     assert out["dropped"] == {"collision": 1, "loss": 3}
     assert out["sent_by_family"] == {"quantum": 7}
-
-
-def test_the_new_queryable_keys():
-    from protocol import ProtocolError, keys
-
-    assert keys.mission_key("lab") == "qswarm/lab/coordinator/mission"
-    assert keys.host_key("lab", "agents-12") == "qswarm/lab/host/agents-12"
-    assert keys.host_pattern("lab") == "qswarm/lab/host/*"
-    with pytest.raises(ProtocolError):
-        keys.host_key("lab", "a/b")

@@ -6,22 +6,24 @@ import numpy as np
 import pytest
 
 from coordinator.coordinator import ascending
-from protocol import MixingUpdate, MoveIntent, PositionUpdate, StatusUpdate, encode
+from protocol import MixingUpdate, MoveIntent, PositionUpdate, StatusUpdate, encode, keys
 from qswarm_net.links import profile
 from qswarm_net.swarm import ring_neighbours
 from qswarm_net.swarm._tuning import PERIODIC_HOST_RATE, periodic_period
+from qswarm_net.transport._bus_host import DECODE_MEMO, SessionCommons
 from qswarm_net.transport._intake import Fanout, group_of
-from qswarm_net.transport._shared import DECODE_MEMO, BusShared
 from robot_agent._handlers import gamma_in
 
 
 def test_only_exact_keys_of_one_sender_or_addressee_are_grouped():
-    assert group_of("qswarm/s/localization/17") == "qswarm/s/localization/*"
-    assert group_of("qswarm/s/update/4") == "qswarm/s/update/*"
-    for key in ("qswarm/s/update/all", "qswarm/s/global", "qswarm/s/alive/robot/3",
-                "qswarm/s/alive/coordinator", "qswarm/s/coordinator/state",
-                "qswarm/s/localization/*", "qswarm/s/**", "other/s/localization/3",
-                "qswarm/s/localization/03"):
+    assert group_of(keys.robot_key("s", "localization", 17)) == keys.family_pattern(
+        "s", "localization")
+    assert group_of(keys.update_key("s", 4)) == keys.family_pattern("s", "update")
+    for key in (keys.update_key("s", None), keys.global_key("s"), keys.alive_robot_key("s", 3),
+                keys.alive_coordinator_key("s"), keys.state_key("s"),
+                keys.family_pattern("s", "localization"), keys.swarm_pattern("s"),
+                "other/s/localization/3",
+                "qswarm/s/localization/03"):  # raw key: an id that is not canonical
         assert group_of(key) is None, key
 
 
@@ -100,20 +102,20 @@ def test_periodic_messages_keep_to_the_host_budget_on_any_link():
 
 
 def test_a_broadcast_is_decoded_once_though_other_frames_come_between_its_deliveries():
-    shared = BusShared()
+    commons = SessionCommons()
     target = np.full(8, 8**-0.5, dtype=np.complex128)
     broadcast = encode(MixingUpdate(3, target, np.arange(1, 101, dtype=np.uint32),
                                     np.full(100, 0.5)), 0, 1, 10**18)
-    first = shared.decode(broadcast)
+    first = commons.decode(broadcast)
     for robot in range(1, 101):  # each robot takes it, then its intent reaches 6 neighbours
-        assert shared.decode(broadcast) is first
+        assert commons.decode(broadcast) is first
         intent = encode(MoveIntent(1.0, 2.0, 0.0, 0.0, 1.0), robot, 1, 10**18)
-        env = shared.decode(intent)
-        assert all(shared.decode(intent) is env for _ in range(6))
+        env = commons.decode(intent)
+        assert all(commons.decode(intent) is env for _ in range(6))
         assert env.sender == robot
     others = [encode(MoveIntent(1.0, 2.0, 0.0, 0.0, 1.0), i, 2, 10**18)
               for i in range(DECODE_MEMO)]
     for frame in others:  # as many other frames as the memo holds push it out
-        shared.decode(frame)
-    again = shared.decode(broadcast)
+        commons.decode(frame)
+    again = commons.decode(broadcast)
     assert again is not first and again.message == first.message
