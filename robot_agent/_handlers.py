@@ -31,8 +31,8 @@ from protocol import (
     TaskComplete,
 )
 from qswarm_net.errors import InvalidStateError
-from qswarm_net.quantum import mix_states
 from robot_agent._follow import Verdict
+from robot_agent._hooks import Hooks
 from robot_agent._round import MOVING, RoundStep
 from robot_agent._state import RobotState
 
@@ -82,10 +82,11 @@ def gamma_in(robot_ids: np.ndarray, gammas: np.ndarray, robot_id: int) -> float 
 class Handlers:
     """The message handlers of one robot, on `state`, acting through `act`."""
 
-    def __init__(self, state: RobotState, act: RoundStep, *, notify: Callable[[], None],
-                 stop: Callable[[], None]) -> None:
+    def __init__(self, state: RobotState, act: RoundStep, hooks: Hooks, *,
+                 notify: Callable[[], None], stop: Callable[[], None]) -> None:
         self._s = state
         self._act = act
+        self._hooks = hooks
         self._notify = notify
         self._stop = stop
 
@@ -93,7 +94,7 @@ class Handlers:
 
     def guarded(self, handler: Callable[[Envelope], None]) -> Handler:
         """`handler` that counts and logs its own failures (it must never stop the agent)."""
-        s, notify = self._s, self._notify
+        s, notify, hooks = self._s, self._notify, self._hooks
 
         def guarded(env: Envelope, key: str) -> None:
             try:
@@ -101,6 +102,8 @@ class Handlers:
             except Exception:
                 s.counters["internal_error"] += 1
                 log.exception("robot %d failed on a %s", s.robot_id, type(env.message).__name__)
+            if hooks.wants_messages:
+                hooks.on_message(env.message, env.sender)
             notify()
 
         return guarded
@@ -241,9 +244,11 @@ class Handlers:
         if s.mode is RobotMode.IDLE:
             self._join_late()
         try:
-            psi = mix_states(s.psi, gamma, m.target)
+            psi = self._hooks.mix(s.psi, gamma, m.target)
         except InvalidStateError:
             counters["bad_update"] += 1
+            return
+        if psi is None:  # the robot's own mix failed: it has left the swarm
             return
         s.psi = psi
         s.last_round = m.round

@@ -27,9 +27,10 @@ from protocol import (
     Strategy,
     TaskComplete,
 )
+from robot_agent._hooks import Hooks
 from robot_agent._io import Outbox
 from robot_agent._state import RobotState, Sighting
-from robot_agent.motion import plan_xy
+from robot_agent.motion import bound_step, plan_xy
 from robot_agent.sensors import SENSOR_FAULT_CODE, BatteryCrossing
 
 __all__ = ["MOVING", "RoundStep"]
@@ -42,9 +43,10 @@ _SENSOR_FAULT_TEXT = "proximity sensor fault"
 class RoundStep:
     """A robot's acts on `state`; what they say goes to `outbox`."""
 
-    def __init__(self, state: RobotState, outbox: Outbox) -> None:
+    def __init__(self, state: RobotState, outbox: Outbox, hooks: Hooks) -> None:
         self._s = state
         self._outbox = outbox
+        self._hooks = hooks
 
     def send(self, message: Any) -> None:
         """Queue one message."""
@@ -94,6 +96,8 @@ class RoundStep:
         s = self._s
         report = StateReport(round_, s.encoding, s.psi, float(s.pos[0]), float(s.pos[1]),
                              s.proximity)
+        if self._hooks.reports:
+            report = self._hooks.report(report)
         s.report_round = round_
         s.counters["reports"] += 1
         return report
@@ -141,6 +145,9 @@ class RoundStep:
             target = s.cloud[0]
         if target is not None:
             s.proximity = s.sensor.read(s.pos, target)
+            if self._hooks.senses:
+                sensed = self._hooks.sense(s.proximity, (float(s.pos[0]), float(s.pos[1])))
+                s.proximity = min(max(sensed, 0.0), 1.0)
 
     def _move(self, now: float, out: list[Any]) -> None:
         s = self._s
@@ -167,6 +174,10 @@ class RoundStep:
             arena=(float(arena[0]), float(arena[1])),
             tie_angle=s.tie_angle,
         )
+        if self._hooks.plans:  # the robot's own plan, kept in the arena and the step's reach
+            wanted = self._hooks.plan((nx, ny), (x, y))
+            nx, ny = (float(v) for v in bound_step((x, y), wanted, max_step=max_step,
+                                                    arena=arena))
         dx, dy = nx - x, ny - y
         metres = math.hypot(dx, dy)
         if metres == 0.0:

@@ -32,7 +32,10 @@ from protocol import (
     keys,
 )
 from qswarm_net.errors import ConfigError, QswarmError
+from qswarm_net.robots import Robot
+from robot_agent._context import AgentContext
 from robot_agent._handlers import Handlers
+from robot_agent._hooks import Hooks
 from robot_agent._io import Outbox, run_periodic
 from robot_agent._round import RoundStep
 from robot_agent._state import RobotState
@@ -46,8 +49,10 @@ if TYPE_CHECKING:
 __all__ = ["RobotAgent"]
 
 
-class RobotAgent:
-    """A robot agent on `bus` (whose node id must be `config.robot_id`).
+class RobotAgent(Robot):
+    """The reference robot, and the runtime of every robot: an agent on `bus` (whose node
+    id must be `config.robot_id`) that calls the `Robot` hooks at their place in the loop. A
+    user's `Robot` subclass runs on it (the swarm's assembly hosts it: `hosted_robot`).
 
     `await agent.run()` subscribes, then has the bus declare the robot's liveliness token
     (`bus.announce()`, a no-op if the bus was opened announced), takes part in the rounds
@@ -76,8 +81,10 @@ class RobotAgent:
         self.state = RobotState.start(config, link=bus.link)
         self._stop = asyncio.Event()
         self._outbox = Outbox(bus, self.state.counters, self._stop.set)
-        self._act = RoundStep(self.state, self._outbox)
-        self._handlers = Handlers(self.state, self._act, notify=self._notify,
+        self.context = AgentContext(self.state, self._outbox, config)
+        self._hooks = Hooks(self, config.robot_id, self.state.counters, self._leave)
+        self._act = RoundStep(self.state, self._outbox, self._hooks)
+        self._handlers = Handlers(self.state, self._act, self._hooks, notify=self._notify,
                                   stop=self._stop.set)
         self._subs: list[Subscription] = []
         self.started = asyncio.Event()
@@ -218,7 +225,19 @@ class RobotAgent:
                 sender.cancel()
         finally:
             self._unsubscribe()
+            self.context.cancel_timers()
+            if self.failure is not None:  # it leaves: the coordinator drops it at once
+                self.bus.withdraw()
             self._notify()
+
+    @property
+    def failure(self) -> dict | None:
+        """The hook that failed, {"robot", "hook", "error"}, or None."""
+        return self._hooks.failure
+
+    def _leave(self, failure: dict) -> None:
+        """A hook of this robot raised: it stops, and leaves the swarm."""
+        self._stop.set()
 
     async def aclose(self) -> None:
         """Stop the agent: `run()` flushes what it queued and returns; its subscriptions end.

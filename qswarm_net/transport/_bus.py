@@ -283,6 +283,13 @@ class Bus:
     def announced(self) -> bool:
         return self._token is not None
 
+    def withdraw(self) -> None:
+        """Undeclare the node's liveliness token (idempotent): the node has left the swarm,
+        though its bus stays open for what it still has to say."""
+        if self._token is not None and not self._session.closed:
+            self._token.undeclare()
+        self._token = None
+
     def count_drop(self, cause: str) -> None:
         """Count one message lost on its way to this node's code, by cause."""
         with self._lock:
@@ -455,9 +462,7 @@ class Bus:
         if self._closed:
             return
         self._closed = True
-        if self._token is not None and not self._session.closed:
-            self._token.undeclare()
-        self._token = None
+        self.withdraw()
         for sub in list(self._subs):
             self._remove(sub)
         if self._tx is not None:

@@ -1,0 +1,111 @@
+"""The robot's hooks as the runtime calls them: each call guarded, so that a hook that raises
+takes only its own robot out of the swarm (counted by hook, its token withdrawn) and never
+the process that hosts it."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from qswarm_net.errors import InvalidStateError
+
+if TYPE_CHECKING:
+    from collections import Counter
+
+    from protocol import StateReport
+    from qswarm_net.robots import Robot
+
+__all__ = ["HookFailure", "Hooks"]
+
+log = logging.getLogger("robot_agent")
+
+NORM_SLACK = 1e-12
+"""A mixed state this close to unit norm is kept as it is (the library's own mix already
+normalised it: dividing again would change its last bits)."""
+
+
+class HookFailure(dict):
+    """What failed: {"robot": id, "hook": name, "error": "Type: text"}."""
+
+
+class Hooks:
+    """`robot`'s hooks, each returning the library's value when the hook raises, after it
+    counted `hook_error` and `hook_error:<hook>` in `counters` and called `on_failure`."""
+
+    def __init__(self, robot: Robot, robot_id: int, counters: Counter[str],
+                 on_failure: Callable[[HookFailure], None]) -> None:
+        self._robot = robot
+        self._id = robot_id
+        self._counters = counters
+        self._on_failure = on_failure
+        self.failure: HookFailure | None = None
+        cls = type(robot)
+        from qswarm_net.robots import Robot
+
+        self.wants_messages = cls.on_message is not Robot.on_message
+        """Whether the robot listens to messages (`on_message` overridden): else the
+        runtime skips the call, per message."""
+        self.plans = cls.plan is not Robot.plan
+        self.senses = cls.sense is not Robot.sense
+        self.reports = cls.report is not Robot.report
+
+    def _failed(self, hook: str, err: Exception) -> None:
+        self._counters["hook_error"] += 1
+        self._counters[f"hook_error:{hook}"] += 1
+        if self.failure is None:
+            self.failure = HookFailure(robot=self._id, hook=hook,
+                                       error=f"{type(err).__name__}: {err}")
+            log.error("robot %d: its %s hook raised %s; the robot leaves the swarm",
+                      self._id, hook, self.failure["error"])
+            self._on_failure(self.failure)
+
+    def mix(self, psi: NDArray[np.complex128], gamma: float,
+            target: NDArray[np.complex128]) -> NDArray[np.complex128] | None:
+        """The new state (normalised), or None when the hook failed or returned no state of
+        psi's shape. InvalidStateError (an update that is not a valid mix) passes: the
+        caller counts it as a bad update."""
+        try:
+            new = np.asarray(self._robot.mix(psi, gamma, target), dtype=np.complex128)
+        except InvalidStateError:
+            raise
+        except Exception as err:
+            self._failed("mix", err)
+            return None
+        norm = float(np.linalg.norm(new)) if new.shape == psi.shape else 0.0
+        if not (np.isfinite(norm) and norm > 0.0):
+            self._failed("mix", ValueError(f"returned {new!r}, not a ({psi.shape[0]},) state"))
+            return None
+        return new if abs(norm - 1.0) < NORM_SLACK else new / norm
+
+    def sense(self, proximity: float, position: tuple[float, float]) -> float:
+        try:
+            return float(self._robot.sense(proximity, position))
+        except Exception as err:
+            self._failed("sense", err)
+            return proximity
+
+    def plan(self, planned: tuple[float, float], position: tuple[float, float]
+             ) -> tuple[float, float]:
+        try:
+            x, y = self._robot.plan(planned, position)
+            return float(x), float(y)
+        except Exception as err:
+            self._failed("plan", err)
+            return position
+
+    def report(self, report: StateReport) -> StateReport:
+        try:
+            return self._robot.report(report)
+        except Exception as err:
+            self._failed("report", err)
+            return report
+
+    def on_message(self, message: Any, sender: int) -> None:
+        try:
+            self._robot.on_message(message, sender)
+        except Exception as err:
+            self._failed("on_message", err)
