@@ -28,6 +28,7 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("secure", "secure_cmd", "certificates, keys and Zenoh configs for a secure swarm"),
     ("paper", "paper_cmd", "the paper's worked examples: our values, the paper's, the verdict"),
     ("links", "links_cmd", "the radio link profiles, their airtime and capacity"),
+    ("plugins", "plugins_cmd", "the robots, strategies and links installed packages offer"),
     ("record", "record_cmd", "record a swarm's traffic to an MCAP file"),
     ("info", "info_cmd", "summarize an MCAP recording"),
     ("replay", "replay_cmd", "re-publish a recording on Zenoh with its recorded timing"),

@@ -93,7 +93,7 @@ def add_mission_flags(parser: argparse.ArgumentParser, *, robot_side_only: bool 
         notes = [n for n in (extra.get("unit"), _bounds(info)) if n]
         if isinstance(info, msgspec.inspect.LiteralType):
             notes.insert(0, "one of " + ", ".join(map(str, info.values)))
-        if isinstance(info, msgspec.inspect.DictType):
+        if isinstance(info, msgspec.inspect.DictType | msgspec.inspect.VarTupleType):
             notes.append("repeatable")
         elif default is not msgspec.NODEFAULT and default is not None:
             shown = ",".join(f"{v:g}" for v in default) if isinstance(default, tuple) else (
@@ -111,6 +111,8 @@ def add_mission_flags(parser: argparse.ArgumentParser, *, robot_side_only: bool 
             continue
         if isinstance(info, msgspec.inspect.DictType):
             options.update(action="append", type=_setting)
+        elif isinstance(info, msgspec.inspect.VarTupleType):  # a list of entries
+            options.update(action="append")
         elif isinstance(info, msgspec.inspect.TupleType):
             options["type"] = _pair
         elif isinstance(info, msgspec.inspect.IntType):

@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     # must agree with it (link, time scale, strategy, encoding, seed)
     add_mission_flags(parser, robot_side_only=True,
                       only=("link", "strategy", "seed", "encoding", "time_scale", "swarm",
-                            "join_timeout"))
+                            "join_timeout", "robot"))
     parser.add_argument("--json", default=None, metavar="FILE",
                         help="write this process's counters as JSON (- for standard output)")
     add_zenoh_arguments(parser, swarm=False)
@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._secure import secure_folder, session_from_args
     from qswarm_net.errors import ConfigError
     from qswarm_net.quantum import limit_blas_threads
-    from qswarm_net.swarm import AgentsConfig, mission_link, parse_ids
+    from qswarm_net.swarm import AgentsConfig, absolute_robot_entries, mission_link, parse_ids
     from qswarm_net.transport import run as run_loop
 
     limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
@@ -59,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
     config = AgentsConfig(ids=ids, session=session, mission=mission,
                           robot_session=robot_session)
     mission_link(mission)  # a bad --link fails here, before any session opens
+    absolute_robot_entries(mission.robot)  # and a robot class that does not load
     return run_loop(_main(config, args))
 
 

@@ -37,6 +37,7 @@ def run(args: argparse.Namespace) -> int:
     from qswarm_net.errors import ConfigError
     from qswarm_net.swarm import (
         LaunchConfig,
+        absolute_robot_entries,
         check_listen_ports,
         check_processes,
         default_log_dir,
@@ -63,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
         router = f"tcp/127.0.0.1:{free_port()}"
     check_json_target(args)
     mission_link(mission)  # a bad --link fails here, before any process starts
+    # a robot class that does not load too; the children load the files by the same rule
+    mission = mission.replace(robot=absolute_robot_entries(mission.robot))
     if Path(mission.link).suffix == ".toml":  # the children's folder may differ: a full path
         mission = mission.replace(link=str(Path(mission.link).resolve()))
     if args.config and not Path(args.config).is_file():

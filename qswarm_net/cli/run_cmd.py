@@ -42,13 +42,14 @@ def mission_and_session(args: argparse.Namespace):  # -> tuple[Mission, SessionC
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import check_json_target
     from qswarm_net.quantum import limit_blas_threads
-    from qswarm_net.swarm import mission_link
+    from qswarm_net.swarm import absolute_robot_entries, mission_link
     from qswarm_net.transport import run as run_precise
 
     limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
     mission, session = mission_and_session(args)
     check_json_target(args)
     mission_link(mission)  # a bad --link fails here, before any session opens
+    absolute_robot_entries(mission.robot)  # and a robot class that does not load
     return run_precise(_main(mission, session, args))
 
 

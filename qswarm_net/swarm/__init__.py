@@ -57,6 +57,13 @@ from qswarm_net.swarm._mission import (
     mission_from,
     read_mission_file,
 )
+from qswarm_net.swarm._plugins import (
+    ENTRY_POINT_GROUPS,
+    absolute_robot_entries,
+    hosted_robot,
+    load_robot,
+    plugins,
+)
 from qswarm_net.swarm._result import SwarmResult, complex_rows
 from qswarm_net.swarm._router import (
     ROUTER_SESSIONS,
@@ -71,6 +78,7 @@ from qswarm_net.swarm._supervisor import (
 
 __all__ = [
     "COORDINATOR_ID",
+    "ENTRY_POINT_GROUPS",
     "DEFAULT_LAG_S",
     "LAG_RANGE",
     "MAX_PER_ROBOT_ROBOTS",
@@ -94,6 +102,7 @@ __all__ = [
     "Supervisor",
     "Swarm",
     "SwarmResult",
+    "absolute_robot_entries",
     "check_listen_ports",
     "check_processes",
     "complex_rows",
@@ -101,9 +110,11 @@ __all__ = [
     "default_log_dir",
     "dense",
     "format_ids",
+    "hosted_robot",
     "join_session",
     "joining",
     "launch",
+    "load_robot",
     "learn_resume_point",
     "mission_from",
     "mission_link",
@@ -111,6 +122,7 @@ __all__ = [
     "parse_ids",
     "percentiles",
     "qswarm_command",
+    "plugins",
     "read_mission_file",
     "ring_neighbours",
     "router_config",

@@ -31,6 +31,7 @@ from qswarm_net.swarm._assembly import RobotAssembly, mission_link, swarm_ids
 from qswarm_net.swarm._errors import JoinError
 from qswarm_net.swarm._join import join_session, wait_for_mission
 from qswarm_net.swarm._mission import Mission
+from qswarm_net.swarm._result import robot_failures
 from qswarm_net.swarm._stats import process_stats
 from qswarm_net.transport import SessionConfig, alive_robots
 
@@ -76,6 +77,7 @@ class AgentsReport:
     completed: int
     counters: Counter = field(default_factory=Counter)
     stats: dict = field(default_factory=dict)
+    failures: list[dict] = field(default_factory=list)
 
     def as_dict(self) -> dict:
         from qswarm_net.provenance import provenance
@@ -95,6 +97,7 @@ class AgentsReport:
                 "robots": self.mission.mission.robots,
             },
             "counters": dict(sorted(self.counters.items())),
+            "robot_failures": self.failures,
             "messages": message_counters(stats) if stats else {},
             "rejected_input": rejected_input(stats.get("rejected", {}), {}, [self.counters]),
             "latency_ms": stats.get("latency_ms", {}),
@@ -150,15 +153,16 @@ class AgentsHost:
                              encoding=mine.encoding, seed=mine.seed)
 
     def build(self) -> None:
-        from robot_agent import RobotAgent
-
-        robots = RobotAssembly(self.mission, self.link, swarm_ids(self.mission, self.config.ids))
+        mission = self.mission
+        if self.config.mission.robot:  # this host's own robot classes win for its robots
+            mission = mission.replace(robot=self.config.mission.robot)
+        robots = RobotAssembly(mission, self.link, swarm_ids(mission, self.config.ids))
         for robot_id in self.config.ids:
             session = self.sessions.get(robot_id, self.session)
             bus = session.open_bus(robot_id, link=self.link, medium=self.medium,
                                    role="robot", announce=False)
             self.buses[robot_id] = bus
-            self.agents[robot_id] = RobotAgent(bus, robots.config(robot_id))
+            self.agents[robot_id] = robots.build(robot_id, bus)
 
     async def start(self) -> None:
         """Start every robot; each announces itself once it listens."""
@@ -259,7 +263,7 @@ class AgentsHost:
             counters.update(agent.counters)
         done = sum(1 for t in self.tasks.values() if t.done() and not t.cancelled())
         return AgentsReport(ids=self.config.ids, mission=self.announced, completed=done,
-                            counters=counters,
+                            counters=counters, failures=robot_failures(self.agents.values()),
                             stats=process_stats(self.buses.values(),
                                                 [self.session, *self.sessions.values()]))
 

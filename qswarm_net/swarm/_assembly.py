@@ -6,7 +6,7 @@ process hosts it.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from protocol import PositionUpdate, StatusUpdate
@@ -105,14 +105,21 @@ def coordinator_config(mission: Mission, *, expected_robots: int | None = None,
 
 class RobotAssembly:
     """The robots of `mission` on `link`: what is the same for all of them, worked out once
-    (periods tuned to the link and the swarm's size, the strategy's motion gains), and
-    `config(robot_id)` for each. `ids` is every id of the swarm (`swarm_ids`)."""
+    (periods tuned to the link and the swarm's size, the strategy's motion gains, the robot
+    classes of the mission's `robot` entries), `config(robot_id)` and `build(robot_id, bus)`
+    for each. `ids` is every id of the swarm (`swarm_ids`); `classes` ({id: Robot subclass})
+    override the mission's entries (a test's own classes, in one process). Raises
+    ConfigError for an entry whose class does not load."""
 
-    def __init__(self, mission: Mission, link: LinkProfile, ids: Sequence[int]) -> None:
+    def __init__(self, mission: Mission, link: LinkProfile, ids: Sequence[int], *,
+                 classes: Mapping[int, type] | None = None) -> None:
         from qswarm_net.strategies import strategy_params
+        from qswarm_net.swarm._plugins import robot_classes
 
         self.mission = mission
         self.ids = ids
+        self._entries = robot_classes(mission.robot)
+        self._classes = dict(classes or {})
         size = len(ids)
         motion = strategy_params(mission.strategy, **mission.strategy_params)
         agent = dict(mission.agent)
@@ -148,6 +155,22 @@ class RobotAssembly:
             initial_state=state,
             **self._common,
         )
+
+    def robot_class(self, robot_id: int) -> type:
+        """The class robot `robot_id` runs: a test's own, else the last mission entry that
+        names it (or names every robot), else the reference robot; hosted on the runtime."""
+        from qswarm_net.swarm._plugins import hosted_robot
+        from robot_agent import RobotAgent
+
+        cls = self._classes.get(robot_id)
+        if cls is None:
+            cls = next((c for ids, c in reversed(self._entries)
+                        if ids is None or robot_id in ids), RobotAgent)
+        return hosted_robot(cls)
+
+    def build(self, robot_id: int, bus: Any) -> Any:
+        """Robot `robot_id` on `bus` (whose node id it is)."""
+        return self.robot_class(robot_id)(bus, self.config(robot_id))
 
 
 def run_description(mission: Mission, link: LinkProfile, *, topology: str,

@@ -8,7 +8,7 @@ import asyncio
 import dataclasses
 import os
 import time
-from collections.abc import AsyncIterator, Callable
+from collections.abc import AsyncIterator, Callable, Mapping
 from contextlib import AsyncExitStack, asynccontextmanager
 from typing import TYPE_CHECKING, Any
 
@@ -29,6 +29,7 @@ from qswarm_net.swarm._result import (
     build_result,
     message_counters,
     rejected_input,
+    robot_failures,
 )
 from qswarm_net.transport import (
     Bus,
@@ -57,7 +58,8 @@ class Swarm:
     """
 
     def __init__(self, mission: Mission, stack: AsyncExitStack, hub: SwarmSession, *,
-                 topology: str = "one-session") -> None:
+                 topology: str = "one-session", robot: Mapping[int, type] | None = None
+                 ) -> None:
         from qswarm_net.links import Medium
 
         self.mission = mission
@@ -67,6 +69,7 @@ class Swarm:
         self.swarm = hub.swarm
         self.link = mission_link(mission)
         self._robots: RobotAssembly | None = None
+        self._robot_classes = dict(robot or {})
         self.medium = None if self.link.is_ideal else Medium(self.link, seed=self.link.seed)
         self.agents: dict[int, Any] = {}
         self.coordinator: Any = None
@@ -76,6 +79,7 @@ class Swarm:
         self._closed_stats: list[BusStats] = []
         self._closed_link_stats: list[Any] = []
         self._closed_counters: list[Any] = []  # the counters of agents that were killed
+        self._closed_agents: list[Any] = []
         self._coordinator_bus: Bus | None = None
         self._coordinator_task: asyncio.Task | None = None
         self._next_id = 1
@@ -132,18 +136,17 @@ class Swarm:
 
     async def add_agent(self) -> Any:
         """Start one more robot agent (a late joiner when the run is under way)."""
-        from robot_agent import RobotAgent
-
         robot_id = self._next_id
         self._next_id += 1
         # the whole swarm's ring (1..robots and any late joiner), not those started so far:
         # a robot's neighbours are the same whichever process hosts it (qswarm agents)
         if self._robots is None or robot_id > len(self._robots.ids):
             self._robots = RobotAssembly(self.mission, self.link,
-                                         swarm_ids(self.mission, [robot_id]))
+                                         swarm_ids(self.mission, [robot_id]),
+                                         classes=self._robot_classes)
         session = await self._session_for_node()
         bus = self._bus(session, robot_id, "robot")
-        agent = RobotAgent(bus, self._robots.config(robot_id))
+        agent = self._robots.build(robot_id, bus)
         self.agents[robot_id] = agent
         self._agent_buses[robot_id] = bus
         self._agent_sessions[robot_id] = session
@@ -186,6 +189,7 @@ class Swarm:
         agent = self.agents.pop(robot_id, None)
         if agent is not None:
             self._closed_counters.append(agent.counters)
+            self._closed_agents.append(agent)
 
         async def expire() -> None:
             try:
@@ -223,6 +227,7 @@ class Swarm:
         coordinator = self.coordinator.counters if self.coordinator is not None else {}
         robots = [agent.counters for agent in self.agents.values()] + self._closed_counters
         out["rejected_input"] = rejected_input(merged.rejected, coordinator, robots)
+        out["robot_failures"] = robot_failures([*self.agents.values(), *self._closed_agents])
         return out
 
     def messages(self) -> dict:
@@ -269,13 +274,16 @@ async def open_swarm(
     *,
     session: SessionConfig | None = None,
     topology: str = "one-session",
+    robot: Mapping[int, type] | None = None,
     record: str | os.PathLike | None = None,
     record_overwrite: bool = False,
 ) -> AsyncIterator[Swarm]:
     """Start `mission.robots` agents, then a coordinator; tear everything down on exit.
 
     `session` is the Zenoh configuration of the session that listens (None: the embedded
-    default, tcp/127.0.0.1:7447 or the next free port); `topology` one of `TOPOLOGIES`.
+    default, tcp/127.0.0.1:7447 or the next free port); `topology` one of `TOPOLOGIES`;
+    `robot` ({id: Robot subclass}) the robot classes of some ids, over the mission's own
+    `robot` entries (classes of a test, which a mission file cannot name).
     `record` names an MCAP file: the recorder starts on the hub session before any node,
     so the recording holds the whole run, and is finished after the last node is closed
     (`swarm.recorder` while running). Raises ConfigError for a mission this runner cannot
@@ -297,7 +305,7 @@ async def open_swarm(
                                              max_sources=2 * mission.robots + 64)
     async with AsyncExitStack() as stack:
         hub = await stack.enter_async_context(open_session(session_config))
-        swarm = Swarm(mission, stack, hub, topology=topology)
+        swarm = Swarm(mission, stack, hub, topology=topology, robot=robot)
         if record is not None:
             from qswarm_net.recording import start_recorder
 

@@ -73,5 +73,7 @@ def merge_results(coordinator: dict, agents: list[dict], processes: list[dict]) 
                          for family, counts in sorted(hists.items()) if counts.sum()}
     out["latency_histograms"] = {family: _histogram.sparse(counts.tolist())
                                  for family, counts in sorted(hists.items())}
+    out["robot_failures"] = sorted((f for p in agents for f in p.get("robot_failures", [])),
+                                   key=lambda f: f["robot"])
     out["processes"] = processes
     return out

@@ -109,6 +109,10 @@ class Mission(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
     agent: Annotated[dict[str, Scalar], _meta(
         "robot parameters, fields of AgentConfig (docs/agents.md)", side="robot",
         metavar="NAME=VALUE")] = {}
+    robot: Annotated[tuple[str, ...], _meta(
+        "the robot class of some or all robots: [IDS=]SPEC, SPEC package.module:Name, "
+        "path/to/file.py:Name or an installed robot's name (docs/robots.md)", side="robot",
+        metavar="[IDS=]SPEC")] = ()
     initial_states: Annotated[tuple[Amplitudes, ...], _meta(
         "each robot's initial psi as [re, im] pairs (default: from its start position)",
         side="robot")] | None = None
@@ -164,6 +168,10 @@ class Mission(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
 
         _check_table("agent", self.agent, AgentConfig, AGENT_MANAGED, robot_id=1)
         _check_table("coordinator", self.coordinator, CoordinatorConfig, COORDINATOR_MANAGED)
+        from qswarm_net.swarm._plugins import parse_robot_entry
+
+        for entry in self.robot:
+            parse_robot_entry(entry)  # its syntax; the class is loaded where robots are built
         if self.initial_states is not None:
             if len(self.initial_states) != self.robots:
                 raise ConfigError("initial_states", f"{len(self.initial_states)} states for "

@@ -18,8 +18,9 @@ from qswarm_net.swarm._description import RunDescription
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult
 
-SCHEMA_VERSION = 6
-"""6: `config` holds every `Mission` field under its `--file` name (`step` for `step_s`,
+SCHEMA_VERSION = 7
+"""7: `robot_failures` (a robot whose hook raised: its id, the hook, the error);
+6: `config` holds every `Mission` field under its `--file` name (`step` for `step_s`,
 `join_timeout`, `neighbours`, `channel`, the tables), and `topology` says one-session for
 shared; 5: `channel` in launch's; 4: `messages.stale` (frames overtaken by a newer one of
 their kind, normal reordering) counted apart from `messages.rejected` and `rejected_input`
@@ -61,6 +62,7 @@ class SwarmResult:
     modelled_s: float
     members: list[int] = field(default_factory=list)
     rejected_input: dict = field(default_factory=dict)
+    robot_failures: list[dict] = field(default_factory=list)
 
     def as_dict(self) -> dict:
         from qswarm_net.provenance import provenance
@@ -83,6 +85,7 @@ class SwarmResult:
             },
             "messages": self.messages,
             "rejected_input": self.rejected_input,
+            "robot_failures": self.robot_failures,
             "latency_ms": self.latency_ms,
             "link_stats": self.link,
             "time": {"wall_s": self.wall_s, "modelled_s": self.modelled_s},
@@ -132,6 +135,12 @@ def merge_rejected_input(blocks: Iterable[Mapping]) -> dict:
     return out
 
 
+def robot_failures(robots: Iterable[Any]) -> list[dict]:
+    """The robots whose own code failed, by id: {"robot", "hook", "error"} each."""
+    found = [dict(r.failure) for r in robots if getattr(r, "failure", None)]
+    return sorted(found, key=lambda f: f["robot"])
+
+
 def message_counters(stats: dict) -> dict:
     """The `messages` block of the JSON schema from `Swarm.stats()`."""
     refused = {cause: n for cause, n in stats["rejected"].items() if cause not in NOT_REJECTED}
@@ -172,4 +181,5 @@ def build_result(
         modelled_s=modelled,
         members=sorted(coordinator_result.members),
         rejected_input=stats.get("rejected_input", {}),
+        robot_failures=stats.get("robot_failures", []),
     )

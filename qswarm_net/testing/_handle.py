@@ -45,7 +45,9 @@ class SwarmHandle:
     it; pass `tolerance`/`iterations` to let it end by itself.
 
     `options` are further `Mission` fields (`broadcast`, `target`, `arena`, `neighbours`,
-    `initial_states`, `strategy_params`, `agent`, ...) and the runner's `topology`. `swarm` and
+    `initial_states`, `strategy_params`, `agent`, ...) and the runner's `topology`.
+    `robot` ({ids: a `qswarm_net.robots.Robot` subclass or a SPEC}, ids an int, a list or
+    "1-3,7") puts the user's robots in the swarm. `swarm` and
     `endpoint` override the generated name and endpoint (a given endpoint is not retried).
     `session_options` are further `SessionConfig` fields of the swarm's session (e.g.
     `max_sources`, `stamp_ahead_s`).
@@ -93,6 +95,9 @@ class SwarmHandle:
         self._endpoint = endpoint
         self._session_options = dict(session_options or {})
         SessionConfig(**self._session_options)  # raises ConfigError for a bad option
+        self.robot_classes, entries = _robot_option(options.pop("robot", None))
+        if entries:
+            options["robot"] = entries
         self.topology = options.pop("topology", TOPOLOGIES[0])
         if self.topology not in TOPOLOGIES:
             raise ConfigError("topology", f"{self.topology!r}; allowed: {', '.join(TOPOLOGIES)}")
@@ -137,7 +142,8 @@ class SwarmHandle:
             try:
                 async with asyncio.timeout(wait):
                     swarm = await stack.enter_async_context(
-                        open_swarm(self.mission, session=session, topology=self.topology))
+                        open_swarm(self.mission, session=session, topology=self.topology,
+                                   robot=self.robot_classes))
             except TransportError:
                 await stack.aclose()
                 if attempt + 1 == tries:
@@ -374,3 +380,29 @@ class SwarmHandle:
     def __repr__(self) -> str:
         return (f"SwarmHandle(swarm={self.name!r}, endpoint={self.endpoint!r}, "
                 f"state={self._state!r})")
+
+
+def _robot_option(robot: Any) -> tuple[dict[int, type], tuple[str, ...]]:
+    """`robot={ids: Class or SPEC}` as ({id: Class}, mission `robot` entries)."""
+    from qswarm_net.robots import Robot
+    from qswarm_net.swarm import format_ids, parse_ids
+
+    if robot is None:
+        return {}, ()
+    if not isinstance(robot, dict):
+        raise ConfigError("robot", f"{robot!r} is not {{ids: Robot subclass or SPEC}}")
+    classes: dict[int, type] = {}
+    entries: list[str] = []
+    for ids, what in robot.items():
+        if isinstance(ids, int):
+            ids = (ids,)
+        elif isinstance(ids, str):
+            ids = parse_ids(ids)
+        ids = tuple(int(i) for i in ids)
+        if isinstance(what, str):
+            entries.append(f"{format_ids(ids)}={what}")
+        elif isinstance(what, type) and issubclass(what, Robot):
+            classes.update(dict.fromkeys(ids, what))
+        else:
+            raise ConfigError("robot", f"{what!r} is neither a Robot subclass nor a SPEC")
+    return classes, tuple(entries)

@@ -1,0 +1,137 @@
+"""Plug-ins by name: a user's robot class from `package.module:Name`, `path/to/file.py:Name`
+or an entry point of the group `qswarm.robots`, as uvicorn and pytest name theirs; and the
+`[IDS=]SPEC` entries of a mission's `robot` field."""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+from collections.abc import Iterable
+from functools import cache
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Any
+
+from qswarm_net.errors import ConfigError
+
+__all__ = ["ENTRY_POINT_GROUPS", "absolute_robot_entries", "hosted_robot", "load_robot",
+           "parse_robot_entry", "plugins", "robot_classes"]
+
+ENTRY_POINT_GROUPS = ("qswarm.robots", "qswarm.strategies", "qswarm.links")
+"""Where installed packages offer plug-ins by name (`qswarm plugins` lists them)."""
+
+
+def plugins() -> dict[str, list[tuple[str, str]]]:
+    """The installed plug-ins: {group: [(name, "module:attr"), ...]}."""
+    return {group: sorted((ep.name, ep.value) for ep in entry_points(group=group))
+            for group in ENTRY_POINT_GROUPS}
+
+
+def parse_robot_entry(entry: str) -> tuple[tuple[int, ...] | None, str]:
+    """`"1-3,7=pkg.mod:Name"` -> ((1, 2, 3, 7), "pkg.mod:Name"); without `IDS=`, None (every
+    robot). Raises ConfigError("robot", ...)."""
+    from qswarm_net.swarm._ids import parse_ids
+
+    head, sep, spec = entry.partition("=")
+    if not sep:
+        head, spec = "", entry
+    spec = spec.strip()
+    if not spec:
+        raise ConfigError("robot", f"{entry!r} names no robot class ([IDS=]module:Name)")
+    if not head.strip():
+        return None, spec
+    try:
+        return parse_ids(head), spec
+    except ConfigError as err:
+        raise ConfigError("robot", f"{entry!r}: {err.reason}") from None
+
+
+@cache
+def load_robot(spec: str) -> type:
+    """The `qswarm_net.robots.Robot` subclass `spec` names. Raises ConfigError("robot", ...)
+    naming the spec and why: it does not import, has no such name, or is not a Robot."""
+    from qswarm_net.robots import Robot
+
+    target = _resolve(spec)
+    if not (isinstance(target, type) and issubclass(target, Robot)):
+        raise ConfigError("robot", f"{spec}: {target!r} is not a subclass of "
+                                   "qswarm_net.robots.Robot")
+    return target
+
+
+def _resolve(spec: str) -> Any:
+    where, sep, name = spec.rpartition(":")
+    if not sep:  # an entry point's name
+        found = [ep for ep in entry_points(group="qswarm.robots") if ep.name == spec]
+        if not found:
+            raise ConfigError("robot", f"{spec}: not module:Name, file.py:Name or an installed "
+                                       "robot (qswarm plugins lists them)")
+        try:
+            return found[0].load()
+        except Exception as err:
+            raise ConfigError("robot", f"{spec}: its entry point fails to load: "
+                                       f"{type(err).__name__}: {err}") from None
+    try:
+        module = _module_of_file(where) if where.endswith(".py") else importlib.import_module(
+            where)
+    except ConfigError:
+        raise
+    except Exception as err:
+        raise ConfigError("robot", f"{spec}: {where} does not import: "
+                                   f"{type(err).__name__}: {err}") from None
+    try:
+        return getattr(module, name)
+    except AttributeError:
+        raise ConfigError("robot", f"{spec}: {where} has no {name!r}") from None
+
+
+def _module_of_file(path: str) -> Any:
+    file = Path(path).resolve()
+    if not file.is_file():
+        raise ConfigError("robot", f"{path}: no such file")
+    name = f"qswarm_user_{abs(hash(str(file)))}"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, file)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return module
+
+
+@cache
+def hosted_robot(cls: type) -> type:
+    """`cls` as the runtime runs it: a user's `Robot` subclass on the reference runtime
+    (`robot_agent.RobotAgent`), its hooks first; a RobotAgent subclass as it is."""
+    from robot_agent import RobotAgent
+
+    if issubclass(cls, RobotAgent):
+        return cls
+    return type(cls.__name__, (cls, RobotAgent), {"__module__": cls.__module__,
+                                                   "__qualname__": cls.__qualname__})
+
+
+def robot_classes(entries: Iterable[str]) -> list[tuple[tuple[int, ...] | None, type]]:
+    """Each entry's ids and loaded class, in order (a later entry wins for its ids)."""
+    return [(ids, load_robot(spec)) for ids, spec in map(parse_robot_entry, entries)]
+
+
+def absolute_robot_entries(entries: Iterable[str]) -> tuple[str, ...]:
+    """`entries` with every file path made absolute (processes that start elsewhere load
+    them by the same rule); each one loaded first, so that a bad one fails here, before any
+    process starts (ConfigError)."""
+    out = []
+    for entry in entries:
+        ids, spec = parse_robot_entry(entry)
+        load_robot(spec)
+        where, sep, name = spec.rpartition(":")
+        if sep and where.endswith(".py"):
+            spec = f"{Path(where).resolve()}:{name}"
+        out.append(spec if ids is None else f"{entry.partition('=')[0]}={spec}")
+    return tuple(out)
