@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 from collections import Counter
 from collections.abc import Callable
 from typing import Any
@@ -16,20 +17,50 @@ from robot_agent._state import RobotState
 __all__ = ["AgentContext"]
 
 
-class _Every:
-    """A repeating timer of the modelled clock."""
+class _ModelledTimer:
+    """A timer of the robot's modelled clock: it fires when the clock reads `due` (then
+    every `period` s, if given), and plans its wake-up again whenever the clock changes pace
+    (a motion step counted on the modelled clock, docs/agents.md)."""
 
-    def __init__(self, loop: asyncio.AbstractEventLoop, wall_s: float,
-                 callback: Callable[[], None]) -> None:
-        self._loop, self._wall_s, self._callback = loop, wall_s, callback
-        self._handle = loop.call_later(wall_s, self._fire)
+    def __init__(self, state: RobotState, due: float, callback: Callable[[], None],
+                 period: float | None, live: set[_ModelledTimer]) -> None:
+        self._s, self._due, self._callback, self._period = state, due, callback, period
+        self._live = live  # the context's running timers: this one leaves it when done
+        live.add(self)
+        self._handle: asyncio.Handle | None = None
+        self._unwatch: Callable[[], None] | None = state.steps.watch(self._replan)
+        self._plan()
+
+    def _plan(self) -> None:
+        loop = asyncio.get_running_loop()
+        delay = self._s.steps.wall_until(self._due, loop.time())
+        self._handle = loop.call_later(delay, self._fire)
+
+    def _replan(self) -> None:
+        if self._handle is not None:
+            self._handle.cancel()
+            self._plan()
 
     def _fire(self) -> None:
-        self._handle = self._loop.call_later(self._wall_s, self._fire)
+        now = self._s.clock(asyncio.get_running_loop().time())
+        if now < self._due:  # woken early (the clock's pace changed): not yet
+            self._plan()
+            return
+        if self._period is None:
+            self.cancel()
+        else:  # the next on the grid: a jump over several periods is one call
+            self._due += self._period * (math.floor((now - self._due) / self._period) + 1)
+            self._plan()
         self._callback()
 
     def cancel(self) -> None:
-        self._handle.cancel()
+        if self._handle is not None:
+            self._handle.cancel()
+            self._handle = None
+        if self._unwatch is not None:
+            self._unwatch()
+            self._unwatch = None
+        self._live.discard(self)
 
 
 class AgentContext:
@@ -41,7 +72,7 @@ class AgentContext:
         self.robot_id = state.robot_id
         self.mission = config
         self.log = logging.getLogger(f"robot_agent.{keys.robot_name(state.robot_id)}")
-        self._timers: list[Any] = []
+        self._timers: set[_ModelledTimer] = set()
 
     def now(self) -> float:
         return self._s.clock(asyncio.get_running_loop().time())
@@ -49,14 +80,13 @@ class AgentContext:
     def every(self, period_s: float, callback: Callable[[], None]) -> Any:
         if not period_s > 0:
             raise ValueError(f"period_s {period_s!r} is not > 0 s")
-        timer = _Every(asyncio.get_running_loop(), self._s.wall(period_s), callback)
-        self._timers.append(timer)
-        return timer
+        return self._timer(self.now() + period_s, callback, period_s)
 
     def after(self, delay_s: float, callback: Callable[[], None]) -> Any:
-        timer = asyncio.get_running_loop().call_later(self._s.wall(max(delay_s, 0.0)), callback)
-        self._timers.append(timer)
-        return timer
+        return self._timer(self.now() + max(delay_s, 0.0), callback, None)
+
+    def _timer(self, due: float, callback: Callable[[], None], period: float | None) -> Any:
+        return _ModelledTimer(self._s, due, callback, period, self._timers)
 
     def publish(self, message: Any) -> None:
         self._outbox.put(message)
@@ -71,6 +101,5 @@ class AgentContext:
 
     def cancel_timers(self) -> None:
         """Cancel every timer the robot's code started (the robot has stopped)."""
-        for timer in self._timers:
+        for timer in list(self._timers):
             timer.cancel()
-        self._timers.clear()

@@ -1,0 +1,145 @@
+"""A user's own robot in the swarm, through the public robot API: in one process (the test
+toolkit and `qswarm run`), over processes (`qswarm launch`), and when its code fails."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+
+import numpy as np
+import pytest
+
+from qswarm_net.robots import Robot
+from qswarm_net.testing import SwarmHandle
+
+from testkit import run_qswarm
+
+ROUNDS = 20
+MISSION = ["--robots", "5", "--strategy", "cptp", "--iterations", str(ROUNDS), "--tolerance",
+           "0", "--seed", "2", "--quiet", "--json", "-"]
+
+
+class Stubborn(Robot):
+    """Never moves its state toward the target."""
+
+    def mix(self, psi, gamma, target):
+        return psi
+
+
+class Listener(Robot):
+    """The paper's robot, which also keeps what it hears and says so on a timer."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.heard: list[str] = []
+        self.ticks = 0
+
+    def on_message(self, message, sender) -> None:
+        self.heard.append(type(message).__name__)
+        if self.ticks == 0 and type(message).__name__ == "MissionStart":
+            self.context.every(0.5, self._tick)
+
+    def _tick(self) -> None:
+        self.ticks += 1
+
+
+async def _final_distance(**options) -> tuple[float, SwarmHandle]:
+    async with SwarmHandle(5, strategy="cptp", seed=2, **options) as swarm:
+        records = await swarm.run_rounds(ROUNDS)
+        return records[-1].trace_distance, swarm
+
+
+@pytest.mark.asyncio
+async def test_a_robot_that_overrides_only_mix_holds_the_swarm_back():
+    reference, _ = await _final_distance()
+    held, swarm = await _final_distance(robot={5: Stubborn})
+    assert held > 10 * reference
+    assert isinstance(swarm.swarm.agents[5], Stubborn)
+    assert not isinstance(swarm.swarm.agents[4], Stubborn)
+    # the stubborn robot still takes part: it reports every round and is never dropped
+    assert swarm.coordinator.members() == frozenset(range(1, 6))
+    assert swarm.swarm.agents[5].counters["applied"] >= ROUNDS - 1
+
+
+@pytest.mark.asyncio
+async def test_a_robot_hears_every_message_and_keeps_modelled_timers():
+    async with SwarmHandle(3, strategy="cptp", seed=1, robot={2: Listener}) as swarm:
+        await swarm.run_rounds(5)
+        robot = swarm.swarm.agents[2]
+        assert {"MissionStart", "MixingUpdate"} <= set(robot.heard)
+        assert robot.ticks >= 1  # the swarm's rounds take modelled seconds: the timer ran
+        assert robot.context.robot_id == 2 and set(robot.context.neighbours()) <= {1, 3}
+
+
+def _robot_file(tmp_path, body: str) -> str:
+    path = tmp_path / "my_robots.py"
+    path.write_text("from qswarm_net.robots import Robot\n\n\n" + textwrap.dedent(body))
+    return str(path)
+
+
+def test_run_and_launch_host_a_robot_from_a_file_alike(tmp_path):
+    spec = _robot_file(tmp_path, """
+        class Stubborn(Robot):
+            def mix(self, psi, gamma, target):
+                return psi
+        """) + ":Stubborn"
+    runs = {}
+    for name, args in (("reference", ["run"]), ("run", ["run", "--robot", f"5={spec}"]),
+                       ("launch", ["launch", "--processes", "2", "--robot", f"5={spec}"])):
+        proc = run_qswarm(*args, *MISSION, cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+        runs[name] = json.loads(proc.stdout)["final"]["trace_distance"]
+    assert runs["run"] > 10 * runs["reference"]
+    assert runs["launch"] == pytest.approx(runs["run"], abs=1e-6)
+
+
+def test_a_failing_hook_takes_only_its_robot_out(tmp_path):
+    spec = _robot_file(tmp_path, """
+        class Broken(Robot):
+            def mix(self, psi, gamma, target):
+                if self.context.counters["applied"] >= 3:
+                    raise RuntimeError("my model diverged")
+                return super().mix(psi, gamma, target)
+        """) + ":Broken"
+    for args in (["run"], ["launch", "--processes", "2"]):
+        proc = run_qswarm(*args, *MISSION, "--robot", f"2={spec}", cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+        data = json.loads(proc.stdout)
+        assert data["robot_failures"] == [
+            {"robot": 2, "hook": "mix", "error": "RuntimeError: my model diverged"}]
+        assert data["final"]["members"] == [1, 3, 4, 5]  # it left; the others went on
+        assert len(data["rounds"]) == ROUNDS + 1
+        assert all(r["reports"] == 4 for r in data["rounds"][6:])
+
+
+@pytest.mark.parametrize("entry, words", [
+    ("5=no_such_file.py:Stubborn", "no such file"),
+    ("5=my_robots.py:Missing", "has no 'Missing'"),
+    ("5=os:path", "not a subclass of qswarm_net.robots.Robot"),
+    ("5=no.such.module:Name", "does not import"),
+    ("0-2=my_robots.py:Stubborn", "0 is the coordinator"),
+])
+def test_a_bad_robot_spec_is_refused_before_anything_starts(tmp_path, entry, words):
+    _robot_file(tmp_path, """
+        class Stubborn(Robot):
+            pass
+        """)
+    for command in ("run", "launch"):
+        proc = run_qswarm(command, "--robots", "3", "--robot", entry, cwd=tmp_path)
+        assert proc.returncode == 2, proc.stderr
+        assert "robot" in proc.stderr and words in proc.stderr
+        assert proc.stderr.count("\n") == 1  # one line
+
+
+def test_the_default_hooks_are_the_papers_loop():
+    from qswarm_net.quantum import mix_states
+
+    rng = np.random.default_rng(4)
+    psi = rng.normal(size=8) + 1j * rng.normal(size=8)
+    psi /= np.linalg.norm(psi)
+    target = np.eye(8)[7].astype(complex)
+    robot = Robot()
+    assert np.array_equal(robot.mix(psi, 0.3, target), mix_states(psi, 0.3, target))
+    assert robot.sense(0.4, (1.0, 2.0)) == 0.4
+    assert robot.plan((3.0, 4.0), (1.0, 2.0)) == (3.0, 4.0)
+    assert Stubborn().mix(psi, 0.3, target) is psi
