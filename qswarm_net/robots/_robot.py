@@ -26,8 +26,9 @@ if TYPE_CHECKING:
 
 __all__ = ["HOOKS", "Robot", "RobotContext", "Timer"]
 
-HOOKS = ("mix", "sense", "plan", "report", "on_message")
-"""The hooks, in the order a round calls them (`on_message` whenever a message arrives)."""
+HOOKS = ("on_message", "mix", "plan", "sense", "report")
+"""The hooks, in the order a round calls them: a message arrives (the round's MixingUpdate
+among them), the state update, the move, the sensor, the report."""
 
 
 class Timer(Protocol):
@@ -112,6 +113,5 @@ class Robot:
         return report
 
     def on_message(self, message: Any, sender: int) -> None:
-        """A message heard from `sender` that the library does not act on itself (obstacle,
-        task, role and the like); called after the library's own checks. Nothing by
-        default."""
+        """A message heard from `sender` (a robot id; 0 the coordinator): any kind the robot
+        hears, after the library's own checks and handling. Nothing by default."""
