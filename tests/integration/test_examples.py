@@ -86,3 +86,24 @@ def test_outside_subscriber_reads_a_fragmenting_swarm_without_the_package():
     assert state["members"] == [1, 2, 3] and 0 <= state["trace_distance"] <= 1
     rho = np.asarray(state["rho_swarm"])
     assert rho.shape == (8, 8, 2) and abs(np.trace(rho[..., 0]) - 1) < 1e-6
+
+
+def test_a_foreign_robot_from_the_protocol_docs_joins_and_converges(tmp_path):
+    """examples/foreign_robot.py (zenoh, msgpack, numpy only) as robot 5 beside four of
+    ours: the wire contract is complete."""
+    where = f"tcp/127.0.0.1:{free_port()}"
+    out = tmp_path / "coordinator.json"
+    with qswarm_process("coordinator", "--robots", "5", "--strategy", "cptp", "--iterations",
+                        "60", "-l", where, "--quiet", "--json", str(out), grace=60,
+                        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE) as coordinator:
+        assert "waiting for 5 robots" in coordinator.stderr.readline()
+        with qswarm_process("agents", "--ids", "1-4", "--strategy", "cptp", "-e", where,
+                            grace=60, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL):
+            done = _example("foreign_robot.py", where, "5")
+            assert done.returncode == 0, done.stderr
+            assert coordinator.wait(timeout=60) == 0
+    assert re.match(r"robot 5: mission complete after \d+ updates", done.stdout)
+    result = json.loads(out.read_text())
+    assert result["converged"] and result["final"]["members"] == [1, 2, 3, 4, 5]
+    assert all(r["reports"] == 5 for r in result["rounds"])  # its report every round
+    assert result["rejected_input"]["total"] == 0  # and none of its frames refused
