@@ -28,12 +28,14 @@ class ProcessSwarm:
     free loopback port). `config` is an optional Zenoh JSON5 text every child gets as `-c`
     (e.g. a short link lease). `timeout` bounds every wait, in wall seconds.
     `observer_prefix` runs the round watcher as a process under that prefix (a namespace the
-    test process cannot reach) instead of on a session of the test process.
+    test process cannot reach) instead of on a session of the test process. `robot`
+    ({ids: Robot subclass or SPEC}, as `SwarmHandle`'s) puts a user's robots in the agents
+    processes: a class is named by the file that defines it.
     """
 
     def __init__(self, log_dir: Path, *, swarm: str | None = None, router: str | None = None,
                  config: str | None = None, timeout: float = 60.0,
-                 observer_prefix: tuple[str, ...] = ()) -> None:
+                 observer_prefix: tuple[str, ...] = (), robot: dict | None = None) -> None:
         from qswarm_net.swarm import Supervisor
 
         self.log_dir = Path(log_dir)
@@ -50,6 +52,8 @@ class ProcessSwarm:
         self._observer: Any = None
         self._observer_cm: Any = None
         self.observer_prefix = tuple(observer_prefix)
+        self.robot_flags = [flag for entry in robot_entries(robot)
+                            for flag in ("--robot", entry)]
 
     # -- starting ---------------------------------------------------------------------------
 
@@ -93,7 +97,8 @@ class ProcessSwarm:
 
         name = self._name("agents")
         out = self.log_dir / f"{name}.json"
-        args = ["agents", "--ids", ids, "--json", str(out), *self._common(connect), *extra]
+        args = ["agents", "--ids", ids, "--json", str(out), *self._common(connect),
+                *self.robot_flags, *extra]
         return await self.supervisor.start("agents", name, args, robots=parse_ids(ids),
                                            json=out, prefix=prefix)
 
@@ -225,3 +230,27 @@ class ProcessSwarm:
 
     async def __aexit__(self, *exc: object) -> None:
         await self.aclose()
+
+
+def robot_entries(robot: dict | None) -> list[str]:
+    """`{ids: Class or SPEC}` as `--robot` entries: a class by its file and name (it must
+    be defined at the top level of a file, as a child process imports it from there)."""
+    import inspect
+
+    from qswarm_net.errors import ConfigError
+    from qswarm_net.robots import Robot
+    from qswarm_net.swarm import format_ids, parse_ids
+
+    entries = []
+    for ids, what in (robot or {}).items():
+        chosen = (ids,) if isinstance(ids, int) else parse_ids(ids) if isinstance(ids, str) \
+            else tuple(ids)
+        if isinstance(what, type) and issubclass(what, Robot):
+            if "<locals>" in what.__qualname__:
+                raise ConfigError("robot", f"{what.__qualname__} is defined inside a function; "
+                                           "another process can only load a top-level class")
+            what = f"{inspect.getfile(what)}:{what.__qualname__}"
+        if not isinstance(what, str):
+            raise ConfigError("robot", f"{what!r} is neither a Robot subclass nor a SPEC")
+        entries.append(f"{format_ids(chosen)}={what}")
+    return entries
