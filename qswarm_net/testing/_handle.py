@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import asyncio
-from collections.abc import Callable
+import contextlib
+import os
+from collections.abc import AsyncIterator, Callable
 from contextlib import AsyncExitStack
 from types import TracebackType
 from typing import TYPE_CHECKING, Any, Self
 
+from protocol import keys
 from qswarm_net.checks import check_number
 from qswarm_net.errors import ConfigError, InvalidStateError, TransportError
 from qswarm_net.swarm import TOPOLOGIES, Mission, open_swarm
@@ -18,10 +21,14 @@ from qswarm_net.transport import SessionConfig
 if TYPE_CHECKING:
     from coordinator import Coordinator
     from coordinator.rounds import RoundRecord
+    from protocol import Envelope
     from qswarm_net.links import LinkProfile
     from qswarm_net.swarm import Swarm
-    from qswarm_net.transport import SwarmSession
+    from qswarm_net.transport import Bus, SwarmSession
     from robot_agent import RobotAgent
+
+OBSERVER_ID = 2**32 - 1
+"""The node id of a test's own observer bus (no robot has it)."""
 
 DEFAULT_ITERATIONS = 1_000_000
 """Rounds a handle's coordinator may run: in practice unlimited; the test decides when to stop."""
@@ -50,7 +57,8 @@ class SwarmHandle:
     "1-3,7") puts the user's robots in the swarm. `swarm` and
     `endpoint` override the generated name and endpoint (a given endpoint is not retried).
     `session_options` are further `SessionConfig` fields of the swarm's session (e.g.
-    `max_sources`, `stamp_ahead_s`).
+    `max_sources`, `stamp_ahead_s`). `record` names an MCAP file for the swarm's traffic
+    (the plugin's `swarm_factory` keeps one for a test that fails).
 
     Timeouts: every `timeout` of the waits below is multiplied by `timeout_scale`, and with
     `modelled_timeouts` also divided by the link's `time_scale` (the timeout is then in
@@ -77,6 +85,7 @@ class SwarmHandle:
         start_timeout: float = 30.0,
         close_timeout: float = 10.0,
         session_options: dict[str, Any] | None = None,
+        record: str | os.PathLike | None = None,
         **options: Any,
     ) -> None:
         allowed = sorted({*Mission.__struct_fields__, "topology"} - _MANAGED)
@@ -107,7 +116,10 @@ class SwarmHandle:
             **options,
         )
         self.endpoint: str | None = None
+        self.record = None if record is None else str(record)
         self.sessions: list[SwarmSession] = []
+        self._observer_bus: Bus | None = None
+        self._senders: dict[int, Bus] = {}
         self._swarm: Swarm | None = None
         self._stack: AsyncExitStack | None = None
         self._state = "new"
@@ -143,7 +155,8 @@ class SwarmHandle:
                 async with asyncio.timeout(wait):
                     swarm = await stack.enter_async_context(
                         open_swarm(self.mission, session=session, topology=self.topology,
-                                   robot=self.robot_classes))
+                                   robot=self.robot_classes, record=self.record,
+                                   record_overwrite=True))
             except TransportError:
                 await stack.aclose()
                 if attempt + 1 == tries:
@@ -352,7 +365,64 @@ class SwarmHandle:
             raise ConfigError("frame", f"expected bytes, got {type(frame).__name__}")
         self.swarm.hub.put_raw(swarm_key(self.name, key), bytes(frame), attachment=attachment)
 
+    @contextlib.asynccontextmanager
+    async def capture(self, what: type | str) -> AsyncIterator[list[Envelope]]:
+        """`async with swarm.capture(StateReport) as got:` the messages of a kind (a message
+        class) or on a key (relative, "quantum/3", or under "qswarm/<swarm>/") that the
+        swarm carries while the block runs, as Envelopes (`.message`, `.sender`, `.seq`),
+        decoded and checked as a robot's bus checks them. The list stays readable after."""
+        got: list[Envelope] = []
+        bus = self._observer()
+        if isinstance(what, str):
+            sub = bus.subscribe(swarm_key(self.name, what), lambda env, key: got.append(env))
+        else:
+            sub = bus.subscribe(keys.swarm_pattern(self.name), lambda env, key: got.append(env),
+                                kinds=(what,))
+        try:
+            yield got
+        finally:
+            sub.close()
+
+    async def expect(self, kind: type, *, sender: int | None = None,
+                     within: float = 10.0) -> Envelope:
+        """The next message of `kind` (from `sender`, if given), as an Envelope. Raises
+        SwarmTimeoutError when none comes within `wall_timeout(within)` seconds."""
+        arrived: asyncio.Future[Envelope] = asyncio.get_running_loop().create_future()
+
+        def on(env: Envelope, key: str) -> None:
+            if not arrived.done() and (sender is None or env.sender == sender):
+                arrived.set_result(env)
+
+        sub = self._observer().subscribe(keys.swarm_pattern(self.name), on, kinds=(kind,))
+        wall = self.wall_timeout(within)
+        try:
+            async with asyncio.timeout(wall):
+                return await arrived
+        except TimeoutError:
+            who = "" if sender is None else f" from {sender}"
+            raise self._timeout_error(f"a {kind.__name__}{who}", wall) from None
+        finally:
+            sub.close()
+
+    def publish(self, message: Any, *, sender: int, to: int | None = None) -> None:
+        """Send a typed protocol message as node `sender` (0 the coordinator), encoded for
+        you and shaped by the swarm's link model like any node's: for tests of how robots
+        take a message (an obstacle, a task, a forged update). `to`: one robot's update key.
+        Raises ProtocolError for an invalid message."""
+        bus = self._senders.get(sender)
+        if bus is None:
+            swarm = self.swarm
+            bus = self._senders[sender] = swarm.hub.open_bus(
+                sender, link=swarm.link, medium=swarm.medium, role=None)
+        bus.send(message, to=to)
+
     # -- helpers --------------------------------------------------------------------------
+
+    def _observer(self) -> Bus:
+        """A bus of the test's own that listens (no token, no link shaping of its own)."""
+        if self._observer_bus is None:
+            self._observer_bus = self.swarm.hub.open_bus(OBSERVER_ID, role=None)
+        return self._observer_bus
 
     def _note_session(self, session: SwarmSession) -> None:
         if all(s is not session for s in self.sessions):

@@ -136,16 +136,25 @@ async def _swarm_factory(request: pytest.FixtureRequest) -> AsyncIterator[SwarmF
     """`swarm = await swarm_factory(robots=5, link="zigbee", strategy="cptp", seed=1)`: a
     started SwarmHandle (any SwarmHandle option), closed after the test, its timeouts
     scaled by --qswarm-timeout-scale and the qswarm_timeout_scale marker."""
+    import tempfile
+    from pathlib import Path
+
     from qswarm_net.testing import SwarmHandle
 
     scale = _timeout_scale(request.config)
     factor, modelled = marker_scale(request.node.get_closest_marker(MARKER))
     handles: list[SwarmHandle] = []
+    folder = Path(tempfile.mkdtemp(prefix="qswarm-test-"))
+    recordings: list[Path] = []
+    request.node._qswarm_recordings = recordings  # type: ignore[attr-defined]
 
     async def factory(robots: int = 5, **options: Any) -> SwarmHandle:
-        """A started SwarmHandle(robots, **options), closed after the test."""
+        """A started SwarmHandle(robots, **options), closed after the test; its traffic
+        recorded, the recording kept only if the test fails."""
         options.setdefault("timeout_scale", scale * factor)
         options.setdefault("modelled_timeouts", modelled)
+        options.setdefault("record", folder / f"swarm-{len(handles) + 1}.mcap")
+        recordings.append(Path(options["record"]))
         handle = SwarmHandle(robots, **options)
         await handle.start()
         handles.append(handle)
@@ -160,8 +169,32 @@ async def _swarm_factory(request: pytest.FixtureRequest) -> AsyncIterator[SwarmF
                 await handle.aclose()
             except Exception as err:  # close the others, then report the first
                 errors.append(err)
+        _keep_recordings_of_a_failure(request, folder)
         if errors:
             raise errors[0]
+
+
+def _keep_recordings_of_a_failure(request: pytest.FixtureRequest, folder: Any) -> None:
+    """Keep the test's recordings if it failed (its report names them); else remove them."""
+    import shutil
+
+    report = getattr(request.node, "_qswarm_call_report", None)
+    if report is None or not report.failed:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Any:
+    """A failed test's report names the recordings of its swarms (kept for `qswarm info` or
+    `analyze`); the fixture's teardown learns the outcome from the item."""
+    report = yield
+    recordings = getattr(item, "_qswarm_recordings", None)
+    if report.when == "call" and recordings is not None:
+        item._qswarm_call_report = report  # type: ignore[attr-defined]
+        if report.failed and recordings:  # written out when the fixture closes the swarms
+            names = "\n".join(str(p) for p in recordings)
+            report.sections.append(("qswarm recordings", f"the swarms' traffic:\n{names}"))
+    return report
 
 
 try:

@@ -128,3 +128,45 @@ def test_a_fresh_folder_without_any_configuration(pytester):
     pytester.makepyfile(test_fresh=FRESH_TEST)
     result = pytester.run(sys.executable, "-m", "pytest", "-p", "no:cacheprovider", timeout=90)
     result.assert_outcomes(passed=1)
+
+
+FAILING_TEST = """
+import pytest
+
+
+@pytest.mark.asyncio
+async def test_that_fails(swarm_factory):
+    swarm = await swarm_factory(robots=2, link="ideal", seed=1)
+    await swarm.run_rounds(2, timeout=20.0)
+    assert False, "the robots did something wrong"
+
+
+@pytest.mark.asyncio
+async def test_that_passes(swarm_factory):
+    swarm = await swarm_factory(robots=2, link="ideal", seed=1)
+    await swarm.run_rounds(1, timeout=20.0)
+    PASSED.append(swarm.record)
+
+PASSED = []
+
+
+def test_a_passing_tests_recording_is_gone():
+    import os
+    assert PASSED and not os.path.exists(PASSED[0])
+"""
+
+
+def test_a_failed_test_keeps_its_swarms_recording_and_names_it(pytester):
+    from mcap.reader import make_reader
+
+    pytester.makeini(INI.format(extra="asyncio_mode = strict"))
+    pytester.makepyfile(test_fails=FAILING_TEST)
+    result = pytester.runpytest_inprocess(*QUIET)
+    result.assert_outcomes(passed=2, failed=1)
+    text = result.stdout.str()
+    line = next(x for x in text.splitlines() if x.strip().endswith("swarm-1.mcap"))
+    path = line.strip()
+    with open(path, "rb") as f:  # a whole recording of the failed test's swarm
+        kinds = {channel.metadata.get("kind") for _, channel, _ in
+                 make_reader(f).iter_messages()}
+    assert len(kinds) > 1
