@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from protocol import MixingUpdate, StateReport, TaskAnnounce
+from protocol import MixingUpdate, StateReport, TargetCloud, TaskAnnounce
 from qswarm_net.testing import SwarmHandle, SwarmTimeoutError
 
 pytestmark = pytest.mark.asyncio
@@ -18,7 +18,8 @@ async def test_capture_keeps_what_the_swarm_says_while_the_block_runs():
             await swarm.run_rounds(2)
         assert {env.sender for env in reports} == {1, 2, 3}
         assert all(isinstance(env.message, StateReport) for env in reports)
-        assert updates and all(isinstance(env.message, MixingUpdate) for env in updates)
+        kinds = {type(env.message) for env in updates}
+        assert kinds == {MixingUpdate, TargetCloud}  # what travels on update/all
         count = len(reports)
         await swarm.run_rounds(1)
         assert len(reports) == count  # the block is over: nothing more
