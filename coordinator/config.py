@@ -113,7 +113,7 @@ class CoordinatorConfig:
         defaults = strategy_params(self.strategy)
         if self.params is None:
             object.__setattr__(self, "params", defaults)
-        elif type(self.params) is not type(defaults):
+        elif not isinstance(self.params, type(defaults)):  # a plug-in subclasses its base
             raise ConfigError(
                 "params",
                 f"{type(self.params).__name__} are not the parameters of {self.strategy!r}",

@@ -88,6 +88,8 @@ class HybridParams:
     """
 
     NAME: ClassVar[Strategy] = Strategy.HYBRID
+    LOCAL_GAMMA: ClassVar[bool] = True
+    """gamma_i is a function of (F_i, D_k) alone (a plug-in that needs more says False)."""
 
     alpha: float | None = None
     """Relaxation rate of the coordinator's model per round, in [0, 1]. Default None: the
@@ -184,6 +186,8 @@ class _CptpRules:
     """
 
     __slots__ = ()
+    LOCAL_GAMMA: ClassVar[bool] = True
+    """gamma_i is a function of (F_i, D_k) alone (a plug-in that needs more says False)."""
 
     eta: float
     beta: float

@@ -38,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
     from qswarm_net.swarm import (
         LaunchConfig,
         absolute_robot_entries,
+        absolute_spec,
         check_listen_ports,
         check_processes,
         default_log_dir,
@@ -65,7 +66,8 @@ def run(args: argparse.Namespace) -> int:
     check_json_target(args)
     mission_link(mission)  # a bad --link fails here, before any process starts
     # a robot class that does not load too; the children load the files by the same rule
-    mission = mission.replace(robot=absolute_robot_entries(mission.robot))
+    mission = mission.replace(robot=absolute_robot_entries(mission.robot),
+                              strategy=absolute_spec(mission.strategy))
     if Path(mission.link).suffix == ".toml":  # the children's folder may differ: a full path
         mission = mission.replace(link=str(Path(mission.link).resolve()))
     if args.config and not Path(args.config).is_file():

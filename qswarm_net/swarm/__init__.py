@@ -60,8 +60,10 @@ from qswarm_net.swarm._mission import (
 from qswarm_net.swarm._plugins import (
     ENTRY_POINT_GROUPS,
     absolute_robot_entries,
+    absolute_spec,
     hosted_robot,
     load_robot,
+    load_strategy,
     plugins,
 )
 from qswarm_net.swarm._result import SwarmResult, complex_rows
@@ -103,6 +105,7 @@ __all__ = [
     "Swarm",
     "SwarmResult",
     "absolute_robot_entries",
+    "absolute_spec",
     "check_listen_ports",
     "check_processes",
     "complex_rows",
@@ -116,6 +119,7 @@ __all__ = [
     "launch",
     "learn_resume_point",
     "load_robot",
+    "load_strategy",
     "mission_from",
     "mission_link",
     "open_swarm",

@@ -81,11 +81,12 @@ def coordinator_config(mission: Mission, *, expected_robots: int | None = None,
     `batched_intake` False for robots on the coordinator's own session; `complete_repeats`
     for robots in other processes, which wait for MissionComplete."""
     from coordinator import CoordinatorConfig
-    from qswarm_net.strategies import strategy_params
+    from qswarm_net.swarm._plugins import strategy_of
 
+    strategy, params = strategy_of(mission.strategy, dict(mission.strategy_params))
     return CoordinatorConfig(
-        strategy=mission.strategy,
-        params=strategy_params(mission.strategy, **mission.strategy_params),
+        strategy=strategy,
+        params=params,
         iterations=mission.iterations,
         tolerance=mission.tolerance,
         encoding=mission.encoding,
@@ -113,21 +114,20 @@ class RobotAssembly:
 
     def __init__(self, mission: Mission, link: LinkProfile, ids: Sequence[int], *,
                  classes: Mapping[int, type] | None = None) -> None:
-        from qswarm_net.strategies import strategy_params
-        from qswarm_net.swarm._plugins import robot_classes
+        from qswarm_net.swarm._plugins import robot_classes, strategy_of
 
         self.mission = mission
         self.ids = ids
         self._entries = robot_classes(mission.robot)
         self._classes = dict(classes or {})
         size = len(ids)
-        motion = strategy_params(mission.strategy, **mission.strategy_params)
+        strategy, motion = strategy_of(mission.strategy, dict(mission.strategy_params))
         agent = dict(mission.agent)
         self._common: dict[str, Any] = {
             **agent,
             "encoding": mission.encoding,
             "arena": mission.arena,  # start: drawn by the agent from (seed, robot id) alone
-            "strategy": mission.strategy,
+            "strategy": strategy,  # a plug-in's robots follow its base's motion rule
             "beta": getattr(motion, "beta", None),
             "attraction": getattr(motion, "attraction", None),
             "status_period_s": periodic_period(

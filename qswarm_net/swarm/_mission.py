@@ -79,7 +79,8 @@ class Mission(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
         "link profile name or TOML file (see `qswarm links`)", side="robot",
         metavar="PROFILE")] = "ideal"
     strategy: Annotated[str, _meta(
-        f"how rho_swarm is steered: {', '.join(Strategy.names())}", side="robot",
+        f"how rho_swarm is steered: {', '.join(Strategy.names())}, or a plug-in's "
+        "module:Name or file.py:Name (docs/robots.md)", side="robot",
         metavar="NAME")] = Strategy.HYBRID.value
     seed: Annotated[int, _meta("seed of every random draw", side="robot",
                                ge=0, le=2**63 - 1)] = 0
@@ -140,11 +141,13 @@ class Mission(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
     def __post_init__(self) -> None:
         from protocol.keys import validate_swarm
         from qswarm_net.errors import ProtocolError
-        from qswarm_net.strategies import strategy_params
+        from qswarm_net.swarm._plugins import is_spec, strategy_of
 
-        if self.strategy not in Strategy.names():
+        if is_spec(self.strategy) and ":" not in self.strategy and not _installed(
+                "qswarm.strategies", self.strategy):
             raise ConfigError("strategy", f"unknown {self.strategy!r}; allowed: "
-                                          f"{', '.join(Strategy.names())}")
+                                          f"{', '.join(Strategy.names())}, or a plug-in's "
+                                          "module:Name or file.py:Name")
         if self.broadcast and self.robots > MAX_MIXING_ROBOTS:
             raise ConfigError("robots", f"{self.robots} is more than one broadcast MixingUpdate "
                                         f"carries ({MAX_MIXING_ROBOTS}); up to "
@@ -161,8 +164,10 @@ class Mission(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
             if not (0.0 <= x <= w and 0.0 <= y <= h):
                 raise ConfigError("target", f"{list(self.target)} is outside the arena "
                                             f"0..{w:g} x 0..{h:g} m")
-        _prefixed("strategy_params", lambda: strategy_params(self.strategy,
-                                                              **self.strategy_params))
+        if is_spec(self.strategy):
+            strategy_of(self.strategy, {})  # the plug-in loads (ConfigError("strategy"))
+        _prefixed("strategy_params", lambda: strategy_of(self.strategy,
+                                                         dict(self.strategy_params)))
         from coordinator import CoordinatorConfig
         from robot_agent import AgentConfig
 
@@ -282,6 +287,12 @@ def _check_table(table: str, values: Mapping[str, Any], config: type,
         if key not in allowed:
             raise ConfigError(f"{table}.{key}", f"not a setting; allowed: {', '.join(allowed)}")
     _prefixed(table, lambda: config(**required, **values))
+
+
+def _installed(group: str, name: str) -> bool:
+    from importlib.metadata import entry_points
+
+    return any(ep.name == name for ep in entry_points(group=group))
 
 
 def _explain(message: str) -> tuple[str, str]:

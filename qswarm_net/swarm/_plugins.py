@@ -15,8 +15,9 @@ from typing import Any
 
 from qswarm_net.errors import ConfigError
 
-__all__ = ["ENTRY_POINT_GROUPS", "absolute_robot_entries", "hosted_robot", "load_robot",
-           "parse_robot_entry", "plugins", "robot_classes"]
+__all__ = ["ENTRY_POINT_GROUPS", "absolute_robot_entries", "absolute_spec", "hosted_robot",
+           "is_spec", "load_robot", "load_strategy", "parse_robot_entry", "plugins",
+           "robot_classes", "strategy_of"]
 
 ENTRY_POINT_GROUPS = ("qswarm.robots", "qswarm.strategies", "qswarm.links")
 """Where installed packages offer plug-ins by name (`qswarm plugins` lists them)."""
@@ -60,36 +61,83 @@ def load_robot(spec: str) -> type:
     return target
 
 
-def _resolve(spec: str) -> Any:
+def is_spec(name: str) -> bool:
+    """Whether a strategy name is a plug-in's (module:Name, file.py:Name or an installed
+    name) rather than a built-in's."""
+    from qswarm_net.strategies import STRATEGIES
+
+    return name not in STRATEGIES
+
+
+@cache
+def load_strategy(spec: str) -> type:
+    """The strategy class `spec` names: a subclass of a built-in strategy's parameters
+    (`qswarm_net.strategies.HybridParams`, `CptpParams` or `PureCptpParams`), whose `NAME`
+    says the robots' motion rule. Raises ConfigError("strategy", ...)."""
+    from qswarm_net.strategies import StrategyParams
+
+    target = _resolve(spec, field="strategy", group="qswarm.strategies")
+    if not (isinstance(target, type) and issubclass(target, StrategyParams)):
+        raise ConfigError("strategy", f"{spec}: {target!r} is not a subclass of a built-in "
+                                      "strategy (qswarm_net.strategies: HybridParams, "
+                                      "CptpParams, PureCptpParams)")
+    return target
+
+
+def strategy_of(name: str, params: dict[str, Any]) -> tuple[str, Any]:
+    """(the built-in strategy whose motion rule the robots follow, the parameters object)
+    of the strategy `name` (a built-in's name or a plug-in's spec) with `params`."""
+    import dataclasses
+
+    from qswarm_net.strategies import strategy_params
+
+    if not is_spec(name):
+        return name, strategy_params(name, **params)
+    cls = load_strategy(name)
+    allowed = [f.name for f in dataclasses.fields(cls)]
+    for key in params:
+        if key not in allowed:
+            raise ConfigError(key, f"not a parameter of {name!r}; allowed: {', '.join(allowed)}")
+    return cls.NAME.value, cls(**params)
+
+
+def absolute_spec(spec: str) -> str:
+    """`spec` with its file path made absolute (a module's name or an installed name as it
+    is)."""
+    where, sep, name = spec.rpartition(":")
+    return f"{Path(where).resolve()}:{name}" if sep and where.endswith(".py") else spec
+
+
+def _resolve(spec: str, *, field: str = "robot", group: str = "qswarm.robots") -> Any:
     where, sep, name = spec.rpartition(":")
     if not sep:  # an entry point's name
-        found = [ep for ep in entry_points(group="qswarm.robots") if ep.name == spec]
+        found = [ep for ep in entry_points(group=group) if ep.name == spec]
         if not found:
-            raise ConfigError("robot", f"{spec}: not module:Name, file.py:Name or an installed "
-                                       "robot (qswarm plugins lists them)")
+            raise ConfigError(field, f"{spec}: not module:Name, file.py:Name or an installed "
+                                     f"{field} (qswarm plugins lists them)")
         try:
             return found[0].load()
         except Exception as err:
-            raise ConfigError("robot", f"{spec}: its entry point fails to load: "
-                                       f"{type(err).__name__}: {err}") from None
+            raise ConfigError(field, f"{spec}: its entry point fails to load: "
+                                     f"{type(err).__name__}: {err}") from None
     try:
-        module = _module_of_file(where) if where.endswith(".py") else importlib.import_module(
-            where)
+        module = (_module_of_file(where, field) if where.endswith(".py")
+                  else importlib.import_module(where))
     except ConfigError:
         raise
     except Exception as err:
-        raise ConfigError("robot", f"{spec}: {where} does not import: "
-                                   f"{type(err).__name__}: {err}") from None
+        raise ConfigError(field, f"{spec}: {where} does not import: "
+                                 f"{type(err).__name__}: {err}") from None
     try:
         return getattr(module, name)
     except AttributeError:
-        raise ConfigError("robot", f"{spec}: {where} has no {name!r}") from None
+        raise ConfigError(field, f"{spec}: {where} has no {name!r}") from None
 
 
-def _module_of_file(path: str) -> Any:
+def _module_of_file(path: str, field: str) -> Any:
     file = Path(path).resolve()
     if not file.is_file():
-        raise ConfigError("robot", f"{path}: no such file")
+        raise ConfigError(field, f"{path}: no such file")
     name = f"qswarm_user_{abs(hash(str(file)))}"
     if name in sys.modules:
         return sys.modules[name]
@@ -130,8 +178,6 @@ def absolute_robot_entries(entries: Iterable[str]) -> tuple[str, ...]:
     for entry in entries:
         ids, spec = parse_robot_entry(entry)
         load_robot(spec)
-        where, sep, name = spec.rpartition(":")
-        if sep and where.endswith(".py"):
-            spec = f"{Path(where).resolve()}:{name}"
+        spec = absolute_spec(spec)
         out.append(spec if ids is None else f"{entry.partition('=')[0]}={spec}")
     return tuple(out)

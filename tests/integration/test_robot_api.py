@@ -143,3 +143,21 @@ def test_the_default_hooks_are_the_papers_loop():
     assert robot.sense(0.4, (1.0, 2.0)) == 0.4
     assert robot.plan((3.0, 4.0), (1.0, 2.0)) == (3.0, 4.0)
     assert Stubborn().mix(psi, 0.3, target) is psi
+
+
+def test_a_strategy_of_ones_own_steers_the_swarm_in_run_and_launch_alike():
+    from pathlib import Path
+
+    spec = f"{Path(__file__).resolve().parents[2] / 'examples' / 'my_strategy.py'}:Laggards"
+    runs = {}
+    mine = ["--strategy", spec, "--strategy-params", "sharpness=2"]
+    for name, args in (("cptp", ["run", *MISSION]), ("run", ["run", *MISSION, *mine]),
+                       ("launch", ["launch", "--processes", "2", *MISSION, *mine])):
+        proc = run_qswarm(*args)
+        assert proc.returncode == 0, proc.stderr
+        data = json.loads(proc.stdout)
+        runs[name] = [r["trace_distance"] for r in data["rounds"]]
+    assert runs["run"] != runs["cptp"]  # its own gamma rule
+    assert runs["launch"] == pytest.approx(runs["run"], abs=1e-6)
+    proc = run_qswarm("run", "--strategy", "no_such.py:Laggards")
+    assert proc.returncode == 2 and "--strategy" in proc.stderr and "no such file" in proc.stderr
