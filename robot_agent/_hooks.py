@@ -5,6 +5,7 @@ the process that hosts it."""
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -22,6 +23,11 @@ if TYPE_CHECKING:
 __all__ = ["HookFailure", "Hooks"]
 
 log = logging.getLogger("robot_agent")
+
+SLOW_HOOK_S = 0.2
+"""Wall seconds a hook may hold the event loop: the coordinator's slack for a round's host
+processing (`CoordinatorConfig.slack_s`). A longer call delays every robot of its process;
+it is counted `hook_slow:<hook>` and logged with the robot and hook."""
 
 NORM_SLACK = 1e-12
 """A mixed state this close to unit norm is kept as it is (the library's own mix already
@@ -53,6 +59,15 @@ class Hooks:
         self.senses = cls.sense is not Robot.sense
         self.reports = cls.report is not Robot.report
 
+    def _slow(self, hook: str, started: float) -> None:
+        """Count and log a hook call that held the loop longer than `SLOW_HOOK_S`."""
+        took = time.perf_counter() - started
+        if took > SLOW_HOOK_S:
+            self._counters[f"hook_slow:{hook}"] += 1
+            log.warning("robot %d: its %s hook held the event loop for %.3f s (more than "
+                        "%g s: every robot of this process waited)", self._id, hook, took,
+                        SLOW_HOOK_S)
+
     def _failed(self, hook: str, err: Exception) -> None:
         self._counters["hook_error"] += 1
         self._counters[f"hook_error:{hook}"] += 1
@@ -68,6 +83,7 @@ class Hooks:
         """The new state (normalised), or None when the hook failed or returned no state of
         psi's shape. InvalidStateError (an update that is not a valid mix) passes: the
         caller counts it as a bad update."""
+        started = time.perf_counter()
         try:
             new = np.asarray(self._robot.mix(psi, gamma, target), dtype=np.complex128)
         except InvalidStateError:
@@ -75,6 +91,8 @@ class Hooks:
         except Exception as err:
             self._failed("mix", err)
             return None
+        finally:
+            self._slow("mix", started)
         norm = float(np.linalg.norm(new)) if new.shape == psi.shape else 0.0
         if not (np.isfinite(norm) and norm > 0.0):
             self._failed("mix", ValueError(f"returned {new!r}, not a ({psi.shape[0]},) state"))
@@ -82,30 +100,42 @@ class Hooks:
         return new if abs(norm - 1.0) < NORM_SLACK else new / norm
 
     def sense(self, proximity: float, position: tuple[float, float]) -> float:
+        started = time.perf_counter()
         try:
             return float(self._robot.sense(proximity, position))
         except Exception as err:
             self._failed("sense", err)
             return proximity
+        finally:
+            self._slow("sense", started)
 
     def plan(self, planned: tuple[float, float], position: tuple[float, float]
              ) -> tuple[float, float]:
+        started = time.perf_counter()
         try:
             x, y = self._robot.plan(planned, position)
             return float(x), float(y)
         except Exception as err:
             self._failed("plan", err)
             return position
+        finally:
+            self._slow("plan", started)
 
     def report(self, report: StateReport) -> StateReport:
+        started = time.perf_counter()
         try:
             return self._robot.report(report)
         except Exception as err:
             self._failed("report", err)
             return report
+        finally:
+            self._slow("report", started)
 
     def on_message(self, message: Any, sender: int) -> None:
+        started = time.perf_counter()
         try:
             self._robot.on_message(message, sender)
         except Exception as err:
             self._failed("on_message", err)
+        finally:
+            self._slow("on_message", started)

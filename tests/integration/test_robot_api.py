@@ -161,3 +161,27 @@ def test_a_strategy_of_ones_own_steers_the_swarm_in_run_and_launch_alike():
     assert runs["launch"] == pytest.approx(runs["run"], abs=1e-6)
     proc = run_qswarm("run", "--strategy", "no_such.py:Laggards")
     assert proc.returncode == 2 and "--strategy" in proc.stderr and "no such file" in proc.stderr
+
+
+class Slow(Robot):
+    """Holds the event loop once, in its first sensor reading."""
+
+    slept = False
+
+    def sense(self, proximity, position):
+        import time
+
+        if not Slow.slept:
+            Slow.slept = True
+            time.sleep(0.3)  # blocks every robot of the process: what is under test
+        return proximity
+
+
+@pytest.mark.asyncio
+async def test_a_hook_that_holds_the_loop_is_reported_by_name(caplog):
+    async with SwarmHandle(3, strategy="cptp", seed=1, robot={2: Slow}) as swarm:
+        await swarm.run_rounds(3)
+        assert swarm.swarm.agents[2].counters["hook_slow:sense"] == 1
+        assert swarm.coordinator.members() == frozenset({1, 2, 3})  # slow is not failed
+    assert any("robot 2: its sense hook held the event loop" in r.getMessage()
+               for r in caplog.records)
