@@ -60,11 +60,36 @@ def profile(name_or_path: str | os.PathLike[str]) -> LinkProfile:
     path = Path(name_or_path)
     if path.suffix == ".toml" or path.is_file():
         return load_profile(path)
+    installed = _installed_profile(str(name_or_path))
+    if installed is not None:
+        return installed
     raise ConfigError(
         "link",
         f"unknown profile {str(name_or_path)!r}; allowed: {', '.join([*table, *shipped])}, "
-        "or the path of a .toml file",
+        "or the path of a .toml file (or an installed profile's name: qswarm plugins)",
     )
+
+
+def _installed_profile(name: str) -> LinkProfile | None:
+    """The profile an installed package offers under `name` (entry point group
+    `qswarm.links`): a LinkProfile, or the path of a TOML profile; None if none does."""
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group="qswarm.links"):
+        if ep.name != name:
+            continue
+        try:
+            offered = ep.load()
+        except Exception as err:
+            raise ConfigError("link", f"{name}: its entry point fails to load: "
+                                      f"{type(err).__name__}: {err}") from None
+        if isinstance(offered, LinkProfile):
+            return offered
+        if isinstance(offered, str | os.PathLike):
+            return load_profile(offered)
+        raise ConfigError("link", f"{name}: the entry point gives {offered!r}, not a "
+                                  "LinkProfile or the path of a TOML profile")
+    return None
 
 
 def load_profile(path: str | os.PathLike[str]) -> LinkProfile:
