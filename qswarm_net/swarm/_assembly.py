@@ -169,8 +169,20 @@ class RobotAssembly:
         return hosted_robot(cls)
 
     def build(self, robot_id: int, bus: Any) -> Any:
-        """Robot `robot_id` on `bus` (whose node id it is)."""
-        return self.robot_class(robot_id)(bus, self.config(robot_id))
+        """Robot `robot_id` on `bus` (whose node id it is). Raises ConfigError("robot", ...)
+        naming the robot and the class when a user's class fails to construct (before the
+        mission starts: the command exits 2)."""
+        from qswarm_net.errors import ConfigError
+        from robot_agent import RobotAgent
+
+        cls, config = self.robot_class(robot_id), self.config(robot_id)
+        if cls is RobotAgent:
+            return cls(bus, config)
+        try:
+            return cls(bus, config)
+        except Exception as err:
+            raise ConfigError("robot", f"robot {robot_id}: {cls.__qualname__}() failed: "
+                                       f"{type(err).__name__}: {err}") from err
 
 
 def run_description(mission: Mission, link: LinkProfile, *, topology: str,
