@@ -39,7 +39,7 @@ from qswarm_net.links._profile import (
     with_options,
 )
 from qswarm_net.links._shaper import RxShaper, TxShaper
-from qswarm_net.links._stats import DROP_CAUSES, DelayHistogram, LinkStats
+from qswarm_net.links._stats import DROP_CAUSES, TX_DROP_CAUSES, DelayHistogram, LinkStats
 from qswarm_net.links._timer import TimerSlack
 from qswarm_net.links._virtual import HorizonClockLoop, VirtualClockLoop
 
@@ -52,6 +52,7 @@ __all__ = [
     "MEDIUM_KINDS",
     "MIN_DUTY_CYCLE",
     "TIME_SCALE_RANGE",
+    "TX_DROP_CAUSES",
     "Access",
     "ChannelModel",
     "DelayHistogram",

@@ -6,7 +6,7 @@ import math
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["DROP_CAUSES", "DelayHistogram", "LinkStats"]
+__all__ = ["DROP_CAUSES", "TX_DROP_CAUSES", "DelayHistogram", "LinkStats"]
 
 DROP_CAUSES: tuple[str, ...] = (
     "loss",
@@ -17,6 +17,10 @@ DROP_CAUSES: tuple[str, ...] = (
     "reassembly_evicted",
     "channel_busy",
 )
+
+TX_DROP_CAUSES: tuple[str, ...] = ("collision", "duty_cycle", "queue_full", "channel_busy")
+"""The causes of frames a transmitter drops before they reach Zenoh (the others are a
+receiver's): a recording of the swarm's traffic lacks exactly these frames of the link's."""
 
 _LOW_EXP = -6          # 1 us
 _HIGH_EXP = 2          # 100 s
@@ -131,8 +135,11 @@ class LinkStats:
     """Counters of one node's link (or of a shared medium), modelled seconds throughout.
 
     Frames are application messages; fragments are what went on air. `collisions` and
-    `busy_s` are kept by a `Medium`. `keep_samples` bounds the raw delays each histogram
-    keeps (the first N).
+    `busy_s` are kept by a `Medium`: `collisions` counts collided transmissions (a frame
+    that is retried after a collision counts once per collided try), `drops["collision"]`
+    the frames given up after the profile's retries, so `drops["collision"] <= collisions`.
+    `with_media` adds a set of media's counters to the nodes' (whose own are 0).
+    `keep_samples` bounds the raw delays each histogram keeps (the first N).
     """
 
     __slots__ = (
@@ -188,6 +195,18 @@ class LinkStats:
             out.tx_delay.merge(s.tx_delay)
             out.rx_delay.merge(s.rx_delay)
         return out
+
+    def with_media(self, media: Iterable[Any]) -> LinkStats:
+        """Add the collisions and busy time of each distinct `Medium` in `media` (None
+        ignored) to these counters; returns self."""
+        seen: set[int] = set()
+        for medium in media:
+            if medium is None or id(medium) in seen:
+                continue
+            seen.add(id(medium))
+            self.collisions += medium.stats.collisions
+            self.busy_s += medium.stats.busy_s
+        return self
 
     def as_dict(self) -> dict[str, Any]:
         """Plain JSON-ready dict of every counter and both histogram summaries."""

@@ -275,7 +275,11 @@ async def launch(
                        if a.json is not None and a.json.is_file()]
         merged = merge_results(coordinator_data, agents_data, processes)
         merged["logs"] = str(cfg.log_dir)
-        merged["channel"] = channel_summary(run.channel)
+        merged["channel"] = channel = channel_summary(run.channel)
+        if channel is not None:  # the medium is the service's: its collisions are the swarm's
+            link_stats = merged["link_stats"]
+            link_stats["collisions"] += channel.get("collisions") or 0
+            link_stats["busy_s"] += channel.get("busy_s") or 0.0
         start_unix = coordinator_data.get("time", {}).get("mission_start_unix")
         if start_unix is not None and coordinator_data.get("resumed_at") is None:
             merged["time"]["setup_s"] = start_unix - started

@@ -16,7 +16,8 @@ def process_stats(buses: Iterable[Any], sessions: Iterable[SwarmSession]) -> dic
 
     buses = list(buses)
     merged = BusStats.merged(bus.stats for bus in buses)
-    links = LinkStats.merged(bus.link_stats for bus in buses)
+    links = LinkStats.merged(bus.link_stats for bus in buses).with_media(
+        getattr(bus, "medium", None) for bus in buses)
     merged.dropped.update({cause: n for cause, n in links.drops.items() if n})
     bridge = sum(session.bridge_dropped for session in set(sessions))
     if bridge:
