@@ -5,7 +5,7 @@ Also the offline model of the loop, `simulate`.
 
 from coordinator.admission import Admission
 from coordinator.config import CoordinatorConfig
-from coordinator.coordinator import REJECTED_INPUT, Coordinator, CoordinatorResult
+from coordinator.coordinator import MEMBERSHIP, REJECTED_INPUT, Coordinator, CoordinatorResult
 from coordinator.rounds import DEADLINE_MARGIN, ReportTable, RoundRecord, round_deadline
 from coordinator.simulate import SimulatedRound, simulate
 from coordinator.state import StateSnapshot, decode_state, encode_state
@@ -23,6 +23,7 @@ from qswarm_net.strategies import (
 
 __all__ = [
     "DEADLINE_MARGIN",
+    "MEMBERSHIP",
     "REJECTED_INPUT",
     "STRATEGIES",
     "Admission",

@@ -41,14 +41,19 @@ if TYPE_CHECKING:
     from protocol import Envelope
     from qswarm_net.transport import Bus, MembershipEvent
 
-__all__ = ["REJECTED_INPUT", "Coordinator", "CoordinatorResult"]
+__all__ = ["MEMBERSHIP", "REJECTED_INPUT", "Coordinator", "CoordinatorResult"]
 
 REJECTED_INPUT: tuple[str, ...] = (
-    "stale", "wrong_encoding", "non_member", "duplicate", "sender_mismatch", "unadmitted",
+    "stale", "wrong_encoding", "non_member", "duplicate", "sender_mismatch",
     "members_refused",
 )
-"""The coordinator's counters of input it refused, by reason (`unadmitted`: tokens that
-never reported, no longer waited for; `members_refused`: tokens beyond `max_members`)."""
+"""The coordinator's counters of input it refused, by reason (`members_refused`: tokens
+beyond `max_members`)."""
+
+MEMBERSHIP: tuple[str, ...] = ("unadmitted",)
+"""The coordinator's counters of members it stopped waiting for, which are not bad input
+(`unadmitted`: tokens that never reported within the admission rounds, e.g. a robot that
+joined late or whose reports the link lost)."""
 
 log = logging.getLogger("coordinator")
 

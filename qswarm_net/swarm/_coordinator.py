@@ -126,22 +126,31 @@ async def run_coordinator(
     rounds so far). `record` names an MCAP file for the swarm's traffic as this process
     hears it. Raises ConfigError if another coordinator is alive in the swarm."""
     from coordinator import Coordinator
-    from qswarm_net.swarm._result import SCHEMA_VERSION, build_result, rejected_input
+    from qswarm_net.swarm._result import (
+        SCHEMA_VERSION,
+        build_result,
+        membership,
+        rejected_input,
+    )
 
     session_config = session or SessionConfig(swarm=mission.swarm)
     started = time.perf_counter()
     async with contextlib.AsyncExitStack() as stack:
         session = await stack.enter_async_context(join_session(session_config))
         await _wait_no_coordinator(session, mission.join_timeout, say)
+        link = mission_link(mission)
         if record is not None:
+            from qswarm_net import __version__
             from qswarm_net.recording import start_recorder
 
-            recorder = await start_recorder(session, record, overwrite=record_overwrite,
-                                            metadata={"role": "coordinator",
-                                                      "strategy": mission.strategy,
-                                                      "seed": str(mission.seed)})
+            endpoints = (session.config.listen_endpoints()
+                         or session.config.connect_endpoints())
+            described = run_description(mission, link, topology="processes",
+                                        endpoints=endpoints)
+            recorder = await start_recorder(
+                session, record, overwrite=record_overwrite,
+                metadata={"role": "coordinator", **described.as_metadata(version=__version__)})
             stack.push_async_callback(recorder.aclose)
-        link = mission_link(mission)
         if mission.channel == "shared":
             await join_channel(session, link, client="coordinator",
                                timeout=mission.join_timeout)
@@ -206,6 +215,7 @@ async def run_coordinator(
             outcome = task.result()
         stats = process_stats([bus], [session])
         stats["rejected_input"] = rejected_input(stats["rejected"], coordinator.counters, [])
+        stats["membership"] = membership(coordinator.counters)
         endpoints = session.config.listen_endpoints() or session.config.connect_endpoints()
         description = run_description(mission, link, topology="processes", endpoints=endpoints)
         result = build_result(description, outcome, stats, wall_s=time.perf_counter() - started)

@@ -27,6 +27,7 @@ from qswarm_net.swarm._mission import Mission
 from qswarm_net.swarm._result import (
     SwarmResult,
     build_result,
+    membership,
     message_counters,
     rejected_input,
 )
@@ -74,7 +75,7 @@ class Swarm:
         self._agent_tasks: dict[int, asyncio.Task] = {}
         self._agent_sessions: dict[int, SwarmSession] = {}
         self._closed_stats: list[BusStats] = []
-        self._closed_link_stats: list[Any] = []
+        self._closed_link_stats: list[tuple[int, Any]] = []  # (node id, its LinkStats)
         self._closed_counters: list[Any] = []  # the counters of agents that were killed
         self._coordinator_bus: Bus | None = None
         self._coordinator_task: asyncio.Task | None = None
@@ -194,7 +195,7 @@ class Swarm:
                     await asyncio.sleep(lease_s)
             finally:
                 self._closed_stats.append(bus.stats)
-                self._closed_link_stats.append(bus.link_stats)
+                self._closed_link_stats.append((bus.node_id, bus.link_stats))
                 await bus.aclose()
 
         self._background.add(asyncio.ensure_future(expire()))
@@ -211,7 +212,9 @@ class Swarm:
 
         buses = self.buses()
         merged = BusStats.merged([bus.stats for bus in buses] + self._closed_stats)
-        links = LinkStats.merged([bus.link_stats for bus in buses] + self._closed_link_stats)
+        links = LinkStats.merged([bus.link_stats for bus in buses]
+                                 + [stats for _, stats in self._closed_link_stats])
+        links.with_media([self.medium])  # collisions are the medium's, counted once
         merged.dropped.update({cause: n for cause, n in links.drops.items() if n})
         bridge = self.hub.bridge_dropped + sum(
             s.bridge_dropped for s in set(self._agent_sessions.values()) if s is not self.hub
@@ -223,14 +226,32 @@ class Swarm:
         coordinator = self.coordinator.counters if self.coordinator is not None else {}
         robots = [agent.counters for agent in self.agents.values()] + self._closed_counters
         out["rejected_input"] = rejected_input(merged.rejected, coordinator, robots)
+        out["membership"] = membership(coordinator)
+        return out
+
+    def link_drops(self) -> dict[str, str]:
+        """The frames each node's link dropped, by cause, as the `qswarm.link_drops` record
+        of a recording: node id -> JSON `{cause: count}` (non-zero causes; nodes with none
+        left out)."""
+        import json
+
+        out: dict[str, str] = {}
+        nodes = [(bus.node_id, bus.link_stats) for bus in self.buses()]
+        for node, stats in nodes + self._closed_link_stats:
+            drops = {cause: n for cause, n in stats.drops.items() if n}
+            if drops:
+                mine = json.loads(out.get(str(node), "{}"))
+                for cause, n in drops.items():
+                    mine[cause] = mine.get(cause, 0) + n
+                out[str(node)] = json.dumps(mine, sort_keys=True)
         return out
 
     def messages(self) -> dict:
-        """The `messages`, `rejected_input` and `latency_ms` blocks of `qswarm run --json`,
-        so far."""
+        """The `messages`, `rejected_input`, `membership` and `latency_ms` blocks of `qswarm
+        run --json`, so far."""
         stats = self.stats()
         return {"messages": message_counters(stats), "rejected_input": stats["rejected_input"],
-                "latency_ms": stats["latency_ms"]}
+                "membership": stats["membership"], "latency_ms": stats["latency_ms"]}
 
     def description(self) -> RunDescription:
         """What this run was asked to do, as plain data."""
@@ -305,6 +326,13 @@ async def open_swarm(
                 hub, record, metadata=swarm.metadata(), overwrite=record_overwrite
             )
             stack.push_async_callback(swarm.recorder.aclose)
+
+            async def note_drops() -> None:  # once every node is closed: the final counts
+                from qswarm_net.recording import LINK_DROPS_METADATA_NAME
+
+                swarm.recorder.add_metadata(LINK_DROPS_METADATA_NAME, swarm.link_drops())
+
+            stack.push_async_callback(note_drops)
         stack.push_async_callback(swarm.aclose)
         # The coordinator is declared first (a swarm that has one already is refused before
         # any agent of ours joins it) but runs last: its join timeout is then about joining,

@@ -18,14 +18,17 @@ from qswarm_net.swarm._description import RunDescription
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult
 
-SCHEMA_VERSION = 6
-"""6: `config` holds every `Mission` field under its `--file` name (`step` for `step_s`,
-`join_timeout`, `neighbours`, `channel`, the tables), and `topology` says one-session for
-shared; 5: `channel` in launch's; 4: `messages.stale` (frames overtaken by a newer one of
-their kind, normal reordering) counted apart from `messages.rejected` and `rejected_input`
-(bad input), `provenance`, and `config.step_s` and `config.pace`; 3: `rejected_input`
-(every refused input by reason, of the buses, the coordinator and the robots) in every
-writer; 2: what the processes write (docs/cli.md); 1: `qswarm run` before."""
+SCHEMA_VERSION = 7
+"""7: `membership.unadmitted` (members no longer waited for: not bad input) apart from
+`rejected_input`, whose `coordinator` block no longer has it; `link_stats.collisions` is the
+medium's count of collided transmissions (it was 0 in one process); 6: `config` holds every
+`Mission` field under its `--file` name (`step` for `step_s`, `join_timeout`, `neighbours`,
+`channel`, the tables), and `topology` says one-session for shared; 5: `channel` in
+launch's; 4: `messages.stale` (frames overtaken by a newer one of their kind, normal
+reordering) counted apart from `messages.rejected` and `rejected_input` (bad input),
+`provenance`, and `config.step_s` and `config.pace`; 3: `rejected_input` (every refused
+input by reason, of the buses, the coordinator and the robots) in every writer; 2: what the
+processes write (docs/cli.md); 1: `qswarm run` before."""
 
 NOT_REJECTED = ("stale",)
 """Bus causes that are not bad input: a frame overtaken by a newer frame of its kind (link
@@ -61,6 +64,7 @@ class SwarmResult:
     modelled_s: float
     members: list[int] = field(default_factory=list)
     rejected_input: dict = field(default_factory=dict)
+    membership: dict = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         from qswarm_net.provenance import provenance
@@ -83,6 +87,7 @@ class SwarmResult:
             },
             "messages": self.messages,
             "rejected_input": self.rejected_input,
+            "membership": self.membership,
             "latency_ms": self.latency_ms,
             "link_stats": self.link,
             "time": {"wall_s": self.wall_s, "modelled_s": self.modelled_s},
@@ -116,6 +121,14 @@ def rejected_input(
     }
     total = sum(sum(block.values()) for block in blocks.values())
     return {**blocks, "total": total}
+
+
+def membership(coordinator: Mapping[str, int]) -> dict:
+    """The coordinator's membership counters (`coordinator.MEMBERSHIP`, zeros included):
+    members it stopped waiting for, counted apart from `rejected_input` (not bad input)."""
+    from coordinator import MEMBERSHIP
+
+    return {name: int(coordinator.get(name, 0)) for name in MEMBERSHIP}
 
 
 def merge_rejected_input(blocks: Iterable[Mapping]) -> dict:
@@ -172,4 +185,5 @@ def build_result(
         modelled_s=modelled,
         members=sorted(coordinator_result.members),
         rejected_input=stats.get("rejected_input", {}),
+        membership=stats.get("membership", {}),
     )

@@ -242,11 +242,12 @@ class SwarmHandle:
         return scale if scale is not None else profile(self.mission.link).time_scale
 
     def stats(self) -> dict[str, Any]:
-        """`{"messages": ..., "rejected_input": ..., "latency_ms": ...}` as in `qswarm run
-        --json` (docs/cli.md): sent, delivered, rejected, rejected_by_cause, dropped, per
-        family; every refused input by reason (`bus`, `coordinator`, `robots`, `total`);
-        and the latency percentiles in ms per family — of every node this handle ran,
-        killed ones included."""
+        """`{"messages": ..., "rejected_input": ..., "membership": ..., "latency_ms": ...}` as
+        in `qswarm run --json` (docs/cli.md): sent, delivered, rejected, rejected_by_cause,
+        dropped, per family; every refused input by reason (`bus`, `coordinator`, `robots`,
+        `total`); the members no longer waited for (`unadmitted`); and the latency
+        percentiles in ms per family — of every node this handle ran, killed ones
+        included."""
         return self.swarm.messages()
 
     # -- waiting --------------------------------------------------------------------------

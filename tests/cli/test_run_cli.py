@@ -37,14 +37,16 @@ def test_run_writes_the_documented_json_schema(tmp_path):
         assert set(pct) == {"p50", "p90", "p99"}, family
         assert 0 <= pct["p50"] <= pct["p90"] <= pct["p99"]
     assert "final trace distance" in proc.stdout  # the summary table
-    assert data["schema"] == 6
+    assert data["schema"] == 7
     refused = data["rejected_input"]
     assert set(refused) == {"bus", "coordinator", "robots", "total"}
     assert {"future_stamp", "expired_stamp", "sender_mismatch", "malformed"} <= set(
         refused["bus"])
     assert "stale" not in refused["bus"] and messages["stale"] >= 0  # reordering: not refused
     assert {"round_out_of_window", "not_coordinator", "foreign_mission"} <= set(refused["robots"])
-    assert {"unadmitted", "stale", "duplicate"} <= set(refused["coordinator"])
+    assert {"stale", "duplicate"} <= set(refused["coordinator"])
+    assert "unadmitted" not in refused["coordinator"]  # not bad input: `membership`
+    assert data["membership"] == {"unadmitted": 0}
     assert refused["total"] == 0
     assert "rejected input: 0" in proc.stdout
 

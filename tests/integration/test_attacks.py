@@ -193,7 +193,8 @@ async def test_a_token_that_never_reports_is_waited_for_only_a_few_rounds(steady
         assert 1 <= len(waited) <= admission, waited
         assert all(r.missing == 0 for r in rounds[waited[-1] + 1:])
         assert swarm.coordinator.counters["unadmitted"] == 1
-        assert swarm.stats()["rejected_input"]["coordinator"]["unadmitted"] == 1
+        assert swarm.stats()["membership"]["unadmitted"] == 1
+        assert "unadmitted" not in swarm.stats()["rejected_input"]["coordinator"]
         assert final == pytest.approx(clean, abs=1e-12)
 
 

@@ -124,7 +124,7 @@ async def test_stats_have_the_shape_of_the_run_json():
     async with SwarmHandle(2) as swarm:
         await swarm.run_rounds(2)
         stats = swarm.stats()
-    assert set(stats) == {"messages", "rejected_input", "latency_ms"}
+    assert set(stats) == {"messages", "rejected_input", "membership", "latency_ms"}
     assert set(stats["messages"]) == set(reference["messages"])
     assert stats["rejected_input"].keys() == reference["rejected_input"].keys()
     for who in ("bus", "coordinator", "robots"):
