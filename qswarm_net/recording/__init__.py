@@ -4,6 +4,7 @@ from qswarm_net.recording._analyze import analyze
 from qswarm_net.recording._export import export_json
 from qswarm_net.recording._file import (
     CHUNK_SIZE,
+    LINK_DROPS_METADATA_NAME,
     METADATA_NAME,
     STATS_METADATA_NAME,
     McapFile,
@@ -30,6 +31,7 @@ from qswarm_net.recording._writer import FLUSH_INTERVAL_S, Recorder, check_keys,
 __all__ = [
     "CHUNK_SIZE",
     "FLUSH_INTERVAL_S",
+    "LINK_DROPS_METADATA_NAME",
     "MESSAGE_ENCODING",
     "METADATA_NAME",
     "SCHEMA_ENCODING",

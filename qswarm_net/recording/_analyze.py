@@ -1,20 +1,32 @@
 """Analysis of a recording alone: latency per family, delivery and loss, convergence.
 
 Latency is log_time - publish_time: the recorder's receive clock minus the sender's stamp
-(meaningful when both run on one host or on synchronised clocks). Loss is counted per
-sender: a sender numbers its frames with one sequence across all its keys, so a gap in a
-sender's sequence is a frame that was sent but never reached the recorder.
+(meaningful when both run on one host or on synchronised clocks), in wall-clock ms, and in
+modelled ms (wall x the run's time scale) when the recording says the time scale.
+
+A sender numbers its frames with one sequence across all its keys, so a sequence number
+missing between a sender's first and last recorded frame (a gap) is a frame that did not
+reach the recorder. The link model drops frames after Zenoh at each receiver, so a
+recording lacks only the frames a transmitter dropped itself (`links.TX_DROP_CAUSES`):
+those gaps are link loss (`lost`). The others (`not_sent`) were never put on Zenoh or never
+reached the recorder's session (Zenoh drops latest-value families under congestion; a
+subscription is learnt a moment late), and are no loss of the link's. Which gaps are which
+is told by the recorded drop reasons (the `qswarm.link_drops` record of `qswarm run
+--record`), else by the link (an ideal link drops nothing), else not at all: on an unknown
+or lossy link without drop reasons every gap counts as lost, and a note says so.
 """
 
 from __future__ import annotations
 
+import json
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 
 import msgpack
 import numpy as np
 
 from protocol import MESSAGE_CLASSES, Family, RoundSummary, decode, keys
+from qswarm_net.recording._file import LINK_DROPS_METADATA_NAME
 from qswarm_net.recording._reader import iter_frames, read_metadata
 
 _FAMILIES = [f.value for f in Family]
@@ -38,10 +50,15 @@ def _latency_table(lat_ms: np.ndarray, fam: np.ndarray, scale: float = 1.0) -> d
     return out
 
 
-def _delivery(sender: np.ndarray, seq: np.ndarray) -> dict:
+def _delivery(sender: np.ndarray, seq: np.ndarray, link_loss: Mapping[int, int] | None
+              ) -> dict:
+    """Per sender and in all: `expected` (the seq span), `received` (distinct seqs),
+    `gaps`, `lost` (the gaps that are link loss: at most `link_loss[sender]` of them when
+    it is given, else every gap), `not_sent` (the other gaps), `duplicates`,
+    `delivery_ratio` = received / (received + lost)."""
     if sender.size == 0:
-        return {"senders": 0, "expected": 0, "received": 0, "lost": 0, "duplicates": 0,
-                "delivery_ratio": None, "per_sender": []}
+        return {"senders": 0, "expected": 0, "received": 0, "gaps": 0, "lost": 0,
+                "not_sent": 0, "duplicates": 0, "delivery_ratio": None, "per_sender": []}
     order = np.lexsort((seq, sender))
     s, q = sender[order], seq[order]
     fresh = np.ones(s.size, dtype=bool)
@@ -51,7 +68,13 @@ def _delivery(sender: np.ndarray, seq: np.ndarray) -> dict:
     first = q[starts]
     last = q[starts + counts - 1]
     expected = last - first + 1
-    lost = expected - unique
+    gaps = expected - unique
+    if link_loss is None:
+        lost = gaps
+    else:
+        dropped = np.asarray([int(link_loss.get(int(i), 0)) for i in ids], dtype=np.int64)
+        lost = np.minimum(gaps, dropped)
+    not_sent = gaps - lost
     per_sender = [
         {
             "sender": int(ids[i]),
@@ -59,20 +82,24 @@ def _delivery(sender: np.ndarray, seq: np.ndarray) -> dict:
             "first_seq": int(first[i]),
             "last_seq": int(last[i]),
             "expected": int(expected[i]),
+            "gaps": int(gaps[i]),
             "lost": int(lost[i]),
+            "not_sent": int(not_sent[i]),
             "duplicates": int(counts[i] - unique[i]),
-            "delivery_ratio": float(unique[i] / expected[i]),
+            "delivery_ratio": float(unique[i] / (unique[i] + lost[i])),
         }
         for i in range(ids.size)
     ]
-    total_expected = int(expected.sum())
+    received = int(unique.sum())
     return {
         "senders": int(ids.size),
-        "expected": total_expected,
-        "received": int(unique.sum()),
+        "expected": int(expected.sum()),
+        "received": received,
+        "gaps": int(gaps.sum()),
         "lost": int(lost.sum()),
+        "not_sent": int(not_sent.sum()),
         "duplicates": int((counts - unique).sum()),
-        "delivery_ratio": float(unique.sum() / total_expected),
+        "delivery_ratio": float(received / (received + int(lost.sum()))),
         "per_sender": per_sender,
     }
 
@@ -182,17 +209,28 @@ def analyze(path: str | os.PathLike[str]) -> dict:
     lat_ms = (log_ns - pub_ns) / 1e6
     run = metadata.get("qswarm", {})
     notes = []
-    scale = _float(run.get("time_scale"))
+    link = _link(run)
+    scale = _time_scale(run, link)
+    wall = _latency_table(lat_ms, fam_a)
     result = {
         "path": str(path),
         "messages": int(log_ns.size),
         "duration_s": float((log_ns.max() - log_ns.min()) / 1e9) if log_ns.size else 0.0,
-        "latency_ms": _latency_table(lat_ms, fam_a),
+        "link": link,
+        "time_scale": scale,
+        "latency_ms": None if scale is None else _latency_table(lat_ms, fam_a, scale),
+        "latency_wall_ms": wall,
     }
-    if scale is not None and scale != 1.0:
-        result["latency_modelled_ms"] = _latency_table(lat_ms, fam_a, scale)
-        notes.append(f"time_scale {scale:g}: modelled latency = wall-clock latency x {scale:g}")
-    result["delivery"] = _delivery(sender_a, seq_a)
+    if scale is None:
+        notes.append("time scale unknown (the recording has no run description): latency in "
+                     "wall-clock ms only")
+    link_loss, loss_from = _link_loss(metadata, link)
+    result["delivery"] = _delivery(sender_a, seq_a, link_loss)
+    result["delivery"]["loss_from"] = loss_from
+    if loss_from == "sequence gaps" and result["delivery"]["gaps"]:
+        notes.append(("link unknown" if link is None else f"link {link}") + " and no recorded "
+                     "drop reasons: every sequence gap counts as lost, though some may be "
+                     "frames Zenoh never carried to the recorder")
     result["keys"] = _per_key(topics, topic_a, sender_a, seq_a)
     result["convergence"] = _convergence(rounds, start)
     for event in mission:
@@ -212,8 +250,71 @@ def analyze(path: str | os.PathLike[str]) -> dict:
     return result
 
 
-def _float(text: str | None) -> float | None:
+def _float(text: object) -> float | None:
     try:
-        return float(text) if text is not None else None
-    except ValueError:
+        return float(text) if text is not None else None  # type: ignore[arg-type]
+    except (TypeError, ValueError):
         return None
+
+
+def _mission(run: Mapping[str, str]) -> dict:
+    try:
+        mission = json.loads(run.get("mission", "{}"))
+    except ValueError:
+        return {}
+    return mission if isinstance(mission, dict) else {}
+
+
+def _link(run: Mapping[str, str]) -> str | None:
+    """The link profile's name from the run description (`profile`, else the mission's)."""
+    name = run.get("profile") or _mission(run).get("link")
+    return str(name) if name else None
+
+
+def _profile(link: str | None) -> object | None:
+    if link is None:
+        return None
+    from qswarm_net.links import profile
+
+    try:
+        return profile(link)
+    except Exception:  # a profile file that is not here, a name this version lacks
+        return None
+
+
+def _time_scale(run: Mapping[str, str], link: str | None) -> float | None:
+    """The run's time scale: as the recording says it, else the mission's, else its link
+    profile's when the mission leaves it to the profile; None when the recording says
+    nothing of the run."""
+    scale = _float(run.get("time_scale"))
+    if scale is not None:
+        return scale
+    mission = _mission(run)
+    scale = _float(mission.get("time_scale"))
+    if scale is not None or not mission:
+        return scale
+    made = _profile(link)
+    return None if made is None else float(made.time_scale)  # type: ignore[attr-defined]
+
+
+def _link_loss(metadata: Mapping[str, Mapping[str, str]], link: str | None
+               ) -> tuple[dict[int, int] | None, str]:
+    """How many frames each sender's link dropped before Zenoh, and where that is known
+    from: the recorded drop reasons, an ideal link (none), or not at all (None: every gap
+    counts as lost)."""
+    from qswarm_net.links import TX_DROP_CAUSES
+
+    record = metadata.get(LINK_DROPS_METADATA_NAME)
+    if record is not None:
+        out: dict[int, int] = {}
+        for node, causes in record.items():
+            try:
+                counts = json.loads(causes)
+                out[int(node)] = sum(int(counts.get(c, 0)) for c in TX_DROP_CAUSES)
+            except (ValueError, AttributeError):
+                continue
+        return out, "drop reasons"
+    made = _profile(link)
+    if made is not None and made.is_ideal:  # type: ignore[attr-defined]
+        return {}, "ideal link"
+    return None, "sequence gaps"

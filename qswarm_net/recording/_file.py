@@ -21,6 +21,10 @@ METADATA_NAME = "qswarm"
 """The metadata record with the run's configuration."""
 STATS_METADATA_NAME = "qswarm.recorder"
 """The metadata record with the recorder's counters, written when the file is finished."""
+LINK_DROPS_METADATA_NAME = "qswarm.link_drops"
+"""The metadata record with the frames each node's link dropped, by cause: node id -> JSON
+`{cause: count}` (non-zero causes only; a node without drops is left out), written when the
+file is finished by a recorder that knows them (`qswarm run --record`)."""
 
 
 def part_path(path: Path) -> Path:
@@ -152,14 +156,18 @@ class McapFile:
         except OSError as err:
             raise RecordingError(f"cannot write {self.part}: {_why(err)}") from err
 
-    def finish(self, stats: dict[str, str] | None = None) -> Path:
-        """Write the summary and footer, fsync, close and rename to the final name.
+    def finish(self, stats: dict[str, str] | None = None, *,
+               extra: dict[str, dict[str, str]] | None = None) -> Path:
+        """Write the summary and footer, fsync, close and rename to the final name; `stats`
+        is the `qswarm.recorder` record, `extra` more metadata records (name -> entries).
 
         Raises RecordingError on a write error; the `.part` file is then left as it is.
         """
         try:
             if stats is not None:
                 self._writer.add_metadata(STATS_METADATA_NAME, stats)
+            for name, entries in (extra or {}).items():
+                self._writer.add_metadata(name, entries)
             self._writer.finish()
             self._stream.flush()
             os.fsync(self._stream.fileno())

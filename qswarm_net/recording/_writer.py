@@ -81,6 +81,7 @@ class Recorder:
         self._error: RecordingError | None = None
         self._closed = False
         self._result: Path | None = None
+        self._extra: dict[str, dict[str, str]] = {}
         self._bridge_start = session.bridge_dropped
         self._bridge_final: int | None = None
         self.started_ns = time.time_ns()
@@ -240,6 +241,11 @@ class Recorder:
         async with asyncio.timeout(timeout):
             await future
 
+    def add_metadata(self, name: str, entries: dict[str, str]) -> None:
+        """Write the metadata record `name` (entries as strings) when the file is finished
+        (a later call with the same name replaces it)."""
+        self._extra[name] = dict(entries)
+
     async def wait_failure(self) -> RecordingError:
         """Return the RecordingError once writing fails (never returns otherwise)."""
         return await asyncio.shield(self._failure)
@@ -275,7 +281,7 @@ class Recorder:
             self._bridge_final = self.bridge_dropped
         try:
             self._write(None)
-            self._result = self._file.finish(self.stats())
+            self._result = self._file.finish(self.stats(), extra=self._extra)
         except RecordingError as err:
             self._fail(err)
             raise

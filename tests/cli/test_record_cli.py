@@ -171,7 +171,8 @@ def test_analyze_prints_loss_latency_and_convergence(tmp_path):
     result = json.loads(proc.stdout)
     robot = next(r for r in result["delivery"]["per_sender"] if r["sender"] == 1)
     assert (robot["expected"], robot["lost"]) == (40, 3)
-    assert result["latency_ms"]["status"]["p50"] == pytest.approx(0.5)
+    assert result["latency_wall_ms"]["status"]["p50"] == pytest.approx(0.5)
+    assert result["latency_ms"] is None  # the file does not say the time scale
     curve = result["convergence"]["curve"]
     assert [p["trace_distance"] for p in curve] == [0.5 ** k for k in range(6)]
     table = run_qswarm("analyze", str(path), timeout=TIMEOUT)

@@ -102,19 +102,77 @@ def test_out_of_order_and_repeated_frames_per_key(recording):
     assert sum(k["messages"] for k in per_key.values()) == len(b.rows)
 
 
-def test_latency_percentiles_per_family_and_modelled(recording):
+def test_latency_percentiles_per_family_modelled_and_wall(recording):
     path, b, _ = recording
     result = analyze(path)
-    assert set(result["latency_ms"]) == set(b.latency_ns)
+    assert result["time_scale"] == 10
+    assert set(result["latency_wall_ms"]) == set(b.latency_ns)
     for family, lat in b.latency_ns.items():
         ms = np.asarray(lat) / 1e6
-        row = result["latency_ms"][family]
+        row = result["latency_wall_ms"][family]
         assert row["count"] == ms.size
         for q in (50, 90, 99):
             assert row[f"p{q}"] == pytest.approx(np.percentile(ms, q))
         assert row["max"] == pytest.approx(ms.max())
-        modelled = result["latency_modelled_ms"][family]
+        modelled = result["latency_ms"][family]  # modelled ms, as `qswarm run` reports
         assert modelled["p50"] == pytest.approx(10 * np.percentile(ms, 50))
+
+
+def _gappy(tmp_path, metadata: dict[str, str], name: str = "gaps.mcap"):
+    """Robot 1 numbers 20 frames and the recording lacks seqs 4, 5 and 9; robot 2's 10
+    frames are all there."""
+    b = Builder(np.random.default_rng(5))
+    for seq in range(20):
+        if seq not in (4, 5, 9):
+            b.add(StatusUpdate(0.5, RobotMode.ACTIVE, 0), 1, seq)
+    for seq in range(10):
+        b.add(StatusUpdate(0.5, RobotMode.ACTIVE, 0), 2, seq)
+    path = tmp_path / name
+    b.write(path, {"swarm": SWARM, "keys": keys.swarm_pattern(SWARM), **metadata})
+    return path
+
+
+def test_gaps_of_an_ideal_run_are_not_link_loss(tmp_path):
+    result = analyze(_gappy(tmp_path, {"profile": "ideal", "time_scale": "1.0"}))
+    d = result["delivery"]
+    assert (d["gaps"], d["lost"], d["not_sent"], d["loss_from"]) == (3, 0, 3, "ideal link")
+    per = {r["sender"]: r for r in d["per_sender"]}
+    assert (per[1]["lost"], per[1]["not_sent"], per[1]["delivery_ratio"]) == (0, 3, 1.0)
+    assert d["received"] + d["lost"] + d["not_sent"] == d["expected"]
+
+
+def test_recorded_drop_reasons_say_which_gaps_the_link_lost(tmp_path):
+    from qswarm_net.recording import LINK_DROPS_METADATA_NAME
+
+    path = _gappy(tmp_path, {"profile": "zigbee"})
+    # rewrite with the drop reasons: robot 1's transmitter dropped 2 (a receiver's `loss`
+    # never shows in a recording and does not count)
+    b = McapFile(tmp_path / "drops.mcap", metadata={"swarm": SWARM, "profile": "zigbee"})
+    from qswarm_net.recording import iter_frames
+
+    for f in iter_frames(path):
+        b.write(f.topic, f.kind, f.log_time, f.publish_time, f.sequence, f.data)
+    b.finish({}, extra={LINK_DROPS_METADATA_NAME: {
+        "1": '{"collision": 1, "channel_busy": 1, "loss": 7}', "2": '{"loss": 3}'}})
+    d = analyze(tmp_path / "drops.mcap")["delivery"]
+    assert (d["gaps"], d["lost"], d["not_sent"], d["loss_from"]) == (3, 2, 1, "drop reasons")
+    without = analyze(path)
+    assert without["delivery"]["lost"] == 3  # a lossy link, no reasons: every gap
+    assert any("every sequence gap counts as lost" in n for n in without["notes"])
+
+
+def test_an_unknown_time_scale_is_said_and_wall_ms_shown(tmp_path):
+    result = analyze(_gappy(tmp_path, {}))
+    assert result["time_scale"] is None and result["latency_ms"] is None
+    assert result["latency_wall_ms"]["status"]["count"] == 27
+    assert any("time scale unknown" in note for note in result["notes"])
+
+
+def test_the_time_scale_comes_from_the_mission(tmp_path):
+    result = analyze(_gappy(tmp_path, {"mission": '{"link": "wifi", "time_scale": 4}'}))
+    assert result["time_scale"] == 4 and result["link"] == "wifi"
+    wall, modelled = result["latency_wall_ms"]["status"], result["latency_ms"]["status"]
+    assert modelled["p90"] == pytest.approx(4 * wall["p90"])
 
 
 def test_convergence_curve_and_mission(recording):
@@ -146,7 +204,7 @@ def test_a_key_filter_is_noted(tmp_path):
     result = analyze(path)
     assert result["delivery"]["lost"] == 1
     assert any("recorded with keys" in note for note in result["notes"])
-    assert "latency_modelled_ms" not in result
+    assert result["latency_ms"] is None  # no run description: the time scale is unknown
 
 
 def test_an_empty_recording(tmp_path):
