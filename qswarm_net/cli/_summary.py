@@ -18,6 +18,17 @@ def _fmt(value: float | None) -> str:
     return f"{value:.6f}"
 
 
+def round_count(data: dict) -> str:
+    """The rounds of a run as the progress line numbers them: the last round k of the
+    limit (round 0 measures the start, rounds 1..k follow updates), "-" when none ran."""
+    rounds = data["rounds"]
+    if not rounds:
+        return "-"
+    last = int(rounds[-1]["round"])
+    limit = data.get("config", {}).get("iterations")
+    return f"{last}/{limit} (0..{last})" if limit is not None else f"{last} (0..{last})"
+
+
 def print_summary(console: Console, result: Any, *, matrix: bool = False) -> None:
     """Rounds, distances, final rho_swarm (its populations, or all of it with `matrix`),
     message counters, latency, time; of a result, or of the JSON dict a swarm of processes
@@ -26,10 +37,13 @@ def print_summary(console: Console, result: Any, *, matrix: bool = False) -> Non
     overview = Table(title="run", show_header=False)
     overview.add_row("robots / link / strategy",
                      f"{data['robots']} / {data['link']} / {data['strategy']}")
-    overview.add_row("rounds", str(len(data["rounds"])))
+    overview.add_row("rounds", round_count(data))
     overview.add_row("initial trace distance", _fmt(data["initial"]["trace_distance"]))
     overview.add_row("final trace distance", _fmt(data["final"]["trace_distance"]))
     overview.add_row("converged", "yes" if data["converged"] else "no")
+    unadmitted = (data.get("membership") or {}).get("unadmitted")
+    if unadmitted:
+        overview.add_row("unadmitted members", f"{unadmitted} (no longer waited for)")
     t = data["time"]
     scale = data.get("config", {}).get("time_scale")
     overview.add_row("modelled / wall time", f"{t['modelled_s']:.3f} s / {t['wall_s']:.3f} s")
@@ -63,6 +77,12 @@ def print_summary(console: Console, result: Any, *, matrix: bool = False) -> Non
     counters.add_row(str(msg["sent"]), str(msg["delivered"]), str(msg.get("stale", 0)),
                      str(msg["rejected"]), dropped)
     console.print(counters)
+    link = data.get("link_stats") or {}
+    collided = int(link.get("collisions") or 0)
+    given_up = int((link.get("drops") or {}).get("collision", 0))
+    if collided or given_up:
+        console.print(f"collisions: {collided} collided transmissions, {given_up} frames "
+                      "given up after retries", markup=False, highlight=False)
 
     refused = data.get("rejected_input") or {}
     if refused:
