@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import json
+import re
 import resource
 import signal
 from collections import Counter
@@ -179,6 +180,20 @@ def test_analyze_prints_loss_latency_and_convergence(tmp_path):
     assert table.returncode == 0, table.stderr
     for text in ("latency", "convergence", "3 lost"):
         assert text in table.stdout
+    assert "time scale unknown" in table.stdout
+
+
+def test_analyze_says_which_rounds_it_leaves_out_and_all_shows_them(tmp_path):
+    path = tmp_path / "run.mcap"
+    make_file(path, lost=set())  # rounds 0..5
+    few = run_qswarm("analyze", str(path), "--rounds", "3", timeout=TIMEOUT)
+    assert few.returncode == 0, few.stderr
+    assert "3 of 6 rounds not shown: 1, 3-4; --all to show every row" in few.stdout
+    every = run_qswarm("analyze", str(path), "--rounds", "3", "--all", timeout=TIMEOUT)
+    assert every.returncode == 0, every.stderr
+    assert "not shown" not in every.stdout
+    rows = re.findall(r"^│\s+(\d+) │\s+[0-9.]+ │\s+\d\.\d{6} │", every.stdout, re.M)
+    assert rows == [str(k) for k in range(6)]
 
 
 @pytest.mark.asyncio

@@ -10,7 +10,7 @@ from rich.console import Console
 
 from qswarm_net.cli._matrix import basis_labels, matrix_lines, population_lines
 from qswarm_net.cli._progress import RoundProgress
-from qswarm_net.cli._summary import _fmt
+from qswarm_net.cli._summary import _fmt, print_summary
 
 
 def _density(rng: np.random.Generator, dim: int, *, real: bool) -> np.ndarray:
@@ -71,3 +71,58 @@ def test_without_a_terminal_progress_is_a_line_about_every_10_s_and_the_last_rou
     assert rounds[-1] == 40 and len(lines) == 3  # at 10.5 s and 21 s, and the last at 30 s
     assert times[0] >= 10 and times[1] - times[0] >= 10
     assert "D = 1.220e-02  reports 3  missing 0  (30 s)" in lines[-1]
+
+
+def _summary_text(data: dict) -> str:
+    out = io.StringIO()
+    print_summary(Console(file=out, width=80), data)
+    return out.getvalue()
+
+
+def _result(rng: np.random.Generator, *, rounds: int, limit: int, unadmitted: int = 0,
+            collisions: int = 0, given_up: int = 0) -> dict:
+    """A run's JSON dict (the shape `SwarmResult.as_dict()` gives) with seeded distances."""
+    distances = np.sort(rng.uniform(1e-3, 0.9, size=rounds))[::-1]
+    records = [{"round": k, "trace_distance": float(d), "reports": 4, "missing": 0}
+               for k, d in enumerate(distances)]
+    return {
+        "robots": 4, "link": "zigbee", "strategy": "cptp", "config": {"iterations": limit},
+        "rounds": records, "converged": True,
+        "initial": {"trace_distance": records[0]["trace_distance"]},
+        "final": {"trace_distance": records[-1]["trace_distance"], "rho_swarm": None},
+        "time": {"wall_s": 1.0, "modelled_s": 2.0},
+        "messages": {"sent": 10, "delivered": 30, "stale": 0, "rejected": 0,
+                     "dropped": {"collision": given_up} if given_up else {}},
+        "rejected_input": {"bus": {}, "coordinator": {}, "robots": {}, "total": 0},
+        "membership": {"unadmitted": unadmitted},
+        "link_stats": {"collisions": collisions, "drops": {"collision": given_up}},
+        "latency_ms": {},
+    }
+
+
+def test_the_summary_numbers_rounds_as_the_progress_line_does():
+    rng = np.random.default_rng(8)
+    for rounds, limit in ((int(rng.integers(2, 60)), 200), (31, 30)):
+        data = _result(rng, rounds=rounds, limit=limit)
+        out = io.StringIO()
+        progress = RoundProgress(Console(file=out, width=80), limit)
+        progress.start()
+        for record in data["rounds"]:
+            progress.update(record)
+        progress.stop()
+        last_line = re.match(r"round (\d+/\d+) ", out.getvalue().splitlines()[-1])[1]
+        row = re.search(r"rounds\s+│ (\S+)", _summary_text(data))[1]
+        assert row == last_line == f"{rounds - 1}/{limit}"
+
+
+def test_unadmitted_members_are_not_rejected_input():
+    text = _summary_text(_result(np.random.default_rng(9), rounds=5, limit=5, unadmitted=2))
+    assert "rejected input: 0" in text
+    assert re.search(r"unadmitted members\s+│ 2 ", text)
+
+
+def test_collisions_are_the_medium_count_beside_the_frames_given_up():
+    text = _summary_text(_result(np.random.default_rng(10), rounds=3, limit=3,
+                                 collisions=17, given_up=4))
+    assert "collisions: 17 collided transmissions, 4 frames given up" in text
+    assert "collision 4" in text  # the same figure among the drops by cause
