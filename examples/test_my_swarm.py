@@ -1,7 +1,7 @@
 """Integration tests of a swarm over a simulated ZigBee radio, with the `qswarm` plugin.
 
 Copy this file anywhere qswarm-net is installed with its test extras
-(`pip install 'qswarm-net[test]'`) and run `pytest`: the plugin is loaded automatically
+(`pip install 'qswarm-net[testing]'`) and run `pytest`: the plugin is loaded automatically
 and gives the `swarm_factory` fixture. Each test starts its own swarm (a coordinator and N
 robot agents on a private loopback endpoint) and tears it down afterwards.
 

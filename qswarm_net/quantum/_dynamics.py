@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from qswarm_net.errors import InvalidStateError
+from qswarm_net.quantum._expm import expm
 from qswarm_net.quantum._validate import (
     as_complex_array,
     as_hermitian,
@@ -76,8 +77,9 @@ def evolve_lindblad(
     """rho(t) = exp(L t) rho, with the exact exponential of the (d^2, d^2) generator.
 
     `rho` is a density matrix (d, d), d <= 32; `t` a time >= 0 (-> (d, d)) or an array
-    of T times (-> (T, d, d)). Uses scipy.linalg.expm; the result is re-Hermitised and
-    its trace checked (to 1e-10). Raises InvalidStateError for a bad state, operators
+    of T times (-> (T, d, d)). Uses a Pade matrix exponential in numpy (`_expm.py`, the
+    method of scipy.linalg.expm); the result is re-Hermitised and its trace checked (to
+    1e-10). Raises InvalidStateError for a bad state, operators
     or times, or a trace that drifted.
     """
     r = validate_density(rho)
@@ -93,8 +95,6 @@ def evolve_lindblad(
     gen = liouvillian(H, jumps, rates)
     if gen.shape[0] != d * d:
         raise InvalidStateError(f"rho: dimension {d} does not match H ({np.shape(H)})")
-
-    from scipy.linalg import expm  # lazy: importing qswarm_net.quantum stays cheap
 
     props = expm(times.reshape(-1, 1, 1) * gen)
     out = (props @ r.reshape(-1)).reshape(-1, d, d)

@@ -170,8 +170,8 @@ except ImportError:  # the plugin is loaded wherever qswarm-net is; asyncio is o
 
     @pytest.fixture
     def swarm_factory() -> None:
-        """Needs pytest-asyncio (pip install 'qswarm-net[test]')."""
-        pytest.fail("swarm_factory needs pytest-asyncio: pip install 'qswarm-net[test]'",
+        """Needs pytest-asyncio (pip install 'qswarm-net[testing]')."""
+        pytest.fail("swarm_factory needs pytest-asyncio: pip install 'qswarm-net[testing]'",
                     pytrace=False)
 
 else:
@@ -227,15 +227,15 @@ except ImportError:
 
     @pytest.fixture
     def process_swarm() -> None:
-        """Needs pytest-asyncio (pip install 'qswarm-net[test]')."""
-        pytest.fail("process_swarm needs pytest-asyncio: pip install 'qswarm-net[test]'",
+        """Needs pytest-asyncio (pip install 'qswarm-net[testing]')."""
+        pytest.fail("process_swarm needs pytest-asyncio: pip install 'qswarm-net[testing]'",
                     pytrace=False)
 
     @pytest.fixture
     def secure_process_swarm() -> None:
-        """Needs pytest-asyncio (pip install 'qswarm-net[test]')."""
+        """Needs pytest-asyncio (pip install 'qswarm-net[testing]')."""
         pytest.fail("secure_process_swarm needs pytest-asyncio: pip install "
-                    "'qswarm-net[test]'", pytrace=False)
+                    "'qswarm-net[testing]'", pytrace=False)
 
 else:
     process_swarm = _pytest_asyncio.fixture(_process_swarm, name="process_swarm")

@@ -124,7 +124,7 @@ async def test_plain(swarm_factory, zenoh_endpoint):
 
 
 def test_a_fresh_folder_without_any_configuration(pytester):
-    """What a user gets from `pip install qswarm-net[test]` and a bare `pytest`."""
+    """What a user gets from `pip install qswarm-net[testing]` and a bare `pytest`."""
     pytester.makepyfile(test_fresh=FRESH_TEST)
     result = pytester.run(sys.executable, "-m", "pytest", "-p", "no:cacheprovider", timeout=90)
     result.assert_outcomes(passed=1)
