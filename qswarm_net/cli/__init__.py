@@ -40,17 +40,49 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("state", "state_cmd", "the coordinator's state: round, members, trace distance, rho_swarm"),
     ("interface", "interface_cmd", "the fields, units and JSON Schema of the message kinds"),
     ("pub", "pub_cmd", "publish one typed message into a running swarm"),
+    ("completion", "completion_cmd", "a shell completion script: qswarm completion bash|zsh"),
 )
+
+
+def version_text() -> str:
+    """`qswarm --version`: the version and the commit it runs from."""
+    from qswarm_net import __version__
+    from qswarm_net.provenance import git_commit
+
+    commit = git_commit()
+    return f"qswarm-net {__version__} ({'commit ' + commit if commit else 'unknown commit'})"
+
+
+class _VersionAction(argparse.Action):
+    """`--version`, its text made only when asked (finding the commit runs git)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="print the version and the commit, and exit"):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser.exit(message=version_text() + "\n")
+
+
+def _no_abbreviations(parser: argparse.ArgumentParser) -> None:
+    """No flag works by a prefix of its name, on this parser and every subparser."""
+    parser.allow_abbrev = False
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                _no_abbreviations(child)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser, with one subparser per available subcommand."""
-    from qswarm_net import __version__
+    from qswarm_net.cli._logging import add_log_flags
 
     parser = argparse.ArgumentParser(
-        prog="qswarm", description="Networked robot swarms as density matrices, over Zenoh."
+        prog="qswarm", description="Networked robot swarms as density matrices, over Zenoh.",
+        allow_abbrev=False,
     )
-    parser.add_argument("--version", action="version", version=f"qswarm-net {__version__}")
+    parser.add_argument("--version", action=_VersionAction)
+    add_log_flags(parser)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, module_name, help_text in COMMANDS:
         try:
@@ -59,16 +91,20 @@ def build_parser() -> argparse.ArgumentParser:
             if err.name != f"qswarm_net.cli.{module_name}":
                 raise
             continue
-        cmd = sub.add_parser(name, help=help_text, description=help_text)
+        cmd = sub.add_parser(name, help=help_text, description=help_text, allow_abbrev=False)
         module.add_arguments(cmd)
         cmd.set_defaults(_run=module.run)
+    _no_abbreviations(parser)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `qswarm` console script; returns the process exit code."""
+    from qswarm_net.cli._logging import start_logging
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    start_logging(args)
     if not getattr(args, "_run", None):
         parser.print_help()
         return ExitCode.CONFIG

@@ -157,9 +157,30 @@ def mission_from_args(args: argparse.Namespace, **changes: Any):  # -> Mission
         raise
 
 
+JSON_STDOUT = "-"
+"""`--json` alone, or `--json -`: the JSON on standard output, alone."""
+
+
+def add_json_flag(parser: argparse.ArgumentParser | Any, what: str = "the result",
+                  *, lines: bool = False) -> None:
+    """`--json [FILE]`, the same on every command: with no FILE or with `-` the JSON goes
+    to standard output alone (the text form goes to standard error, or nowhere); with
+    FILE it is written there and the text form still goes to standard output. `lines`:
+    one JSON object a line (the live verbs)."""
+    form = "one JSON object a line" if lines else "JSON"
+    parser.add_argument(
+        "--json", nargs="?", const=JSON_STDOUT, default=None, metavar="FILE",
+        help=f"write {what} as {form} to FILE; alone or with - to standard output, which "
+             "then holds the JSON alone")
+
+
+def json_on_stdout(args: argparse.Namespace) -> bool:
+    """Whether `--json` owns standard output (no FILE, or `-`)."""
+    return getattr(args, "json", None) == JSON_STDOUT
+
+
 def add_output_flags(parser: argparse.ArgumentParser, *, record: bool = True) -> None:
-    parser.add_argument("--json", default=None, metavar="FILE",
-                        help="write the result as JSON (- for standard output)")
+    add_json_flag(parser)
     if record:
         parser.add_argument("--record", default=None, metavar="FILE",
                             help="record the swarm's traffic to an MCAP file")
@@ -183,15 +204,33 @@ def check_json_target(args: argparse.Namespace) -> None:
         raise ConfigError("json", f"{path} exists (overwrite it with -f/--force)")
 
 
-def summary_console(args: argparse.Namespace):  # -> rich.console.Console
-    """Where the summary goes: standard output, or standard error when `--json -` has
-    standard output for the JSON alone."""
+PIPE_WIDTH = 4096
+"""The width of a console that is not a terminal: wide enough that nothing wraps (a pipe,
+a file or grep reads whole lines)."""
+
+
+def console(*, stderr: bool = False, wide: bool = False):  # -> rich.console.Console
+    """A rich Console on standard output (or error): at the terminal's width on a terminal,
+    and unwrapped when the stream is a pipe or a file, unless COLUMNS asks for a width
+    (`wide`: even then; for a table that is wide by nature, as `paper`'s)."""
+    import os
+    import sys
+
     from rich.console import Console
 
-    return Console(stderr=getattr(args, "json", None) == "-")
+    stream = sys.stderr if stderr else sys.stdout
+    if stream.isatty() or (not wide and os.environ.get("COLUMNS", "").strip().isdigit()):
+        return Console(stderr=stderr)
+    return Console(stderr=stderr, width=PIPE_WIDTH, soft_wrap=True)
 
 
-def write_json(path: str, data: dict) -> None:
+def summary_console(args: argparse.Namespace):  # -> rich.console.Console
+    """Where the summary goes: standard output, or standard error when `--json` (or
+    `--json -`) has standard output for the JSON alone."""
+    return console(stderr=json_on_stdout(args))
+
+
+def write_json(path: str, data: Any) -> None:
     """`data` to `path` atomically, or to standard output for "-"."""
     import json
     import sys

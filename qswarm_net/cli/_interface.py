@@ -20,6 +20,12 @@ from typing import Any
 from qswarm_net.errors import ConfigError, ProtocolError
 
 _CONSTRAINTS = ("ge", "gt", "le", "lt", "min_length", "max_length")
+_VECTOR_TEXT = {"Amplitudes": "complex vector ([re, im] pairs in JSON)",
+                "RobotIds": "vector of integers (robot ids)",
+                "Reals": "vector of numbers"}
+"""What a vector field's type is to a user (the class names its wire layout)."""
+_CONSTANT = re.compile(r"\b[A-Z][A-Z0-9]*(?:_[A-Z0-9]+)+\b")
+_IMPLEMENTATION = re.compile(r";\s*a read-only .*$")
 _DOC_FIELDS = re.compile(r"(?:^|(?<=\. ))((?:[a-z_][a-z0-9_]*, )*[a-z_][a-z0-9_]*): ")
 _SENTENCE_END = re.compile(r"\.(?: (?=[A-Z])|$)")
 
@@ -73,8 +79,44 @@ def _type_text(annotation: Any) -> str:
             return f"{annotation.__name__} (" + ", ".join(
                 f"{m.name} {m.value}" for m in annotation) + ")"
         name = annotation.__name__
+        if name in _VECTOR_TEXT:
+            return _VECTOR_TEXT[name]
+        if annotation is bytes:
+            return "bytes (a list of int8 in JSON)"
         return "vector" if name == "ndarray" else name
     return str(annotation).replace("typing.", "")
+
+
+def user_text(text: str | None) -> str | None:
+    """A description as a user reads it: the protocol's constants by their values
+    (NORM_TOLERANCE -> 0.001), without how a field is held in memory or on the wire."""
+    if not text:
+        return text
+    import protocol
+
+    def value(match: re.Match) -> str:
+        found = getattr(protocol, match.group(0), None)
+        if isinstance(found, bool) or not isinstance(found, int | float):
+            return match.group(0)
+        return f"{found:g}" if isinstance(found, float) else str(found)
+
+    return _IMPLEMENTATION.sub("", _CONSTANT.sub(value, text)).strip()
+
+
+def summary(cls: type) -> str:
+    """The first paragraph of a message class's docstring, on one line."""
+    doc = inspect.cleandoc(cls.__doc__ or "")
+    return " ".join(doc.split("\n\n", 1)[0].split())
+
+
+def enum_of(cls: type, name: str) -> type[enum.Enum] | None:
+    """The enum class of field `name`, if it is one."""
+    annotation = typing.get_type_hints(cls, include_extras=True).get(name)
+    while typing.get_origin(annotation) is typing.Annotated:
+        annotation = typing.get_args(annotation)[0]
+    if inspect.isclass(annotation) and issubclass(annotation, enum.Enum):
+        return annotation
+    return None
 
 
 def _doc_descriptions(cls: type) -> dict[str, str]:
@@ -147,7 +189,7 @@ def field_infos(cls: type) -> list[FieldInfo]:
         type_text = _type_text(hints.get(name))
         if constraints.pop(_FINITE, False):  # shown with the type: "float (finite)"
             type_text += f" ({_FINITE})"
-        infos.append(FieldInfo(name, type_text, description or from_doc.get(name),
+        infos.append(FieldInfo(name, type_text, user_text(description or from_doc.get(name)),
                                constraints, unit))
     return infos
 
@@ -192,19 +234,29 @@ def json_schema(cls: type) -> dict:
     int8 arrays and the field descriptions filled in; msgspec's own schema when the
     recording package cannot make one.
     """
-    schema = _base_schema(cls)
+    import copy
+
+    schema = copy.deepcopy(_base_schema(cls))  # never the recording's own (cached) dict
+    if schema.get("description") or cls.__doc__:
+        schema["description"] = summary(cls)  # not the notes on equality and hashing
     properties = schema.setdefault("properties", {})
     for info in field_infos(cls):
         prop = properties.get(info.name)
         if prop is None:
             continue
+        kind = enum_of(cls, info.name)
+        if kind is not None and "enum" in prop:
+            # the names beside the codes: `x-enum-names` (as OpenAPI generators read it) and
+            # a `oneOf` of titled constants (as JSON Schema validators and editors show it)
+            prop["x-enum-names"] = [kind(v).name for v in prop["enum"]]
+            prop["oneOf"] = [{"const": v, "title": kind(v).name} for v in prop["enum"]]
         if prop.get("type") == "object" and set(prop.get("properties", {})) == {"real", "imag"}:
             prop.clear()
             prop.update(_COMPLEX_PAIRS)
         elif prop.get("contentEncoding") == "base64":
             prop.clear()
             prop.update(_INT8_ARRAY)
-        if info.description and "description" not in prop:
+        if info.description:
             prop["description"] = info.description
     return schema
 

@@ -14,7 +14,7 @@ import queue
 import re
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -64,8 +64,9 @@ def add_live_arguments(parser: argparse.ArgumentParser, *, json_flag: bool = Tru
     add_secure_flags(parser, node="observer")
     add_connect_timeout(parser)
     if json_flag:
-        parser.add_argument("--json", action="store_true",
-                            help="one JSON object a line instead of text")
+        from qswarm_net.cli._flags import add_json_flag
+
+        add_json_flag(parser, "what it shows", lines=True)
 
 
 def check_seconds(name: str, value: float | None, *, zero: bool = False) -> None:
@@ -324,3 +325,39 @@ def print_line(text: str) -> None:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # so that the flush at exit does not fail again
         raise SystemExit(ExitCode.OK) from None
+
+
+class JsonLines:
+    """Where a live verb's output goes: with `--json`, JSON lines on standard output in
+    place of the text; with `--json FILE`, JSON lines to FILE (overwritten) and the text
+    on standard output; without, the text alone. `close()` when done."""
+
+    def __init__(self, target: str | None) -> None:
+        self.target = target
+        self._file = None
+        if target is not None and target != "-":
+            try:
+                self._file = open(target, "w", encoding="utf-8")  # noqa: SIM115
+            except OSError as err:
+                raise ConfigError("json", f"cannot write {target}: {err.strerror}") from None
+
+    @property
+    def text(self) -> bool:
+        """Whether the text form is shown (standard output is not the JSON's)."""
+        return self.target != "-"
+
+    def emit(self, obj: Any, text: str | Callable[[], str] | None = None) -> None:
+        """`obj` as a JSON line where `--json` says, and `text` (or `text()`) on standard
+        output unless the JSON has it."""
+        if self.target == "-":
+            print_json(obj)
+        elif self._file is not None:
+            self._file.write(json.dumps(obj, separators=(",", ":")) + "\n")
+            self._file.flush()
+        if self.text and text is not None:
+            print_line(text() if callable(text) else text)
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None

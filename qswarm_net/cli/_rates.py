@@ -9,13 +9,12 @@ from collections import deque
 from collections.abc import Callable
 
 from qswarm_net.cli._live import (
+    JsonLines,
     Tap,
     add_live_arguments,
     check_seconds,
     live_config,
     open_zenoh,
-    print_json,
-    print_line,
     topic_keyexpr,
 )
 from qswarm_net.errors import ExitCode
@@ -77,6 +76,7 @@ def run_rates(args: argparse.Namespace, text_row: Callable[[str, dict], str]) ->
         check_seconds(name, getattr(args, name))
     config = live_config(args)
     keyexpr = topic_keyexpr(config.swarm, args.topic)
+    out = JsonLines(args.json)
     zsession = open_zenoh(config, args.connect_timeout)
     try:
         tap = Tap(zsession, keyexpr)
@@ -90,21 +90,22 @@ def run_rates(args: argparse.Namespace, text_row: Callable[[str, dict], str]) ->
             for frame in tap.frames(until):
                 meter.add(frame.key, frame.t, len(frame.data), frame.samples)
             now = time.monotonic()
-            _print_report(args, meter.report(now), text_row)
+            _print_report(out, meter.report(now), text_row)
             if end is not None and now >= end:
                 break
             next_report += args.interval
         tap.close()
     finally:
         zsession.close()
+        out.close()
     return ExitCode.OK
 
 
-def _print_report(args: argparse.Namespace, report: dict, text_row) -> None:
-    if args.json:
-        print_json(report)
-        return
-    lines = [f"-- {report['elapsed_s']:.1f} s (window {report['window_s']:.1f} s)"]
-    lines += [text_row(key, stats) for key, stats in report["keys"].items()]
-    lines.append(text_row("all", report["all"]))
-    print_line("\n".join(lines))
+def _print_report(out: JsonLines, report: dict, text_row) -> None:
+    def text() -> str:
+        lines = [f"-- {report['elapsed_s']:.1f} s (window {report['window_s']:.1f} s)"]
+        lines += [text_row(key, stats) for key, stats in report["keys"].items()]
+        lines.append(text_row("all", report["all"]))
+        return "\n".join(lines)
+
+    out.emit(report, text)

@@ -7,16 +7,15 @@ import argparse
 
 
 def add_secure_flags(parser: argparse.ArgumentParser, *, node: str | None) -> None:
-    """`--secure DIR`, and `--as NODE` (also `--node NODE`; only that where the command
-    has an `--as` of its own, as `pub`) when the command may act as more than one node
-    (`node` is its default; None: the node is fixed by the command)."""
+    """`--secure DIR`, and `--as NODE` (also `--node NODE`) when the command may act as
+    more than one node (`node` is its default; None: the node is fixed by the command).
+    `--as` means this on every command (`pub`'s sender id is `--sender`)."""
     group = parser.add_argument_group("security (docs/security.md)")
     group.add_argument("--secure", default=None, metavar="DIR",
                        help="join as a node of the secure folder DIR (`qswarm secure init`): "
                             "its own certificate and Zenoh config, TLS to the routers only")
     if node is not None:
-        names = [n for n in ("--as", "--node") if n not in parser._option_string_actions]
-        group.add_argument(*names, dest="as_node", default=node, metavar="NODE",
+        group.add_argument("--as", "--node", dest="as_node", default=node, metavar="NODE",
                            help=f"the node to act as with --secure (default {node}): "
                                 "coordinator, robot-ID or observer")
 

@@ -11,7 +11,7 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from qswarm_net.cli._flags import add_mission_flags
+    from qswarm_net.cli._flags import add_json_flag, add_mission_flags
     from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 
@@ -23,8 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_mission_flags(parser, robot_side_only=True,
                       only=("link", "strategy", "seed", "encoding", "time_scale", "swarm",
                             "join_timeout"))
-    parser.add_argument("--json", default=None, metavar="FILE",
-                        help="write this process's counters as JSON (- for standard output)")
+    add_json_flag(parser, "this process's counters")
     add_zenoh_arguments(parser, swarm=False)
     add_secure_flags(parser, node=None)
 

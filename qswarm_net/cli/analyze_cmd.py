@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 
+from qswarm_net.cli._flags import add_json_flag, json_on_stdout, write_json
 from qswarm_net.errors import ConfigError, ExitCode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="an MCAP recording")
-    parser.add_argument("--json", action="store_true", help="print the analysis as JSON")
+    add_json_flag(parser, "the analysis")
     parser.add_argument("--senders", type=int, default=10, metavar="N",
                         help="show the N senders with the most loss (default 10; 0 = all)")
     parser.add_argument("--rounds", type=int, default=20, metavar="N",
@@ -26,9 +25,9 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(name, f"{getattr(args, name)} must be >= 0 (0 = all)")
     result = analyze(args.file)
     if args.json:
-        json.dump(result, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-        return ExitCode.OK
+        write_json(args.json, result)
+        if json_on_stdout(args):
+            return ExitCode.OK
     print_analysis(result, senders=args.senders, rounds=args.rounds)
     return ExitCode.OK
 
@@ -45,10 +44,11 @@ def _pick(points: list, n: int) -> list:
 
 def print_analysis(result: dict, *, senders: int, rounds: int) -> None:
     """The analysis as rich tables on stdout."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    from qswarm_net.cli._flags import console as make_console
+
+    console = make_console()
     console.print(f"[bold]{result['path']}[/]: {result['messages']:,} messages over "
                   f"{result['duration_s']:.3f} s")
 

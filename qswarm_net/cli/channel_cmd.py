@@ -13,7 +13,7 @@ import argparse
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from qswarm_net.cli._flags import add_mission_flags
+    from qswarm_net.cli._flags import add_json_flag, add_mission_flags
     from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.swarm import DEFAULT_LAG_S, LAG_RANGE
     from qswarm_net.transport import add_zenoh_arguments
@@ -24,9 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="real seconds the channel's decisions trail the clock, within "
                              f"[{LAG_RANGE[0]:g}, {LAG_RANGE[1]:g}]: longer than any frame's "
                              f"trip to the service (default {DEFAULT_LAG_S:g})")
-    parser.add_argument("--json", default=None, metavar="FILE",
-                        help="write what the channel carried as JSON when it stops "
-                             "(- for standard output)")
+    add_json_flag(parser, "what the channel carried, when it stops,")
     add_zenoh_arguments(parser, swarm=False)
     add_secure_flags(parser, node=None)
 

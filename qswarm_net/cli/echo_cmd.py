@@ -7,14 +7,13 @@ import sys
 import time
 
 from qswarm_net.cli._live import (
+    JsonLines,
     Tap,
     add_live_arguments,
     check_seconds,
     envelope_json,
     live_config,
     open_zenoh,
-    print_json,
-    print_line,
     topic_keyexpr,
 )
 from qswarm_net.errors import ExitCode
@@ -66,11 +65,13 @@ def run(args: argparse.Namespace) -> int:
     from protocol import ProtocolError, decode
     from qswarm_net.checks import check_whole
 
+
     if args.count is not None:
         check_whole("count", args.count, 1)
     check_seconds("duration", args.duration)
     config = live_config(args)
     keyexpr = topic_keyexpr(config.swarm, args.topic)
+    out = JsonLines(args.json)
     zsession = open_zenoh(config, args.connect_timeout)
     shown = malformed = 0
     try:
@@ -82,21 +83,17 @@ def run(args: argparse.Namespace) -> int:
                 env = decode(frame.data)
             except ProtocolError as err:
                 malformed += 1
-                if args.json:
-                    print_json({"key": frame.key, "error": str(err), "bytes": len(frame.data)})
-                else:
-                    print_line(f"{frame.key} malformed ({len(frame.data)} B): {err}")
+                out.emit({"key": frame.key, "error": str(err), "bytes": len(frame.data)},
+                         f"{frame.key} malformed ({len(frame.data)} B): {err}")
                 continue
-            if args.json:
-                print_json(envelope_json(frame.key, env))
-            else:
-                print_line(_text(frame.key, env))
+            out.emit(envelope_json(frame.key, env), lambda: _text(frame.key, env))  # noqa: B023
             shown += 1
             if args.count is not None and shown >= args.count:
                 break
         tap.close()
     finally:
         zsession.close()
+        out.close()
     if malformed or tap.dropped or tap.incomplete:
         print(f"{malformed} malformed frames, {tap.dropped} samples dropped (output too slow), "
               f"{tap.incomplete} fragmented frames incomplete", file=sys.stderr, flush=True)

@@ -14,18 +14,20 @@ EXPERIMENTS = ("latency",)
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT")
     latency = sub.add_parser(
-        "latency", help="convergence, latency and delivery over links x sizes x strategies",
+        "latency", allow_abbrev=False,
+        help="convergence, latency and delivery over links x sizes x strategies",
         description="Run a swarm for every combination of --links, --robots and --strategies "
                     "(--repeats times each) and write results.csv, results.json and plots "
                     "into --out.",
     )
     # Values are parsed by `run` (not argparse) so that a bad one is a ConfigError naming
     # the option and what is allowed.
-    latency.add_argument("--links", required=True, metavar="A,B,...",
+    latency.add_argument("--links", "--link", dest="links", required=True, metavar="A,B,...",
                          help="link profile names or TOML files, e.g. ideal,wifi,zigbee,lora-sf7")
     latency.add_argument("--robots", required=True, metavar="N,M,...",
                          help="swarm sizes, e.g. 10,50,100")
-    latency.add_argument("--strategies", default="cptp", metavar="S,...",
+    latency.add_argument("--strategies", "--strategy", dest="strategies", default="cptp",
+                         metavar="S,...",
                          help="cptp (default), hybrid, pure-cptp, comma-separated")
     latency.add_argument("--repeats", default="1", metavar="R",
                          help="runs per combination; run i uses seed --seed + i (default 1)")

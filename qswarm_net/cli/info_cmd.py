@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 
+from qswarm_net.cli._flags import add_json_flag, console, json_on_stdout, write_json
 from qswarm_net.errors import ConfigError, ExitCode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="an MCAP recording")
-    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_json_flag(parser, "the summary")
     parser.add_argument("--channels", type=int, default=30, metavar="N",
                         help="show the N busiest channels (default 30; 0 = all)")
 
@@ -23,9 +22,9 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("channels", f"{args.channels} must be >= 0 (0 = all)")
     summary = summarize(args.file)
     if args.json:
-        json.dump(summary, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-        return ExitCode.OK
+        write_json(args.json, summary)
+        if json_on_stdout(args):
+            return ExitCode.OK
     print_summary(summary, channels=args.channels)
     return ExitCode.OK
 
@@ -42,10 +41,9 @@ def print_summary(summary: dict, *, channels: int) -> None:
     """The summary as rich tables on stdout."""
     import datetime
 
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    out = console()
     overview = Table(show_header=False, title=f"[bold]{summary['path']}[/]", title_justify="left")
     overview.add_column(style="bold")
     overview.add_column()
@@ -62,7 +60,7 @@ def print_summary(summary: dict, *, channels: int) -> None:
     overview.add_row("messages", f"{summary['messages']:,}")
     overview.add_row("message bytes", _size(summary["bytes"]))
     overview.add_row("channels", str(len(summary["channels"])))
-    console.print(overview)
+    out.print(overview)
 
     for name, entries in summary["metadata"].items():
         table = Table(title=f"metadata [bold]{name}[/]", title_justify="left")
@@ -70,7 +68,7 @@ def print_summary(summary: dict, *, channels: int) -> None:
         table.add_column("value")
         for key, value in entries.items():
             table.add_row(key, value)
-        console.print(table)
+        out.print(table)
 
     duration = summary["duration_s"]
     kinds = Table(title="per kind", title_justify="left")
@@ -81,7 +79,7 @@ def print_summary(summary: dict, *, channels: int) -> None:
         rate = f"{row['messages'] / duration:,.1f}" if duration > 0 else "-"
         kinds.add_row(str(row["kind"]), f"qswarm.{row['name']}", row["family"],
                       f"{row['messages']:,}", _size(row["bytes"]), rate)
-    console.print(kinds)
+    out.print(kinds)
 
     rows = sorted(summary["channels"], key=lambda r: (-r["messages"], r["topic"]))
     shown = rows if channels == 0 else rows[:channels]
@@ -92,6 +90,6 @@ def print_summary(summary: dict, *, channels: int) -> None:
     table.add_column("bytes", justify="right")
     for row in shown:
         table.add_row(row["topic"], row["schema"], f"{row['messages']:,}", _size(row["bytes"]))
-    console.print(table)
+    out.print(table)
     if len(shown) < len(rows):
-        console.print(f"... and {len(rows) - len(shown)} more channels (--channels 0 shows all)")
+        out.print(f"... and {len(rows) - len(shown)} more channels (--channels 0 shows all)")

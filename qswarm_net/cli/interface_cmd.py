@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from qswarm_net.cli._live import print_json, print_line
+from qswarm_net.cli._flags import add_json_flag
+from qswarm_net.cli._live import JsonLines, print_line
 from qswarm_net.errors import ExitCode
 
 
@@ -13,8 +14,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("kind", nargs="?", default=None, metavar="KIND",
                         help="a message class (StatusUpdate) or kind code (1); "
                              "without it, every kind")
-    parser.add_argument("--json", action="store_true",
-                        help="JSON: one object a kind, with its fields and JSON Schema")
+    add_json_flag(parser, "one object a kind, with its fields and JSON Schema,", lines=True)
     parser.add_argument("--schema", action="store_true",
                         help="print only the JSON Schema of KIND")
 
@@ -36,9 +36,12 @@ def kind_json(cls: type) -> dict:
 
 
 def _kind_text(cls: type) -> list[str]:
-    from qswarm_net.cli._interface import field_infos
+    from qswarm_net.cli._interface import field_infos, summary
 
     lines = [f"{cls.__name__}: kind {cls.KIND}, family {cls.FAMILY.value}"]
+    if summary(cls):
+        lines.append(f"  {summary(cls)}")
+    lines.append("fields, in wire order (name: type [unit; range]):")
     for info in field_infos(cls):
         extra = [part for part in (info.unit and f"unit {info.unit}",
                                    _constraint_text(info.constraints)) if part]
@@ -55,19 +58,19 @@ def run(args: argparse.Namespace) -> int:
     if args.kind is None:
         if args.schema:
             raise ConfigError("schema", "--schema needs a KIND")
+        out = JsonLines(args.json)
         for cls in message_classes().values():
-            if args.json:
-                print_json(kind_json(cls))
-            else:
-                print_line(f"{cls.KIND:>3}  {cls.__name__:<18} {cls.FAMILY.value}")
+            out.emit(kind_json(cls), f"{cls.KIND:>3}  {cls.__name__:<18} {cls.FAMILY.value}")
+        out.close()
         return ExitCode.OK
     cls = resolve_kind(args.kind)
     if args.schema:
         print_line(json.dumps(json_schema(cls), indent=2))
-    elif args.json:
-        print_json(kind_json(cls))
-    else:
-        print_line("\n".join(_kind_text(cls)))
+        return ExitCode.OK
+    out = JsonLines(args.json)
+    out.emit(kind_json(cls), lambda: "\n".join(_kind_text(cls)))
+    out.close()
+    if out.text:
         print_line("JSON Schema (--schema for it alone):")
         print_line(json.dumps(json_schema(cls), indent=2))
     return ExitCode.OK

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from typing import TYPE_CHECKING, Any
 
+from qswarm_net.cli._flags import add_json_flag, json_on_stdout, write_json
 from qswarm_net.errors import ConfigError, ExitCode
 
 if TYPE_CHECKING:
@@ -24,7 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="divide every modelled delay by X, within [1e-3, 1e4] (shown in "
                              "the real-time column)")
     parser.add_argument("--seed", type=int, help="the profiles' random seed")
-    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_json_flag(parser, "the profiles")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -38,9 +38,9 @@ def run(args: argparse.Namespace) -> int:
                 for n in names]
     rows = [_row(p, args.payload) for p in profiles]
     if args.json:
-        clean = [{k: _finite(v) for k, v in row.items()} for row in rows]
-        print(json.dumps(clean, indent=2))
-        return ExitCode.OK
+        write_json(args.json, [{k: _finite(v) for k, v in row.items()} for row in rows])
+        if json_on_stdout(args):
+            return ExitCode.OK
     _print_table(rows, args.payload, show_real=args.time_scale is not None)
     return ExitCode.OK
 
@@ -148,8 +148,9 @@ def _print_table(rows: list[dict[str, Any]], payload: int | None, *, show_real: 
     Names and numbers never wrap; long descriptions wrap between words.
     """
     from rich import box
-    from rich.console import Console
     from rich.table import Table
+
+    from qswarm_net.cli._flags import console as make_console
 
     def table(title: str, headers: tuple[str, ...], wrap: tuple[str, ...] = ()) -> Table:
         t = Table(title=title, box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
@@ -159,7 +160,7 @@ def _print_table(rows: list[dict[str, Any]], payload: int | None, *, show_real: 
                          no_wrap=header not in wrap)
         return t
 
-    console = Console()
+    console = make_console()
     radio = table("Link profiles: the radios",
                   ("profile", "bitrate", "max payload", "overhead", "duty cycle"))
     channel = table("Link profiles: access, latency and loss",

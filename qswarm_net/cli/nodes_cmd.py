@@ -9,14 +9,13 @@ import time
 from typing import Any
 
 from qswarm_net.cli._live import (
+    JsonLines,
     Tap,
     add_live_arguments,
     check_seconds,
     live_config,
     message_fields,
     open_zenoh,
-    print_json,
-    print_line,
 )
 from qswarm_net.errors import ExitCode
 
@@ -104,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
     check_seconds("wait", args.wait, zero=True)
     check_seconds("duration", args.duration)
     config = live_config(args)
+    out = JsonLines(args.json)
     zsession = open_zenoh(config, args.connect_timeout)
     events: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
     try:
@@ -121,21 +121,22 @@ def run(args: argparse.Namespace) -> int:
         now = time.monotonic()
         for role, node in sorted(nodes):
             obj = _node_json(role, node, latest.get(node), now)
-            print_json(obj) if args.json else print_line(_node_text(obj))
-        if not args.json:
+            out.emit(obj, _node_text(obj))
+        if out.text:
             print(f"{len(robots)} robots, "
                   f"{'a' if ('coordinator', 0) in nodes else 'no'} coordinator in swarm "
                   f"{config.swarm}", file=sys.stderr, flush=True)
         if watcher is not None:
-            _watch(events, nodes, args)
+            _watch(events, nodes, args, out)
             watcher.undeclare()
     finally:
         zsession.close()
+        out.close()
     return ExitCode.OK
 
 
 def _watch(events: queue.SimpleQueue, nodes: set[tuple[str, int]],
-           args: argparse.Namespace) -> None:
+           args: argparse.Namespace, out: JsonLines) -> None:
     import zenoh
 
     end = None if args.duration is None else time.monotonic() + args.duration
@@ -154,7 +155,4 @@ def _watch(events: queue.SimpleQueue, nodes: set[tuple[str, int]],
         (nodes.add if joined else nodes.discard)(node)
         event = {"event": "join" if joined else "leave", "role": node[0], "id": node[1],
                  "time_ns": time.time_ns()}
-        if args.json:
-            print_json(event)
-        else:
-            print_line(f"{event['event']:<5} {node[0]} {node[1]}")
+        out.emit(event, f"{event['event']:<5} {node[0]} {node[1]}")

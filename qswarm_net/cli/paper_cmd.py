@@ -8,6 +8,7 @@ import json
 import sys
 from typing import TYPE_CHECKING
 
+from qswarm_net.cli._flags import add_json_flag, console
 from qswarm_net.errors import ConfigError, ExitCode
 from qswarm_net.files import write_text_atomic
 
@@ -22,12 +23,8 @@ _VARIANTS = ("printed", "corrected", "reconstructed")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The `paper` subcommand's flags."""
-    parser.add_argument(
-        "--json",
-        metavar="FILE",
-        help="also write the rows as a JSON list of {id, quantity, ours, paper, verdict} "
-        "to FILE ('-' for stdout, which then carries only the JSON)",
-    )
+    add_json_flag(parser, "the rows (a list of {id, quantity, ours, paper, verdict}; with "
+                          "--table, the table)")
     parser.add_argument(
         "--table",
         action="store_true",
@@ -90,7 +87,6 @@ def _run_table(args: argparse.Namespace) -> int:
 
 
 def _print_table(rows: list[ExampleRow]) -> None:
-    from rich.console import Console
     from rich.table import Table
 
     styles = {"matches": "green", "paper wrong": "red", "not reproducible": "yellow"}
@@ -111,8 +107,7 @@ def _print_table(rows: list[ExampleRow]) -> None:
             verdict,
             row.note,
         )
-    console = Console(width=None if sys.stdout.isatty() else 160)
-    console.print(table)
+    console(wide=True).print(table)
 
 
 def _format_value(value: object) -> str:

@@ -8,12 +8,12 @@ import sys
 import time
 
 from qswarm_net.cli._live import (
+    JsonLines,
     add_live_arguments,
     check_seconds,
     envelope_json,
     live_config,
     open_zenoh,
-    print_json,
     zenoh_reason,
 )
 from qswarm_net.errors import ConfigError, ExitCode
@@ -32,10 +32,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "prints them (enums by code or name); - reads standard input")
     parser.add_argument("--key", default=None,
                         help="the key to publish on (default: the message's own key, with "
-                             "the sender of --as; updates go to update/all)")
-    parser.add_argument("--as", dest="sender", type=int, default=PUB_SENDER, metavar="ID",
+                             "the sender of --sender; updates go to update/all)")
+    parser.add_argument("--sender", dest="sender", type=int, default=PUB_SENDER, metavar="ID",
                         help=f"the sender id in the envelope (default {PUB_SENDER}, "
-                             "an id no robot uses)")
+                             "an id no robot uses); --as is the secure identity, as on every "
+                             "command")
     parser.add_argument("--seq", type=int, default=None, metavar="N",
                         help="the sequence number (default: the wall clock in ms, mod 2**32, "
                              "so that successive messages count up)")
@@ -79,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     except json.JSONDecodeError as err:
         raise ConfigError("json", f"not JSON: {err}") from None
     message = message_from_json(cls, obj)
-    check_whole("as", args.sender, 0, U32_MAX)
+    check_whole("sender", args.sender, 0, U32_MAX)
     if args.seq is not None:
         check_whole("seq", args.seq, 0, U32_MAX)
     check_seconds("wait", args.wait, zero=True)
@@ -104,9 +105,10 @@ def run(args: argparse.Namespace) -> int:
     if not matched:
         print(f"qswarm pub: warning: nothing subscribed to {key} within {args.wait:g} s; "
               "the message went nowhere", file=sys.stderr, flush=True)
-    if args.json:
-        print_json(envelope_json(key, decode(frame)))
-    else:
+    out = JsonLines(args.json)
+    out.emit(envelope_json(key, decode(frame)))
+    out.close()
+    if out.text:
         print(f"published {cls.__name__} from {args.sender} #{seq} on {key} ({len(frame)} B)",
               file=sys.stderr, flush=True)
     return ExitCode.OK

@@ -23,6 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "clients (a client session per node, of one router session)")
     add_output_flags(parser)
     add_zenoh_arguments(parser, swarm=False)
+    # refused with a reason rather than as an unknown flag (README, docs/security.md)
+    parser.add_argument("--secure", default=None, help=argparse.SUPPRESS)
 
 
 def mission_and_session(args: argparse.Namespace):  # -> tuple[Mission, SessionConfig]
@@ -45,6 +47,12 @@ def run(args: argparse.Namespace) -> int:
     from qswarm_net.swarm import mission_link
     from qswarm_net.transport import run as run_precise
 
+    if args.secure is not None:
+        from qswarm_net.errors import ConfigError
+
+        raise ConfigError("secure", "qswarm run takes no --secure: its nodes share one process "
+                                    "and one Zenoh session; a secure swarm on this machine is "
+                                    "`qswarm launch --secure DIR` (docs/security.md)")
     limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
     mission, session = mission_and_session(args)
     check_json_target(args)

@@ -8,14 +8,13 @@ from typing import Any
 
 from qswarm_net.cli._live import (
     RETRY_INTERVAL_S,
+    JsonLines,
     UnreachableError,
     add_live_arguments,
     check_seconds,
     json_value,
     live_config,
     open_zenoh,
-    print_json,
-    print_line,
 )
 from qswarm_net.cli._matrix import matrix_lines, population_lines
 from qswarm_net.errors import ExitCode
@@ -83,8 +82,8 @@ def run(args: argparse.Namespace) -> int:
         state = decode_state(payload)
     except ValueError as err:
         raise UnreachableError(f"the reply on {key} is {err}") from None
-    if args.json:
-        print_json({name: json_value(value) for name, value in state.items()})
-    else:
-        print_line("\n".join(_text(state, args.matrix)))
+    out = JsonLines(args.json)
+    out.emit({name: json_value(value) for name, value in state.items()},
+             lambda: "\n".join(_text(state, args.matrix)))
+    out.close()
     return ExitCode.OK
