@@ -13,6 +13,7 @@ import jsonschema
 import pytest
 
 from qswarm_net.testing import free_endpoint
+
 from testkit import run_qswarm
 
 TIMEOUT = 90
