@@ -39,15 +39,14 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _main(mission, session, args: argparse.Namespace) -> int:
-    from rich.console import Console
-
+    from qswarm_net.cli._flags import console as make_console
     from qswarm_net.cli._flags import summary_console, until_signal, write_json
     from qswarm_net.cli._progress import RoundProgress
     from qswarm_net.cli._summary import print_summary
     from qswarm_net.errors import ExitCode
     from qswarm_net.swarm import run_coordinator
 
-    console = Console(stderr=True)
+    console = make_console(stderr=True)  # unwrapped in a log file or a pipe
     endpoints = ", ".join(session.listen_endpoints() or session.connect_endpoints())
     progress = None if args.quiet else RoundProgress(console, mission.iterations + 1)
 

@@ -119,12 +119,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _latency(args: argparse.Namespace) -> int:
-    from rich.console import Console
-
+    from qswarm_net.cli._flags import console as make_console
     from qswarm_net.experiments import SweepProgress, plan_runs, run_sweep, write_plots
 
     config = sweep_config_from_args(args)
-    console = Console(stderr=True)
+    console = make_console(stderr=True)  # unwrapped in a log file or a pipe
     total = len(plan_runs(config))
     console.print(f"latency sweep: {total} runs into {args.out}")
     report = None

@@ -61,14 +61,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _main(mission: Any, session: Any, args: argparse.Namespace) -> int:
-    from rich.console import Console
-
+    from qswarm_net.cli._flags import console as make_console
     from qswarm_net.cli._flags import summary_console, write_json
     from qswarm_net.cli._progress import RoundProgress
     from qswarm_net.cli._summary import print_summary
     from qswarm_net.swarm import joining, open_swarm
 
-    console = Console(stderr=True)
+    console = make_console(stderr=True)  # unwrapped in a log file or a pipe
     loop = asyncio.get_running_loop()
     interrupted = False
     where = ", ".join(session.connect_endpoints() or session.listen_endpoints()
