@@ -46,6 +46,7 @@ __all__ = [
     "alive_coordinator_key",
     "alive_pattern",
     "alive_robot_key",
+    "any_alive_pattern",
     "channel_grant_key",
     "channel_grant_pattern",
     "channel_info_key",
@@ -58,10 +59,12 @@ __all__ = [
     "host_pattern",
     "key_for",
     "mission_key",
+    "mission_start_key",
     "parse_key",
     "robot_key",
     "robot_name",
     "state_key",
+    "swarm_of",
     "swarm_pattern",
     "swarm_prefix",
     "update_key",
@@ -160,6 +163,18 @@ def alive_pattern(swarm: str) -> str:
     return f"{_prefix(swarm)}{ALIVE}/**"
 
 
+def any_alive_pattern() -> str:
+    """`qswarm/*/alive/**`: every liveliness token of every swarm (which swarms are there)."""
+    return f"{ROOT}/*/{ALIVE}/**"
+
+
+def swarm_of(key: str) -> str | None:
+    """The swarm name of a `qswarm/<swarm>/...` key, None for any other key."""
+    root, sep, rest = key.partition("/")
+    name = rest.split("/", 1)[0]
+    return name if root == ROOT and sep and _SWARM.fullmatch(name) else None
+
+
 def state_key(swarm: str) -> str:
     """`qswarm/<swarm>/coordinator/state`, the coordinator's state queryable."""
     return f"{_prefix(swarm)}{COORDINATOR}/state"
@@ -168,6 +183,12 @@ def state_key(swarm: str) -> str:
 def mission_key(swarm: str) -> str:
     """`qswarm/<swarm>/coordinator/mission`, the queryable of the mission's parameters."""
     return f"{_prefix(swarm)}{COORDINATOR}/mission"
+
+
+def mission_start_key(swarm: str) -> str:
+    """`qswarm/<swarm>/coordinator/start`, the queryable of the MissionStart frame the
+    coordinator sent (for a recorder or observer that comes later)."""
+    return f"{_prefix(swarm)}{COORDINATOR}/start"
 
 
 def host_key(swarm: str, name: str) -> str:

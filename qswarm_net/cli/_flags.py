@@ -129,15 +129,20 @@ def add_mission_flags(parser: argparse.ArgumentParser, *, robot_side_only: bool 
 def mission_from_args(args: argparse.Namespace, **changes: Any):  # -> Mission
     """The `Mission` of `--file` and the mission flags of `args`: a flag given wins over
     the file, the file over the default, whatever the flag's value; `changes` win over
-    both (what the command itself fixes). A table (`[agent]`, ...) is merged key by key.
-    ConfigError names the file and the key, or the flag."""
+    both (what the command itself fixes). The swarm's name comes from `QSWARM_SWARM` when
+    neither `--swarm` nor the file gives it. A table (`[agent]`, ...) is merged key by key.
+    ConfigError names the file and the key, the flag, or the variable."""
     from qswarm_net.errors import ConfigError
     from qswarm_net.swarm import Mission, mission_from, read_mission_file
+    from qswarm_net.transport import SWARM_ENV, env_swarm
 
     data: dict[str, Any] = {}
     if getattr(args, "file", None):
         data = read_mission_file(args.file)
         mission_from(data, source=args.file)  # the file's own errors name the file
+    from_env = "swarm" not in data and getattr(args, "swarm", None) is None
+    if from_env and env_swarm() is not None:
+        data = {**data, "swarm": env_swarm()}
     given = {}
     for name in Mission.__struct_fields__:
         if not hasattr(args, name):
@@ -151,6 +156,8 @@ def mission_from_args(args: argparse.Namespace, **changes: Any):  # -> Mission
         return mission_from(data)
     except ConfigError as err:
         key, _, entry = err.field.partition(".")
+        if key == "swarm" and from_env and key not in given:
+            raise ConfigError(SWARM_ENV, err.reason) from None
         if key in given:
             flag = "--" + key.replace("_", "-") + (f" {entry}" if entry else "")
             raise ConfigError(flag, err.reason) from None

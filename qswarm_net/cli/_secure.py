@@ -36,17 +36,18 @@ def secure_folder(args: argparse.Namespace):  # -> SecureFolder | None
     return SecureFolder.open(args.secure)
 
 
-def session_from_args(args: argparse.Namespace, *, embedded: bool, node: str | None = None):
+def session_from_args(args: argparse.Namespace, *, embedded: bool, node: str | None = None,
+                      hub: bool = False):
     """The SessionConfig of a command: `--secure` as `node` (or `--as`), else the Zenoh
-    flags (`config_from_args`). With --secure, `-e` replaces the routers the node's config
-    names, and `-l` a router's endpoint."""
+    flags and the environment (`config_from_args`, `hub` as there). With --secure, `-e`
+    replaces the routers the node's config names, and `-l` a router's endpoint."""
     import dataclasses
 
     from qswarm_net.transport import config_from_args
 
     folder = secure_folder(args)
     if folder is None:
-        return config_from_args(args, embedded=embedded)
+        return config_from_args(args, embedded=embedded, hub=hub)
     name = node or getattr(args, "as_node", None) or "observer"
     config = folder.session_config(name, swarm=getattr(args, "swarm", None))
     listen = tuple(getattr(args, "listen", ()) or ())

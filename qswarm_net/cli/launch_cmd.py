@@ -42,14 +42,15 @@ def run(args: argparse.Namespace) -> int:
         default_log_dir,
         mission_link,
     )
-    from qswarm_net.transport import SessionConfig, free_port
+    from qswarm_net.transport import SessionConfig, env_endpoints, free_port
     from qswarm_net.transport import run as run_loop
 
     mission = mission_from_args(args)
     if args.mode not in (None, "router"):
         raise ConfigError("mode", f"{args.mode!r}: launch starts a router; its processes are "
                                   "its clients (leave --mode out)")
-    listen = list(args.listen)
+    # the router is where the swarm is found: QSWARM_CONNECT's (first) endpoint without -l
+    listen = list(args.listen) or list(env_endpoints()[:1])
     if len(listen) > 1:
         raise ConfigError("listen", "launch takes one router endpoint (one -l)")
     folder = secure_folder(args)

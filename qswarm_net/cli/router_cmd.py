@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     from qswarm_net.swarm import run_router
     from qswarm_net.transport import run as run_loop
 
-    session = session_from_args(args, embedded=True)
+    session = session_from_args(args, embedded=True, hub=True)
     endpoints = listen_endpoints(session)
     exposed = [e for e in endpoints if not is_loopback_endpoint(e)]
     if exposed and not args.secure:

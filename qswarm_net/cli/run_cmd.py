@@ -6,6 +6,7 @@ import argparse
 import asyncio
 import gc
 import signal
+import sys
 from typing import Any
 
 from qswarm_net.errors import ExitCode
@@ -34,9 +35,28 @@ def mission_and_session(args: argparse.Namespace):  # -> tuple[Mission, SessionC
 
     mission = mission_from_args(args)
     args.swarm = mission.swarm
-    session = config_from_args(args, embedded=True)
+    session = config_from_args(args, embedded=True, hub=True)
     check_listen_ports(session)
     return mission, session
+
+
+def watch_hint(args: argparse.Namespace, session: Any) -> str | None:
+    """The command that watches this run, when it did not listen where a watcher looks by
+    default (7447 was taken: it moved to the next free port); None when it did."""
+    import shlex
+
+    from qswarm_net.transport import (
+        CONNECT_ENV,
+        DEFAULT_ENDPOINT,
+        SWARM_ENV,
+        env_endpoints,
+    )
+
+    chosen = args.listen or args.connect or args.config or env_endpoints()
+    if chosen or session.listen == (DEFAULT_ENDPOINT,) or not session.listen:
+        return None
+    return (f"watch it: {CONNECT_ENV}={shlex.quote(','.join(session.listen))} "
+            f"{SWARM_ENV}={shlex.quote(session.swarm)} qswarm nodes")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -89,6 +109,9 @@ async def _main(mission: Any, session: Any, args: argparse.Namespace) -> int:
             + (f", paced (a round's step takes {mission.step / swarm.link.time_scale:g} s)"
                if mission.pace else "")
         )
+        hint = watch_hint(args, session)
+        if hint is not None:
+            print(hint, file=sys.stderr, flush=True)
         # rounds 0..iterations, shown as k/iterations
         progress = None if args.quiet else RoundProgress(console, mission.iterations)
         try:
@@ -114,4 +137,4 @@ async def _main(mission: Any, session: Any, args: argparse.Namespace) -> int:
     return ExitCode.INTERRUPTED if interrupted else ExitCode.OK
 
 
-__all__ = ["add_arguments", "mission_and_session", "run"]
+__all__ = ["add_arguments", "mission_and_session", "run", "watch_hint"]

@@ -14,12 +14,20 @@ from qswarm_net.transport._channel import (
     encode_jobs,
 )
 from qswarm_net.transport._config import (
+    CONNECT_ENV,
+    DEFAULT_ENDPOINT,
     DEFAULT_PORT,
+    DEFAULT_SWARM,
+    SWARM_ENV,
     SessionConfig,
     add_zenoh_arguments,
     config_from_args,
     embedded_config,
+    endpoints_from_args,
+    env_endpoints,
+    env_swarm,
     free_port,
+    swarm_from_args,
 )
 from qswarm_net.transport._freshness import FrameOrder, expected_sender
 from qswarm_net.transport._loop import PreciseEventLoopPolicy, new_event_loop, run
@@ -27,7 +35,9 @@ from qswarm_net.transport._membership import Membership, MembershipEvent
 from qswarm_net.transport._presence import (
     alive_robots,
     coordinator_alive,
+    live_swarms,
     live_tokens,
+    query_live_swarms,
     query_live_tokens,
 )
 from qswarm_net.transport._qos import FAMILY_QOS, FamilyQos
@@ -35,9 +45,13 @@ from qswarm_net.transport._session import SwarmSession, open_bus, open_session
 from qswarm_net.transport._stats import REJECTION_CAUSES, BusStats, LatencySamples
 
 __all__ = [
+    "CONNECT_ENV",
+    "DEFAULT_ENDPOINT",
     "DEFAULT_PORT",
+    "DEFAULT_SWARM",
     "FAMILY_QOS",
     "REJECTION_CAUSES",
+    "SWARM_ENV",
     "Bus",
     "BusStats",
     "ChannelClient",
@@ -65,12 +79,18 @@ __all__ = [
     "embedded_config",
     "encode_grants",
     "encode_jobs",
+    "endpoints_from_args",
+    "env_endpoints",
+    "env_swarm",
     "expected_sender",
     "free_port",
+    "live_swarms",
     "live_tokens",
     "new_event_loop",
     "open_bus",
     "open_session",
+    "query_live_swarms",
     "query_live_tokens",
     "run",
+    "swarm_from_args",
 ]

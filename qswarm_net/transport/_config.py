@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import errno
 import json
+import os
 import socket
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +19,14 @@ from qswarm_net.transport._freshness import (
 )
 
 DEFAULT_PORT = 7447
+DEFAULT_ENDPOINT = f"tcp/127.0.0.1:{DEFAULT_PORT}"
+"""Where `qswarm run` listens by default, and where a command that connects looks first."""
+DEFAULT_SWARM = "default"
+CONNECT_ENV = "QSWARM_CONNECT"
+"""The environment variable naming where a swarm is found: an endpoint, or several
+separated by commas (as ROS_DOMAIN_ID names a ROS 2 domain). A flag beats it."""
+SWARM_ENV = "QSWARM_SWARM"
+"""The environment variable naming the swarm (`--swarm`). A flag beats it."""
 MODES = ("peer", "client", "router")
 
 
@@ -150,43 +159,88 @@ def embedded_config(*, swarm: str = "default", port: int | None = None) -> Sessi
     return SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{chosen}",))
 
 
+def env_endpoints(environ: dict[str, str] | None = None) -> tuple[str, ...]:
+    """The endpoints of `QSWARM_CONNECT` (comma-separated; empty when unset or blank).
+
+    Raises ConfigError(QSWARM_CONNECT, ...) for one that is not a Zenoh endpoint."""
+    text = (os.environ if environ is None else environ).get(CONNECT_ENV, "")
+    endpoints = tuple(part.strip() for part in text.split(",") if part.strip())
+    for endpoint in endpoints:
+        _check_endpoint(CONNECT_ENV, endpoint)
+    return endpoints
+
+
+def env_swarm(environ: dict[str, str] | None = None) -> str | None:
+    """The swarm name of `QSWARM_SWARM`, None when unset or blank (not validated here)."""
+    text = (os.environ if environ is None else environ).get(SWARM_ENV, "").strip()
+    return text or None
+
+
+def swarm_from_args(args: argparse.Namespace) -> str:
+    """The swarm of a command: `--swarm`, else `QSWARM_SWARM`, else `default`; ConfigError
+    names whichever gave a name that is not a swarm name."""
+    from protocol.keys import validate_swarm
+    from qswarm_net.errors import ProtocolError
+
+    given = getattr(args, "swarm", None)
+    name, field = (given, "swarm") if given is not None else (env_swarm(), SWARM_ENV)
+    if name is None:
+        return DEFAULT_SWARM
+    try:
+        return validate_swarm(name)
+    except ProtocolError as err:
+        raise ConfigError(field, err.reason) from err
+
+
 def add_zenoh_arguments(parser: argparse.ArgumentParser, *, swarm: bool = True) -> None:
     """The Zenoh flags that zenoh's own examples share, for every command that opens a session.
 
     `swarm` False leaves `--swarm` out, for a command whose mission gives it."""
-    group = parser.add_argument_group("zenoh")
+    group = parser.add_argument_group(
+        "zenoh", f"Given neither -e, -l nor -c, the endpoints come from ${CONNECT_ENV} "
+                 f"(e.g. {DEFAULT_ENDPOINT}, or several separated by commas), else the "
+                 "command's default; docs/live.md, \"Finding a swarm\".")
     group.add_argument("-m", "--mode", choices=MODES, default=None,
                        help="Zenoh session mode (default: peer when listening, client when "
                             "only connecting)")
     group.add_argument("-e", "--connect", action="append", default=[], metavar="ENDPOINT",
-                       help="endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)")
+                       help=f"endpoint to connect to, e.g. {DEFAULT_ENDPOINT} (repeatable)")
     group.add_argument("-l", "--listen", action="append", default=[], metavar="ENDPOINT",
-                       help="endpoint to listen on (repeatable; default: tcp/127.0.0.1:7447 or "
-                            "the next free port)")
+                       help=f"endpoint to listen on (repeatable; default: {DEFAULT_ENDPOINT} "
+                            "or the next free port)")
     group.add_argument("-c", "--config", default=None, metavar="FILE",
                        help="a Zenoh JSON5 config file; the flags above override it")
     if swarm:
-        group.add_argument("--swarm", default="default",
-                           help="swarm name, the key chunk after qswarm/")
+        group.add_argument("--swarm", default=None,
+                           help=f"swarm name, the key chunk after qswarm/ (default: "
+                                f"${SWARM_ENV}, else {DEFAULT_SWARM})")
 
 
-def config_from_args(args: argparse.Namespace, *, embedded: bool) -> SessionConfig:
-    """A SessionConfig from `add_zenoh_arguments` flags.
-
-    With `embedded`, a command that was given neither --listen, --connect nor --config
-    listens on the embedded default endpoint (the next free port from 7447).
-    """
-    from protocol.keys import validate_swarm
-    from qswarm_net.errors import ProtocolError
-
-    try:
-        swarm = validate_swarm(args.swarm)
-    except ProtocolError as err:
-        raise ConfigError("swarm", err.reason) from err
+def endpoints_from_args(args: argparse.Namespace, *, embedded: bool, hub: bool = False
+                        ) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(listen, connect) of the flags; given neither -l, -e nor -c, of `QSWARM_CONNECT`
+    (listened on by a `hub`, the process others join; connected to by any other), else the
+    default: an `embedded` command listens on the next free port from 7447, any other
+    connects to tcp/127.0.0.1:7447."""
     listen = tuple(args.listen)
     connect = tuple(args.connect)
-    if embedded and not listen and not connect and not args.config:
-        listen = (f"tcp/127.0.0.1:{free_port()}",)
+    if listen or connect or args.config:
+        return listen, connect
+    env = env_endpoints()
+    if env:
+        return (env, ()) if hub else ((), env)
+    if embedded:
+        return (f"tcp/127.0.0.1:{free_port()}",), ()
+    return (), (DEFAULT_ENDPOINT,)
+
+
+def config_from_args(args: argparse.Namespace, *, embedded: bool, hub: bool = False
+                     ) -> SessionConfig:
+    """A SessionConfig from `add_zenoh_arguments` flags, `QSWARM_CONNECT` and `QSWARM_SWARM`
+    (a flag beats the variable, the variable the default: `endpoints_from_args`,
+    `swarm_from_args`)."""
+    swarm = swarm_from_args(args)
+    listen, connect = endpoints_from_args(args, embedded=embedded, hub=hub)
     mode = args.mode or ("client" if connect and not listen else "peer")
     return SessionConfig(
         swarm=swarm, mode=mode, listen=listen, connect=connect, config_file=args.config

@@ -15,7 +15,8 @@ from protocol import ProtocolError, keys
 if TYPE_CHECKING:
     from qswarm_net.transport._session import SwarmSession
 
-__all__ = ["alive_robots", "coordinator_alive", "live_tokens", "query_live_tokens"]
+__all__ = ["alive_robots", "coordinator_alive", "live_swarms", "live_tokens",
+           "query_live_swarms", "query_live_tokens"]
 
 
 def _query(zsession: Any, keyexpr: str, timeout: float, on_key: Callable[[str], None],
@@ -82,3 +83,18 @@ async def coordinator_alive(session: SwarmSession, *, timeout: float = 1.0) -> b
     included): the question to ask once, before announcing a coordinator."""
     key = keys.alive_coordinator_key(session.swarm)
     return bool(await live_tokens(session, key, timeout=timeout))
+
+
+def _swarms(token_keys: list[str]) -> list[str]:
+    return sorted({name for key in token_keys if (name := keys.swarm_of(key)) is not None})
+
+
+def query_live_swarms(zsession: Any, *, timeout: float = 1.0) -> list[str]:
+    """The names of the swarms with a liveliness token alive now (`qswarm/*/alive/**`),
+    sorted; blocking, as `query_live_tokens`."""
+    return _swarms(query_live_tokens(zsession, keys.any_alive_pattern(), timeout=timeout))
+
+
+async def live_swarms(session: SwarmSession, *, timeout: float = 1.0) -> list[str]:
+    """`query_live_swarms` on `session`, awaited."""
+    return _swarms(await live_tokens(session, keys.any_alive_pattern(), timeout=timeout))

@@ -32,6 +32,11 @@ def test_builders() -> None:
 
 def test_queryable_keys() -> None:
     assert keys.mission_key("lab") == "qswarm/lab/coordinator/mission"
+    assert keys.mission_start_key("lab") == "qswarm/lab/coordinator/start"
+    assert keys.any_alive_pattern() == "qswarm/*/alive/**"
+    assert keys.swarm_of(keys.alive_coordinator_key("lab")) == "lab"
+    assert keys.swarm_of("qswarm-channel/lab/info") is None
+    assert keys.swarm_of("qswarm") is None
     assert keys.host_key("lab", "agents-12") == "qswarm/lab/host/agents-12"
     assert keys.host_pattern("lab") == "qswarm/lab/host/*"
     with pytest.raises(p.ProtocolError):
