@@ -186,6 +186,8 @@ class Coordinator:
                           kinds=(TaskClaim, TaskComplete)),
         ]
         bus.declare_queryable(keys.state_key(swarm), self.snapshot.provide)
+        # the MissionStart sent, byte for byte, for a recorder or observer that comes later
+        bus.declare_queryable(keys.mission_start_key(swarm), lambda: bus.kept(MissionStart))
         self.listening.set()
         try:
             self.result = await self._mission()
@@ -291,7 +293,7 @@ class Coordinator:
         t_prev = loop.time()
         if self._resume is None:
             await bus.publish(MissionStart(cfg.mission_id, float(cfg.target[0]),
-                                           float(cfg.target[1])))
+                                           float(cfg.target[1])), keep=True)
             for task in self.tasks.announcements():
                 await bus.publish(task)
             for robot_id, role in cfg.role_assignments():

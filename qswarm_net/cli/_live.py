@@ -20,8 +20,6 @@ from typing import Any
 
 from qswarm_net.errors import ConfigError, ExitCode, ProtocolError, TransportError
 
-DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-"""Where `qswarm run` listens by default: a live verb given no endpoint connects there."""
 DEFAULT_CONNECT_TIMEOUT_S = 10.0
 RETRY_INTERVAL_S = 0.1
 QUEUE_CAPACITY = 65_536
@@ -79,13 +77,12 @@ def check_seconds(name: str, value: float | None, *, zero: bool = False) -> None
 
 
 def live_config(args: argparse.Namespace) -> Any:  # -> SessionConfig
-    """The SessionConfig of a live verb: a client of `qswarm run`'s default endpoint unless
-    the flags say otherwise."""
+    """The SessionConfig of a live verb (and of `record`): a client of `QSWARM_CONNECT`, else
+    of `qswarm run`'s default endpoint, unless the flags say otherwise; the swarm of
+    `--swarm`, else `QSWARM_SWARM`, else `default`."""
     from qswarm_net.cli._secure import session_from_args
 
     check_seconds("connect_timeout", args.connect_timeout, zero=True)
-    if not (args.connect or args.listen or args.config or getattr(args, "secure", None)):
-        args = argparse.Namespace(**{**vars(args), "connect": [DEFAULT_ENDPOINT]})
     return session_from_args(args, embedded=False)
 
 
@@ -125,6 +122,57 @@ def open_zenoh(config: Any, timeout: float) -> Any:  # -> zenoh.Session
         if time.monotonic() >= deadline:
             raise _unreachable(config, timeout, reason)
         time.sleep(RETRY_INTERVAL_S)
+
+
+def no_coordinator(config: Any, timeout: float, seen: list[str]) -> UnreachableError:
+    """The error of an observer that found no coordinator of its swarm: it names the swarms
+    that it did see there."""
+    from qswarm_net.transport import SWARM_ENV
+
+    where = ", ".join(config.connect or config.listen) or str(config.config_file)
+    others = [name for name in seen if name != config.swarm]
+    if others:
+        tail = (f"; swarms seen there: {', '.join(others)} (name one with --swarm or "
+                f"{SWARM_ENV})")
+    else:
+        tail = "; no swarm seen there (is `qswarm run` running?)"
+    return UnreachableError(f"no coordinator of swarm {config.swarm!r} at {where} within "
+                            f"{timeout:g} s{tail}")
+
+
+def require_coordinator(zsession: Any, config: Any, timeout: float) -> None:
+    """Return once the coordinator of `config.swarm` is alive (its liveliness token, existing
+    or declared within `timeout` s); else raise `no_coordinator`'s UnreachableError."""
+    import threading
+
+    import zenoh
+
+    from protocol import keys
+    from qswarm_net.transport import query_live_swarms, query_live_tokens
+
+    key = keys.alive_coordinator_key(config.swarm)
+    alive = threading.Event()
+
+    def on_token(sample: Any) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            alive.set()
+
+    # Not undeclared: undeclaring it here hid the token from a later liveliness query of
+    # this client session (zenoh 1.10); a callback subscriber goes with the session.
+    zsession.liveliness().declare_subscriber(
+        key, zenoh.handlers.Callback(on_token, indirect=False), history=True)
+    if alive.wait(timeout) or query_live_tokens(zsession, key):
+        return
+    raise no_coordinator(config, timeout, query_live_swarms(zsession))
+
+
+def mission_start_frames(zsession: Any, swarm: str, *, timeout: float = 2.0) -> list[bytes]:
+    """The MissionStart frame(s) the swarm's coordinator sent, as it keeps them for those
+    who come later (`qswarm/<s>/coordinator/start`); empty before the mission starts."""
+    from protocol import keys
+
+    replies = zsession.get(keys.mission_start_key(swarm), timeout=timeout)
+    return [r.ok.payload.to_bytes() for r in replies if r.ok is not None]
 
 
 def open_session_retrying(config: Any, timeout: float) -> Any:
@@ -218,6 +266,10 @@ class Tap:
 
     def close(self) -> None:
         self._subscriber.undeclare()
+
+    def inject(self, key: str, payload: bytes) -> None:
+        """Read `payload` as if it had come on `key` now (a frame fetched by a query)."""
+        self._queue.put((time.monotonic(), key, payload, None))
 
     def frames(self, deadline: float | None = None) -> Iterator[Frame]:
         """Frames as they come, until the monotonic `deadline` (forever without)."""

@@ -16,6 +16,7 @@ from qswarm_net.cli._live import (
     open_zenoh,
     print_json,
     print_line,
+    require_coordinator,
     topic_keyexpr,
 )
 from qswarm_net.errors import ExitCode
@@ -79,6 +80,7 @@ def run_rates(args: argparse.Namespace, text_row: Callable[[str, dict], str]) ->
     keyexpr = topic_keyexpr(config.swarm, args.topic)
     zsession = open_zenoh(config, args.connect_timeout)
     try:
+        require_coordinator(zsession, config, args.connect_timeout)
         tap = Tap(zsession, keyexpr)
         print(f"measuring {keyexpr} (Ctrl-C to stop)", file=sys.stderr, flush=True)
         start = time.monotonic()

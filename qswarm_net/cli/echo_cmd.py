@@ -12,9 +12,11 @@ from qswarm_net.cli._live import (
     check_seconds,
     envelope_json,
     live_config,
+    mission_start_frames,
     open_zenoh,
     print_json,
     print_line,
+    require_coordinator,
     topic_keyexpr,
 )
 from qswarm_net.errors import ExitCode
@@ -63,7 +65,9 @@ def _text(key: str, env) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from protocol import ProtocolError, decode
+    import zenoh
+
+    from protocol import MissionStart, ProtocolError, decode, keys
     from qswarm_net.checks import check_whole
 
     if args.count is not None:
@@ -73,8 +77,16 @@ def run(args: argparse.Namespace) -> int:
     keyexpr = topic_keyexpr(config.swarm, args.topic)
     zsession = open_zenoh(config, args.connect_timeout)
     shown = malformed = 0
+    starts: set[tuple[int, int, int]] = set()  # MissionStart shown: (sender, seq, stamp)
     try:
+        require_coordinator(zsession, config, args.connect_timeout)
         tap = Tap(zsession, keyexpr)
+        global_key = keys.global_key(config.swarm)
+        if zenoh.KeyExpr(keyexpr).intersects(zenoh.KeyExpr(global_key)):
+            # subscribed first: a MissionStart sent before now comes from the coordinator,
+            # one sent from now on live (shown once if both)
+            for frame in mission_start_frames(zsession, config.swarm):
+                tap.inject(global_key, frame)
         print(f"echoing {keyexpr} (Ctrl-C to stop)", file=sys.stderr, flush=True)
         deadline = None if args.duration is None else time.monotonic() + args.duration
         for frame in tap.frames(deadline):
@@ -87,6 +99,11 @@ def run(args: argparse.Namespace) -> int:
                 else:
                     print_line(f"{frame.key} malformed ({len(frame.data)} B): {err}")
                 continue
+            if isinstance(env.message, MissionStart):
+                ident = (env.sender, env.seq, env.stamp_ns)
+                if ident in starts:
+                    continue
+                starts.add(ident)
             if args.json:
                 print_json(envelope_json(frame.key, env))
             else:

@@ -17,6 +17,7 @@ from qswarm_net.cli._live import (
     open_zenoh,
     print_json,
     print_line,
+    require_coordinator,
 )
 from qswarm_net.errors import ExitCode
 
@@ -107,6 +108,7 @@ def run(args: argparse.Namespace) -> int:
     zsession = open_zenoh(config, args.connect_timeout)
     events: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
     try:
+        require_coordinator(zsession, config, args.connect_timeout)
         tap = Tap(zsession, keys.family_pattern(config.swarm, "status"))
         watcher = None
         if args.watch:  # declared before the snapshot, so that no change falls in between

@@ -27,7 +27,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(repeatable)")
     parser.add_argument("--until-complete", action="store_true",
                         help="stop once the swarm's MissionComplete is recorded, after "
-                             "--linger (start the recorder first to get its MissionStart too)")
+                             "--linger")
     parser.add_argument("--linger", type=float, default=1.0, metavar="S",
                         help="with --until-complete, go on for S seconds after MissionComplete "
                              "for what it overtook: it travels at the highest priority "
@@ -56,8 +56,7 @@ def _metadata(args: argparse.Namespace, config: Any) -> dict[str, str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from qswarm_net.cli._live import check_seconds
-    from qswarm_net.cli._secure import session_from_args
+    from qswarm_net.cli._live import check_seconds, live_config
     from qswarm_net.recording import check_keys
     from qswarm_net.transport import run as run_loop
 
@@ -65,14 +64,25 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("duration", f"{args.duration!r} must be a number of seconds > 0")
     if args.keys is not None:
         check_keys(args.keys)
-    check_seconds("connect_timeout", args.connect_timeout, zero=True)
     check_seconds("linger", args.linger, zero=True)
-    config = session_from_args(args, embedded=False)
-    if not (config.connect or config.listen or config.config_file):
-        raise ConfigError("connect", "give --connect ENDPOINT (where `qswarm run` listens, e.g. "
-                                     "tcp/127.0.0.1:7447), --listen ENDPOINT or --config FILE")
+    config = live_config(args)  # the live verbs' defaults: tcp/127.0.0.1:7447, swarm default
     metadata = _metadata(args, config)
     return run_loop(_main(args, config, metadata))
+
+
+async def _wait_coordinator(session: Any, config: Any, timeout: float) -> None:
+    """Return once the swarm's coordinator is alive; `no_coordinator`'s UnreachableError,
+    naming the swarms seen, after `timeout` s."""
+    from qswarm_net.cli._live import no_coordinator
+    from qswarm_net.transport import coordinator_alive, live_swarms
+
+    try:
+        await session.wait_coordinator(timeout=timeout)
+        return
+    except TimeoutError:
+        if await coordinator_alive(session):
+            return
+    raise no_coordinator(config, timeout, await live_swarms(session))
 
 
 async def _main(args: argparse.Namespace, config: Any, metadata: dict[str, str]) -> int:
@@ -98,10 +108,29 @@ async def _main(args: argparse.Namespace, config: Any, metadata: dict[str, str])
                         loop.call_later(args.linger, stop.set)
 
                 recorder.on_written = on_written
+            until = "MissionComplete or Ctrl-C" if args.until_complete else "Ctrl-C"
+            print(f"recording {recorder.keys} to {args.file} (until {until})",
+                  file=sys.stderr, flush=True)
+            found = asyncio.ensure_future(
+                _wait_coordinator(session, config, args.connect_timeout))
+            stopped = asyncio.ensure_future(stop.wait())
+            failed = asyncio.ensure_future(recorder.wait_failure())
             try:
-                until = "MissionComplete or Ctrl-C" if args.until_complete else "Ctrl-C"
-                print(f"recording {recorder.keys} to {args.file} (until {until})",
-                      file=sys.stderr, flush=True)
+                await asyncio.wait([found, stopped, failed],
+                                   return_when=asyncio.FIRST_COMPLETED)
+            finally:
+                stopped.cancel()
+                failed.cancel()
+                if not found.done():  # stopped (Ctrl-C) or failed first: finish as usual
+                    found.cancel()
+                    await asyncio.gather(found, return_exceptions=True)
+            if not found.cancelled():
+                if found.exception() is not None:
+                    await recorder.discard()  # no swarm to record: leave no file
+                    raise found.exception()
+                # subscribed already: what the coordinator sent before comes from it now
+                await recorder.catch_up()
+            try:
                 waits = [asyncio.ensure_future(stop.wait()),
                          asyncio.ensure_future(recorder.wait_failure())]
                 try:

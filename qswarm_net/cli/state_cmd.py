@@ -16,6 +16,7 @@ from qswarm_net.cli._live import (
     open_zenoh,
     print_json,
     print_line,
+    require_coordinator,
 )
 from qswarm_net.cli._matrix import matrix_lines, population_lines
 from qswarm_net.errors import ExitCode
@@ -73,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     key = keys.state_key(config.swarm)
     zsession = open_zenoh(config, args.connect_timeout)
     try:
+        require_coordinator(zsession, config, args.connect_timeout)
         payload = query_state(zsession, key, args.timeout)
     finally:
         zsession.close()

@@ -21,6 +21,8 @@ METADATA_NAME = "qswarm"
 """The metadata record with the run's configuration."""
 STATS_METADATA_NAME = "qswarm.recorder"
 """The metadata record with the recorder's counters, written when the file is finished."""
+MISSION_METADATA_NAME = "mission"
+"""The metadata record with the mission as the swarm's coordinator announced it."""
 
 
 def part_path(path: Path) -> Path:
@@ -138,6 +140,14 @@ class McapFile:
             if channel_id is None:
                 channel_id = self._channel(key, kind)
             self._writer.add_message(channel_id, log_time, data, publish_time, sequence)
+        except OSError as err:
+            raise RecordingError(f"cannot write {self.part}: {_why(err)}") from err
+        self._dirty = True
+
+    def add_metadata(self, name: str, entries: dict[str, str]) -> None:
+        """Add a metadata record now. Raises RecordingError on a write error."""
+        try:
+            self._writer.add_metadata(name, entries)
         except OSError as err:
             raise RecordingError(f"cannot write {self.part}: {_why(err)}") from err
         self._dirty = True

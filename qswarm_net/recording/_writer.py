@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import datetime
+import json
 import logging
 import os
 import time
@@ -11,9 +12,9 @@ from collections import deque
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from protocol import PROTOCOL_VERSION, ProtocolError, decode, keys
-from qswarm_net.errors import ConfigError, RecordingError
-from qswarm_net.recording._file import CHUNK_SIZE, McapFile
+from protocol import PROTOCOL_VERSION, MissionStart, ProtocolError, decode, keys
+from qswarm_net.errors import ConfigError, RecordingError, TransportError
+from qswarm_net.recording._file import CHUNK_SIZE, MISSION_METADATA_NAME, McapFile
 
 if TYPE_CHECKING:
     from collections.abc import Callable
@@ -29,6 +30,8 @@ FLUSH_INTERVAL_S = 1.0
 """Longest time a written frame stays in an unfinished chunk (the crash bound in time)."""
 FRAGMENT_TIMEOUT_S = 30.0
 """Wall seconds after which an incomplete fragmented message is given up."""
+QUERY_TIMEOUT_S = 2.0
+"""How long the recorder waits for the coordinator's answers (the mission, its MissionStart)."""
 
 
 def check_keys(keyexpr: str) -> str:
@@ -91,6 +94,10 @@ class Recorder:
         self.incomplete = 0
         self.on_written: Callable[[str, Envelope], None] | None = None
         """Called on the loop with (key, envelope) after each frame is written."""
+        self.mission: dict[str, str] | None = None
+        """The `mission` metadata record once stored (the coordinator's announcement)."""
+        self._starts: set[tuple[int, int, int]] = set()  # MissionStart written: sender, seq, stamp
+        self._mission_task: asyncio.Task | None = None
         session.add_receiver(keyexpr, self, batched=True)  # a recorder takes every sample
         self._timer = self._loop.call_later(flush_interval, self._tick)
 
@@ -157,6 +164,13 @@ class Recorder:
             except ProtocolError:
                 self.rejected += 1
                 continue
+            if isinstance(env.message, MissionStart):
+                ident = (env.sender, env.seq, env.stamp_ns)
+                if ident in self._starts:  # heard live and fetched: one frame received
+                    self.received -= 1
+                    continue
+                self._starts.add(ident)
+                self._fetch_mission()
             write(key, env.kind, log_time, env.stamp_ns, env.seq, frame)
             self.written += 1
             if on_written is not None:
@@ -207,6 +221,66 @@ class Recorder:
             else:
                 keep.append((count, future))
         self._waiters = keep
+
+    # -- what was sent before the recorder listened ---------------------------------------------
+
+    def _fetch_mission(self) -> asyncio.Task | None:
+        """Ask for the mission (`qswarm/<s>/coordinator/mission`) unless it is stored or
+        being asked for; the task stores it as the `mission` metadata record."""
+        if self.mission is not None or self._closed or self._error is not None:
+            return None
+        if self._mission_task is None or self._mission_task.done():
+            self._mission_task = self._loop.create_task(self._store_mission())
+        return self._mission_task
+
+    async def _store_mission(self) -> None:
+        try:
+            replies = await self._session.get(keys.mission_key(self._session.swarm),
+                                              timeout=QUERY_TIMEOUT_S)
+        except TransportError:  # the session closed meanwhile
+            return
+        for payload in replies:
+            entries = mission_entries(payload)
+            if entries is None or self.mission is not None:
+                continue
+            if self._closed or self._error is not None or self._file.closed:
+                return
+            try:
+                self._file.add_metadata(MISSION_METADATA_NAME, entries)
+            except RecordingError as err:
+                self._fail(err)
+                return
+            self.mission = entries
+            return
+
+    async def catch_up(self) -> int:
+        """Fetch from the swarm's coordinator what it sent before this recorder listened:
+        its MissionStart frame, byte for byte (`qswarm/<s>/coordinator/start`), written on
+        the `global` key as if received now unless it was heard live, and the mission it
+        announced (the `mission` metadata record). Call it once subscribed, so that a
+        MissionStart sent meanwhile is heard live; returns the frames fetched (0 before the
+        mission has started: it then comes live)."""
+        import zenoh
+
+        swarm = self._session.swarm
+        key = keys.global_key(swarm)
+        fetched = 0
+        if zenoh.KeyExpr(self.keys).intersects(zenoh.KeyExpr(key)):
+            for frame in await self._session.get(keys.mission_start_key(swarm),
+                                                 timeout=QUERY_TIMEOUT_S):
+                if not self._closed:
+                    self.on_payload(key, frame, None)
+                    fetched += 1
+        task = self._fetch_mission()
+        if task is not None:
+            await asyncio.shield(task)
+        return fetched
+
+    async def _stop_fetching(self) -> None:
+        task = self._mission_task
+        if task is not None and not task.done():
+            task.cancel()
+            await asyncio.gather(task, return_exceptions=True)
 
     # -- public -------------------------------------------------------------------------------
 
@@ -273,6 +347,7 @@ class Recorder:
             self._session.remove_receiver(self.keys, self)
             self._timer.cancel()
             self._bridge_final = self.bridge_dropped
+            await self._stop_fetching()
         try:
             self._write(None)
             self._result = self._file.finish(self.stats())
@@ -282,6 +357,19 @@ class Recorder:
         if self._waiters:
             self._wake()
         return self._result
+
+    async def discard(self) -> None:
+        """Stop and delete the unfinished file: nothing is left, under either name."""
+        if self._result is not None or (self._closed and self._file.closed):
+            return
+        if not self._closed:
+            self._closed = True
+            self._session.remove_receiver(self.keys, self)
+            self._timer.cancel()
+        await self._stop_fetching()
+        self._pending.clear()
+        self._file.abort()
+        self._file.part.unlink(missing_ok=True)
 
     async def __aenter__(self) -> Recorder:
         return self
@@ -343,6 +431,20 @@ async def start_recorder(
         raise
     recorder.started_ns = started_ns
     return recorder
+
+
+def mission_entries(payload: bytes) -> dict[str, str] | None:
+    """The `mission` metadata record of a mission announcement (the JSON object that
+    `qswarm/<s>/coordinator/mission` answers): each entry as a string, objects as JSON;
+    None for a payload that is no such object."""
+    try:
+        data = json.loads(payload)
+    except ValueError:
+        return None
+    if not isinstance(data, dict) or "mission" not in data:
+        return None
+    return {str(name): value if isinstance(value, str) else json.dumps(value, sort_keys=True)
+            for name, value in data.items()}
 
 
 def keys_pattern(session: Any) -> str:

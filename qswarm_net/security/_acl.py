@@ -5,8 +5,8 @@ session and sends to it (`egress`); subjects are matched by the common name of t
 session's TLS certificate. Default deny. What a node may *say* is decided at ingress:
 
 - coordinator: put on `global`, `update/**` and `<family>/0`; the token
-  `alive/coordinator`; declare_queryable and reply on `coordinator/state` and
-  `coordinator/mission`;
+  `alive/coordinator`; declare_queryable and reply on `coordinator/state`,
+  `coordinator/mission` and `coordinator/start`;
 - robot-<id>: put on `<family>/<id>` for the robot families (never `update/**`); the token
   `alive/robot/<id>`; declare_queryable and reply on `host/robot-<id>`;
 - channel (the shared radio channel's service): put on `qswarm-channel/<swarm>/grant/**`;
@@ -65,7 +65,8 @@ def channel_put_keys(swarm: str) -> list[str]:
 def access_control(swarm: str, *, robots: int, routers: list[str]) -> dict:
     """The `access_control` section of a router's config for a swarm of robots 1..`robots`."""
     everything = [keys.swarm_pattern(swarm), keys.channel_pattern(swarm)]
-    coordinator_services = [keys.state_key(swarm), keys.mission_key(swarm)]
+    coordinator_services = [keys.state_key(swarm), keys.mission_key(swarm),
+                            keys.mission_start_key(swarm)]
     rules = [
         _rule("mesh", MESSAGES, ("ingress", "egress"), ["**"]),
         _rule("read", READ_MESSAGES, ("ingress",), everything),

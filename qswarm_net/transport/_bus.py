@@ -228,6 +228,7 @@ class Bus:
         self._seq = itertools.count()  # next() is atomic: off-loop handlers may send
         self._routes: dict[tuple[type, int | None], tuple[Any, str]] = {}  # -> publisher, family
         self._subs: list[Subscription] = []
+        self._kept: dict[type, bytes] = {}  # the last frame of each kind published with keep
         self._tasks: set[asyncio.Task] = set()
         self._closed = False
         self._shaped = not self.link.is_ideal
@@ -327,14 +328,17 @@ class Bus:
             self.stats.sent[route[1]] += 1
         return route[0], frame
 
-    async def publish(self, message: Any, *, to: int | None = None) -> bool:
+    async def publish(self, message: Any, *, to: int | None = None, keep: bool = False) -> bool:
         """Send `message` on its family's key (`to`: the robot of a coordinator update,
         None for the broadcast), waiting for the link to carry it. Returns False when the
-        link dropped it (counted).
+        link dropped it (counted). With `keep`, the frame is kept, byte for byte, as the
+        last of its kind (`kept`), for whoever asks later.
 
         Raises TransportError if the bus is closed, ProtocolError if the message is invalid.
         """
         pub, frame = self._frame(message, to)
+        if keep:
+            self._kept[type(message)] = frame
         if self._tx is None:
             pub.put(frame)
             return True
@@ -427,8 +431,14 @@ class Bus:
         await membership.wait_for(lambda m: m.robot_count >= count, timeout)
         return membership.robots()
 
-    def declare_queryable(self, key: str, provide: Callable[[], bytes]) -> Any:
-        """Answer queries on `key` with `provide()` (called on a Zenoh thread)."""
+    def kept(self, kind: type) -> bytes | None:
+        """The last frame of message class `kind` published with `keep` (None if none);
+        safe to call from any thread."""
+        return self._kept.get(kind)
+
+    def declare_queryable(self, key: str, provide: Callable[[], bytes | None]) -> Any:
+        """Answer queries on `key` with `provide()` (called on a Zenoh thread; None: no
+        reply)."""
         self._check_open()
         return self._session.declare_queryable(key, provide)
 

@@ -263,16 +263,19 @@ class SwarmSession:
         self._check_open()
         return self._z.liveliness().declare_token(key)
 
-    def declare_queryable(self, key: str, provide: Callable[[], bytes]) -> Any:
-        """Answer queries on `key` with `provide()`; it runs on a Zenoh thread, so it must
-        only read an immutable snapshot (e.g. bytes prepared on the loop)."""
+    def declare_queryable(self, key: str, provide: Callable[[], bytes | None]) -> Any:
+        """Answer queries on `key` with `provide()` (None: nothing to answer yet); it runs
+        on a Zenoh thread, so it must only read an immutable snapshot (e.g. bytes prepared
+        on the loop)."""
         import zenoh
 
         self._check_open()
 
         def on_query(query: Any) -> None:
             try:
-                query.reply(key, provide())
+                payload = provide()
+                if payload is not None:
+                    query.reply(key, payload)
             except Exception:
                 log.exception("queryable %s failed", key)
 

@@ -56,7 +56,8 @@ async def read_line(stream, contains: str, timeout: float = TIMEOUT) -> str:
 
 @contextlib.asynccontextmanager
 async def recording_hub(path, swarm: str, *flags: str, **options):
-    """A hub on a fresh endpoint and `qswarm record <path> --connect` to it, subscribed.
+    """A hub on a fresh endpoint, with a coordinator's token (a recorder records a swarm
+    that has one), and `qswarm record <path> --connect` to it, subscribed.
 
     Yields (the recorder's process, robot 1's bus on the hub).
     """
@@ -66,6 +67,7 @@ async def recording_hub(path, swarm: str, *flags: str, **options):
         open_session(SessionConfig(swarm=swarm, listen=(endpoint,))) as hub,
         qswarm_process_async(*command, **options) as proc,
     ):
+        hub.open_bus(0, role="coordinator")
         await read_line(proc.stderr, "recording")
         await wait_matching(hub, keys.robot_key(swarm, "quantum", 1), timeout=20.0)
         yield proc, hub.open_bus(1)
@@ -210,7 +212,6 @@ async def test_replay_process_loops_the_recording_in_order(tmp_path):
     ("args", "field"),
     [
         (["record", "x.mcap", "--duration", "-1", "--listen", "tcp/127.0.0.1:1"], "duration"),
-        (["record", "x.mcap"], "connect"),
         (["record", "x.mcap", "--keys", "a//b", "--listen", "tcp/127.0.0.1:1"], "keys"),
         (["record", "x.mcap", "--meta", "novalue", "--listen", "tcp/127.0.0.1:1"], "meta"),
         (["replay", "x.mcap", "--rate", "0"], "rate"),
