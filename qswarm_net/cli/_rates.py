@@ -15,6 +15,7 @@ from qswarm_net.cli._live import (
     check_seconds,
     live_config,
     open_zenoh,
+    require_coordinator,
     topic_keyexpr,
 )
 from qswarm_net.errors import ExitCode
@@ -79,6 +80,7 @@ def run_rates(args: argparse.Namespace, text_row: Callable[[str, dict], str]) ->
     out = JsonLines(args.json)
     zsession = open_zenoh(config, args.connect_timeout)
     try:
+        require_coordinator(zsession, config, args.connect_timeout)
         tap = Tap(zsession, keyexpr)
         print(f"measuring {keyexpr} (Ctrl-C to stop)", file=sys.stderr, flush=True)
         start = time.monotonic()

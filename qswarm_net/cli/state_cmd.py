@@ -15,6 +15,7 @@ from qswarm_net.cli._live import (
     json_value,
     live_config,
     open_zenoh,
+    require_coordinator,
 )
 from qswarm_net.cli._matrix import matrix_lines, population_lines
 from qswarm_net.errors import ExitCode
@@ -72,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
     key = keys.state_key(config.swarm)
     zsession = open_zenoh(config, args.connect_timeout)
     try:
+        require_coordinator(zsession, config, args.connect_timeout)
         payload = query_state(zsession, key, args.timeout)
     finally:
         zsession.close()
