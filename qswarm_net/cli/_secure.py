@@ -7,16 +7,15 @@ import argparse
 
 
 def add_secure_flags(parser: argparse.ArgumentParser, *, node: str | None) -> None:
-    """`--secure DIR`, and `--as NODE` (also `--node NODE`; only that where the command
-    has an `--as` of its own, as `pub`) when the command may act as more than one node
-    (`node` is its default; None: the node is fixed by the command)."""
+    """`--secure DIR`, and `--as NODE` (also `--node NODE`) when the command may act as
+    more than one node (`node` is its default; None: the node is fixed by the command).
+    `--as` means this on every command (`pub`'s sender id is `--sender`)."""
     group = parser.add_argument_group("security (docs/security.md)")
     group.add_argument("--secure", default=None, metavar="DIR",
                        help="join as a node of the secure folder DIR (`qswarm secure init`): "
                             "its own certificate and Zenoh config, TLS to the routers only")
     if node is not None:
-        names = [n for n in ("--as", "--node") if n not in parser._option_string_actions]
-        group.add_argument(*names, dest="as_node", default=node, metavar="NODE",
+        group.add_argument("--as", "--node", dest="as_node", default=node, metavar="NODE",
                            help=f"the node to act as with --secure (default {node}): "
                                 "coordinator, robot-ID or observer")
 
@@ -36,17 +35,18 @@ def secure_folder(args: argparse.Namespace):  # -> SecureFolder | None
     return SecureFolder.open(args.secure)
 
 
-def session_from_args(args: argparse.Namespace, *, embedded: bool, node: str | None = None):
+def session_from_args(args: argparse.Namespace, *, embedded: bool, node: str | None = None,
+                      hub: bool = False):
     """The SessionConfig of a command: `--secure` as `node` (or `--as`), else the Zenoh
-    flags (`config_from_args`). With --secure, `-e` replaces the routers the node's config
-    names, and `-l` a router's endpoint."""
+    flags and the environment (`config_from_args`, `hub` as there). With --secure, `-e`
+    replaces the routers the node's config names, and `-l` a router's endpoint."""
     import dataclasses
 
     from qswarm_net.transport import config_from_args
 
     folder = secure_folder(args)
     if folder is None:
-        return config_from_args(args, embedded=embedded)
+        return config_from_args(args, embedded=embedded, hub=hub)
     name = node or getattr(args, "as_node", None) or "observer"
     config = folder.session_config(name, swarm=getattr(args, "swarm", None))
     listen = tuple(getattr(args, "listen", ()) or ())

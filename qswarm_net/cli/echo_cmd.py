@@ -7,14 +7,15 @@ import sys
 import time
 
 from qswarm_net.cli._live import (
+    JsonLines,
     Tap,
     add_live_arguments,
     check_seconds,
     envelope_json,
     live_config,
+    mission_start_frames,
     open_zenoh,
-    print_json,
-    print_line,
+    require_coordinator,
     topic_keyexpr,
 )
 from qswarm_net.errors import ExitCode
@@ -63,18 +64,30 @@ def _text(key: str, env) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from protocol import ProtocolError, decode
+    import zenoh
+
+    from protocol import MissionStart, ProtocolError, decode, keys
     from qswarm_net.checks import check_whole
+
 
     if args.count is not None:
         check_whole("count", args.count, 1)
     check_seconds("duration", args.duration)
     config = live_config(args)
     keyexpr = topic_keyexpr(config.swarm, args.topic)
+    out = JsonLines(args.json)
     zsession = open_zenoh(config, args.connect_timeout)
     shown = malformed = 0
+    starts: set[tuple[int, int, int]] = set()  # MissionStart shown: (sender, seq, stamp)
     try:
+        require_coordinator(zsession, config, args.connect_timeout)
         tap = Tap(zsession, keyexpr)
+        global_key = keys.global_key(config.swarm)
+        if zenoh.KeyExpr(keyexpr).intersects(zenoh.KeyExpr(global_key)):
+            # subscribed first: a MissionStart sent before now comes from the coordinator,
+            # one sent from now on live (shown once if both)
+            for frame in mission_start_frames(zsession, config.swarm):
+                tap.inject(global_key, frame)
         print(f"echoing {keyexpr} (Ctrl-C to stop)", file=sys.stderr, flush=True)
         deadline = None if args.duration is None else time.monotonic() + args.duration
         for frame in tap.frames(deadline):
@@ -82,21 +95,22 @@ def run(args: argparse.Namespace) -> int:
                 env = decode(frame.data)
             except ProtocolError as err:
                 malformed += 1
-                if args.json:
-                    print_json({"key": frame.key, "error": str(err), "bytes": len(frame.data)})
-                else:
-                    print_line(f"{frame.key} malformed ({len(frame.data)} B): {err}")
+                out.emit({"key": frame.key, "error": str(err), "bytes": len(frame.data)},
+                         f"{frame.key} malformed ({len(frame.data)} B): {err}")
                 continue
-            if args.json:
-                print_json(envelope_json(frame.key, env))
-            else:
-                print_line(_text(frame.key, env))
+            if isinstance(env.message, MissionStart):
+                ident = (env.sender, env.seq, env.stamp_ns)
+                if ident in starts:
+                    continue
+                starts.add(ident)
+            out.emit(envelope_json(frame.key, env), lambda: _text(frame.key, env))  # noqa: B023
             shown += 1
             if args.count is not None and shown >= args.count:
                 break
         tap.close()
     finally:
         zsession.close()
+        out.close()
     if malformed or tap.dropped or tap.incomplete:
         print(f"{malformed} malformed frames, {tap.dropped} samples dropped (output too slow), "
               f"{tap.incomplete} fragmented frames incomplete", file=sys.stderr, flush=True)

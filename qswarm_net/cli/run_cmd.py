@@ -6,6 +6,7 @@ import argparse
 import asyncio
 import gc
 import signal
+import sys
 from typing import Any
 
 from qswarm_net.errors import ExitCode
@@ -23,6 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "clients (a client session per node, of one router session)")
     add_output_flags(parser)
     add_zenoh_arguments(parser, swarm=False)
+    # refused with a reason rather than as an unknown flag (README, docs/security.md)
+    parser.add_argument("--secure", default=None, help=argparse.SUPPRESS)
 
 
 def mission_and_session(args: argparse.Namespace):  # -> tuple[Mission, SessionConfig]
@@ -34,9 +37,28 @@ def mission_and_session(args: argparse.Namespace):  # -> tuple[Mission, SessionC
 
     mission = mission_from_args(args)
     args.swarm = mission.swarm
-    session = config_from_args(args, embedded=True)
+    session = config_from_args(args, embedded=True, hub=True)
     check_listen_ports(session)
     return mission, session
+
+
+def watch_hint(args: argparse.Namespace, session: Any) -> str | None:
+    """The command that watches this run, when it did not listen where a watcher looks by
+    default (7447 was taken: it moved to the next free port); None when it did."""
+    import shlex
+
+    from qswarm_net.transport import (
+        CONNECT_ENV,
+        DEFAULT_ENDPOINT,
+        SWARM_ENV,
+        env_endpoints,
+    )
+
+    chosen = args.listen or args.connect or args.config or env_endpoints()
+    if chosen or session.listen == (DEFAULT_ENDPOINT,) or not session.listen:
+        return None
+    return (f"watch it: {CONNECT_ENV}={shlex.quote(','.join(session.listen))} "
+            f"{SWARM_ENV}={shlex.quote(session.swarm)} qswarm nodes")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,6 +67,12 @@ def run(args: argparse.Namespace) -> int:
     from qswarm_net.swarm import absolute_robot_entries, mission_link
     from qswarm_net.transport import run as run_precise
 
+    if args.secure is not None:
+        from qswarm_net.errors import ConfigError
+
+        raise ConfigError("secure", "qswarm run takes no --secure: its nodes share one process "
+                                    "and one Zenoh session; a secure swarm on this machine is "
+                                    "`qswarm launch --secure DIR` (docs/security.md)")
     limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
     mission, session = mission_and_session(args)
     check_json_target(args)
@@ -54,14 +82,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 async def _main(mission: Any, session: Any, args: argparse.Namespace) -> int:
-    from rich.console import Console
-
+    from qswarm_net.cli._flags import console as make_console
     from qswarm_net.cli._flags import summary_console, write_json
     from qswarm_net.cli._progress import RoundProgress
     from qswarm_net.cli._summary import print_summary
     from qswarm_net.swarm import joining, open_swarm
 
-    console = Console(stderr=True)
+    console = make_console(stderr=True)  # unwrapped in a log file or a pipe
     loop = asyncio.get_running_loop()
     interrupted = False
     where = ", ".join(session.connect_endpoints() or session.listen_endpoints()
@@ -90,6 +117,9 @@ async def _main(mission: Any, session: Any, args: argparse.Namespace) -> int:
             + (f", paced (a round's step takes {mission.step / swarm.link.time_scale:g} s)"
                if mission.pace else "")
         )
+        hint = watch_hint(args, session)
+        if hint is not None:
+            print(hint, file=sys.stderr, flush=True)
         # rounds 0..iterations, shown as k/iterations
         progress = None if args.quiet else RoundProgress(console, mission.iterations)
         try:
@@ -115,4 +145,4 @@ async def _main(mission: Any, session: Any, args: argparse.Namespace) -> int:
     return ExitCode.INTERRUPTED if interrupted else ExitCode.OK
 
 
-__all__ = ["add_arguments", "mission_and_session", "run"]
+__all__ = ["add_arguments", "mission_and_session", "run", "watch_hint"]

@@ -8,14 +8,14 @@ from typing import Any
 
 from qswarm_net.cli._live import (
     RETRY_INTERVAL_S,
+    JsonLines,
     UnreachableError,
     add_live_arguments,
     check_seconds,
     json_value,
     live_config,
     open_zenoh,
-    print_json,
-    print_line,
+    require_coordinator,
 )
 from qswarm_net.cli._matrix import matrix_lines, population_lines
 from qswarm_net.errors import ExitCode
@@ -73,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
     key = keys.state_key(config.swarm)
     zsession = open_zenoh(config, args.connect_timeout)
     try:
+        require_coordinator(zsession, config, args.connect_timeout)
         payload = query_state(zsession, key, args.timeout)
     finally:
         zsession.close()
@@ -83,8 +84,8 @@ def run(args: argparse.Namespace) -> int:
         state = decode_state(payload)
     except ValueError as err:
         raise UnreachableError(f"the reply on {key} is {err}") from None
-    if args.json:
-        print_json({name: json_value(value) for name, value in state.items()})
-    else:
-        print_line("\n".join(_text(state, args.matrix)))
+    out = JsonLines(args.json)
+    out.emit({name: json_value(value) for name, value in state.items()},
+             lambda: "\n".join(_text(state, args.matrix)))
+    out.close()
     return ExitCode.OK

@@ -26,6 +26,9 @@ LINK_DROPS_METADATA_NAME = "qswarm.link_drops"
 `{cause: count}` (non-zero causes only; a node without drops is left out), written when the
 file is finished by a recorder that knows them (`qswarm run --record`)."""
 
+MISSION_METADATA_NAME = "mission"
+"""The metadata record with the mission as the swarm's coordinator announced it."""
+
 
 def part_path(path: Path) -> Path:
     """Where a recording is written until it is finished: `.NAME.part` in the same folder."""
@@ -142,6 +145,14 @@ class McapFile:
             if channel_id is None:
                 channel_id = self._channel(key, kind)
             self._writer.add_message(channel_id, log_time, data, publish_time, sequence)
+        except OSError as err:
+            raise RecordingError(f"cannot write {self.part}: {_why(err)}") from err
+        self._dirty = True
+
+    def add_metadata(self, name: str, entries: dict[str, str]) -> None:
+        """Add a metadata record now. Raises RecordingError on a write error."""
+        try:
+            self._writer.add_metadata(name, entries)
         except OSError as err:
             raise RecordingError(f"cannot write {self.part}: {_why(err)}") from err
         self._dirty = True
