@@ -4,23 +4,26 @@
 from __future__ import annotations
 
 import argparse
-import json
 
 from qswarm_net.errors import ExitCode
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    from qswarm_net.cli._flags import add_json_flag
+
+    add_json_flag(parser, "the plug-ins")
 
 
 def run(args: argparse.Namespace) -> int:
+    from qswarm_net.cli._flags import json_on_stdout, write_json
     from qswarm_net.swarm import plugins
 
     found = plugins()
     if args.json:
-        print(json.dumps({group: [{"name": n, "value": v} for n, v in entries]
-                          for group, entries in found.items()}, indent=2))
-        return ExitCode.OK
+        write_json(args.json, {group: [{"name": n, "value": v} for n, v in entries]
+                               for group, entries in found.items()})
+        if json_on_stdout(args):
+            return ExitCode.OK
     for group, entries in found.items():
         print(f"{group}: {len(entries)}")
         for name, value in entries:
