@@ -26,7 +26,7 @@ import msgpack
 import numpy as np
 
 from protocol import MESSAGE_CLASSES, Family, RoundSummary, decode, keys
-from qswarm_net.recording._file import LINK_DROPS_METADATA_NAME
+from qswarm_net.recording._file import LINK_DROPS_METADATA_NAME, MISSION_METADATA_NAME
 from qswarm_net.recording._reader import iter_frames, read_metadata
 
 _FAMILIES = [f.value for f in Family]
@@ -208,9 +208,14 @@ def analyze(path: str | os.PathLike[str]) -> dict:
     start = int(log_ns.min()) if log_ns.size else None
     lat_ms = (log_ns - pub_ns) / 1e6
     run = metadata.get("qswarm", {})
+    # a recording by `qswarm record` of another process: the mission its coordinator
+    # announced, with the link and time scale as resolved
+    announced = metadata.get(MISSION_METADATA_NAME, {})
     notes = []
-    link = _link(run)
+    link = _link(run) or announced.get("link")
     scale = _time_scale(run, link)
+    if scale is None:
+        scale = _float(announced.get("time_scale"))
     wall = _latency_table(lat_ms, fam_a)
     result = {
         "path": str(path),

@@ -66,6 +66,12 @@ def test_the_readme_recipe_records_the_whole_mission_with_no_flags(tmp_path):
     assert json.loads(mission["mission"])["swarm"] == "recipe"
     assert mission["mission_id"] == str(starts[0][1].message.mission_id)
     assert metadata["qswarm"]["source"] == "qswarm record"
+    # and its analysis knows the link and time scale from the mission: nothing lost on ideal
+    analysis = run_qswarm("analyze", str(tmp_path / "mission.mcap"), "--json", timeout=TIMEOUT)
+    assert analysis.returncode == 0, analysis.stderr
+    report = json.loads(analysis.stdout)
+    assert (report["link"], report["time_scale"]) == ("ideal", 10.0)
+    assert report["delivery"]["lost"] == 0 and report["delivery"]["loss_from"] == "ideal link"
 
 
 def test_recorders_started_before_and_during_a_run_both_hold_its_mission_start(tmp_path):
