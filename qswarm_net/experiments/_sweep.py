@@ -13,7 +13,7 @@ from typing import Any, Protocol
 
 from qswarm_net.errors import ConfigError, ExitCode, QswarmError
 from qswarm_net.experiments._grid import RunSpec, SweepConfig, plan_runs
-from qswarm_net.experiments._metrics import histogram_quantiles, latency_quantiles
+from qswarm_net.experiments._metrics import histogram_quantiles
 from qswarm_net.experiments._results import (
     JSON_FILE,
     failed_row,
@@ -58,7 +58,7 @@ async def run_one(spec: RunSpec, *, port: int, swarm: str,
                   on_round: RoundCallback | None = None) -> RunOutcome:
     """Run one swarm (coordinator + `spec.robots` agents) listening on loopback `port`.
 
-    Returns its result and, from the buses' raw latency samples, the quantile grid of
+    Returns its result and, read off the buses' latency histograms, the quantile grid of
     each family. Raises whatever the run raises (ConfigError for a bad link file, ...).
     """
     from qswarm_net.swarm import open_swarm
@@ -68,10 +68,9 @@ async def run_one(spec: RunSpec, *, port: int, swarm: str,
     async with open_swarm(spec.mission(swarm), session=session) as running:
         result = await running.run(on_round=on_round)
         pooled = BusStats.merged(bus.snapshot() for bus in running.buses())
-        samples = {f: s.samples for f, s in pooled.latency_ms.items()}
-        counts = {f: s.seen for f, s in pooled.latency_ms.items()}
+        histograms = {f: h.sparse() for f, h in pooled.latency_ms.items()}
     return RunOutcome(result=result.as_dict(),
-                      latency_quantiles=latency_quantiles(samples, counts=counts))
+                      latency_quantiles=histogram_quantiles(histograms))
 
 
 async def run_launched(spec: RunSpec, *, port: int, swarm: str,

@@ -1,6 +1,7 @@
 """Latency histograms that merge across processes (percentiles do not).
 
-Fixed log-spaced buckets from 1 us to 1e6 ms, 40 per decade (a bucket spans 6 %): a
+The buckets are the transport's (`qswarm_net.transport.EDGES_MS`: log-spaced from 1 us to
+1e6 ms, 40 per decade, a bucket spans 6 %), the ones every bus counts its latencies in: a
 process sends its counts, the launcher adds them and reads percentiles off the sum.
 """
 
@@ -10,12 +11,9 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-LOW_MS = 1e-3
-DECADES = 9
-PER_DECADE = 40
-EDGES_MS = LOW_MS * 10.0 ** (np.arange(DECADES * PER_DECADE + 1) / PER_DECADE)
-"""Bucket i holds values in [EDGES_MS[i], EDGES_MS[i+1]); below the first edge counts in
-bucket 0, above the last in the last bucket."""
+from qswarm_net.transport import EDGES_MS, bucket_percentiles, buckets_of
+
+__all__ = ["EDGES_MS", "dense", "histogram", "merge", "percentiles", "sparse"]
 
 
 def histogram(samples_ms: Iterable[float], *, seen: int | None = None) -> list[int]:
@@ -25,8 +23,7 @@ def histogram(samples_ms: Iterable[float], *, seen: int | None = None) -> list[i
     the counts are scaled to it, so that a busy process weighs as much as it saw.
     """
     values = np.asarray(list(samples_ms), dtype=np.float64)
-    values = np.clip(values, EDGES_MS[0], EDGES_MS[-1] * (1 - 1e-12))
-    counts, _ = np.histogram(values, bins=EDGES_MS)
+    counts = np.bincount(buckets_of(values), minlength=EDGES_MS.shape[0] - 1)
     if seen is not None and values.size and seen > values.size:
         counts = np.rint(counts * (seen / values.size))
     return counts.astype(np.int64).tolist()
@@ -63,17 +60,4 @@ def merge(many: Iterable[Mapping[str, Mapping[str, int]]]) -> dict[str, np.ndarr
 
 def percentiles(counts: np.ndarray, qs: Iterable[float] = (50, 90, 99)) -> dict[str, float]:
     """`{"p50": ...}` in ms from bucket counts (log-interpolated inside the bucket)."""
-    total = int(counts.sum())
-    if total == 0:
-        return {}
-    cumulative = np.cumsum(counts)
-    out = {}
-    for q in qs:
-        rank = q / 100.0 * total
-        i = int(np.searchsorted(cumulative, max(rank, 1e-12), side="left"))
-        i = min(i, counts.shape[0] - 1)
-        before = cumulative[i - 1] if i else 0
-        frac = (rank - before) / counts[i] if counts[i] else 0.0
-        lo, hi = np.log(EDGES_MS[i]), np.log(EDGES_MS[i + 1])
-        out[f"p{q:g}"] = float(np.exp(lo + min(max(frac, 0.0), 1.0) * (hi - lo)))
-    return out
+    return bucket_percentiles(counts, qs)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import asyncio
 
-from qswarm_net.transport import LatencySamples
+from qswarm_net.transport import LatencyHistogram
 
 
 class RoundTrips:
@@ -15,7 +15,7 @@ class RoundTrips:
     def __init__(self) -> None:
         self._loop = asyncio.get_running_loop()
         self._ended: dict[int, float] = {}
-        self.samples = LatencySamples()
+        self.samples = LatencyHistogram()
 
     def on_round(self, record: dict) -> None:
         """Call when round k ends (just before its updates are sent)."""
@@ -30,4 +30,4 @@ class RoundTrips:
 
     def as_dict(self) -> dict:
         """{p50, p90, p99} wall milliseconds and the number of reports measured."""
-        return {**self.samples.percentiles(), "count": self.samples.seen}
+        return {**self.samples.percentiles(), "count": self.samples.count}

@@ -5,7 +5,6 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-from qswarm_net.swarm import _histogram
 from qswarm_net.transport import BusStats, SwarmSession
 
 
@@ -24,8 +23,8 @@ def process_stats(buses: Iterable[Any], sessions: Iterable[SwarmSession]) -> dic
     out = merged.as_dict()
     out["link"] = links.as_dict()
     out["latency_histograms"] = {
-        family: _histogram.sparse(_histogram.histogram(samples.samples, seen=samples.seen))
-        for family, samples in sorted(merged.latency_ms.items())
-        if samples.samples
+        family: histogram.sparse()
+        for family, histogram in sorted(merged.latency_ms.items())
+        if histogram.count
     }
     return out

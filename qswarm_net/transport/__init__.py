@@ -22,6 +22,12 @@ from qswarm_net.transport._config import (
     free_port,
 )
 from qswarm_net.transport._freshness import FrameOrder, expected_sender
+from qswarm_net.transport._latency import (
+    EDGES_MS,
+    LatencyHistogram,
+    bucket_percentiles,
+    buckets_of,
+)
 from qswarm_net.transport._loop import PreciseEventLoopPolicy, new_event_loop, run
 from qswarm_net.transport._membership import Membership, MembershipEvent
 from qswarm_net.transport._presence import (
@@ -32,10 +38,11 @@ from qswarm_net.transport._presence import (
 )
 from qswarm_net.transport._qos import FAMILY_QOS, FamilyQos
 from qswarm_net.transport._session import SwarmSession, open_bus, open_session
-from qswarm_net.transport._stats import REJECTION_CAUSES, BusStats, LatencySamples
+from qswarm_net.transport._stats import REJECTION_CAUSES, BusStats
 
 __all__ = [
     "DEFAULT_PORT",
+    "EDGES_MS",
     "FAMILY_QOS",
     "REJECTION_CAUSES",
     "Bus",
@@ -46,7 +53,7 @@ __all__ = [
     "ChannelTimeoutError",
     "FamilyQos",
     "FrameOrder",
-    "LatencySamples",
+    "LatencyHistogram",
     "Listener",
     "Membership",
     "MembershipEvent",
@@ -57,6 +64,8 @@ __all__ = [
     "ThreadBridge",
     "add_zenoh_arguments",
     "alive_robots",
+    "bucket_percentiles",
+    "buckets_of",
     "config_from_args",
     "connect_channel",
     "coordinator_alive",
