@@ -6,6 +6,7 @@ Also the offline model of the loop, `simulate`.
 from coordinator.admission import Admission
 from coordinator.config import CoordinatorConfig
 from coordinator.coordinator import REJECTED_INPUT, Coordinator, CoordinatorResult
+from coordinator.history import KEPT_FIRST, KEPT_LAST, RoundHistory
 from coordinator.rounds import DEADLINE_MARGIN, ReportTable, RoundRecord, round_deadline
 from coordinator.simulate import SimulatedRound, simulate
 from coordinator.state import StateSnapshot, decode_state, encode_state
@@ -23,6 +24,8 @@ from qswarm_net.strategies import (
 
 __all__ = [
     "DEADLINE_MARGIN",
+    "KEPT_FIRST",
+    "KEPT_LAST",
     "REJECTED_INPUT",
     "STRATEGIES",
     "Admission",
@@ -34,6 +37,7 @@ __all__ = [
     "MotionParams",
     "PureCptpParams",
     "ReportTable",
+    "RoundHistory",
     "RoundRecord",
     "SimulatedRound",
     "StateSnapshot",

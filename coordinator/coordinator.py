@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from coordinator.admission import Admission
 from coordinator.config import CoordinatorConfig
+from coordinator.history import RoundHistory
 from coordinator.planning import plan_round
 from coordinator.rounds import ReportTable, RoundRecord, round_deadline
 from coordinator.state import StateSnapshot
@@ -60,12 +61,14 @@ LATE_POLL_S = 0.25
 class CoordinatorResult:
     """How a mission went.
 
-    rounds: one RoundRecord per round (0..last). initial_distance, final_distance: D_0
-    and D of the last round (None if no round ran). final_rho: the last rho_swarm (d, d).
-    converged: the last round's D fell below the tolerance. members: robot ids alive at
-    the end. counters: reports refused by the coordinator, by cause ("stale",
-    "wrong_encoding", "non_member", "duplicate", "sender_mismatch"), "unadmitted" (members
-    no longer waited for: a token that never reported) and "update_dropped".
+    rounds: one RoundRecord per round (0..last) for a mission of up to 2 000 rounds; of a longer
+    one the first 1 000 and the latest 1 000 (`RoundHistory`). rounds_run: every round finished;
+    modelled_s: their modelled durations added up. initial_distance, final_distance: D_0 and D
+    of the last round (None if no round ran). final_rho: the last rho_swarm (d, d). converged:
+    the last round's D fell below the tolerance. members: robot ids alive at the end. counters:
+    reports refused by the coordinator, by cause ("stale", "wrong_encoding", "non_member",
+    "duplicate", "sender_mismatch"), "unadmitted" (members no longer waited for: a token that
+    never reported) and "update_dropped".
     tasks: the announced tasks' tallies by id.
     """
 
@@ -77,6 +80,8 @@ class CoordinatorResult:
     members: frozenset[int]
     counters: dict[str, int] = field(default_factory=dict)
     tasks: dict[int, TaskTally] = field(default_factory=dict)
+    rounds_run: int = 0
+    modelled_s: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -109,7 +114,9 @@ class Coordinator:
     `await run()` declares the coordinator's liveliness token (`announce`, unless the bus
     was opened announced), waits for the robots, sends MissionStart, runs rounds until the
     tolerance or the iteration limit, sends MissionComplete and returns a CoordinatorResult.
-    `rounds` grows as rounds finish; `wait_round(k, timeout)` waits for one; `on_round`, if
+    `rounds` (a `RoundHistory`: every round's record up to 2 000 rounds, then the first
+    and the latest 1 000, in bounded memory) grows as rounds finish; `wait_round(k,
+    timeout)` waits for one; `on_round`, if
     set, is called with each record as a dict; `on_report`, if set, with (robot id, round)
     of each fresh report taken; `done` is set when `run` ends, however it ends. Bad input is
     counted in `counters`, never raised.
@@ -124,7 +131,7 @@ class Coordinator:
         self.rho_target = np.outer(self.target_psi, self.target_psi.conj())
         self.table = ReportTable(self.encoding.dim)
         self.admission = Admission(config.admission_rounds)
-        self.rounds: list[RoundRecord] = []
+        self.rounds = RoundHistory()
         self.counters: Counter[str] = Counter()
         self.tasks = TaskBook(config.tasks)
         self.snapshot = StateSnapshot(config.mission_id)
@@ -208,17 +215,20 @@ class Coordinator:
         self._resume = (int(round_k), list(reports))
 
     async def wait_round(self, k: int, timeout: float) -> RoundRecord:
-        """The record of round k once it is finished.
+        """The record of the k-th round (0: the first this coordinator ran) once it is
+        finished.
 
         Raises TimeoutError if it is not finished within `timeout` seconds, or if the
-        mission ended before it.
+        mission ended before it; IndexError if its record is no longer kept
+        (`RoundHistory.record`).
         """
         async with asyncio.timeout(timeout):
-            while len(self.rounds) <= k:
+            while self.rounds.finished <= k:
                 if self.done.is_set():
-                    raise TimeoutError(f"the mission ended after {len(self.rounds)} rounds")
+                    raise TimeoutError(
+                        f"the mission ended after {self.rounds.finished} rounds")
                 await self._progress.wait()
-        return self.rounds[k]
+        return self.rounds.record(k)
 
     def members(self) -> frozenset[int]:
         """The robots alive now (liveliness)."""
@@ -545,6 +555,8 @@ class Coordinator:
             rounds=rounds,
             initial_distance=rounds[0].trace_distance if rounds else None,
             final_distance=rounds[-1].trace_distance if rounds else None,
+            rounds_run=self.rounds.finished,
+            modelled_s=self.rounds.modelled_s,
             final_rho=None if self.rho_swarm is None else self.rho_swarm.copy(),
             converged=converged,
             members=self.members(),
@@ -553,5 +565,5 @@ class Coordinator:
         )
 
     def __repr__(self) -> str:  # pragma: no cover - debugging aid
-        return f"Coordinator(swarm={self.bus.swarm!r}, rounds={len(self.rounds)})"
+        return f"Coordinator(swarm={self.bus.swarm!r}, rounds={self.rounds.finished})"
 

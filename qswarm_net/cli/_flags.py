@@ -171,16 +171,25 @@ def add_output_flags(parser: argparse.ArgumentParser, *, record: bool = True) ->
                         help="print the whole final rho_swarm, not only its populations")
 
 
-def check_json_target(args: argparse.Namespace) -> None:
+def check_json_target(args: argparse.Namespace, *, rounds: bool = False) -> None:
     """Refuse, before anything runs, a `--json` FILE that exists unless `-f/--force` (as
-    `--record` does): a run must not overwrite an earlier result by accident."""
+    `--record` does): a run must not overwrite an earlier result by accident; with
+    `rounds`, the same for the rounds stream beside it (`FILE.rounds.jsonl`)."""
     from pathlib import Path
 
     from qswarm_net.errors import ConfigError
 
     path = getattr(args, "json", None)
-    if path and path != "-" and Path(path).exists() and not getattr(args, "force", False):
+    if not path or path == "-" or getattr(args, "force", False):
+        return
+    if Path(path).exists():
         raise ConfigError("json", f"{path} exists (overwrite it with -f/--force)")
+    if rounds:
+        from qswarm_net.swarm import rounds_path
+
+        stream = rounds_path(path)
+        if stream.exists():
+            raise ConfigError("json", f"{stream} exists (overwrite it with -f/--force)")
 
 
 def summary_console(args: argparse.Namespace):  # -> rich.console.Console

@@ -26,7 +26,7 @@ def print_summary(console: Console, result: Any, *, matrix: bool = False) -> Non
     overview = Table(title="run", show_header=False)
     overview.add_row("robots / link / strategy",
                      f"{data['robots']} / {data['link']} / {data['strategy']}")
-    overview.add_row("rounds", str(len(data["rounds"])))
+    overview.add_row("rounds", str(data.get("rounds_run", len(data["rounds"]))))
     overview.add_row("initial trace distance", _fmt(data["initial"]["trace_distance"]))
     overview.add_row("final trace distance", _fmt(data["final"]["trace_distance"]))
     overview.add_row("converged", "yes" if data["converged"] else "no")

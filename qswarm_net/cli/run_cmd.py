@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
 
     limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
     mission, session = mission_and_session(args)
-    check_json_target(args)
+    check_json_target(args, rounds=True)
     mission_link(mission)  # a bad --link fails here, before any session opens
     return run_precise(_main(mission, session, args))
 
@@ -58,7 +58,8 @@ async def _main(mission: Any, session: Any, args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import summary_console, write_json
     from qswarm_net.cli._progress import RoundProgress
     from qswarm_net.cli._summary import print_summary
-    from qswarm_net.swarm import joining, open_swarm
+    from qswarm_net.files import JsonLinesWriter
+    from qswarm_net.swarm import joining, open_swarm, rounds_path
 
     console = Console(stderr=True)
     loop = asyncio.get_running_loop()
@@ -91,9 +92,21 @@ async def _main(mission: Any, session: Any, args: argparse.Namespace) -> int:
         )
         # rounds 0..iterations, shown as k/iterations
         progress = None if args.quiet else RoundProgress(console, mission.iterations)
+        # every round's record to FILE.rounds.jsonl as it ends: the result keeps at most
+        # 2 000 of them in memory (docs/cli.md)
+        stream = (JsonLinesWriter(rounds_path(args.json), field="json")
+                  if args.json and args.json != "-" else None)
+        callbacks = [stream.write] if stream is not None else []
+        if progress is not None:
+            callbacks.append(progress.update)
+
+        def on_round(record: dict) -> None:
+            for callback in callbacks:
+                callback(record)
+
         try:
+            swarm.coordinator.on_round = on_round
             if progress is not None:
-                swarm.coordinator.on_round = progress.update
                 progress.start()
             try:
                 result = await run_task
@@ -102,6 +115,8 @@ async def _main(mission: Any, session: Any, args: argparse.Namespace) -> int:
                     raise
                 result = swarm.partial_result()
         finally:
+            if stream is not None:
+                stream.close()
             if progress is not None:
                 progress.stop()
             loop.remove_signal_handler(signal.SIGINT)
@@ -110,7 +125,10 @@ async def _main(mission: Any, session: Any, args: argparse.Namespace) -> int:
         console.print("[yellow]interrupted: the summary covers the rounds run so far[/]")
     print_summary(summary_console(args), result, matrix=args.matrix)
     if args.json:
-        write_json(args.json, result.as_dict())
+        data = result.as_dict()
+        if stream is not None:
+            data["rounds_file"] = str(stream.path)
+        write_json(args.json, data)
     return ExitCode.INTERRUPTED if interrupted else ExitCode.OK
 
 

@@ -76,16 +76,17 @@ def _base(spec: RunSpec) -> dict[str, Any]:
 def ok_row(spec: RunSpec, result: Mapping, *, wall_s: float,
            latency_quantiles: Mapping[str, dict] | None = None) -> dict[str, Any]:
     """The row of a finished run from its `SwarmResult.as_dict()` (docs/experiments.md)."""
-    rounds = list(result["rounds"])
+    rounds = list(result["rounds"])  # every round up to 2 000 rounds (docs/cli.md)
+    finished = int(result.get("rounds_run", len(rounds)))
     messages = result["messages"]
-    delivery = delivery_ratios(messages, robots=spec.robots, rounds=len(rounds))
+    delivery = delivery_ratios(messages, robots=spec.robots, rounds=finished)
     row = _base(spec)
     row.update(
         profile=result["link"],
         time_scale=result["config"]["time_scale"],
         status="ok",
         error=None,
-        rounds=len(rounds),
+        rounds=finished,
         rounds_to_tolerance=rounds_to_tolerance(rounds, spec.tolerance),
         converged=bool(result["converged"]),
         initial_distance=result["initial"]["trace_distance"],

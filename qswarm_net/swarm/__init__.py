@@ -57,7 +57,7 @@ from qswarm_net.swarm._mission import (
     mission_from,
     read_mission_file,
 )
-from qswarm_net.swarm._result import SwarmResult, complex_rows
+from qswarm_net.swarm._result import SwarmResult, complex_rows, rounds_path
 from qswarm_net.swarm._router import (
     ROUTER_SESSIONS,
     router_config,
@@ -113,6 +113,7 @@ __all__ = [
     "qswarm_command",
     "read_mission_file",
     "ring_neighbours",
+    "rounds_path",
     "router_config",
     "run_agents",
     "run_channel",

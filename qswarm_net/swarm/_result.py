@@ -18,14 +18,28 @@ from qswarm_net.swarm._description import RunDescription
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult
 
-SCHEMA_VERSION = 6
-"""6: `config` holds every `Mission` field under its `--file` name (`step` for `step_s`,
-`join_timeout`, `neighbours`, `channel`, the tables), and `topology` says one-session for
-shared; 5: `channel` in launch's; 4: `messages.stale` (frames overtaken by a newer one of
-their kind, normal reordering) counted apart from `messages.rejected` and `rejected_input`
-(bad input), `provenance`, and `config.step_s` and `config.pace`; 3: `rejected_input`
-(every refused input by reason, of the buses, the coordinator and the robots) in every
-writer; 2: what the processes write (docs/cli.md); 1: `qswarm run` before."""
+SCHEMA_VERSION = 7
+"""7: `rounds_run`, every round finished, and `rounds` partial beyond 2000 rounds (the first
+1000 and the latest 1000; `qswarm run --json FILE` streams every round to
+`FILE.rounds.jsonl`, named in `rounds_file`); `latency_ms` read off fixed-size histograms
+(buckets 6 % wide) instead of raw samples; 6: `config` holds every `Mission` field under its
+`--file` name (`step` for `step_s`, `join_timeout`, `neighbours`, `channel`, the tables),
+and `topology` says one-session for shared; 5: `channel` in launch's; 4: `messages.stale`
+(frames overtaken by a newer one of their kind, normal reordering) counted apart from
+`messages.rejected` and `rejected_input` (bad input), `provenance`, and `config.step_s` and
+`config.pace`; 3: `rejected_input` (every refused input by reason, of the buses, the
+coordinator and the robots) in every writer; 2: what the processes write (docs/cli.md); 1:
+`qswarm run` before."""
+
+ROUNDS_SUFFIX = ".rounds.jsonl"
+
+
+def rounds_path(json_path: str | os.PathLike) -> Path:
+    """Where `qswarm run --json FILE` streams every round's record, one JSON object a line:
+    FILE with its suffix replaced by `.rounds.jsonl` (`run.json` -> `run.rounds.jsonl`)."""
+    path = Path(json_path)
+    return path.with_name(path.stem + ROUNDS_SUFFIX)
+
 
 NOT_REJECTED = ("stale",)
 """Bus causes that are not bad input: a frame overtaken by a newer frame of its kind (link
@@ -61,6 +75,13 @@ class SwarmResult:
     modelled_s: float
     members: list[int] = field(default_factory=list)
     rejected_input: dict = field(default_factory=dict)
+    rounds_run: int | None = None
+    """Every round finished (`rounds` keeps at most 2 000 of them); None: len(rounds)."""
+
+    @property
+    def rounds_finished(self) -> int:
+        """The number of rounds the run finished, kept in `rounds` or not."""
+        return len(self.rounds) if self.rounds_run is None else self.rounds_run
 
     def as_dict(self) -> dict:
         from qswarm_net.provenance import provenance
@@ -74,6 +95,7 @@ class SwarmResult:
             "seed": self.config["seed"],
             "config": self.config,
             "rounds": self.rounds,
+            "rounds_run": self.rounds_finished,
             "converged": self.converged,
             "initial": {"trace_distance": self.initial_distance},
             "final": {
@@ -157,7 +179,8 @@ def build_result(
     """The result of a run from plain data: what it was asked (`description`), what the
     coordinator measured, and the swarm-wide message statistics (`Swarm.stats()`)."""
     rounds = [_record(r) for r in coordinator_result.rounds]
-    modelled = sum(float(r.get("modelled_s", 0.0)) for r in rounds)
+    modelled = (coordinator_result.modelled_s if coordinator_result.rounds_run
+                else sum(float(r.get("modelled_s", 0.0)) for r in rounds))
     return SwarmResult(
         config=description.as_config(),
         rounds=rounds,
@@ -172,4 +195,5 @@ def build_result(
         modelled_s=modelled,
         members=sorted(coordinator_result.members),
         rejected_input=stats.get("rejected_input", {}),
+        rounds_run=max(coordinator_result.rounds_run, len(rounds)),
     )

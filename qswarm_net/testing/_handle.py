@@ -16,7 +16,7 @@ from qswarm_net.testing._naming import free_endpoint, swarm_key, unique_swarm_na
 from qswarm_net.transport import SessionConfig
 
 if TYPE_CHECKING:
-    from coordinator import Coordinator
+    from coordinator import Coordinator, RoundHistory
     from coordinator.rounds import RoundRecord
     from qswarm_net.links import LinkProfile
     from qswarm_net.swarm import Swarm
@@ -217,8 +217,10 @@ class SwarmHandle:
         return self.swarm.agents
 
     @property
-    def rounds(self) -> list[RoundRecord]:
-        """The records of the rounds finished so far (a live list)."""
+    def rounds(self) -> RoundHistory:
+        """The records of the rounds finished so far (a live sequence, oldest first: every
+        round of a mission up to 2 000 rounds, then the first and the latest 1 000;
+        `rounds.finished` counts them all)."""
         return self.swarm.coordinator.rounds
 
     @property
@@ -262,7 +264,7 @@ class SwarmHandle:
             raise ConfigError("k", f"{k!r} is not a whole number >= 0")
         wall = self.wall_timeout(timeout)
         coordinator = self.coordinator
-        first = len(coordinator.rounds)
+        first = coordinator.rounds.finished
         if k:
             try:
                 await coordinator.wait_round(first + k - 1, wall)
@@ -270,7 +272,7 @@ class SwarmHandle:
                 await self._raise_if_failed()
                 what = f"{k} more rounds after round {first - 1}"
                 raise self._timeout_error(what, wall) from None
-        return list(coordinator.rounds[first : first + k])
+        return [coordinator.rounds.record(i) for i in range(first, first + k)]
 
     async def wait_converged(
         self, tolerance: float, timeout: float = 30.0, *, since: int | None = None
@@ -286,7 +288,7 @@ class SwarmHandle:
             raise ConfigError("tolerance", f"{tolerance!r} is not a number in (0, 1]")
         wall = self.wall_timeout(timeout)
         coordinator = self.coordinator
-        k = len(coordinator.rounds) if since is None else since
+        k = coordinator.rounds.finished if since is None else since
         if isinstance(k, bool) or not isinstance(k, int) or k < 0:
             raise ConfigError("since", f"{since!r} is not a round number >= 0")
         loop = asyncio.get_running_loop()
@@ -359,15 +361,16 @@ class SwarmHandle:
 
     def _timeout_error(self, waited_for: str, wall: float) -> SwarmTimeoutError:
         swarm = self._swarm
-        rounds = list(swarm.coordinator.rounds) if swarm is not None and swarm.coordinator else []
+        history = swarm.coordinator.rounds if swarm is not None and swarm.coordinator else None
+        rounds = list(history[-SHOWN_DISTANCES:]) if history is not None else []
         ended = bool(swarm is not None and swarm.coordinator is not None
                      and swarm.coordinator.done.is_set())
         return SwarmTimeoutError(
             swarm=self.name,
             waited_for=waited_for,
             timeout_s=wall,
-            distances=[(r.round, float(r.trace_distance)) for r in rounds[-SHOWN_DISTANCES:]],
-            rounds=len(rounds),
+            distances=[(r.round, float(r.trace_distance)) for r in rounds],
+            rounds=history.finished if history is not None else 0,
             mission_ended=ended,
         )
 

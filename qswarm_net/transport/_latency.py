@@ -9,6 +9,7 @@ kilobytes; histograms add up bucket by bucket (across buses, and across processe
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Iterable
 
 import numpy as np
@@ -75,40 +76,38 @@ def bucket_percentiles(counts: np.ndarray, qs: Iterable[float] = (50, 90, 99)
 class LatencyHistogram:
     """The latencies of one family in milliseconds, as counts per bucket (`EDGES_MS`).
 
-    Its size is bounded by `BUCKETS` whatever the number of values: only the buckets that
-    were hit are stored (`counts`: {bucket index: count}). `count` is the number of values.
+    Its size is fixed whatever the number of values: `counts` is an array of `BUCKETS`
+    machine integers (under 3 KB), allocated once. `count` is the number of values.
     """
 
     __slots__ = ("count", "counts")
 
     def __init__(self) -> None:
-        self.counts: dict[int, int] = {}
+        self.counts = array("q", bytes(8 * BUCKETS))
         self.count = 0
 
     def add(self, value_ms: float) -> None:
         """Count one latency (milliseconds)."""
-        i = bucket_of(value_ms)
-        counts = self.counts
-        counts[i] = counts.get(i, 0) + 1
+        self.counts[bucket_of(value_ms)] += 1
         self.count += 1
 
     def merge(self, other: LatencyHistogram) -> None:
         """Add another histogram's counts into this one."""
+        if not other.count:
+            return
         counts = self.counts
-        for i, n in other.counts.items():
-            counts[i] = counts.get(i, 0) + n
+        for i, n in enumerate(other.counts):
+            if n:
+                counts[i] += n
         self.count += other.count
 
     def dense(self) -> np.ndarray:
         """Every bucket's count, `BUCKETS` of them."""
-        out = np.zeros(BUCKETS, dtype=np.int64)
-        for i, n in self.counts.items():
-            out[i] = n
-        return out
+        return np.frombuffer(self.counts, dtype=np.int64).copy()
 
     def sparse(self) -> dict[str, int]:
         """{bucket index: count} of the non-empty buckets, for JSON."""
-        return {str(i): int(n) for i, n in sorted(self.counts.items()) if n}
+        return {str(i): int(n) for i, n in enumerate(self.counts) if n}
 
     def percentiles(self, qs: Iterable[float] = (50, 90, 99)) -> dict[str, float]:
         """`{"p50": ..., "p90": ..., "p99": ...}` in milliseconds (empty when no value)."""
@@ -117,4 +116,4 @@ class LatencyHistogram:
         return bucket_percentiles(self.dense(), qs)
 
     def __repr__(self) -> str:
-        return f"LatencyHistogram(count={self.count}, buckets={len(self.counts)})"
+        return f"LatencyHistogram(count={self.count})"

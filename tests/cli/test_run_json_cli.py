@@ -43,7 +43,7 @@ def test_json_to_stdout_is_alone_there_and_shows_the_config_files_endpoints(tmp_
                       "--quiet", "--json", "-")
     assert done.returncode == 0, done.stderr
     data = json.loads(done.stdout)  # nothing but the JSON on standard output
-    assert data["schema"] == 6 and len(data["rounds"]) == 4
+    assert data["schema"] == 7 and len(data["rounds"]) == 4
     assert data["config"]["endpoints"] == [endpoint]
     assert f"on {endpoint}:" in done.stderr and "connect-only" not in done.stderr
     assert "final trace distance" in done.stderr  # the summary went to standard error
@@ -74,7 +74,7 @@ def test_force_overwrites_the_json_and_run_record_keeps_the_provenance(tmp_path)
                       "--json", str(out), "--record", str(mcap),
                       "-l", f"tcp/127.0.0.1:{free_port()}")
     assert done.returncode == 0, done.stderr
-    assert json.loads(out.read_text())["schema"] == 6
+    assert json.loads(out.read_text())["schema"] == 7
     assert "final trace distance" in done.stdout  # with a file, the summary stays on stdout
     _check_provenance(read_metadata(mcap)["qswarm"], "run", "--record")
 
@@ -85,3 +85,19 @@ def test_stale_frames_are_counted_apart_from_rejected_input():
     block = message_counters(stats)
     assert block["stale"] == 3
     assert block["rejected"] == 1 and block["rejected_by_cause"] == {"malformed": 1}
+
+
+def test_every_round_streams_to_the_rounds_file_beside_the_json(tmp_path):
+    out = tmp_path / "result.json"
+    done = run_qswarm("run", "--robots", "2", "--iterations", "5", "--tolerance", "0",
+                      "--quiet", "--json", str(out), "-l", f"tcp/127.0.0.1:{free_port()}")
+    assert done.returncode == 0, done.stderr
+    data = json.loads(out.read_text())
+    stream = tmp_path / "result.rounds.jsonl"
+    assert data["rounds_file"] == str(stream) and data["rounds_run"] == 6
+    lines = [json.loads(line) for line in stream.read_text().splitlines()]
+    assert lines == data["rounds"]  # a short mission keeps every round in the JSON too
+    assert not list(tmp_path.glob(".*.tmp"))
+    out.unlink()  # the JSON is gone, its rounds file is not: refused without -f
+    refused = run_qswarm("run", "--robots", "2", "--iterations", "2", "--json", str(out))
+    assert refused.returncode == 2 and "result.rounds.jsonl exists" in refused.stderr

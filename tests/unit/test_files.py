@@ -8,7 +8,7 @@ import stat
 import pytest
 
 from qswarm_net.errors import ConfigError
-from qswarm_net.files import write_json_atomic, write_text_atomic
+from qswarm_net.files import JsonLinesWriter, write_json_atomic, write_text_atomic
 
 
 def test_the_file_appears_whole_with_the_umask_permissions(tmp_path):
@@ -31,3 +31,22 @@ def test_a_failed_write_leaves_nothing_under_the_final_name(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["keep.txt"]
     with pytest.raises(ConfigError, match="does not exist"):
         write_text_atomic(tmp_path / "missing" / "x.txt", "hi")
+
+
+def test_json_lines_appear_under_the_final_name_once_closed(tmp_path):
+    path = tmp_path / "run.rounds.jsonl"
+    with JsonLinesWriter(path) as stream:
+        stream.write({"round": 0})
+        stream.write({"round": 1, "d": 0.5})
+        assert not path.exists()  # the lines so far are in the temp file beside it
+        (tmp,) = tmp_path.iterdir()
+        assert tmp.read_text() == '{"round": 0}\n{"round": 1, "d": 0.5}\n'  # flushed
+        with pytest.raises(ValueError):
+            stream.write({"d": float("nan")})
+    assert path.read_text() == '{"round": 0}\n{"round": 1, "d": 0.5}\n'
+    assert [p.name for p in tmp_path.iterdir()] == [path.name] and stream.lines == 2
+    assert stream.close() == path  # idempotent
+    with pytest.raises(ValueError):
+        stream.write({"round": 2})
+    with pytest.raises(ConfigError, match="does not exist"):
+        JsonLinesWriter(tmp_path / "missing" / "x.jsonl")
