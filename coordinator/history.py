@@ -99,6 +99,17 @@ class RoundHistory(Sequence[RoundRecord]):
         head = len(self._head)
         return self._head[index] if index < head else self._tail[index - head]
 
+    def __eq__(self, other: object) -> bool:
+        """Equal to a list or tuple of the same records (as the list it replaces was), or
+        to a history that finished as many rounds and kept the same records."""
+        if isinstance(other, RoundHistory):
+            return self.finished == other.finished and list(self) == list(other)
+        if isinstance(other, list | tuple):
+            return list(self) == list(other)
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]  # mutable, as a list
+
     def __repr__(self) -> str:
         return (f"RoundHistory(finished={self.finished}, kept={len(self)}, "
                 f"dropped={self.dropped})")

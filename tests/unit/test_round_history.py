@@ -16,6 +16,7 @@ def _record(k: int) -> RoundRecord:
 
 def test_a_short_mission_keeps_every_round_as_a_list_would():
     history = RoundHistory(first=4, last=3)
+    assert history == [] and not history
     for k in range(7):
         history.append(_record(k))
     assert [r.round for r in history] == list(range(7)) and len(history) == 7
@@ -23,6 +24,7 @@ def test_a_short_mission_keeps_every_round_as_a_list_would():
     assert [r.round for r in history[2:4]] == [2, 3]
     assert history.finished == 7 and history.dropped == 0
     assert [history.record(i).round for i in range(7)] == list(range(7))
+    assert history == [_record(k) for k in range(7)] != [_record(0)]
 
 
 def test_a_long_mission_keeps_its_first_and_latest_rounds_and_counts_them_all():
