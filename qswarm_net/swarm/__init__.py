@@ -66,7 +66,7 @@ from qswarm_net.swarm._plugins import (
     load_strategy,
     plugins,
 )
-from qswarm_net.swarm._result import SwarmResult, complex_rows
+from qswarm_net.swarm._result import SwarmResult, complex_rows, rounds_path
 from qswarm_net.swarm._router import (
     ROUTER_SESSIONS,
     router_config,
@@ -129,6 +129,7 @@ __all__ = [
     "qswarm_command",
     "read_mission_file",
     "ring_neighbours",
+    "rounds_path",
     "router_config",
     "run_agents",
     "run_channel",

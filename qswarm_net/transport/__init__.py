@@ -30,6 +30,12 @@ from qswarm_net.transport._config import (
     swarm_from_args,
 )
 from qswarm_net.transport._freshness import FrameOrder, expected_sender
+from qswarm_net.transport._latency import (
+    EDGES_MS,
+    LatencyHistogram,
+    bucket_percentiles,
+    buckets_of,
+)
 from qswarm_net.transport._loop import PreciseEventLoopPolicy, new_event_loop, run
 from qswarm_net.transport._membership import Membership, MembershipEvent
 from qswarm_net.transport._presence import (
@@ -42,13 +48,14 @@ from qswarm_net.transport._presence import (
 )
 from qswarm_net.transport._qos import FAMILY_QOS, FamilyQos
 from qswarm_net.transport._session import SwarmSession, open_bus, open_session
-from qswarm_net.transport._stats import REJECTION_CAUSES, BusStats, LatencySamples
+from qswarm_net.transport._stats import REJECTION_CAUSES, BusStats
 
 __all__ = [
     "CONNECT_ENV",
     "DEFAULT_ENDPOINT",
     "DEFAULT_PORT",
     "DEFAULT_SWARM",
+    "EDGES_MS",
     "FAMILY_QOS",
     "REJECTION_CAUSES",
     "SWARM_ENV",
@@ -60,7 +67,7 @@ __all__ = [
     "ChannelTimeoutError",
     "FamilyQos",
     "FrameOrder",
-    "LatencySamples",
+    "LatencyHistogram",
     "Listener",
     "Membership",
     "MembershipEvent",
@@ -71,6 +78,8 @@ __all__ = [
     "ThreadBridge",
     "add_zenoh_arguments",
     "alive_robots",
+    "bucket_percentiles",
+    "buckets_of",
     "config_from_args",
     "connect_channel",
     "coordinator_alive",
