@@ -141,9 +141,12 @@ def no_coordinator(config: Any, timeout: float, seen: list[str]) -> UnreachableE
                             f"{timeout:g} s{tail}")
 
 
-def require_coordinator(zsession: Any, config: Any, timeout: float) -> None:
+def require_coordinator(zsession: Any, config: Any, timeout: float) -> set[str]:
     """Return once the coordinator of `config.swarm` is alive (its liveliness token, existing
-    or declared within `timeout` s); else raise `no_coordinator`'s UnreachableError."""
+    or declared within `timeout` s); else raise `no_coordinator`'s UnreachableError.
+
+    Returns the swarm's liveliness keys alive now, as a set that a subscriber keeps up to
+    date (a query of this client session can miss a token its own subscriber heard)."""
     import threading
 
     import zenoh
@@ -153,17 +156,24 @@ def require_coordinator(zsession: Any, config: Any, timeout: float) -> None:
 
     key = keys.alive_coordinator_key(config.swarm)
     alive = threading.Event()
+    live: set[str] = set()
 
     def on_token(sample: Any) -> None:
+        token = str(sample.key_expr)
         if sample.kind == zenoh.SampleKind.PUT:
-            alive.set()
+            live.add(token)
+            if token == key:
+                alive.set()
+        else:
+            live.discard(token)
 
     # Not undeclared: undeclaring it here hid the token from a later liveliness query of
     # this client session (zenoh 1.10); a callback subscriber goes with the session.
     zsession.liveliness().declare_subscriber(
-        key, zenoh.handlers.Callback(on_token, indirect=False), history=True)
+        keys.alive_pattern(config.swarm), zenoh.handlers.Callback(on_token, indirect=False),
+        history=True)
     if alive.wait(timeout) or query_live_tokens(zsession, key):
-        return
+        return live
     raise no_coordinator(config, timeout, query_live_swarms(zsession))
 
 

@@ -108,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     zsession = open_zenoh(config, args.connect_timeout)
     events: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
     try:
-        require_coordinator(zsession, config, args.connect_timeout)
+        heard = require_coordinator(zsession, config, args.connect_timeout)
         tap = Tap(zsession, keys.family_pattern(config.swarm, "status"))
         watcher = None
         if args.watch:  # declared before the snapshot, so that no change falls in between
@@ -117,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
                 zenoh.handlers.Callback(lambda s: events.put((str(s.key_expr), s.kind)),
                                         indirect=False))
         nodes = _alive(zsession, keys.alive_pattern(config.swarm), timeout=max(args.wait, 1.0))
+        nodes |= {node for node in map(_node_of, list(heard)) if node is not None}
         robots = {n for role, n in nodes if role == "robot"}
         latest = _statuses(tap, robots, args.wait)
         tap.close()
