@@ -9,6 +9,7 @@ are handed the mission itself, as a JSON file in the log folder.
 from __future__ import annotations
 
 import argparse
+import asyncio
 import sys
 from pathlib import Path
 
@@ -41,6 +42,7 @@ def run(args: argparse.Namespace) -> int:
         absolute_spec,
         check_listen_ports,
         check_processes,
+        check_robot_constructors,
         default_log_dir,
         mission_link,
     )
@@ -69,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
     # a robot class that does not load too; the children load the files by the same rule
     mission = mission.replace(robot=absolute_robot_entries(mission.robot),
                               strategy=absolute_spec(mission.strategy))
+    asyncio.run(check_robot_constructors(mission))  # a class that cannot be built: exit 2
     if Path(mission.link).suffix == ".toml":  # the children's folder may differ: a full path
         mission = mission.replace(link=str(Path(mission.link).resolve()))
     if args.config and not Path(args.config).is_file():

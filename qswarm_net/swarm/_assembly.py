@@ -23,6 +23,7 @@ __all__ = [
     "COORDINATOR_ID",
     "MISSION_ID",
     "RobotAssembly",
+    "check_robot_constructors",
     "coordinator_config",
     "mission_link",
     "ring_neighbours",
@@ -191,3 +192,27 @@ def run_description(mission: Mission, link: LinkProfile, *, topology: str,
     resolved, how its nodes were put on sessions and where the swarm listens."""
     return RunDescription(mission=mission, link=link.name, time_scale=link.time_scale,
                           topology=topology, endpoints=tuple(endpoints))
+
+
+async def check_robot_constructors(mission: Mission) -> None:
+    """Construct, once, each robot class the mission's `robot` entries name, for one of the
+    robots it is for, on a bus of a private session that joins no swarm: so that `launch`
+    refuses a class whose constructor fails before any process starts (ConfigError, exit 2),
+    as `run` does. Nothing of the robot runs."""
+    from qswarm_net.transport import SessionConfig, open_session
+
+    if not mission.robot:
+        return
+    link = mission_link(mission)
+    robots = RobotAssembly(mission, link, swarm_ids(mission))
+    chosen: dict[type, int] = {}
+    for robot_id in robots.ids:
+        chosen.setdefault(robots.robot_class(robot_id), robot_id)
+    private = SessionConfig(swarm=f"{mission.swarm[:40]}-check", mode="peer")
+    async with open_session(private) as session:
+        for robot_id in chosen.values():
+            bus = session.open_bus(robot_id, link=link, role=None, announce=False)
+            try:
+                robots.build(robot_id, bus)
+            finally:
+                await bus.aclose()

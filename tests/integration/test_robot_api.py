@@ -185,3 +185,18 @@ async def test_a_hook_that_holds_the_loop_is_reported_by_name(caplog):
         assert swarm.coordinator.members() == frozenset({1, 2, 3})  # slow is not failed
     assert any("robot 2: its sense hook held the event loop" in r.getMessage()
                for r in caplog.records)
+
+
+def test_a_robot_class_that_cannot_be_built_stops_run_and_launch_before_the_mission(tmp_path):
+    spec = _robot_file(tmp_path, """
+        class BadInit(Robot):
+            def __init__(self, *args, **kwargs):
+                super().__init__(*args, **kwargs)
+                raise ValueError("no calibration file")
+        """) + ":BadInit"
+    logs = tmp_path / "logs"
+    for args in (["run"], ["launch", "--logs", str(logs)]):
+        proc = run_qswarm(*args, "--robots", "3", "--robot", f"2={spec}")
+        assert proc.returncode == 2, proc.stderr
+        assert "robot 2: BadInit() failed: ValueError: no calibration file" in proc.stderr
+    assert not logs.exists()  # launch started nothing
