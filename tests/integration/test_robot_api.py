@@ -124,7 +124,10 @@ def test_a_bad_robot_spec_is_refused_before_anything_starts(tmp_path, entry, wor
         class Stubborn(Robot):
             pass
         """)
-    for command in ("run", "launch"):
+    # `launch` checks the entries with the same code as `run` (absolute_robot_entries): it is
+    # tried with the first entry only
+    commands = ("run", "launch") if entry.startswith("5=no_such_file") else ("run",)
+    for command in commands:
         proc = run_qswarm(command, "--robots", "3", "--robot", entry, cwd=tmp_path)
         assert proc.returncode == 2, proc.stderr
         assert "robot" in proc.stderr and words in proc.stderr
