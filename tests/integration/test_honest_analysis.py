@@ -56,7 +56,9 @@ async def test_an_ideal_run_loses_nothing_and_frames_never_sent_are_named_apart(
     assert d["loss_from"] == "drop reasons"  # `run --record` writes them: none here
     assert d["received"] + d["not_sent"] == d["expected"]  # what is missing is not loss
     assert all(r["delivery_ratio"] == 1.0 for r in d["per_sender"])
-    assert d["received"] == run["messages"]["sent"]
+    # every frame sent by the time the result was taken is in, and those the robots said
+    # while the swarm closed (the recorder stops last) come on top
+    assert d["received"] >= run["messages"]["sent"]
     assert result["time_scale"] == 1.0 and result["latency_ms"] == result["latency_wall_ms"]
 
 
