@@ -78,21 +78,30 @@ class Hooks:
                       self._id, hook, self.failure["error"])
             self._on_failure(self.failure)
 
+    def _call(self, hook: str, fallback: Any, call: Callable[..., Any], *args: Any,
+              passes: tuple[type[Exception], ...] = ()) -> Any:
+        """`call(*args)`, timed; `fallback` when it raises (but for `passes`, which go on)."""
+        started = time.perf_counter()
+        try:
+            return call(*args)
+        except passes:
+            raise
+        except Exception as err:
+            self._failed(hook, err)
+            return fallback
+        finally:
+            self._slow(hook, started)
+
     def mix(self, psi: NDArray[np.complex128], gamma: float,
             target: NDArray[np.complex128]) -> NDArray[np.complex128] | None:
         """The new state (normalised), or None when the hook failed or returned no state of
         psi's shape. InvalidStateError (an update that is not a valid mix) passes: the
         caller counts it as a bad update."""
-        started = time.perf_counter()
-        try:
-            new = np.asarray(self._robot.mix(psi, gamma, target), dtype=np.complex128)
-        except InvalidStateError:
-            raise
-        except Exception as err:
-            self._failed("mix", err)
+        new = self._call("mix", None, self._robot.mix, psi, gamma, target,
+                         passes=(InvalidStateError,))
+        if new is None:
             return None
-        finally:
-            self._slow("mix", started)
+        new = np.asarray(new, dtype=np.complex128)
         norm = float(np.linalg.norm(new)) if new.shape == psi.shape else 0.0
         if not (np.isfinite(norm) and norm > 0.0):
             self._failed("mix", ValueError(f"returned {new!r}, not a ({psi.shape[0]},) state"))
@@ -100,42 +109,15 @@ class Hooks:
         return new if abs(norm - 1.0) < NORM_SLACK else new / norm
 
     def sense(self, proximity: float, position: tuple[float, float]) -> float:
-        started = time.perf_counter()
-        try:
-            return float(self._robot.sense(proximity, position))
-        except Exception as err:
-            self._failed("sense", err)
-            return proximity
-        finally:
-            self._slow("sense", started)
+        return float(self._call("sense", proximity, self._robot.sense, proximity, position))
 
     def plan(self, planned: tuple[float, float], position: tuple[float, float]
              ) -> tuple[float, float]:
-        started = time.perf_counter()
-        try:
-            x, y = self._robot.plan(planned, position)
-            return float(x), float(y)
-        except Exception as err:
-            self._failed("plan", err)
-            return position
-        finally:
-            self._slow("plan", started)
+        x, y = self._call("plan", position, self._robot.plan, planned, position)
+        return float(x), float(y)
 
     def report(self, report: StateReport) -> StateReport:
-        started = time.perf_counter()
-        try:
-            return self._robot.report(report)
-        except Exception as err:
-            self._failed("report", err)
-            return report
-        finally:
-            self._slow("report", started)
+        return self._call("report", report, self._robot.report, report)
 
     def on_message(self, message: Any, sender: int) -> None:
-        started = time.perf_counter()
-        try:
-            self._robot.on_message(message, sender)
-        except Exception as err:
-            self._failed("on_message", err)
-        finally:
-            self._slow("on_message", started)
+        self._call("on_message", None, self._robot.on_message, message, sender)

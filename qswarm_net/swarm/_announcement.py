@@ -12,8 +12,11 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from typing import Any
 
+from protocol import keys
 from qswarm_net.errors import ConfigError
+from qswarm_net.swarm._assembly import MISSION_ID
 from qswarm_net.swarm._errors import MissionMismatchError
 from qswarm_net.swarm._mission import Mission, mission_from
 
@@ -83,3 +86,11 @@ class Announcement:
                 f"this process's settings differ from the mission the coordinator announced: "
                 f"{detail}",
             )
+
+
+def declare_announcement(bus: Any, mission: Mission, link: Any) -> None:
+    """Answer queries on `coordinator/mission` from `bus` (the coordinator's) with the
+    announcement of `mission` on `link` (the profile as resolved), made once."""
+    payload = Announcement(mission_id=MISSION_ID, mission=mission, link=link.name,
+                           time_scale=link.time_scale).to_json()
+    bus.declare_queryable(keys.mission_key(bus.swarm), lambda: payload)

@@ -21,10 +21,9 @@ import numpy as np
 
 from protocol import keys
 from qswarm_net.errors import ConfigError
-from qswarm_net.swarm._announcement import Announcement
+from qswarm_net.swarm._announcement import declare_announcement
 from qswarm_net.swarm._assembly import (
     COORDINATOR_ID,
-    MISSION_ID,
     coordinator_config,
     mission_link,
     run_description,
@@ -155,9 +154,7 @@ async def run_coordinator(
             await join_channel(session, link, client="coordinator",
                                timeout=mission.join_timeout)
         bus = session.open_bus(COORDINATOR_ID, link=link, role="coordinator")
-        announcement = Announcement(mission_id=MISSION_ID, mission=mission, link=link.name,
-                                    time_scale=link.time_scale).to_json()
-        bus.declare_queryable(keys.mission_key(session.swarm), lambda: announcement)
+        declare_announcement(bus, mission, link)
         bus.members()  # starts watching liveliness now
         resume = await learn_resume_point(session)
         if resume is not None:  # wait until the watch has caught up with the snapshot

@@ -14,10 +14,9 @@ from typing import TYPE_CHECKING, Any
 
 from protocol import keys
 from qswarm_net.errors import ConfigError, TransportError
-from qswarm_net.swarm._announcement import Announcement
+from qswarm_net.swarm._announcement import declare_announcement
 from qswarm_net.swarm._assembly import (
     COORDINATOR_ID,
-    MISSION_ID,
     RobotAssembly,
     coordinator_config,
     mission_link,
@@ -126,10 +125,7 @@ class Swarm:
         await self.coordinator.announce()  # refuses a swarm another coordinator runs
         # the mission's parameters, as the coordinator process announces them, for a
         # recorder or observer of another process
-        announcement = Announcement(mission_id=MISSION_ID, mission=self.mission,
-                                    link=self.link.name,
-                                    time_scale=self.link.time_scale).to_json()
-        bus.declare_queryable(keys.mission_key(self.swarm), lambda: announcement)
+        declare_announcement(bus, self.mission, self.link)
         if run:
             await self.run_coordinator()
 

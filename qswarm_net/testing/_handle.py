@@ -16,6 +16,7 @@ from qswarm_net.errors import ConfigError, InvalidStateError, TransportError
 from qswarm_net.swarm import TOPOLOGIES, Mission, open_swarm
 from qswarm_net.testing._errors import SwarmTimeoutError
 from qswarm_net.testing._naming import free_endpoint, swarm_key, unique_swarm_name
+from qswarm_net.testing._robots import robot_choices
 from qswarm_net.transport import SessionConfig
 
 if TYPE_CHECKING:
@@ -458,25 +459,13 @@ class SwarmHandle:
 
 def _robot_option(robot: Any) -> tuple[dict[int, type], tuple[str, ...]]:
     """`robot={ids: Class or SPEC}` as ({id: Class}, mission `robot` entries)."""
-    from qswarm_net.robots import Robot
-    from qswarm_net.swarm import format_ids, parse_ids
+    from qswarm_net.swarm import format_ids
 
-    if robot is None:
-        return {}, ()
-    if not isinstance(robot, dict):
-        raise ConfigError("robot", f"{robot!r} is not {{ids: Robot subclass or SPEC}}")
     classes: dict[int, type] = {}
     entries: list[str] = []
-    for ids, what in robot.items():
-        if isinstance(ids, int):
-            ids = (ids,)
-        elif isinstance(ids, str):
-            ids = parse_ids(ids)
-        ids = tuple(int(i) for i in ids)
+    for ids, what in robot_choices(robot):
         if isinstance(what, str):
             entries.append(f"{format_ids(ids)}={what}")
-        elif isinstance(what, type) and issubclass(what, Robot):
-            classes.update(dict.fromkeys(ids, what))
         else:
-            raise ConfigError("robot", f"{what!r} is neither a Robot subclass nor a SPEC")
+            classes.update(dict.fromkeys(ids, what))
     return classes, tuple(entries)

@@ -238,19 +238,15 @@ def robot_entries(robot: dict | None) -> list[str]:
     import inspect
 
     from qswarm_net.errors import ConfigError
-    from qswarm_net.robots import Robot
-    from qswarm_net.swarm import format_ids, parse_ids
+    from qswarm_net.swarm import format_ids
+    from qswarm_net.testing._robots import robot_choices
 
     entries = []
-    for ids, what in (robot or {}).items():
-        chosen = (ids,) if isinstance(ids, int) else parse_ids(ids) if isinstance(ids, str) \
-            else tuple(ids)
-        if isinstance(what, type) and issubclass(what, Robot):
+    for ids, what in robot_choices(robot):
+        if not isinstance(what, str):
             if "<locals>" in what.__qualname__:
                 raise ConfigError("robot", f"{what.__qualname__} is defined inside a function; "
                                            "another process can only load a top-level class")
             what = f"{inspect.getfile(what)}:{what.__qualname__}"
-        if not isinstance(what, str):
-            raise ConfigError("robot", f"{what!r} is neither a Robot subclass nor a SPEC")
-        entries.append(f"{format_ids(chosen)}={what}")
+        entries.append(f"{format_ids(ids)}={what}")
     return entries
