@@ -34,7 +34,8 @@ TIMEOUT = 90.0
 """Seconds a `qswarm` subprocess may take unless a test says otherwise."""
 
 
-def put_matched(session: Any, key: str, payload: bytes, timeout: float = 10.0) -> None:
+def put_matched(session: Any, key: str, payload: bytes, timeout: float = 10.0, *,
+                attachment: bytes | None = None) -> None:
     """Put `payload` on `key` from the raw `zenoh.Session` once it knows a subscriber of
     `key` exists: else Zenoh would not send the put at all, and a test that a router
     drops it would prove nothing. Blocking (call it off the event loop)."""
@@ -45,7 +46,7 @@ def put_matched(session: Any, key: str, payload: bytes, timeout: float = 10.0) -
     while not publisher.matching_status.matching:
         assert time.monotonic() < deadline, f"no subscriber of {key} known"
         time.sleep(0.01)
-    publisher.put(payload)
+    publisher.put(payload, attachment=attachment)
     publisher.undeclare()
 
 

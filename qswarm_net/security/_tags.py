@@ -3,8 +3,9 @@ revoked (docs/security.md, "Frame tags").
 
     DIR/<node>.tags      a node's own keys, JSON, mode 0600: its Ed25519 seed (`sign`) and
                          its MAC key (`mac`; the coordinator: the `master` MAC key every
-                         robot's is derived from)
-    DIR/signers.json     every signer's Ed25519 public key, by node id (0 = coordinator)
+                         robot's is derived from; the channel service: a seed alone)
+    DIR/signers.json     every signer's Ed25519 public key, by node id (0 = coordinator,
+                         `channel` = the shared channel's service)
     DIR/revoked.json     the deny list: node names refused from the next round on
 
 The keys are independent of the TLS certificates: a certificate says which router session
@@ -21,8 +22,8 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from qswarm_net.errors import ConfigError
-from qswarm_net.security._names import COORDINATOR, parse_node, robot_name
-from qswarm_net.transport import FrameAuth, mac_key_for
+from qswarm_net.security._names import CHANNEL, COORDINATOR, parse_node, robot_name
+from qswarm_net.transport import CHANNEL_SIGNER, FrameAuth, mac_key_for
 
 SIGNERS = "signers.json"
 REVOKED = "revoked.json"
@@ -62,6 +63,10 @@ def write_tag_keys(folder: Path, robots: int) -> None:
         _write_private(folder / f"{name}{TAGS_SUFFIX}", json.dumps(
             {"node": name, "id": robot_id, "sign": seed.hex(),
              "mac": mac_key_for(master, robot_id).hex()}).encode())
+    seed, pub = _seed_and_public()
+    public[CHANNEL] = pub.hex()
+    _write_private(folder / f"{CHANNEL}{TAGS_SUFFIX}", json.dumps(
+        {"node": CHANNEL, "id": CHANNEL_SIGNER, "sign": seed.hex()}).encode())
     (folder / SIGNERS).write_text(json.dumps({"schema": 1, "public": public}) + "\n")
     write_revoked(folder, [])
 
@@ -136,7 +141,8 @@ def _public_keys(folder: Path) -> dict[int, bytes]:
     it)."""
     table = _read_json(folder / SIGNERS, "signers' public keys")
     try:
-        return {int(k): bytes.fromhex(v) for k, v in table["public"].items()}
+        return {CHANNEL_SIGNER if k == CHANNEL else int(k): bytes.fromhex(v)
+                for k, v in table["public"].items()}
     except (KeyError, ValueError, TypeError, AttributeError) as err:
         raise ConfigError("secure", f"{folder / SIGNERS} is malformed: {err}") from None
 
@@ -151,7 +157,7 @@ def frame_auth(folder: Path, nodes: Iterable[str]) -> FrameAuth:
     names = list(nodes)
     for name in names:
         node = parse_node(name)
-        if node.role not in ("robot", COORDINATOR):
+        if node.role not in ("robot", COORDINATOR, CHANNEL):
             continue
         own = _read_json(folder / f"{name}{TAGS_SUFFIX}", f"frame-tag keys for {name}")
         try:
@@ -159,7 +165,7 @@ def frame_auth(folder: Path, nodes: Iterable[str]) -> FrameAuth:
             signing[node_id] = bytes.fromhex(own["sign"])
             if "master" in own:
                 master = bytes.fromhex(own["master"])
-            else:
+            elif node_id != CHANNEL_SIGNER:
                 macs[node_id] = bytes.fromhex(own["mac"])
         except (KeyError, ValueError, TypeError) as err:
             raise ConfigError("secure", f"{folder / (name + TAGS_SUFFIX)} is malformed: "

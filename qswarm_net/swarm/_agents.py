@@ -134,6 +134,7 @@ class AgentsHost:
         self.tasks: dict[int, asyncio.Task] = {}
         self._snapshot = NO_REPORTS
         self._own: dict[int, bytes] = {}
+        self._each: list[tuple[str, bytes]] = []
         self._signature: tuple = ()
         self.air = AirLog()
         self._observer: Any = None
@@ -193,7 +194,8 @@ class AgentsHost:
                                           lambda robot_id=robot_id: self.provide_own(robot_id))
             return
         name = self.config.name or f"agents-{os.getpid()}"
-        self.session.declare_queryable(keys.host_key(self.session.swarm, name), self.provide)
+        provide = self.provide if self.session.commons.auth is None else self.provide_each
+        self.session.declare_queryable(keys.host_key(self.session.swarm, name), provide)
 
     def _listen_to_rounds(self) -> None:
         """Note the robots' air at each round's RoundSummary (an ideal listener of its own:
@@ -226,12 +228,20 @@ class AgentsHost:
                 "im": psi.imag.tolist(), "x": x, "y": y, "proximity": float(agent.proximity),
             })
         self._snapshot = msgpack.packb({"robots": robots})
-        if self.sessions:
+        if self.sessions or self.session.commons.auth is not None:
+            swarm = self.session.swarm
             self._own = {r["id"]: msgpack.packb({"robots": [r]}) for r in robots}
+            self._each = [(keys.host_key(swarm, keys.robot_name(i)), payload)
+                          for i, payload in self._own.items()]
 
     def provide(self) -> bytes:
         """The last snapshot (runs on a Zenoh thread: reads one reference)."""
         return self._snapshot
+
+    def provide_each(self) -> list[tuple[str, bytes]]:
+        """A secure host's answer: one reply a robot, on `host/robot-<id>`, each tagged by
+        that robot's own key (on a Zenoh thread, as `provide`)."""
+        return self._each
 
     def provide_own(self, robot_id: int) -> bytes:
         """Robot `robot_id`'s part of the last snapshot (on a Zenoh thread, as `provide`)."""

@@ -74,7 +74,8 @@ class ChannelConfig:
 @dataclass(slots=True)
 class ChannelReport:
     """What the channel carried: frames submitted, late ones, refused or malformed batches,
-    and the senders' link counters with the medium's collisions and busy time."""
+    batches whose tags did not hold (by cause, a secure swarm), and the senders' link
+    counters with the medium's collisions and busy time."""
 
     link: str
     lag_s: float
@@ -82,6 +83,7 @@ class ChannelReport:
     late: int = 0
     malformed: int = 0
     refused: int = 0
+    rejected_by_cause: dict = field(default_factory=dict)
     senders: int = 0
     clients: list[str] = field(default_factory=list)
     stats: dict = field(default_factory=dict)
@@ -94,6 +96,7 @@ class ChannelReport:
         return {"schema": SCHEMA_VERSION, "provenance": provenance(), "role": "channel",
                 "link": self.link, "lag_s": self.lag_s, "frames": self.frames,
                 "late": self.late, "malformed": self.malformed, "refused": self.refused,
+                "rejected_by_cause": self.rejected_by_cause,
                 "senders": self.senders, "clients": self.clients, "cpu_s": self.cpu_s,
                 "link_stats": self.stats}
 
@@ -127,10 +130,22 @@ class ChannelService:
         self._on_air: dict[str, list[Any]] = {}
         self._done: dict[str, list[Any]] = {}
         self._flush_due = False
+        self._auth = session.commons.auth
+        self._window = None if self._auth is None else self._auth.window()
+
+    @property
+    def rejected(self) -> dict[str, int]:
+        """Job batches whose tags did not hold, by cause."""
+        return dict(sorted(self.session.commons.rejected.items()))
 
     def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
         from qswarm_net.transport import decode_jobs
 
+        if self._window is not None:
+            verdict = self._window.admit(key, payload, attachment)
+            if type(verdict) is str:
+                self.session.commons.rejected[verdict] += 1
+                return
         client = key.rsplit("/", 1)[1]
         try:
             jobs = decode_jobs(payload, mtu=self._mtu)
@@ -175,9 +190,12 @@ class ChannelService:
         self._on_air, self._done = {}, {}
         if self.session.closed:
             return
+        auth = self._auth
         for client in on_air.keys() | done.keys():
-            self.session.put_raw(keys.channel_grant_key(self.session.swarm, client),
-                                 encode_grants(on_air.get(client, []), done.get(client, [])))
+            key = keys.channel_grant_key(self.session.swarm, client)
+            batch = encode_grants(on_air.get(client, []), done.get(client, []))
+            self.session.put_raw(key, batch, attachment=None if auth is None
+                                 else auth.seal_named(key, batch))
 
 
 async def serve_channel(config: ChannelConfig, stop: asyncio.Event, *,
@@ -211,6 +229,7 @@ async def serve_channel(config: ChannelConfig, stop: asyncio.Event, *,
             await model.close()
             report.frames, report.late = model.frames, model.late
             report.malformed, report.refused = service.malformed, service.refused
+            report.rejected_by_cause = service.rejected
             report.senders = model.senders
             report.clients = sorted(service.clients)
             report.stats = model.node_stats().as_dict()

@@ -9,8 +9,9 @@ from qswarm_net.transport import BusStats, SwarmSession
 
 
 def process_stats(buses: Iterable[Any], sessions: Iterable[SwarmSession]) -> dict:
-    """Counters of `buses` (`Bus` objects, open or closed) and the bridges of `sessions`:
-    `Swarm.stats()`'s dict plus `latency_histograms` ({family: sparse bucket counts})."""
+    """Counters of `buses` (`Bus` objects, open or closed) and of `sessions` (their bridges,
+    and the query replies and channel batches they refused): `Swarm.stats()`'s dict plus
+    `latency_histograms` ({family: sparse bucket counts})."""
     from qswarm_net.links import LinkStats
 
     buses = list(buses)
@@ -18,7 +19,10 @@ def process_stats(buses: Iterable[Any], sessions: Iterable[SwarmSession]) -> dic
     links = LinkStats.merged(bus.link_stats for bus in buses).with_media(
         getattr(bus, "medium", None) for bus in buses)
     merged.dropped.update({cause: n for cause, n in links.drops.items() if n})
-    bridge = sum(session.bridge_dropped for session in set(sessions))
+    sessions = set(sessions)
+    for session in sessions:
+        merged.rejected.update(session.commons.rejected)
+    bridge = sum(session.bridge_dropped for session in sessions)
     if bridge:
         merged.dropped["bridge_full"] += bridge
     out = merged.as_dict()

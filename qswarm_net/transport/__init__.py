@@ -1,6 +1,12 @@
 """Zenoh transport for asyncio: sessions, per-node buses, presence, QoS per family."""
 
-from qswarm_net.transport._auth import AUTH_CAUSES, FrameAuth, ReplayWindow, mac_key_for
+from qswarm_net.transport._auth import (
+    AUTH_CAUSES,
+    CHANNEL_SIGNER,
+    FrameAuth,
+    ReplayWindow,
+    mac_key_for,
+)
 from qswarm_net.transport._bridge import ThreadBridge
 from qswarm_net.transport._bus import Bus, Listener, Subscription
 from qswarm_net.transport._channel import (
@@ -53,6 +59,7 @@ from qswarm_net.transport._stats import REJECTION_CAUSES, BusStats
 
 __all__ = [
     "AUTH_CAUSES",
+    "CHANNEL_SIGNER",
     "CONNECT_ENV",
     "DEFAULT_ENDPOINT",
     "DEFAULT_PORT",

@@ -19,6 +19,18 @@ key expression, the fragment header (if any), the scheme, the counter and the pa
   robot's reports and status (`quantum/<i>`, `status/<i>`), and the coordinator's
   per-robot updates (`update/<i>`).
 
+The same blocks tag what is not a stream of samples (`reply_scheme`):
+
+- **query replies**: the coordinator's queryables (`coordinator/state`, `mission`,
+  `start`) are signed by the coordinator, a robot's last report (`host/robot-<id>`) is
+  MACed with that robot's key, and the channel service's `qswarm-channel/<s>/info` is
+  signed by the channel service (`CHANNEL_SIGNER`). A querier in a secure swarm sends a
+  random 16-byte nonce as the query's attachment, and the tag covers it, so that a reply
+  recorded earlier cannot answer a later query (`auth_bad_tag`);
+- **the shared channel's batches**: a client's jobs (`job/<node name>`) are signed by
+  that node, the service's grants (`grant/<client>`) by the channel service, and both
+  pass a replay window as samples do.
+
 The signer of a sample is the node its key names (`expected_sender`: the id a robot key
 ends with, 0 on the coordinator's keys), so the block names nobody; the scheme a key must
 carry is fixed by the key too, so a weaker tag is never accepted in place of a stronger.
@@ -58,6 +70,8 @@ from qswarm_net.transport._freshness import DEFAULT_AHEAD_S, DEFAULT_MAX_SOURCES
 __all__ = [
     "AUTH_CAUSES",
     "BLOCK_BYTES",
+    "CHANNEL_SIGNER",
+    "NONCE_BYTES",
     "COUNTER_EPOCH_S",
     "MAC",
     "SHORT_MAC",
@@ -66,6 +80,7 @@ __all__ = [
     "FrameAuth",
     "ReplayWindow",
     "mac_key_for",
+    "reply_scheme",
     "scheme_of_key",
 ]
 
@@ -91,6 +106,12 @@ KEPT = 8
 DENY_POLL_S = 0.25
 """Wall seconds between looks at the deny list while samples come in."""
 MAC_FAMILIES = frozenset({"quantum", "status"})
+CHANNEL_SIGNER = -1
+"""The signer id of the shared channel's service (no node id: node ids are unsigned)."""
+NONCE_BYTES = 16
+"""The random nonce a secure querier attaches to a query; the replies' tags cover it."""
+_ROOT, _CHANNEL_ROOT = "qswarm", "qswarm-channel"
+_REPLY_FAMILIES = frozenset({"coordinator", "host"})
 """A robot's families that only the coordinator reads: MACs, not signatures."""
 
 AUTH_CAUSES: tuple[str, ...] = (
@@ -111,7 +132,8 @@ def scheme_of_key(key: str) -> tuple[int, int, int | None] | None:
     `key`, or None for a key that names no signer (not one of the swarm's data keys)."""
     signer = expected_sender(key)
     if signer is None:
-        return None
+        parts = key.split("/")
+        return _channel_scheme(parts) if parts[0] == _CHANNEL_ROOT else None
     parts = key.split("/")
     family = parts[2]
     if family == "update":
@@ -122,6 +144,40 @@ def scheme_of_key(key: str) -> tuple[int, int, int | None] | None:
     if signer != 0 and family in MAC_FAMILIES:
         return signer, 1, signer
     return signer, 0, None
+
+
+def _node_of_name(name: str) -> int | None:
+    """The node id of a secure node name that signs: `coordinator` 0, `robot-<id>`."""
+    if name == "coordinator":
+        return 0
+    head, _, digits = name.partition("-")
+    if head == "robot" and digits.isdigit() and digits.isascii():
+        return int(digits)
+    return None
+
+
+def _channel_scheme(parts: list[str]) -> tuple[int, int, int | None] | None:
+    if len(parts) == 4 and parts[2] == "job":
+        node = _node_of_name(parts[3])
+        return None if node is None else (node, 0, None)
+    if len(parts) == 4 and parts[2] == "grant":
+        return CHANNEL_SIGNER, 0, None
+    return None
+
+
+def reply_scheme(key: str) -> tuple[int, int, int | None] | None:
+    """As `scheme_of_key`, for a query reply on `key`: the coordinator's queryables
+    (signed by 0), a robot's `host/robot-<id>` (its MAC), the channel's `info` (signed by
+    `CHANNEL_SIGNER`); None for a reply that names no signer."""
+    parts = key.split("/")
+    if len(parts) == 3 and parts[0] == _CHANNEL_ROOT and parts[2] == "info":
+        return CHANNEL_SIGNER, 0, None
+    if len(parts) != 4 or parts[0] != _ROOT or parts[2] not in _REPLY_FAMILIES:
+        return None
+    if parts[2] == "coordinator":
+        return 0, 0, None
+    node = _node_of_name(parts[3])
+    return None if not node else (node, 1, node)
 
 
 def _counter_now() -> int:
@@ -237,23 +293,45 @@ class FrameAuth:
         rule = self._scheme(key)
         if rule is None:
             return fragment
+        return self._seal(rule, node, key, payload, fragment, short or self.short_tags, b"")
+
+    def seal_named(self, key: str, payload: bytes) -> bytes | None:
+        """The auth block of a sample on `key` by the node the key names (the shared
+        channel's job and grant batches); None for a key that names no signer.
+
+        Raises KeyError when this process holds no key for that node."""
+        rule = self._scheme(key)
+        return None if rule is None else self._seal(rule, rule[0], key, payload, None,
+                                                    False, b"")
+
+    def seal_reply(self, key: str, payload: bytes, nonce: bytes) -> bytes | None:
+        """The auth block of a reply on `key` to a query that carried `nonce` (b"" for a
+        query without one); None for a reply that names no signer (`reply_scheme`).
+
+        Raises KeyError when this process holds no key for the node the key names."""
+        rule = reply_scheme(key)
+        return None if rule is None else self._seal(rule, rule[0], key, payload, None,
+                                                    False, nonce)
+
+    def _seal(self, rule: tuple[int, int, int | None], node: int, key: str, payload: bytes,
+              fragment: bytes | None, short: bool, context: bytes) -> bytes:
         with self._lock:
             counter = max(_counter_now(), self._counters.get(node, -1) + 1) & _COUNTER_MAX
             self._counters[node] = counter
         if rule[1]:
-            scheme = SHORT_MAC if short or self.short_tags else MAC
+            scheme = SHORT_MAC if short else MAC
             head = (fragment or b"") + bytes((scheme,)) + counter.to_bytes(6, "little")
             mac = self._mac_key(rule[2])  # type: ignore[arg-type]
             if mac is None:
                 raise KeyError(f"no MAC key for robot {rule[2]} (sending on {key})")
-            tag = hmac.digest(mac, b"".join((key.encode(), b"\0", head, payload)),
+            tag = hmac.digest(mac, b"".join((key.encode(), b"\0", context, head, payload)),
                               "sha256")[: TAG_BYTES[scheme]]
             return head + tag
         signer = self._signer(node)
         if signer is None:
             raise KeyError(f"no signing key for node {node} (sending on {key})")
         head = (fragment or b"") + bytes((SIGN,)) + counter.to_bytes(6, "little")
-        return head + signer.sign(b"".join((key.encode(), b"\0", head, payload)))
+        return head + signer.sign(b"".join((key.encode(), b"\0", context, head, payload)))
 
     # -- receiving ----------------------------------------------------------------------
 
@@ -272,9 +350,29 @@ class FrameAuth:
         self._memo = (payload, attachment, key, verdict, *memo[:12])
         return verdict
 
-    def _check(self, key: str, payload: bytes,
-               attachment: bytes | None) -> tuple[int, int, bytes, bytes | None] | str:
-        rule = self._scheme(key)
+    def check_reply(self, key: str, payload: bytes, attachment: bytes | None,
+                    nonce: bytes) -> int | str:
+        """The signer of a validly tagged reply on `key` to a query that carried `nonce`,
+        or why it is refused (`AUTH_CAUSES`). A reply recorded earlier answered another
+        nonce: `auth_bad_tag`. Replies are never fragments nor short MACs."""
+        rule = reply_scheme(key)
+        if rule is None:
+            return "auth_scheme"
+        verdict = self._check(key, payload, attachment, rule, nonce)
+        if type(verdict) is str:
+            return verdict
+        signer, _, tag, fragment = verdict  # type: ignore[misc]
+        if fragment is not None:
+            return "auth_malformed"
+        if len(tag) == TAG_BYTES[SHORT_MAC]:
+            return "auth_scheme"
+        return signer
+
+    def _check(self, key: str, payload: bytes, attachment: bytes | None,
+               rule: tuple[int, int, int | None] | None = None,
+               context: bytes = b"") -> tuple[int, int, bytes, bytes | None] | str:
+        if rule is None:
+            rule = self._scheme(key)
         if rule is None:
             return "auth_scheme"
         if attachment is None:
@@ -294,7 +392,7 @@ class FrameAuth:
             return "auth_revoked"
         head_end = start + HEAD_BYTES
         head, tag = attachment[:head_end], attachment[head_end:]
-        message = b"".join((key.encode(), b"\0", head, payload))
+        message = b"".join((key.encode(), b"\0", context, head, payload))
         if scheme == SIGN:
             verifier = self._verifier(signer)
             if verifier is None:

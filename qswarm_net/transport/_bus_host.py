@@ -10,6 +10,7 @@ per link profile, the channel client) lives in one `SessionCommons` that the ses
 from __future__ import annotations
 
 import logging
+from collections import Counter
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -35,13 +36,17 @@ class SessionCommons:
     (`decode` and `note_malformed`), since off-loop receivers decode there."""
 
     __slots__ = ("_malformed_logged", "_mediums", "_memo", "_timer_slack", "auth", "channel",
-                 "trust")
+                 "rejected", "trust")
 
     def __init__(self, trust: Freshness | None = None, auth: FrameAuth | None = None) -> None:
         self.trust = trust if trust is not None else Freshness()
         self.auth = auth
         """The keys this session's nodes tag and check samples with (a secure swarm), or
         None: samples carry no tags and none are checked."""
+        self.rejected: Counter = Counter()
+        """Samples refused outside any bus, by cause (`AUTH_CAUSES`): query replies and the
+        shared channel's batches whose tags do not hold (added to the process's
+        `rejected` counters)."""
         self._memo: tuple[Any, ...] = (None, None) * DECODE_MEMO
         self._malformed_logged: set[str] = set()
         self._mediums: dict[Any, Medium] = {}

@@ -13,7 +13,11 @@ the sender then puts the fragment on Zenoh. The wire format is msgpack arrays of
     info         {"version": 1, "link", "time_scale", "seed", "epoch_ns", "lag_s"}
 
 `cause` is None for a frame that went out, else a drop cause (`links.DROP_CAUSES`).
-Malformed batches are counted and dropped on either side.
+Malformed batches are counted and dropped on either side. In a secure swarm every batch
+carries an auth block in its attachment (`qswarm_net.transport._auth`): a job batch signed
+by the node its client names, a grant batch and the info reply signed by the channel
+service; a batch whose tag does not hold is counted by cause (`SessionCommons.rejected`,
+`ChannelReport.rejected_by_cause`) and dropped, so a router cannot forge a grant.
 """
 
 from __future__ import annotations
@@ -67,6 +71,9 @@ class ChannelHost(Protocol):
 
     @property
     def closed(self) -> bool: ...
+
+    @property
+    def commons(self) -> Any: ...
 
     def add_receiver(self, keyexpr: str, receiver: Any, *, batched: bool = False) -> None: ...
 
@@ -242,6 +249,8 @@ class ChannelClient:
         self._flush_after = info.lag_s / 4
         self._ids = itertools.count()
         self._closed = False
+        self._auth = session.commons.auth
+        self._window = None if self._auth is None else self._auth.window()
         session.add_receiver(self._grant_key, self)
 
     def now(self) -> float:
@@ -273,13 +282,21 @@ class ChannelClient:
         some of the channel's lag (docs/links.md)."""
         pending, self._pending = self._pending, []
         if pending and not self._closed and not self.session.closed:
+            auth = self._auth
             for start in range(0, len(pending), MAX_JOBS):
-                self.session.put_raw(self._job_key, encode_jobs(pending[start:start + MAX_JOBS]))
+                batch = encode_jobs(pending[start:start + MAX_JOBS])
+                self.session.put_raw(self._job_key, batch, attachment=None if auth is None
+                                     else auth.seal_named(self._job_key, batch))
 
     def forget(self, node: int, job_id: int) -> None:
         self._jobs.pop((node, job_id), None)
 
     def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        if self._window is not None:
+            verdict = self._window.admit(key, payload, attachment)
+            if type(verdict) is str:
+                self.session.commons.rejected[verdict] += 1
+                return
         try:
             on_air, done = decode_grants(payload)
         except ProtocolError:

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import secrets
 from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 from typing import TYPE_CHECKING, Any
 
 from protocol import Family, ProtocolError, keys
 from qswarm_net.errors import TransportError
+from qswarm_net.transport._auth import NONCE_BYTES
 from qswarm_net.transport._bridge import ThreadBridge
 from qswarm_net.transport._bus import Bus
 from qswarm_net.transport._bus_host import SessionCommons
@@ -280,19 +282,36 @@ class SwarmSession:
         self._check_open()
         return self._z.liveliness().declare_token(key)
 
-    def declare_queryable(self, key: str, provide: Callable[[], bytes | None]) -> Any:
-        """Answer queries on `key` with `provide()` (None: nothing to answer yet); it runs
-        on a Zenoh thread, so it must only read an immutable snapshot (e.g. bytes prepared
-        on the loop)."""
+    def declare_queryable(self, key: str, provide: Callable[[], Any]) -> Any:
+        """Answer queries on `key` with `provide()`: bytes, a list of (reply key, bytes) for
+        several replies, or None (nothing to answer yet). It runs on a Zenoh thread, so it
+        must only read an immutable snapshot (e.g. bytes prepared on the loop).
+
+        In a secure swarm each reply is tagged by the node its key names, over the query's
+        nonce (`FrameAuth.seal_reply`); a reply this process holds no key for goes
+        untagged, and its querier refuses it."""
         import zenoh
 
         self._check_open()
+        auth = self._commons.auth
 
         def on_query(query: Any) -> None:
             try:
-                payload = provide()
-                if payload is not None:
-                    query.reply(key, payload)
+                answer = provide()
+                if answer is None:
+                    return
+                replies = [(key, answer)] if isinstance(answer, bytes) else answer
+                nonce = b""
+                if auth is not None and query.attachment is not None:
+                    nonce = query.attachment.to_bytes()
+                for reply_key, payload in replies:
+                    attachment = None
+                    if auth is not None:
+                        try:
+                            attachment = auth.seal_reply(reply_key, payload, nonce)
+                        except KeyError:
+                            attachment = None
+                    query.reply(reply_key, payload, attachment=attachment)
             except Exception:
                 log.exception("queryable %s failed", key)
 
@@ -302,24 +321,45 @@ class SwarmSession:
         return queryable
 
     async def get(self, selector: str, *, timeout: float = 2.0) -> list[bytes]:
-        """The payloads of every reply to a query on `selector` (empty if none in time)."""
+        """The payloads of every reply to a query on `selector` (empty if none in time).
+
+        In a secure swarm the query carries a fresh random nonce and only replies tagged
+        over it by the node their key names are kept; the others are counted by cause in
+        `commons.rejected` and dropped. Replies are not consolidated then, so that a forged
+        reply on a key cannot stand in for the genuine one."""
         import zenoh
 
         self._check_open()
         done = self._loop.create_future()
         replies: list[bytes] = []
+        auth = self._commons.auth
+        nonce = secrets.token_bytes(NONCE_BYTES) if auth is not None else None
+        call_soon = self._loop.call_soon_threadsafe
+        rejected = self._commons.rejected
 
         def on_reply(reply: Any) -> None:
             ok = reply.ok
-            if ok is not None:
-                payload = ok.payload.to_bytes()
-                self._loop.call_soon_threadsafe(replies.append, payload)
+            if ok is None:
+                return
+            payload = ok.payload.to_bytes()
+            if auth is not None:
+                attachment = ok.attachment
+                verdict = auth.check_reply(str(ok.key_expr), payload,
+                                           None if attachment is None else attachment.to_bytes(),
+                                           nonce)
+                if type(verdict) is str:
+                    call_soon(rejected.update, (verdict,))
+                    return
+            call_soon(replies.append, payload)
 
         def on_done() -> None:
-            self._loop.call_soon_threadsafe(lambda: done.done() or done.set_result(None))
+            call_soon(lambda: done.done() or done.set_result(None))
 
+        options = {}
+        if auth is not None:  # every reply, not Zenoh's latest one per key: a forged reply
+            options["consolidation"] = zenoh.ConsolidationMode.NONE  # must not hide the real one
         self._z.get(selector, zenoh.handlers.Callback(on_reply, on_done, indirect=False),
-                    timeout=timeout)
+                    timeout=timeout, attachment=nonce, **options)
         await asyncio.wait_for(done, timeout + 1.0)
         await asyncio.sleep(0)  # let replies scheduled before `done` land
         return replies

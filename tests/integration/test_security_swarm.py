@@ -132,35 +132,50 @@ async def test_robot_2s_credentials_cannot_stop_steer_or_inflate_a_secure_swarm(
     assert "published" in procs.log(own)
 
 
-def _submit_as_robot_1(config, swarm: str, timeout: float) -> list:
+def _submit_as_robot_1(config, folder, swarm: str, timeout: float) -> list:
     """Robot 1's credentials on the channel service: a job on robot 2's job key (the router
-    drops it), one on its own key for robot 2's node (the service refuses it), one for
-    itself. Returns the answers robot 1 got, once the last job's came."""
+    drops it), one on its own key for robot 2's node (the service refuses it), one with no
+    tag and one with a flipped bit (refused by cause), one for itself. Returns the answers
+    robot 1 got, once the last job's came, each checked against the channel's signature."""
     import threading
 
     import zenoh
 
+    from qswarm_net.security import frame_auth
     from qswarm_net.transport import decode_grants, encode_jobs
 
+    auth = frame_auth(folder, [keys.robot_name(1)])
+    window = auth.window()
     answers: list = []
     got = threading.Event()
 
     def on_grant(sample) -> None:
-        _, done = decode_grants(sample.payload.to_bytes())
+        payload = sample.payload.to_bytes()
+        tag = None if sample.attachment is None else sample.attachment.to_bytes()
+        assert window.admit(str(sample.key_expr), payload, tag) == (None,)
+        _, done = decode_grants(payload)
         answers.extend(done)
         if any(d[:2] == [1, 7] for d in done):
             got.set()
 
+    def put_signed(key: str, jobs: list, *, flip: bool = False) -> None:
+        batch = encode_jobs(jobs)
+        tag = auth.seal_named(key, batch)
+        if flip:
+            batch = batch[:-1] + bytes((batch[-1] ^ 1,))
+        put_matched(session, key, batch, attachment=tag)
+
+    own = keys.channel_job_key(swarm, keys.robot_name(1))
     session = zenoh.open(config.to_zenoh())
     try:
         grants = keys.channel_grant_key(swarm, keys.robot_name(1))
         sub = session.declare_subscriber(grants, on_grant)
-        put_matched(session, keys.channel_job_key(swarm, keys.robot_name(2)),
-                    encode_jobs([(2, 5, 0.0, [40])]))
-        put_matched(session, keys.channel_job_key(swarm, keys.robot_name(1)),
-                    encode_jobs([(2, 6, 0.0, [40])]))
-        put_matched(session, keys.channel_job_key(swarm, keys.robot_name(1)),
-                    encode_jobs([(1, 7, 0.0, [40])]))
+        put_matched(session, keys.channel_job_key(swarm, keys.robot_name(2)),  # the router
+                    encode_jobs([(2, 5, 0.0, [40])]))                            # drops it
+        put_signed(own, [(2, 6, 0.0, [40])])
+        put_matched(session, own, encode_jobs([(1, 8, 0.0, [40])]))         # untagged
+        put_signed(own, [(1, 9, 0.0, [40])], flip=True)                     # a bit flipped
+        put_signed(own, [(1, 7, 0.0, [40])])
         assert got.wait(timeout), answers
         sub.undeclare()
     finally:
@@ -178,11 +193,12 @@ async def test_the_channel_service_carries_a_robots_frames_for_its_own_node_only
                                "zigbee", "--json", str(out)])
     await procs.supervisor.wait_log(channel, "channel of swarm", procs.timeout)
     answers = await asyncio.to_thread(_submit_as_robot_1, procs.session_config(keys.robot_name(1)),
-                                      procs.swarm, procs.timeout)
+                                      procs.folder.path, procs.swarm, procs.timeout)
     assert [a[:3] for a in answers] == [[1, 7, None]]   # its own frame went out
     procs.kill(channel, signal.SIGINT)
     assert await procs.wait_exit(channel) == 130
     report = json.loads(out.read_text())
     assert report["refused"] == 1                       # the job for robot 2's node
+    assert report["rejected_by_cause"] == {"auth_bad_tag": 1, "auth_missing": 1}
     # robot 2's key: dropped
     assert report["frames"] == 1 and report["clients"] == [keys.robot_name(1)]

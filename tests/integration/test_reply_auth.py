@@ -1,0 +1,63 @@
+"""Tagged query replies across real Zenoh sessions: a reply counts only when the node its
+key names tagged it over this query's nonce; forged and replayed replies are counted by
+cause and dropped."""
+
+from __future__ import annotations
+
+import pytest
+import zenoh
+
+from protocol import keys
+from qswarm_net.security import init_secure, plan
+from qswarm_net.security._tags import frame_auth
+from qswarm_net.transport import SessionConfig, open_session
+
+from testkit import free_port
+
+pytestmark = pytest.mark.asyncio
+
+
+async def test_only_replies_tagged_over_the_querys_nonce_by_their_node_are_kept(tmp_path):
+    folder = init_secure(tmp_path / "keys", plan(robots=2))
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+
+    def config(*nodes: str, listen: bool = False) -> SessionConfig:
+        where = {"listen": (endpoint,)} if listen else {"mode": "client", "connect": (endpoint,)}
+        return SessionConfig(**where, auth=frame_auth(folder, list(nodes)))
+
+    state, host, info = (keys.state_key("default"), keys.host_pattern("default"),
+                         keys.channel_info_key("default"))
+    async with (open_session(config("coordinator", listen=True)) as coordinator,
+                open_session(config("robot-1", "robot-2")) as robots,
+                open_session(config("channel")) as channel,
+                open_session(config("robot-1")) as thief,
+                open_session(config("observer")) as observer):
+        coordinator.declare_queryable(state, lambda: b"genuine state")
+        robots.declare_queryable(keys.host_key("default", "host-1"), lambda: [
+            (keys.host_key("default", keys.robot_name(i)), b"report %d" % i) for i in (1, 2)])
+        channel.declare_queryable(info, lambda: b"channel info")
+        assert await observer.get(state) == [b"genuine state"]
+        assert sorted(await coordinator.get(host)) == [b"report 1", b"report 2"]
+        assert await observer.get(info) == [b"channel info"]
+        assert not observer.commons.rejected
+
+        # a reply recorded from an earlier query, answered again (over another nonce)
+        recorded = next(iter(observer.zenoh.get(state, attachment=b"n" * 16))).ok
+        recorded = recorded.attachment.to_bytes()
+        replayer = thief.zenoh.declare_queryable(
+            state, zenoh.handlers.Callback(
+                lambda q: q.reply(state, b"genuine state", attachment=recorded), indirect=False))
+        forger = thief.zenoh.declare_queryable(  # an untagged reply, and robot 1 speaking
+            keys.host_key("default", "host-2"),   # for robot 2 with its own key
+            zenoh.handlers.Callback(lambda q: (
+                q.reply(keys.host_key("default", "robot-2"), b"forged 2"),
+                q.reply(keys.host_key("default", "robot-2"), b"forged 2", attachment=
+                        frame_auth(folder, ["robot-1"]).seal_reply(
+                            keys.host_key("default", "robot-1"), b"forged 2",
+                            q.attachment.to_bytes()))), indirect=False))
+        assert await observer.get(state) == [b"genuine state"]
+        assert sorted(await coordinator.get(host)) == [b"report 1", b"report 2"]
+        replayer.undeclare()
+        forger.undeclare()
+    assert dict(observer.commons.rejected) == {"auth_bad_tag": 1}
+    assert dict(coordinator.commons.rejected) == {"auth_missing": 1, "auth_bad_tag": 1}
