@@ -3,6 +3,10 @@
 A session opened from zenoh's own flags and retried until `--connect-timeout`; a tap that
 copies samples off Zenoh's threads and reassembles link fragments; and the JSON form of
 decoded messages (vectors as lists, complex numbers as [re, im]).
+
+In a secure swarm (`--secure`) the tap and the queries check every frame's tag with the
+keys of the node they act as (the observer: every signature, MACs taken unchecked), and
+drop those whose tag does not hold, counted by cause (`Tap.refused`, `refused_note`).
 """
 
 from __future__ import annotations
@@ -177,13 +181,54 @@ def require_coordinator(zsession: Any, config: Any, timeout: float) -> set[str]:
     raise no_coordinator(config, timeout, query_live_swarms(zsession))
 
 
-def mission_start_frames(zsession: Any, swarm: str, *, timeout: float = 2.0) -> list[bytes]:
+def query(zsession: Any, selector: str, *, timeout: float, auth: Any = None,
+          refused: Any = None) -> list[bytes]:
+    """The payloads of the replies to a query on `selector`. With `auth` (a secure swarm's
+    `FrameAuth`) the query carries a fresh nonce and only replies tagged over it by the
+    node their key names are kept, the others counted by cause in the Counter `refused`."""
+    import secrets
+
+    if auth is None:
+        return [r.ok.payload.to_bytes() for r in zsession.get(selector, timeout=timeout)
+                if r.ok is not None]
+    import zenoh
+
+    from qswarm_net.transport import NONCE_BYTES
+
+    nonce = secrets.token_bytes(NONCE_BYTES)
+    out = []
+    for reply in zsession.get(selector, timeout=timeout, attachment=nonce,
+                              consolidation=zenoh.ConsolidationMode.NONE):
+        ok = reply.ok
+        if ok is None:
+            continue
+        payload, attachment = ok.payload.to_bytes(), ok.attachment
+        verdict = auth.check_reply(str(ok.key_expr), payload,
+                                   None if attachment is None else attachment.to_bytes(), nonce)
+        if type(verdict) is str:
+            if refused is not None:
+                refused[verdict] += 1
+            continue
+        out.append(payload)
+    return out
+
+
+def refused_note(refused: Any) -> str | None:
+    """One line naming the frames refused for their tags, by cause (None if none)."""
+    if not refused:
+        return None
+    causes = ", ".join(f"{cause} {n}" for cause, n in sorted(refused.items()))
+    return f"{sum(refused.values())} frames refused for their tags ({causes})"
+
+
+def mission_start_frames(zsession: Any, swarm: str, *, timeout: float = 2.0,
+                         auth: Any = None, refused: Any = None) -> list[bytes]:
     """The MissionStart frame(s) the swarm's coordinator sent, as it keeps them for those
     who come later (`qswarm/<s>/coordinator/start`); empty before the mission starts."""
     from protocol import keys
 
-    replies = zsession.get(keys.mission_start_key(swarm), timeout=timeout)
-    return [r.ok.payload.to_bytes() for r in replies if r.ok is not None]
+    return query(zsession, keys.mission_start_key(swarm), timeout=timeout, auth=auth,
+                 refused=refused)
 
 
 def open_session_retrying(config: Any, timeout: float) -> Any:
@@ -233,6 +278,10 @@ def topic_keyexpr(swarm: str, topic: str) -> str:
                                    f"expression ({zenoh_reason(err)})") from None
 
 
+_INJECTED: Any = object()
+"""The attachment of an injected frame (checked already, as a query's reply)."""
+
+
 @dataclass(frozen=True, slots=True)
 class Frame:
     """One whole frame off the wire: received at `t` (monotonic s), `samples` Zenoh samples
@@ -247,9 +296,14 @@ class Frame:
 
 class Tap:
     """A Zenoh subscriber whose samples are copied into a queue on Zenoh's thread and
-    read back, reassembled, on the caller's thread (`frames`)."""
+    read back, reassembled, on the caller's thread (`frames`). With `auth` (a secure
+    swarm's `FrameAuth`), each sample's tag is checked first (a replay window of its own,
+    taking the short MACs of small-frame links too); refused samples are counted by cause
+    in `refused` and dropped."""
 
-    def __init__(self, zsession: Any, keyexpr: str) -> None:
+    def __init__(self, zsession: Any, keyexpr: str, *, auth: Any = None) -> None:
+        from collections import Counter
+
         import zenoh
 
         from qswarm_net.links import Reassembler, unpack_header
@@ -262,6 +316,9 @@ class Tap:
         self.fragments = 0
         self.incomplete = 0
         self.dropped = 0  # samples dropped because the reader fell QUEUE_CAPACITY behind
+        self.auth = auth
+        self.refused: Counter = Counter()
+        self._window = None if auth is None else auth.window(short=True)
         samples = self._queue
 
         def on_sample(sample: Any) -> None:
@@ -279,8 +336,9 @@ class Tap:
         self._subscriber.undeclare()
 
     def inject(self, key: str, payload: bytes) -> None:
-        """Read `payload` as if it had come on `key` now (a frame fetched by a query)."""
-        self._queue.put((time.monotonic(), key, payload, None))
+        """Read `payload` as if it had come on `key` now (a frame fetched by a query, whose
+        reply was checked already)."""
+        self._queue.put((time.monotonic(), key, payload, _INJECTED))
 
     def frames(self, deadline: float | None = None) -> Iterator[Frame]:
         """Frames as they come, until the monotonic `deadline` (forever without)."""
@@ -300,7 +358,13 @@ class Tap:
 
     def _whole(self, t: float, key: str, payload: bytes, attachment: bytes | None
                ) -> Frame | None:
-        if attachment is None:
+        if self._window is not None and attachment is not _INJECTED:
+            verdict = self._window.admit(key, payload, attachment)
+            if type(verdict) is str:
+                self.refused[verdict] += 1
+                return None
+            attachment = verdict[0]
+        if attachment is None or attachment is _INJECTED:
             return Frame(t, key, payload, 1, len(payload))
         try:
             message_id, index, count = self._unpack_header(attachment)

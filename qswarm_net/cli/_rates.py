@@ -15,6 +15,7 @@ from qswarm_net.cli._live import (
     check_seconds,
     live_config,
     open_zenoh,
+    refused_note,
     require_coordinator,
     topic_keyexpr,
 )
@@ -81,7 +82,7 @@ def run_rates(args: argparse.Namespace, text_row: Callable[[str, dict], str]) ->
     zsession = open_zenoh(config, args.connect_timeout)
     try:
         require_coordinator(zsession, config, args.connect_timeout)
-        tap = Tap(zsession, keyexpr)
+        tap = Tap(zsession, keyexpr, auth=config.auth)
         print(f"measuring {keyexpr} (Ctrl-C to stop)", file=sys.stderr, flush=True)
         start = time.monotonic()
         end = None if args.duration is None else start + args.duration
@@ -100,6 +101,9 @@ def run_rates(args: argparse.Namespace, text_row: Callable[[str, dict], str]) ->
     finally:
         zsession.close()
         out.close()
+    note = refused_note(tap.refused)
+    if note is not None:
+        print(note, file=sys.stderr, flush=True)
     return ExitCode.OK
 
 

@@ -15,6 +15,7 @@ from qswarm_net.cli._live import (
     live_config,
     mission_start_frames,
     open_zenoh,
+    refused_note,
     require_coordinator,
     topic_keyexpr,
 )
@@ -81,12 +82,13 @@ def run(args: argparse.Namespace) -> int:
     starts: set[tuple[int, int, int]] = set()  # MissionStart shown: (sender, seq, stamp)
     try:
         require_coordinator(zsession, config, args.connect_timeout)
-        tap = Tap(zsession, keyexpr)
+        tap = Tap(zsession, keyexpr, auth=config.auth)
         global_key = keys.global_key(config.swarm)
         if zenoh.KeyExpr(keyexpr).intersects(zenoh.KeyExpr(global_key)):
             # subscribed first: a MissionStart sent before now comes from the coordinator,
             # one sent from now on live (shown once if both)
-            for frame in mission_start_frames(zsession, config.swarm):
+            for frame in mission_start_frames(zsession, config.swarm, auth=config.auth,
+                                              refused=tap.refused):
                 tap.inject(global_key, frame)
         print(f"echoing {keyexpr} (Ctrl-C to stop)", file=sys.stderr, flush=True)
         deadline = None if args.duration is None else time.monotonic() + args.duration
@@ -114,4 +116,7 @@ def run(args: argparse.Namespace) -> int:
     if malformed or tap.dropped or tap.incomplete:
         print(f"{malformed} malformed frames, {tap.dropped} samples dropped (output too slow), "
               f"{tap.incomplete} fragmented frames incomplete", file=sys.stderr, flush=True)
+    note = refused_note(tap.refused)
+    if note is not None:
+        print(note, file=sys.stderr, flush=True)
     return ExitCode.OK

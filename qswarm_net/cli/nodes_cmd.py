@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     events: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
     try:
         heard = require_coordinator(zsession, config, args.connect_timeout)
-        tap = Tap(zsession, keys.family_pattern(config.swarm, "status"))
+        tap = Tap(zsession, keys.family_pattern(config.swarm, "status"), auth=config.auth)
         watcher = None
         if args.watch:  # declared before the snapshot, so that no change falls in between
             watcher = zsession.liveliness().declare_subscriber(

@@ -92,13 +92,18 @@ def run(args: argparse.Namespace) -> int:
         if forbidden_puts(config.swarm, args.as_node, [key]):
             raise ConfigError("node", f"{args.as_node} may not publish on {key}: the routers "
                                       "would drop it (docs/security.md)")
+    auth = config.auth
+    if auth is not None and not auth.can_send(None, key):
+        raise ConfigError("as", f"{args.as_node} holds no frame-tag key for {key}: receivers "
+                                "in a secure swarm would refuse the frame (publish --as the "
+                                "node that sends on it)")
     seq = (time.time_ns() // 1_000_000) & U32_MAX if args.seq is None else args.seq
     zsession = open_zenoh(config, args.connect_timeout)
     try:
         publisher = zsession.declare_publisher(key, **FAMILY_QOS[cls.FAMILY].publisher_options())
         matched = _wait_matching(publisher, args.wait)
         frame = encode(message, sender=args.sender, seq=seq, stamp_ns=time.time_ns())
-        publisher.put(frame)
+        publisher.put(frame, attachment=None if auth is None else auth.seal_named(key, frame))
         publisher.undeclare()
     finally:
         zsession.close()

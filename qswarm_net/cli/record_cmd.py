@@ -146,6 +146,7 @@ async def _main(args: argparse.Namespace, config: Any, metadata: dict[str, str])
                 loop.remove_signal_handler(sig)
         print(
             f"wrote {recorder.written} messages to {path} ({recorder.rejected} rejected, "
+            f"{sum(recorder.refused.values())} refused for their tags, "
             f"{recorder.bridge_dropped} dropped, {recorder.fragments} fragments)",
             file=sys.stderr, flush=True,
         )

@@ -44,13 +44,14 @@ def run(args: argparse.Namespace) -> int:
     config = session_from_args(args, embedded=True)
     folder = secure_folder(args)
     if folder is not None:
-        check_replay_identity(args, folder.swarm)
+        check_replay_identity(args, folder.swarm, config.auth)
     return run_loop(_main(args, config))
 
 
-def check_replay_identity(args: argparse.Namespace, swarm: str) -> None:
-    """Refuse (ConfigError "as") a replay of topics the `--as` node may not publish on:
-    the routers would drop them, and a replay that half happens misleads."""
+def check_replay_identity(args: argparse.Namespace, swarm: str, auth: Any = None) -> None:
+    """Refuse (ConfigError "as") a replay of topics the `--as` node may not publish on, or
+    holds no frame-tag key for (`auth`): the routers, or the receivers, would drop them,
+    and a replay that half happens misleads."""
     import zenoh
 
     from qswarm_net.errors import ConfigError
@@ -67,6 +68,14 @@ def check_replay_identity(args: argparse.Namespace, swarm: str) -> None:
                                 f"({len(forbidden)} of the {len(set(topics))} topics to "
                                 "replay): select its own with --keys, or replay --as the "
                                 "node that sent them")
+    if auth is not None:
+        untagged = [t for t in sorted(set(topics)) if not auth.can_send(None, t)]
+        if untagged:
+            raise ConfigError("as", f"{args.as_node} holds no frame-tag key for "
+                                    f"{untagged[0]} ({len(untagged)} of the "
+                                    f"{len(set(topics))} topics to replay): receivers in a "
+                                    "secure swarm would refuse them; replay --as the node "
+                                    "that sent them")
 
 
 async def _main(args: argparse.Namespace, config: Any) -> int:

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from collections import Counter
 from typing import Any
 
 from qswarm_net.cli._live import (
@@ -15,6 +17,8 @@ from qswarm_net.cli._live import (
     json_value,
     live_config,
     open_zenoh,
+    query,
+    refused_note,
     require_coordinator,
 )
 from qswarm_net.cli._matrix import matrix_lines, population_lines
@@ -29,15 +33,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_live_arguments(parser)
 
 
-def query_state(zsession: Any, key: str, timeout: float) -> bytes | None:
+def query_state(zsession: Any, key: str, timeout: float, *, auth: Any = None,
+                refused: Any = None) -> bytes | None:
     """The payload of the first reply on `key`, asking again until `timeout` s have passed
-    (a session just opened may not know the coordinator's queryable yet)."""
+    (a session just opened may not know the coordinator's queryable yet). With `auth` only
+    a reply the coordinator tagged counts (`_live.query`)."""
     deadline = time.monotonic() + timeout
     while True:
         left = deadline - time.monotonic()
-        for reply in zsession.get(key, timeout=max(min(left, 1.0), 0.05)):
-            if reply.ok is not None:
-                return reply.ok.payload.to_bytes()
+        for payload in query(zsession, key, timeout=max(min(left, 1.0), 0.05), auth=auth,
+                             refused=refused):
+            return payload
         if time.monotonic() >= deadline:
             return None
         time.sleep(RETRY_INTERVAL_S)
@@ -72,11 +78,15 @@ def run(args: argparse.Namespace) -> int:
     config = live_config(args)
     key = keys.state_key(config.swarm)
     zsession = open_zenoh(config, args.connect_timeout)
+    refused: Counter = Counter()
     try:
         require_coordinator(zsession, config, args.connect_timeout)
-        payload = query_state(zsession, key, args.timeout)
+        payload = query_state(zsession, key, args.timeout, auth=config.auth, refused=refused)
     finally:
         zsession.close()
+    note = refused_note(refused)
+    if note is not None:
+        print(note, file=sys.stderr, flush=True)
     if payload is None:
         raise UnreachableError(f"no coordinator answered on {key} within {args.timeout:g} s "
                                f"(is swarm {config.swarm!r} running?)")

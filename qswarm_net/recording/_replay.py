@@ -47,7 +47,9 @@ async def replay(
     stats: ReplayStats | None = None,
 ) -> ReplayStats:
     """Put every frame of the recording `path` on `session` (`put_raw`: bytes verbatim, on
-    the recorded key), spaced by the recorded log_time deltas divided by `rate`.
+    the recorded key), spaced by the recorded log_time deltas divided by `rate`. In a
+    secure swarm (the session's `FrameAuth`) each frame is tagged anew by the node its key
+    names, which this session must hold the key of (KeyError otherwise).
 
     keys: only topics matching this key expression. loop: start again after the last frame
     until cancelled. delay: seconds to wait before each pass (lets subscribers connect).
@@ -74,7 +76,12 @@ async def replay(
 
 
 async def _one_pass(session, frames, rate, clock, stats, on_publish) -> None:
-    put = session.put_raw
+    auth = session.commons.auth
+    if auth is None:
+        put = session.put_raw
+    else:
+        def put(key: str, data: bytes) -> None:
+            session.put_raw(key, data, attachment=auth.seal_named(key, data))
     scale = 1e-9 / rate
     first = None
     start = clock()

@@ -8,7 +8,7 @@ import json
 import logging
 import os
 import time
-from collections import deque
+from collections import Counter, deque
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -52,7 +52,9 @@ class Recorder:
     Counters: `received` frames (whole, or reassembled from fragments), `written`,
     `rejected` (frames that do not decode: counted, not written), `fragments` (fragment
     samples), `incomplete` (fragmented messages given up), `bridge_dropped` (samples the
-    session dropped since the start because its event loop fell behind). Use
+    session dropped since the start because its event loop fell behind), and in a secure
+    swarm (the session's `FrameAuth`) `refused`: samples whose tag did not hold, by cause,
+    checked before anything else and never written. Use
     `start_recorder`; finish with `await recorder.aclose()` (or `async with recorder:`).
     """
 
@@ -91,6 +93,9 @@ class Recorder:
         self.received = 0
         self.written = 0
         self.rejected = 0
+        self.refused: Counter = Counter()
+        auth = session.commons.auth
+        self._window = None if auth is None else auth.window(short=True)
         self.fragments = 0
         self.incomplete = 0
         self.on_written: Callable[[str, Envelope], None] | None = None
@@ -106,6 +111,12 @@ class Recorder:
 
     def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
         """A sample on the recorded keys (called by the session on the loop thread)."""
+        if self._window is not None:
+            verdict = self._window.admit(key, payload, attachment)
+            if type(verdict) is str:
+                self.refused[verdict] += 1
+                return
+            attachment = verdict[0]
         if attachment is not None:
             payload = self._reassemble(key, payload, attachment)
             if payload is None:
@@ -330,6 +341,8 @@ class Recorder:
             "received": str(self.received),
             "written": str(self.written),
             "rejected": str(self.rejected),
+            "refused": str(sum(self.refused.values())),
+            "refused_by_cause": json.dumps(dict(sorted(self.refused.items()))),
             "fragments": str(self.fragments),
             "incomplete": str(self.incomplete + len(self._reassembler)),
             "bridge_dropped": str(self.bridge_dropped),

@@ -3,6 +3,7 @@
 from qswarm_net.transport._auth import (
     AUTH_CAUSES,
     CHANNEL_SIGNER,
+    NONCE_BYTES,
     FrameAuth,
     ReplayWindow,
     mac_key_for,
@@ -66,6 +67,7 @@ __all__ = [
     "DEFAULT_SWARM",
     "EDGES_MS",
     "FAMILY_QOS",
+    "NONCE_BYTES",
     "REJECTION_CAUSES",
     "SWARM_ENV",
     "Bus",

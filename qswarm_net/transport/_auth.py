@@ -71,9 +71,9 @@ __all__ = [
     "AUTH_CAUSES",
     "BLOCK_BYTES",
     "CHANNEL_SIGNER",
-    "NONCE_BYTES",
     "COUNTER_EPOCH_S",
     "MAC",
+    "NONCE_BYTES",
     "SHORT_MAC",
     "SHORT_TAG_MTU",
     "SIGN",
@@ -274,11 +274,14 @@ class FrameAuth:
             self._denied = self.revoked()
         return self._denied
 
-    def can_send(self, node: int, key: str) -> bool:
-        """Whether this process holds the key that `node`'s samples on `key` need."""
+    def can_send(self, node: int | None, key: str) -> bool:
+        """Whether this process holds the key that `node`'s samples on `key` need (`node`
+        None: the node the key names, as `seal_named` tags)."""
         rule = self._scheme(key)
         if rule is None:
             return False
+        if node is None:
+            node = rule[0]
         return (self._mac_key(rule[2]) if rule[1] else self._signer(node)) is not None
 
     # -- sending ------------------------------------------------------------------------

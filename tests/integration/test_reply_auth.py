@@ -12,7 +12,7 @@ from qswarm_net.security import init_secure, plan
 from qswarm_net.security._tags import frame_auth
 from qswarm_net.transport import SessionConfig, open_session
 
-from testkit import free_port
+from testkit import free_port, wait_matching
 
 pytestmark = pytest.mark.asyncio
 
@@ -61,3 +61,41 @@ async def test_only_replies_tagged_over_the_querys_nonce_by_their_node_are_kept(
         forger.undeclare()
     assert dict(observer.commons.rejected) == {"auth_bad_tag": 1}
     assert dict(coordinator.commons.rejected) == {"auth_missing": 1, "auth_bad_tag": 1}
+
+
+async def test_a_secure_tap_shows_only_frames_tagged_by_their_sender(tmp_path):
+    import asyncio
+    import time
+
+    from protocol import MissionComplete, encode
+    from qswarm_net.cli._live import Tap
+
+    folder = init_secure(tmp_path / "keys", plan(robots=1))
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    coordinator = frame_auth(folder, ["coordinator"])
+    glob = keys.global_key("default")
+    async with (open_session(SessionConfig(listen=(endpoint,))) as sender,
+                open_session(SessionConfig(mode="client", connect=(endpoint,))) as watcher):
+        tap = Tap(watcher.zenoh, glob, auth=frame_auth(folder, ["observer"]))
+        await wait_matching(sender, glob)
+        frame = encode(MissionComplete(3, True), 0, 1, time.time_ns())
+        tag = coordinator.seal(0, glob, frame, None)
+        sender.put_raw(glob, frame, attachment=tag)
+        sender.put_raw(glob, frame, attachment=tag)                          # replayed
+        sender.put_raw(glob, encode(MissionComplete(4, True), 0, 2, time.time_ns()))  # no tag
+        sender.put_raw(glob, frame, attachment=b"\xa7" + bytes(70))          # forged
+        last = encode(MissionComplete(5, True), 0, 3, time.time_ns())  # the genuine last one
+        sender.put_raw(glob, last, attachment=coordinator.seal(0, glob, last, None))
+
+        def until_last() -> list:
+            out = []
+            for got in tap.frames(time.monotonic() + 30.0):
+                out.append(got.data)
+                if got.data == last:
+                    return out
+            return out
+
+        frames = await asyncio.to_thread(until_last)
+        tap.close()
+    assert frames == [frame, last]
+    assert dict(tap.refused) == {"auth_replay": 1, "auth_missing": 1, "auth_bad_tag": 1}

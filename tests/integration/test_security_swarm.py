@@ -22,7 +22,7 @@ from protocol import (
     keys,
 )
 
-from testkit import clean_run, put_matched
+from testkit import clean_run, put_matched, read_mcap
 
 pytestmark = pytest.mark.asyncio
 
@@ -117,6 +117,10 @@ async def test_robot_2s_credentials_cannot_stop_steer_or_inflate_a_secure_swarm(
 
     topics = {row["topic"] for row in summarize(tmp_path / "run.mcap")["channels"]}
     assert {keys.global_key(swarm), keys.robot_key(swarm, "quantum", 3)} <= topics
+    # the recorder checked the tags too: robot 2's untagged forgeries were not written
+    recorder = read_mcap(tmp_path / "run.mcap").metadata["qswarm.recorder"]
+    assert set(json.loads(recorder["refused_by_cause"])) == {"auth_missing"}
+    assert int(recorder["refused"]) >= 1
 
     refused = await procs.supervisor.start(
         "replay", "replay", ["replay", str(tmp_path / "run.mcap"),
