@@ -113,12 +113,15 @@ class TxShaper:
             handle.cancel()
             self._sleep = None
 
-    async def send(self, frame: bytes, put: Put, *, arrival_s: float | None = None) -> bool:
+    async def send(self, frame: bytes, put: Put, *, arrival_s: float | None = None,
+                   extra_bytes: int = 0) -> bool:
         """Carry one frame; call put(payload, attachment) once per fragment on success.
 
         attachment is None for an unfragmented frame, else a 9-byte fragment header.
         `arrival_s` (modelled) is when the frame reaches the radio, default now; a later
         one waits for it (a load generator that schedules frames ahead of their time).
+        `extra_bytes`: what each fragment carries beside its payload (a secure swarm's auth
+        block, `qswarm_net.transport`), charged airtime as payload bytes are.
         Returns False if the frame was dropped (counted in stats.drops by cause). The
         ideal profile calls put(frame, None) at once, without yielding.
         Raises LinkError after close(), or for a frame needing more than 65 535 fragments.
@@ -139,7 +142,7 @@ class TxShaper:
         def on_air(index: int, end_s: float) -> None:
             put(*pieces[index])
 
-        return await self.shape([len(p) for p, _ in pieces], on_air,
+        return await self.shape([len(p) + extra_bytes for p, _ in pieces], on_air,
                                 arrival_s=arrival_s) is None
 
     async def shape(self, sizes: list[int], on_air: OnAir, *,

@@ -90,6 +90,7 @@ HEAD_BYTES = 7
 """Scheme byte and 48-bit counter."""
 BLOCK_BYTES = {scheme: HEAD_BYTES + n for scheme, n in TAG_BYTES.items()}
 """Bytes an auth block adds to a sample: 23 (MAC), 11 (short MAC), 71 (signature)."""
+MAX_BLOCK_BYTES = max(BLOCK_BYTES.values())
 SHORT_TAG_MTU = 242
 """Links whose frames are at most this many bytes (LoRa, BLE, ZigBee) carry short MACs."""
 COUNTER_EPOCH_S = 1_420_070_400
@@ -273,6 +274,16 @@ class FrameAuth:
             self._denied_at = t
             self._denied = self.revoked()
         return self._denied
+
+    def block_bytes(self, key: str, *, short: bool = False) -> int:
+        """The bytes of the auth block a sample on `key` carries (0 for a key that names no
+        signer): what a link charges airtime for beside the payload."""
+        rule = self._scheme(key)
+        if rule is None:
+            return 0
+        if not rule[1]:
+            return BLOCK_BYTES[SIGN]
+        return BLOCK_BYTES[SHORT_MAC if short or self.short_tags else MAC]
 
     def can_send(self, node: int | None, key: str) -> bool:
         """Whether this process holds the key that `node`'s samples on `key` need (`node`

@@ -387,7 +387,8 @@ class Bus:
         if self._tx is None:
             self._put_now(pub, key, frame)
             return True
-        return await self._tx.send(frame, lambda payload, att: self._put(pub, key, payload, att))
+        return await self._tx.send(frame, lambda payload, att: self._put(pub, key, payload, att),
+                                   extra_bytes=self._block_bytes(key))
 
     def send(self, message: Any, *, to: int | None = None) -> None:
         """`publish` without waiting, for synchronous handlers: on the `ideal` link the
@@ -403,7 +404,14 @@ class Bus:
         if self._tx is None:
             self._put_now(pub, key, frame)
             return
-        self._track(self._tx.send(frame, lambda payload, att: self._put(pub, key, payload, att)))
+        self._track(self._tx.send(frame, lambda payload, att: self._put(pub, key, payload, att),
+                                  extra_bytes=self._block_bytes(key)))
+
+    def _block_bytes(self, key: str) -> int:
+        """The auth block each fragment on `key` carries (0 without frame tags): charged
+        airtime by the link model (docs/links.md)."""
+        auth = self._auth
+        return 0 if auth is None else auth.block_bytes(key, short=self._short)
 
     def _put_now(self, pub: Any, key: str, frame: bytes) -> None:
         auth = self._auth

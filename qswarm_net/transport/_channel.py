@@ -35,6 +35,7 @@ import msgpack
 from protocol import ProtocolError, keys
 from qswarm_net.errors import ExitCode, LinkError, TransportError
 from qswarm_net.links import Fragmenter
+from qswarm_net.transport._auth import MAX_BLOCK_BYTES
 
 if TYPE_CHECKING:
     from qswarm_net.links import LinkProfile, LinkStats
@@ -148,7 +149,8 @@ def encode_jobs(jobs: list[Job]) -> bytes:
 def decode_jobs(payload: bytes, *, mtu: int | None) -> list[Job]:
     """The jobs of one batch; ProtocolError names what is wrong with a malformed one.
 
-    A fragment size must be 1..`mtu` bytes (any positive size when `mtu` is None).
+    A fragment size must be 1..`mtu` + `MAX_BLOCK_BYTES` bytes (a fragment and its auth
+    block; any positive size when `mtu` is None).
     """
     try:
         batch = msgpack.unpackb(payload, use_list=True)
@@ -157,7 +159,7 @@ def decode_jobs(payload: bytes, *, mtu: int | None) -> list[Job]:
     if not (isinstance(batch, list) and len(batch) == 2 and batch[0] == WIRE_VERSION
             and isinstance(batch[1], list) and len(batch[1]) <= MAX_JOBS):
         raise ProtocolError("channel", "job batch is not [1, [jobs]]")
-    limit = mtu if mtu is not None else 2**32
+    limit = mtu + MAX_BLOCK_BYTES if mtu is not None else 2**32
     for job in batch[1]:
         if not (isinstance(job, list) and len(job) == 4 and _is_uint32(job[0])
                 and _is_uint32(job[1]) and _is_time(job[2]) and isinstance(job[3], list)
@@ -336,16 +338,18 @@ class ChannelTx:
         self._fragmenter = Fragmenter(client.profile.max_payload_bytes)
         self._closed = False
 
-    async def send(self, frame: bytes, put: Any, *, arrival_s: float | None = None) -> bool:
+    async def send(self, frame: bytes, put: Any, *, arrival_s: float | None = None,
+                   extra_bytes: int = 0) -> bool:
         """As `TxShaper.send`: put(payload, attachment) per fragment once the channel
         carried it; False if the frame was dropped (counted in stats.drops by cause).
-        `arrival_s`: when the frame reaches the radio, modelled, default now."""
+        `arrival_s`: when the frame reaches the radio, modelled, default now;
+        `extra_bytes`: each fragment's auth block, charged airtime."""
         if self._closed:
             raise LinkError("send on a closed shared-channel radio")
         pieces = self._fragmenter.pieces(frame)
         client, stats, node = self.client, self.stats, self.node_id
         arrival = client.now() if arrival_s is None else arrival_s
-        job_id, job = client.submit(node, arrival, [len(p) for p, _ in pieces])
+        job_id, job = client.submit(node, arrival, [len(p) + extra_bytes for p, _ in pieces])
         end_s = arrival
         try:
             while True:

@@ -321,3 +321,19 @@ def test_rx_counts_received_delivered_and_lost() -> None:
     assert stats.frames_received == 1000
     assert stats.frames_delivered == len(got) == 1000 - stats.drops["loss"]
     assert 0 < stats.drops["loss"] < 1000
+
+
+def test_a_fragments_auth_block_is_charged_airtime_as_its_payload_is() -> None:
+    lora = profile("lora-sf7")
+
+    def airtime(extra: int) -> float:
+        async def main() -> float:
+            stats = LinkStats()
+            tx = TxShaper(lora, Medium(lora), node_id=1, stats=stats)
+            assert await tx.send(b"r" * 60, lambda p, a: None, extra_bytes=extra)
+            return stats.airtime_s
+        return run_virtual(main())
+
+    assert airtime(0) == pytest.approx(lora.airtime(60))
+    assert airtime(11) == pytest.approx(lora.airtime(71))  # a 4-byte MAC's block
+    assert lora.airtime(71) > lora.airtime(60)
