@@ -3,6 +3,7 @@
 from qswarm_net.transport._auth import (
     AUTH_CAUSES,
     CHANNEL_SIGNER,
+    MAX_BLOCK_BYTES,
     NONCE_BYTES,
     FrameAuth,
     ReplayWindow,
@@ -67,6 +68,7 @@ __all__ = [
     "DEFAULT_SWARM",
     "EDGES_MS",
     "FAMILY_QOS",
+    "MAX_BLOCK_BYTES",
     "NONCE_BYTES",
     "REJECTION_CAUSES",
     "SWARM_ENV",

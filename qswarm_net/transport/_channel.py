@@ -35,7 +35,6 @@ import msgpack
 from protocol import ProtocolError, keys
 from qswarm_net.errors import ExitCode, LinkError, TransportError
 from qswarm_net.links import Fragmenter
-from qswarm_net.transport._auth import MAX_BLOCK_BYTES
 
 if TYPE_CHECKING:
     from qswarm_net.links import LinkProfile, LinkStats
@@ -146,11 +145,11 @@ def encode_jobs(jobs: list[Job]) -> bytes:
     return msgpack.packb([WIRE_VERSION, jobs], use_bin_type=True)
 
 
-def decode_jobs(payload: bytes, *, mtu: int | None) -> list[Job]:
+def decode_jobs(payload: bytes, *, mtu: int | None, block_bytes: int = 0) -> list[Job]:
     """The jobs of one batch; ProtocolError names what is wrong with a malformed one.
 
-    A fragment size must be 1..`mtu` + `MAX_BLOCK_BYTES` bytes (a fragment and its auth
-    block; any positive size when `mtu` is None).
+    A fragment size must be 1..`mtu` + `block_bytes` bytes (a fragment and, in a secure
+    swarm, its auth block: `MAX_BLOCK_BYTES`); any positive size when `mtu` is None.
     """
     try:
         batch = msgpack.unpackb(payload, use_list=True)
@@ -159,7 +158,7 @@ def decode_jobs(payload: bytes, *, mtu: int | None) -> list[Job]:
     if not (isinstance(batch, list) and len(batch) == 2 and batch[0] == WIRE_VERSION
             and isinstance(batch[1], list) and len(batch[1]) <= MAX_JOBS):
         raise ProtocolError("channel", "job batch is not [1, [jobs]]")
-    limit = mtu + MAX_BLOCK_BYTES if mtu is not None else 2**32
+    limit = mtu + block_bytes if mtu is not None else 2**32
     for job in batch[1]:
         if not (isinstance(job, list) and len(job) == 4 and _is_uint32(job[0])
                 and _is_uint32(job[1]) and _is_time(job[2]) and isinstance(job[3], list)
