@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import logging
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -55,11 +56,38 @@ class GatewayConfig:
 
 
 class _Round:
-    """One round's reports at a gateway: ids, states, positions, proximities."""
+    """One round's reports at a gateway, in arrays that grow by doubling: ids, states
+    (n, d), positions (n, 2), proximities; `seen` the ids, for the duplicate check."""
 
-    def __init__(self) -> None:
-        self.ids: dict[int, tuple[np.ndarray, float, float, float]] = {}
+    def __init__(self, d: int, capacity: int) -> None:
+        capacity = max(capacity, 8)
+        self.n = 0
+        self.ids = np.empty(capacity, dtype=np.uint32)
+        self.psis = np.empty((capacity, d), dtype=np.complex128)
+        self.xy = np.empty((capacity, 2), dtype=np.float64)
+        self.proximity = np.empty(capacity, dtype=np.float64)
+        self.seen: set[int] = set()
         self.first: float | None = None
+
+    def add(self, robot_id: int, psi: np.ndarray, x: float, y: float, proximity: float) -> None:
+        n = self.n
+        if n == self.ids.shape[0]:
+            grow = 2 * n
+            self.ids = np.resize(self.ids, grow)
+            self.psis = np.resize(self.psis, (grow, self.psis.shape[1]))
+            self.xy = np.resize(self.xy, (grow, 2))
+            self.proximity = np.resize(self.proximity, grow)
+        self.ids[n] = robot_id
+        self.psis[n] = psi
+        self.xy[n] = (x, y)
+        self.proximity[n] = proximity
+        self.seen.add(robot_id)
+        self.n = n + 1
+
+    def sorted(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(ids, states, positions, proximities) in ascending id order, one array each."""
+        order = np.argsort(self.ids[: self.n], kind="stable")
+        return (self.ids[order], self.psis[order], self.xy[order], self.proximity[order])
 
 
 class Gateway:
@@ -80,6 +108,8 @@ class Gateway:
         self._wake = asyncio.Event()
         self._stop = asyncio.Event()
         self.listening = asyncio.Event()
+        self.on_partial: Callable[[int], None] | None = None
+        """Called with the round after each partial is sent (the process's status)."""
 
     def stop(self) -> None:
         """End `run()`."""
@@ -115,11 +145,14 @@ class Gateway:
         if report.round not in (self.round_k, self.round_k + 1):
             self.counters["stale"] += 1
             return
-        pending = self._rounds.setdefault(report.round, _Round())
-        if sender in pending.ids:
+        pending = self._rounds.get(report.round)
+        if pending is None:
+            pending = self._rounds[report.round] = _Round(self.encoding.dim,
+                                                          len(self._members))
+        if sender in pending.seen:
             self.counters["duplicate"] += 1
             return
-        pending.ids[sender] = (report.amplitudes, report.x, report.y, report.proximity)
+        pending.add(sender, report.amplitudes, report.x, report.y, report.proximity)
         if pending.first is None:
             pending.first = asyncio.get_running_loop().time()
         self._wake.set()
@@ -157,8 +190,9 @@ class Gateway:
             while not self._stop.is_set():
                 pending = self._rounds.get(self.round_k)
                 wait = None
-                if pending is not None and pending.ids:
-                    complete = self._members <= pending.ids.keys()
+                if pending is not None and pending.n:
+                    complete = (pending.n >= len(self._members)
+                                and self._members <= pending.seen)
                     assert pending.first is not None
                     left = pending.first + self.config.wait_s - loop.time()
                     if complete or left <= 0:
@@ -177,14 +211,10 @@ class Gateway:
                 sub.close()
 
     async def _send(self, k: int, pending: _Round) -> None:
-        """Round k's partial from `pending`; the gateway moves on to round k + 1."""
+        """Round k's partial from `pending` (array sums, no loop over the robots); the
+        gateway moves on to round k + 1."""
         cfg = self.config
-        ids = np.array(sorted(pending.ids), dtype=np.uint32)
-        rows = [pending.ids[i] for i in ids.tolist()]
-        d = self.encoding.dim
-        psis = np.array([r[0] for r in rows], dtype=np.complex128).reshape(-1, d)
-        xy = np.array([(r[1], r[2]) for r in rows], dtype=np.float64).reshape(-1, 2)
-        prox = np.array([r[3] for r in rows], dtype=np.float64)
+        ids, psis, xy, prox = pending.sorted()
         sums = site_sums(self.encoding, psis, xy, prox, arena=cfg.arena, target=cfg.target,
                          sighting=cfg.sighting)
         message = partial_message(k, cfg.site, self.encoding, ids, sums, self._rate)
@@ -195,3 +225,12 @@ class Gateway:
             self.counters["partials"] += 1
         else:
             self.counters["partial_dropped"] += 1
+        if self.on_partial is not None:
+            self.on_partial(k)
+
+    def status(self) -> dict:
+        """What the gateway's queryable answers: its site, the round it collects, its
+        members, and its counters."""
+        cfg = self.config
+        return {"site": cfg.site, "sites": cfg.sites, "round": self.round_k,
+                "members": len(self._members), "counters": dict(self.counters)}

@@ -12,6 +12,7 @@ Layout (`<s>` a swarm name, `<id>` a robot id in decimal, 0 = the coordinator):
     qswarm/<s>/coordinator/state    the coordinator's state (queryable)
     qswarm/<s>/coordinator/mission  the mission's parameters (queryable, JSON)
     qswarm/<s>/host/<name>          a process hosting robots: their last reports (queryable)
+    qswarm/<s>/gateway/<site>       a site's gateway: its state (queryable, JSON)
 
 A robot's node name (`robot_name`: `robot-<id>`) is the key chunk of its process's host
 queryable and of its channel client, and its certificate's common name in a secure swarm.
@@ -54,6 +55,8 @@ __all__ = [
     "channel_job_pattern",
     "channel_pattern",
     "family_pattern",
+    "gateway_key",
+    "gateway_pattern",
     "global_key",
     "host_key",
     "host_pattern",
@@ -197,6 +200,18 @@ def host_key(swarm: str, name: str) -> str:
     `name` is one key chunk of A-Z a-z 0-9 _ - (as a swarm name). Raises ProtocolError.
     """
     return f"{_prefix(swarm)}host/{_chunk('host', name)}"
+
+
+def gateway_key(swarm: str, site: int) -> str:
+    """`qswarm/<swarm>/gateway/<site>`, the queryable of site `site`'s gateway (gateway
+    mode): its state as JSON, which the coordinator waits for before it starts a mission.
+    Raises ProtocolError for a bad swarm or site."""
+    return f"{_prefix(swarm)}gateway/{_id('site', site)}"
+
+
+def gateway_pattern(swarm: str) -> str:
+    """`qswarm/<swarm>/gateway/*`: every gateway of the swarm."""
+    return f"{_prefix(swarm)}gateway/*"
 
 
 def _chunk(what: str, name: str) -> str:

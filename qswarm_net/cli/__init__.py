@@ -23,6 +23,8 @@ COMMANDS: tuple[tuple[str, str, str], ...] = (
     ("coordinator", "coordinator_cmd",
      "the global node alone: waits for N robots, runs a mission"),
     ("agents", "agents_cmd", "many robot agents in one process, on one session"),
+    ("gateway", "gateway_cmd", "the gateway of one site: its robots' reports summed for the "
+     "coordinator"),
     ("channel", "channel_cmd", "the shared radio channel of a swarm split over processes"),
     ("launch", "launch_cmd", "a router, a coordinator and K agents processes, supervised"),
     ("secure", "secure_cmd", "certificates, keys and Zenoh configs for a secure swarm"),

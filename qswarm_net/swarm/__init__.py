@@ -38,6 +38,7 @@ from qswarm_net.swarm._errors import (
     JoinError,
     MissionMismatchError,
 )
+from qswarm_net.swarm._gateway import check_site, run_gateway, wait_for_gateways
 from qswarm_net.swarm._histogram import dense, percentiles
 from qswarm_net.swarm._host import host_report, host_warning
 from qswarm_net.swarm._ids import (
@@ -111,6 +112,7 @@ __all__ = [
     "check_listen_ports",
     "check_processes",
     "check_robot_constructors",
+    "check_site",
     "complex_rows",
     "coordinator_config",
     "default_log_dir",
@@ -140,9 +142,11 @@ __all__ = [
     "run_channel",
     "run_coordinator",
     "run_description",
+    "run_gateway",
     "run_router",
     "run_swarm",
     "serve_channel",
     "split_ids",
     "swarm_ids",
+    "wait_for_gateways",
 ]

@@ -1,7 +1,8 @@
 """The global node alone in its process: what `qswarm coordinator` runs.
 
-It announces the mission (`qswarm/<s>/coordinator/mission`), waits for the robots within
-the join timeout, and runs the mission. A coordinator that starts while robots are in the
+It announces the mission (`qswarm/<s>/coordinator/mission`), waits for the mission's
+gateways (gateway mode: `qswarm gateway`, one process a site) and the robots within the join
+timeout, and runs the mission. A coordinator that starts while robots are in the
 middle of a mission (its predecessor died) learns the round and the membership from the
 swarm itself: the liveliness tokens give the members, the robot hosts' queryables give the
 round and the reports of it, and the mission goes on from there.
@@ -29,7 +30,7 @@ from qswarm_net.swarm._assembly import (
     run_description,
 )
 from qswarm_net.swarm._errors import JoinError
-from qswarm_net.swarm._gateway import HostedGateways
+from qswarm_net.swarm._gateway import wait_for_gateways
 from qswarm_net.swarm._join import join_channel, join_session
 from qswarm_net.swarm._mission import Mission
 from qswarm_net.swarm._round_trip import RoundTrips
@@ -156,9 +157,9 @@ async def run_coordinator(
                                timeout=mission.join_timeout)
         bus = session.open_bus(COORDINATOR_ID, link=link, role="coordinator")
         declare_announcement(bus, mission, link)
-        gateways = HostedGateways(mission, link)  # gateway mode: the sites' gateways here
-        await gateways.start(session)
-        stack.push_async_callback(gateways.aclose)
+        if mission.gateways:  # gateway mode: every site's gateway listens before a start
+            await wait_for_gateways(session, mission.gateways, timeout=mission.join_timeout,
+                                    say=say)
         bus.members()  # starts watching liveliness now
         resume = await learn_resume_point(session)
         if resume is not None:  # wait until the watch has caught up with the snapshot

@@ -18,6 +18,11 @@ from pathlib import Path
 from qswarm_net.errors import ConfigError, ExitCode
 from qswarm_net.swarm._host import host_report
 from qswarm_net.swarm._ids import format_ids, split_ids
+from qswarm_net.swarm._launch_gateways import (
+    gateway_restarts_key,
+    restart_gateways,
+    start_gateway,
+)
 from qswarm_net.swarm._merge import merge_results
 from qswarm_net.swarm._mission import Mission
 from qswarm_net.swarm._supervisor import Child, Supervisor, tail
@@ -46,6 +51,9 @@ class LaunchConfig:
 
     def __post_init__(self) -> None:
         split_ids(self.mission.robots, self.processes)  # raises ConfigError("processes")
+        if self.secure is not None and self.mission.gateways:
+            raise ConfigError("gateways", "a secure swarm has no gateway identities yet "
+                                          "(docs/security.md): leave --gateways out")
 
     @property
     def mission_file(self) -> Path:
@@ -107,6 +115,7 @@ class _Launch:
         self.channel: Child | None = None
         self.coordinator: Child | None = None
         self.agents: list[Child] = []
+        self.gateways: dict[int, Child] = {}
         self.restarts = {"router": 0, "coordinator": 0}
 
     def _name(self, role: str) -> str:
@@ -149,6 +158,11 @@ class _Launch:
             args += ["--record", record, *(["--force"] if cfg.record_overwrite else [])]
         self.coordinator = await self.supervisor.start("coordinator", name, args, json=out)
 
+    async def start_gateways(self) -> None:
+        """Gateway mode: one `qswarm gateway` process a site (`_launch_gateways`)."""
+        for site in range(self.cfg.mission.gateways):
+            self.gateways[site] = await start_gateway(self, site)
+
     async def start_agents(self) -> None:
         cfg = self.cfg
         for k, ids in enumerate(split_ids(cfg.mission.robots, cfg.processes), start=1):
@@ -171,7 +185,8 @@ class _Launch:
         restarts are left: CONFIG and UNREACHABLE are refusals that a restart would only repeat."""
         crashed = child.exit_code is not None and (child.exit_code < 0
                                                    or child.exit_code == ExitCode.FAILURE)
-        return crashed and not child.expected_end and self.restarts[child.role] < MAX_RESTARTS
+        restarts = self.restarts.get(gateway_restarts_key(self, child) or child.role, 0)
+        return crashed and not child.expected_end and restarts < MAX_RESTARTS
 
     async def supervise(self, stop: asyncio.Event, say: Callable[[str], None]) -> bool:
         """Until the coordinator ends for good or `stop` is set; True if interrupted.
@@ -185,7 +200,8 @@ class _Launch:
             while True:
                 assert self.router is not None and self.coordinator is not None
                 waits = [stopper, self.coordinator.waiter, self.router.waiter,
-                         None if self.channel is None else self.channel.waiter]
+                         None if self.channel is None else self.channel.waiter,
+                         *(g.waiter for g in self.gateways.values() if g.exit_code is None)]
                 await asyncio.wait([w for w in waits if w is not None],
                                    return_when=asyncio.FIRST_COMPLETED)
                 if stop.is_set():
@@ -199,6 +215,8 @@ class _Launch:
                     say(f"restarting the router on {self.cfg.router}")
                     await self.start_router()
                     self.write_listing()
+                    continue
+                if await restart_gateways(self, say):
                     continue
                 if self.coordinator.exit_code is None:
                     if self.router.exit_code is not None:  # a router that will not restart
@@ -250,10 +268,13 @@ async def launch(
         await run.start_router()
         await run.start_channel()
         await run.start_coordinator()
+        await run.start_gateways()
         await run.start_agents()
         run.write_listing()
         say(f"swarm {cfg.mission.swarm}: router on {cfg.router}, a coordinator and "
-            f"{cfg.processes} agents processes; logs in {cfg.log_dir}")
+            f"{cfg.processes} agents processes"
+            f"{f', {cfg.mission.gateways} gateways' if cfg.mission.gateways else ''}"
+            f"; logs in {cfg.log_dir}")
         interrupted = await run.supervise(stop, say)
         coordinator, agents = run.coordinator, run.agents
         assert coordinator is not None

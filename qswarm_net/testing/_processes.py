@@ -102,6 +102,17 @@ class ProcessSwarm:
         return await self.supervisor.start("agents", name, args, robots=parse_ids(ids),
                                            json=out, prefix=prefix)
 
+    async def start_gateway(self, site: int, *extra: str,
+                            connect: Sequence[str] | None = None,
+                            prefix: Sequence[str] = ()) -> Any:
+        """`qswarm gateway --site K --json <log_dir>/<name>.json ...extra` (gateway mode:
+        `extra` gives the mission, with `--gateways`)."""
+        name = self._name(f"gateway-{site}")
+        out = self.log_dir / f"{name}.json"
+        args = ["gateway", "--site", str(site), "--json", str(out), *self._common(connect),
+                *extra]
+        return await self.supervisor.start("gateway", name, args, json=out, prefix=prefix)
+
     async def start_swarm(self, *robot_flags: str, robots: int, processes: int,
                           mission: Sequence[str] = ()) -> tuple[Any, list[Any]]:
         """A router, a coordinator (`robot_flags` + `mission` flags) and `processes` agents
