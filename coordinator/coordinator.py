@@ -809,11 +809,41 @@ class Coordinator:
         step = self.config.step_s if self.config.paced and self.table.round_k > 0 else 0.0
         if self.config.deadline_s is not None:
             return self.config.deadline_s + step
+        if self.partials is not None:  # gateway mode: one RoundUpdate; a partial a site
+            sites = self.partials.sites
+            return step + round_deadline(
+                self.bus.link, robots, report_bytes=self._report_bytes,
+                update_bytes=self._round_update_bytes(), updates=2, relays=sites,
+                relay_bytes=self._partial_bytes(-(-robots // sites)))
         broadcast = self.config.broadcast
         update_bytes = self._mixing_bytes(robots if broadcast else 1)
         updates = (1 if broadcast else max(robots, 1)) + 2  # + RoundSummary + TargetCloud
         return step + round_deadline(self.bus.link, robots, report_bytes=self._report_bytes,
                                      update_bytes=update_bytes, updates=updates)
+
+    def _round_update_bytes(self) -> int:
+        """Frame size of a RoundUpdate (gateway mode) with nobody unheard or excluded."""
+        size = self._update_bytes.get(-1)
+        if size is None:
+            none = np.zeros(0, dtype=np.uint32)
+            msg = RoundUpdate(0, 0.5, complex_bytes(self.target_psi), 0.5, 0.0, 1.0, 1.0,
+                              0.0, 0.0, 1.0, none, none)
+            size = self._update_bytes[-1] = len(encode(msg, 0, 0, time.time_ns()))
+        return size
+
+    def _partial_bytes(self, reporters: int) -> int:
+        """Frame size of a site's PartialDensity covering `reporters` robots."""
+        size = self._update_bytes.get(-2 - reporters)  # beside the updates' sizes
+        if size is not None:
+            return size
+        d = self.encoding.dim
+        zeros = complex_bytes(np.zeros((d, d), dtype=np.complex128))
+        ids = np.arange(2**16, 2**16 + reporters, dtype=np.uint32)  # the wider id form
+        msg = PartialDensity(0, 0, self.encoding, zeros, float(reporters), ids, 0.0, 0.0,
+                             0.0, zeros, 0.0, 0, 0.0, 0)
+        size = self._update_bytes[-2 - reporters] = len(encode(msg, 2**32 - 1, 0,
+                                                              time.time_ns()))
+        return size
 
     def _wall_wait(self, deadline_s: float) -> float:
         cfg = self.config

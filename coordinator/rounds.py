@@ -33,6 +33,8 @@ def round_deadline(
     update_bytes: int,
     updates: int = 1,
     margin: float = DEADLINE_MARGIN,
+    relays: int = 0,
+    relay_bytes: int = 0,
 ) -> float:
     """Modelled seconds a round waits for its reports on `profile` with `robots` robots.
 
@@ -46,11 +48,15 @@ def round_deadline(
     faster than its own duty cycle lets it; plus the latency tail of both legs,
     2 * the link's 99th-percentile latency beyond airtime (a mean-based deadline would cut
     off the slow reports of a long-tailed link such as Wi-Fi, whose p99 is ~80x its
-    median). 0 on the ideal link. The real wait is this divided by `profile.time_scale`.
-    Raises ConfigError for a bad count or size.
+    median). Gateway mode adds a third leg: `relays` partials (one a site) of `relay_bytes`
+    that the gateways send once their sites' reports are in, sharing the medium as the
+    reports do (max(relays / medium_capacity, 1 / max_rate) + expected_delay), and its
+    latency tail. 0 on the ideal link. The real wait is this divided by
+    `profile.time_scale`. Raises ConfigError for a bad count or size.
     """
     for name, value, low in (("robots", robots, 0), ("report_bytes", report_bytes, 0),
-                             ("update_bytes", update_bytes, 0), ("updates", updates, 1)):
+                             ("update_bytes", update_bytes, 0), ("updates", updates, 1),
+                             ("relays", relays, 0), ("relay_bytes", relay_bytes, 0)):
         check_whole(name, value, low)
     check_number("margin", margin, lo=1.0)
     down_rate = profile.max_rate(update_bytes)
@@ -64,7 +70,18 @@ def round_deadline(
         uplink = robots / capacity
     if robots and math.isfinite(own_rate):
         uplink = max(uplink, 1.0 / own_rate)
-    return margin * (downlink + uplink) + 2.0 * profile.latency_quantile(TAIL_QUANTILE)
+    tails = 2.0
+    if relays:
+        relay_capacity = profile.medium_capacity(relay_bytes)
+        relay_rate = profile.max_rate(relay_bytes)
+        relay = 0.0
+        if math.isfinite(relay_capacity):
+            relay = relays / relay_capacity
+        if math.isfinite(relay_rate):
+            relay = max(relay, 1.0 / relay_rate)
+        uplink += relay + profile.expected_delay(relay_bytes)
+        tails = 3.0
+    return margin * (downlink + uplink) + tails * profile.latency_quantile(TAIL_QUANTILE)
 
 
 @dataclass(frozen=True, slots=True)

@@ -51,6 +51,26 @@ def test_the_deadline_grows_with_the_swarm_and_with_per_robot_updates():
         assert per_robot > round_deadline(link, 100, report_bytes=103, update_bytes=54, updates=3)
 
 
+def test_gateway_mode_adds_the_partials_leg_and_its_tail_to_the_deadline():
+    import math
+    from statistics import NormalDist
+
+    wifi = profile("wifi")
+    n, report, update, sites, partial = 20, 103, 200, 4, 700
+    flat = round_deadline(wifi, n, report_bytes=report, update_bytes=update, margin=1.0)
+    lat = wifi.latency
+    p99 = lat.median_s * math.exp(lat.sigma * NormalDist().inv_cdf(0.99))
+    relay = (max(sites / wifi.medium_capacity(partial), 1.0 / wifi.max_rate(partial))
+             + wifi.expected_delay(partial))
+    assert round_deadline(wifi, n, report_bytes=report, update_bytes=update, margin=1.0,
+                          relays=sites, relay_bytes=partial) == \
+        pytest.approx(flat + relay + p99)
+    ble = profile("ble")  # a partial of hundreds of bytes is many BLE fragments
+    assert round_deadline(ble, 4, report_bytes=report, update_bytes=update, relays=2,
+                          relay_bytes=partial) > 2 * round_deadline(
+        ble, 4, report_bytes=report, update_bytes=update)
+
+
 def test_the_deadline_is_the_margin_times_downlink_plus_uplink_plus_the_tail_on_wifi():
     import math
     from statistics import NormalDist
