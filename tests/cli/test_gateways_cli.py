@@ -36,3 +36,15 @@ def test_gateways_with_a_strategy_without_quantum_states_is_refused(tmp_path):
                       timeout=TIMEOUT)
     assert proc.returncode == 2
     assert "gateways" in proc.stderr
+
+
+def test_a_gateway_refuses_a_site_the_mission_has_not():
+    proc = run_qswarm("gateway", "--site", "2", "--gateways", "2", timeout=TIMEOUT)
+    assert proc.returncode == 2 and "site: 2 is not a site" in proc.stderr
+
+
+def test_a_coordinator_without_its_gateways_names_the_missing_sites():
+    proc = run_qswarm("coordinator", *MISSION, "--gateways", "2", "--join-timeout", "0.5",
+                      "-l", free_endpoint(), timeout=TIMEOUT)
+    assert proc.returncode == 3, proc.stderr
+    assert "0 of 2 gateways answered within 0.5 s (missing sites: 0, 1)" in proc.stderr

@@ -63,6 +63,19 @@ def test_gateways_need_broadcast_updates_and_a_strategy_whose_gamma_is_local():
     assert caught.value.field == "gateways"
 
 
+def test_a_gateways_site_is_one_of_the_missions():
+    from qswarm_net.swarm import check_site
+
+    with pytest.raises(ConfigError) as caught:
+        check_site(Mission.checked(robots=4), 0)
+    assert caught.value.field == "gateways"
+    for site in (-1, 2, True):
+        with pytest.raises(ConfigError) as caught:
+            check_site(Mission.checked(robots=4, gateways=2), site)
+        assert caught.value.field == "site"
+    check_site(Mission.checked(robots=4, gateways=2), 1)
+
+
 @pytest.mark.asyncio
 async def test_a_stale_or_duplicate_partial_is_refused_and_counted():
     swarm_name = f"gw{next(_names)}"
