@@ -197,66 +197,175 @@ class Fanout:
             self._push_many(items)
 
 
+EXACT_KEYS = 64
+"""Most exact keys of one family a `KeyGroup` declares one Zenoh subscriber each for; past
+that it declares the family's wildcard instead (one subscriber, and the family's traffic of
+the whole swarm, dropped on Zenoh's thread where nobody here listens)."""
+
+
 class KeyGroup:
-    """One Zenoh subscriber on a family's wildcard (`qswarm/<s>/<family>/*`) that serves
-    many exact keys of that family (`.../<family>/<id>`), one `Fanout` each.
+    """The exact keys of one family (`.../<family>/<id>`) that this session's nodes listen
+    to, one `Fanout` each, and the few Zenoh subscribers that bring them their frames from
+    other sessions.
 
     Zenoh's cost to declare an entity grows with the entities already declared (with
     zenoh 1.x, some 0.07 ms more per 1 000 subscribers on each new one), so 10 000 robots
-    that each subscribe to their own update key and to their neighbours' positions and
-    intents (30 000 keys) would spend minutes declaring. Grouped, a process declares one
-    subscriber per family, and a sample finds its key's receivers with one dict look-up on
-    Zenoh's thread; a sample on a key nobody here listens to is dropped there, before its
-    payload is copied. The cost: a process receives the family's traffic of the whole
-    swarm once any of its nodes listens to one key of it.
+    that each declared their own update key and their neighbours' position and intent keys
+    (30 000 keys) would spend minutes declaring. A group keeps the declarations few:
+
+    - Frames put by this session reach the group's receivers straight from the put
+      (`LocalPut`), never through Zenoh: the group's subscribers are declared for remote
+      origins only (`zenoh.Locality.REMOTE`), and the keys whose sender is a node of this
+      session (`sender_keyed` families: every family but the addressed updates) need no
+      subscriber at all.
+    - Every other key gets one subscriber of its own, as long as there are at most
+      `EXACT_KEYS` of them: a process then receives exactly the frames its nodes listen to
+      (a process hosting a neighbourhood of robots hears its few neighbours beyond it).
+    - Past `EXACT_KEYS`, one subscriber on the family's wildcard (`qswarm/<s>/<family>/*`)
+      replaces them, as long as the group has keys; a sample on a key nobody here listens
+      to is then dropped on Zenoh's thread, before its payload is copied.
+
+    A Zenoh sample finds its receivers with one dict look-up. `local`, `remote` and
+    `unheard` count the frames handed over from this session's own puts, those from
+    Zenoh, and those from Zenoh that nobody here listens to (dropped).
     """
 
-    __slots__ = ("_arrived", "_push_many", "children", "keyexpr", "subscriber")
+    __slots__ = ("_exact", "_wide", "children", "keyexpr", "local", "prefix", "remote",
+                 "sender_keyed", "unheard")
 
-    def __init__(self, keyexpr: str, push_many: Callable[[list[Item]], None], *,
-                 arrived: Callable[[int], None] | None = None) -> None:
-        self.keyexpr = keyexpr
-        self._push_many = push_many
-        self._arrived = arrived
+    def __init__(self, keyexpr: str, *, sender_keyed: bool) -> None:
+        self.keyexpr = keyexpr  # the family's wildcard
+        self.prefix = keyexpr[:-1]  # `qswarm/<s>/<family>/`
+        self.sender_keyed = sender_keyed
         self.children: dict[str, Fanout] = {}  # exact key -> its receivers
-        self.subscriber: Any = None
+        self._exact: dict[str, Any] = {}  # exact key -> its remote-only Zenoh subscriber
+        self._wide: Any = None  # the remote-only subscriber on the wildcard, once declared
+        self.local = 0
+        self.remote = 0
+        self.unheard = 0
 
-    def child(self, key: str) -> Fanout:
-        """The fan-out of the exact `key` (made on first use; it declares nothing)."""
+    def child(self, key: str, push_many: Callable[[list[Item]], None]) -> tuple[Fanout, bool]:
+        """The fan-out of the exact `key`, and whether it was made now (it declares
+        nothing: `cover` does)."""
         fanout = self.children.get(key)
-        if fanout is None:
-            fanout = Fanout(key, self._push_many, batched=False)
-            fanout.exact_key = key
-            self.children[key] = fanout
-        return fanout
+        if fanout is not None:
+            return fanout, False
+        fanout = Fanout(key, push_many, batched=False)
+        fanout.exact_key = key
+        self.children[key] = fanout
+        return fanout, True
 
-    def declare(self, zsession: Any) -> None:
+    @property
+    def declared(self) -> int:
+        """The Zenoh subscribers this group holds now."""
+        return len(self._exact) + (self._wide is not None)
+
+    @property
+    def wide(self) -> bool:
+        """Whether the family's wildcard serves the group (more than `EXACT_KEYS` keys)."""
+        return self._wide is not None
+
+    def cover(self, key: str, zsession: Any) -> None:
+        """Receive `key`'s frames from other sessions too (idempotent)."""
+        if self._wide is not None or key in self._exact:
+            return
         import zenoh
 
-        self.subscriber = zsession.declare_subscriber(
-            self.keyexpr, zenoh.handlers.Callback(self._on_sample, indirect=False))
+        if len(self._exact) < EXACT_KEYS:
+            fanout = self.children[key]
+            self._exact[key] = zsession.declare_subscriber(
+                key, zenoh.handlers.Callback(lambda sample: self._on_exact(fanout, sample),
+                                             indirect=False),
+                allowed_origin=zenoh.Locality.REMOTE)
+            return
+        # Too many keys for a subscriber each: the family's wildcard takes them all over.
+        # The exact subscribers hand nothing over once it is declared, so that a frame is
+        # not delivered twice (one in flight at that instant may be missed: this happens
+        # while nodes subscribe, not while a mission runs).
+        self._wide = zsession.declare_subscriber(
+            self.keyexpr, zenoh.handlers.Callback(self._on_wide, indirect=False),
+            allowed_origin=zenoh.Locality.REMOTE)
+        exact, self._exact = self._exact, {}
+        for sub in exact.values():
+            sub.undeclare()
 
-    def undeclare(self) -> None:
-        if self.subscriber is not None:
-            self.subscriber.undeclare()
-            self.subscriber = None
+    def uncover(self, key: str) -> None:
+        """Stop receiving `key`'s frames from other sessions (its sender is here now, or
+        nobody listens to it any more); the wildcard, once declared, stays until `close`."""
+        sub = self._exact.pop(key, None)
+        if sub is not None:
+            sub.undeclare()
 
-    def _on_sample(self, sample: Any) -> None:
-        """Zenoh's callback, on its receiving thread."""
+    def close(self) -> None:
+        """Undeclare every subscriber of the group."""
+        subs = [*self._exact.values(), *([] if self._wide is None else [self._wide])]
+        self._exact, self._wide = {}, None
+        for sub in subs:
+            sub.undeclare()
+
+    def put_here(self, key: str, payload: bytes, attachment: bytes | None) -> None:
+        """A frame this session put on `key`: straight to the key's receivers here."""
+        fanout = self.children.get(key)
+        if fanout is not None:
+            self.local += 1
+            fanout._hand_over([(fanout, key, payload, attachment)])
+
+    def _on_exact(self, fanout: Fanout, sample: Any) -> None:
+        """Zenoh's callback of one exact key, on its receiving thread."""
+        if self._wide is not None:  # the wildcard took over
+            return
+        try:
+            self.remote += 1
+            fanout._hand_over([sample_item(fanout, sample)])
+        except Exception:  # never let an exception unwind into Zenoh's thread
+            log.exception("dropping a sample on %s that could not be read", fanout.keyexpr)
+
+    def _on_wide(self, sample: Any) -> None:
+        """Zenoh's callback of the family's wildcard, on its receiving thread."""
         try:
             fanout = self.children.get(str(sample.key_expr))
-            if fanout is not None:
-                fanout._hand_over([sample_item(fanout, sample)])
+            if fanout is None:
+                self.unheard += 1
+                return
+            self.remote += 1
+            fanout._hand_over([sample_item(fanout, sample)])
         except Exception:  # never let an exception unwind into Zenoh's thread
             log.exception("dropping a sample on %s that could not be read", self.keyexpr)
-        finally:
-            if self._arrived is not None:
-                self._arrived(1)
+
+
+class LocalPut:
+    """A sender on one key of a `KeyGroup`'s family: the put goes to Zenoh (recorders,
+    tools and other processes see every frame), and to this session's own receivers of the
+    key straight from here, without Zenoh's round trip (the group's subscribers are for
+    remote origins only). The receivers get the same (key, payload, attachment) that Zenoh
+    would have handed them, on the putting thread as Zenoh's local delivery did: each
+    still applies its own link model, freshness rules and, in a secure swarm, tag check."""
+
+    __slots__ = ("_groups", "_inner", "_key", "_wildcard")
+
+    def __init__(self, inner: Any, key: str, wildcard: str, groups: dict[str, KeyGroup]
+                 ) -> None:
+        self._inner = inner
+        self._key = key
+        self._wildcard = wildcard
+        self._groups = groups
+
+    def put(self, payload: bytes, *, attachment: bytes | None = None) -> None:
+        self._inner.put(payload, attachment=attachment)
+        group = self._groups.get(self._wildcard)
+        if group is not None:
+            group.put_here(self._key, payload, attachment)
+
+    def undeclare(self) -> None:
+        self._inner.undeclare()
+
+    def __getattr__(self, name: str) -> Any:  # the Zenoh publisher's other methods
+        return getattr(self._inner, name)
 
 
 def group_of(keyexpr: str) -> str | None:
-    """The family wildcard that serves `keyexpr` in a `KeyGroup`, or None: only exact keys
-    of one sender or addressee (`qswarm/<s>/<family>/<id>`) are grouped."""
+    """The family wildcard that names `keyexpr`'s `KeyGroup`, or None: only exact keys of
+    one sender or addressee (`qswarm/<s>/<family>/<id>`) are grouped."""
     if "*" in keyexpr or "$" in keyexpr:
         return None
     try:

@@ -16,7 +16,7 @@ from qswarm_net.transport._bus_host import SessionCommons
 from qswarm_net.transport._config import SessionConfig
 from qswarm_net.transport._freshness import Freshness
 from qswarm_net.transport._inflight import CountedPut, LocalDeliveries, counts_deliveries
-from qswarm_net.transport._intake import Fanout, KeyGroup, group_of
+from qswarm_net.transport._intake import Fanout, KeyGroup, LocalPut, group_of
 from qswarm_net.transport._membership import Membership
 from qswarm_net.transport._qos import FAMILY_QOS, RAW_QOS, FamilyQos
 
@@ -68,6 +68,7 @@ class SwarmSession:
         self._bridge = ThreadBridge(loop, self._dispatch, capacity=config.queue_capacity)
         self._fanouts: dict[str, Fanout] = {}
         self._groups: dict[str, KeyGroup] = {}  # family wildcard -> its exact keys' fan-outs
+        self._hosted: dict[int, int] = {}  # node id -> open buses of it on this session
         self._publishers: dict[str, Any] = {}
         self._buses: set[Bus] = set()
         self._queryables: list[Any] = []
@@ -75,6 +76,7 @@ class SwarmSession:
                                            config.max_sources), auth=config.auth)
         self._membership: Membership | None = None
         self._closed = False
+        self._closing = False  # closing its buses: the keys they leave need no subscriber
         self._liveliness_sub: Any = None
         self._coordinator_sub: Any = None
         self._local: LocalDeliveries | None = (
@@ -199,16 +201,22 @@ class SwarmSession:
         `batched` asks for the batched intake (see `_intake`) when this is the first
         receiver of `keyexpr`; later receivers share the intake the first one chose.
         Without it, an exact key of one sender or addressee (`.../<family>/<id>`) is
-        served by its family's one Zenoh subscriber (`KeyGroup`) when the config groups
-        subscriptions (`SessionConfig.group_subscriptions`, the default), so that
-        declaring stays O(1) per key however many robots a process hosts.
+        served by its family's `KeyGroup` when the config groups subscriptions
+        (`SessionConfig.group_subscriptions`, the default): frames this session puts on it
+        come straight from the put, and Zenoh brings those of other sessions through a few
+        subscribers, so that declaring stays cheap however many robots a process hosts.
         """
         self._check_open()
         fanout = self._fanouts.get(keyexpr)
         if fanout is None:
-            group = None if batched or not self.config.group_subscriptions else group_of(keyexpr)
-            if group is not None:
-                self._group(group).child(keyexpr).add(receiver)
+            wildcard = (None if batched or not self.config.group_subscriptions
+                        else group_of(keyexpr))
+            if wildcard is not None:
+                group = self._group(wildcard)
+                child, new = group.child(keyexpr, self._bridge.push_many)
+                child.add(receiver)
+                if new and not self._sent_here(group, keyexpr):
+                    group.cover(keyexpr, self._z)
                 return
             fanout = Fanout(keyexpr, self._bridge.push_many, batched=batched,
                             arrived=self._arrived)
@@ -221,12 +229,42 @@ class SwarmSession:
     def _group(self, wildcard: str) -> KeyGroup:
         group = self._groups.get(wildcard)
         if group is None:
-            group = self._groups[wildcard] = KeyGroup(wildcard, self._bridge.push_many,
-                                                      arrived=self._arrived)
-            group.declare(self._z)
-            if self._local is not None:
-                self._local.subscribed(wildcard)
+            sender_keyed = keys.parse_key(wildcard[:-1] + "0").family != Family.UPDATE.value
+            group = self._groups[wildcard] = KeyGroup(wildcard, sender_keyed=sender_keyed)
         return group
+
+    def _sent_here(self, group: KeyGroup, key: str) -> bool:
+        """Whether `key`'s frames come from a node of this session only (its sender's)."""
+        return group.sender_keyed and int(key[len(group.prefix):]) in self._hosted
+
+    def _hosting(self, node_id: int, delta: int) -> None:
+        """A bus of `node_id` opened (+1) or closed (-1): the keys it sends on need no
+        Zenoh subscriber here while it is open (its frames come from its puts)."""
+        count = self._hosted.get(node_id, 0) + delta
+        if count > 0:
+            self._hosted[node_id] = count
+        else:
+            self._hosted.pop(node_id, None)
+        if (count > 0) is (count - delta > 0) or self._closing:
+            return
+        for group in self._groups.values():
+            key = f"{group.prefix}{node_id}"
+            if not group.sender_keyed or key not in group.children:
+                continue
+            if count > 0:
+                group.uncover(key)
+            else:
+                group.cover(key, self._z)
+
+    def intake_counts(self) -> dict[str, int]:
+        """Frames the key groups handed to this session's receivers: `local` from this
+        session's own puts (no Zenoh round trip), `remote` through Zenoh, `unheard` from
+        Zenoh on keys nobody here listens to (dropped); and `subscribers`, the Zenoh
+        subscribers the groups hold."""
+        groups = self._groups.values()
+        return {"local": sum(g.local for g in groups), "remote": sum(g.remote for g in groups),
+                "unheard": sum(g.unheard for g in groups),
+                "subscribers": sum(g.declared for g in groups)}
 
     def remove_receiver(self, keyexpr: str, receiver: Any) -> None:
         fanout = self._fanouts.get(keyexpr)
@@ -244,12 +282,12 @@ class SwarmSession:
         if child is None or not child.remove(receiver) or not child.empty:
             return
         del group.children[keyexpr]
+        if self._closed:
+            return
+        group.uncover(keyexpr)
         if not group.children:
             del self._groups[wildcard]
-            if self._local is not None:
-                self._local.unsubscribed(wildcard)
-            if not self._closed:
-                group.undeclare()
+            group.close()
 
     def publisher(self, key: str, family: Family | None) -> Any:
         """The (cached) sender of frames on `key`, with its family's QoS: a Zenoh publisher
@@ -264,6 +302,9 @@ class SwarmSession:
                 pub = KeyPut(self._z, key, qos.publisher_options())
             if self._local is not None:
                 pub = CountedPut(pub, key, self._local)
+            wildcard = group_of(key) if self.config.group_subscriptions else None
+            if wildcard is not None:  # this session's receivers of the key get it from here
+                pub = LocalPut(pub, key, wildcard, self._groups)
             self._publishers[key] = pub
         return pub
 
@@ -350,15 +391,19 @@ class SwarmSession:
             announce=announce,
         )
         self._buses.add(bus)
+        self._hosting(node_id, +1)
         return bus
 
     def forget_bus(self, bus: Bus) -> None:
-        self._buses.discard(bus)
+        if bus in self._buses:
+            self._buses.discard(bus)
+            self._hosting(bus.node_id, -1)
 
     async def aclose(self) -> None:
         """Close every bus, undeclare everything, close the Zenoh session."""
         if self._closed:
             return
+        self._closing = True
         if self._commons.channel is not None:
             self._commons.channel.close()  # frames waiting for the channel service end now
         for bus in list(self._buses):
@@ -369,7 +414,7 @@ class SwarmSession:
             fanout.undeclare()
         self._fanouts.clear()
         for group in self._groups.values():
-            group.undeclare()
+            group.close()
         self._groups.clear()
         for pub in self._publishers.values():
             try:
