@@ -43,3 +43,36 @@ async def test_a_seeded_swarm_on_a_lossy_link_runs_the_same_rounds_twice(
     assert first_messages == second_messages
     lost = sum(first_messages["dropped"].values())
     assert lost > 0, first_messages  # the link lost frames, the same ones both times
+
+
+async def _rounds_and_counts(swarm_factory, link: str, name: str, *, grouped: bool
+                             ) -> tuple[list[tuple], dict, dict]:
+    swarm = await swarm_factory(robots=6, link=link, seed=11, strategy="cptp", swarm=name,
+                                agent=QUIET_UNTIL_START,
+                                session_options={"group_subscriptions": grouped})
+    records = await swarm.run_rounds(ROUNDS + 1)
+    # the robots' positions as they reported them: the position state's D, distance to target
+    rounds = [(r.round, r.reports, r.missing, r.trace_distance, r.modelled_s,
+               r.position_distance, r.mean_distance_m) for r in records]
+    return rounds, swarm.stats()["messages"], swarm.swarm.hub.intake_counts()
+
+
+@pytest.mark.qswarm_clock("model")
+@pytest.mark.parametrize("link", ["ideal", "zigbee"])
+async def test_frames_to_the_own_process_skip_zenoh_and_change_nothing(swarm_factory, link):
+    """Neighbours in one process hear each other from the put (key groups) or back through
+    Zenoh (a subscriber per key): the same rounds, positions and link losses."""
+    name = f"local-delivery-{link}"
+    via_zenoh = await _rounds_and_counts(swarm_factory, link, name, grouped=False)
+    direct = await _rounds_and_counts(swarm_factory, link, name, grouped=True)
+    assert [r[:3] for r in direct[0]] == [r[:3] for r in via_zenoh[0]]
+    assert [x for r in direct[0] for x in r[3:]] == pytest.approx(
+        [x for r in via_zenoh[0] for x in r[3:]], rel=1e-9)
+    assert all(None not in r[5:] for r in direct[0])
+    assert direct[1] == via_zenoh[1]
+    counts = direct[2]
+    assert counts["local"] > 0 and counts["remote"] == 0
+    assert counts["subscribers"] == 6  # the robots' own update keys; no neighbour's
+    assert via_zenoh[2]["local"] == 0  # no key groups: every frame came back through Zenoh
+    if link != "ideal":
+        assert sum(direct[1]["dropped"].values()) > 0, direct[1]  # the same losses
