@@ -56,7 +56,14 @@ def format_ids(ids: tuple[int, ...] | list[int]) -> str:
 
 
 def split_ids(robots: int, processes: int) -> list[tuple[int, ...]]:
-    """Robots 1..robots dealt into `processes` contiguous, near-equal blocks."""
+    """Robots 1..robots dealt into `processes` contiguous, near-equal blocks.
+
+    Contiguous, because a robot's radio neighbours are its nearest ids on the ring
+    (`ring_neighbours`): a block keeps every neighbour pair inside its process but those
+    across its two ends, k/2 (k/2 + 1) / 2 pairs per end for k neighbours, the fewest any
+    split of the ring into `processes` parts cuts. Each process then hears only those few
+    neighbours from other processes over Zenoh (docs/transport.md).
+    """
     if processes < 1:
         raise ConfigError("processes", f"{processes!r} is not a whole number >= 1")
     if processes > robots:
