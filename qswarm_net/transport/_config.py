@@ -43,9 +43,11 @@ class SessionConfig:
     clock or more than `stamp_max_age_s` behind it (None: no age limit), and remembers the
     order of at most `max_sources` senders (docs/transport.md, "Bad input").
     `group_subscriptions` serves the exact keys of one family (`.../<family>/<id>`) that
-    the nodes of this session listen to with one Zenoh subscriber per family, which keeps
-    joining O(N) for thousands of nodes per session (docs/transport.md); False declares
-    one Zenoh subscriber per key, so that the session receives only the keys asked for.
+    the nodes of this session listen to in a key group: the session's own frames reach
+    them from the put, and a few Zenoh subscribers bring other sessions' frames of the keys
+    asked for, which keeps joining cheap for thousands of nodes per session
+    (docs/transport.md); False declares one ordinary Zenoh subscriber per key, and every
+    frame, the session's own too, comes through Zenoh.
     """
 
     swarm: str = "default"

@@ -14,6 +14,10 @@ Two intakes, chosen per key expression when its first receiver arrives:
 Either way a receiver marked `off_loop` is called right there, on the intake thread (it
 must be thread-safe); the others get the sample on the event loop, through the session's
 `ThreadBridge`, in batches.
+
+Exact keys of one sender or addressee are kept per family in a `KeyGroup`: frames the
+session puts on them reach their receivers from the put (`LocalPut`), and the group's few
+Zenoh subscribers bring only other sessions' frames.
 """
 
 from __future__ import annotations

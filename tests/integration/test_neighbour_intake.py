@@ -8,6 +8,7 @@ import pytest
 from protocol import Family, PositionUpdate, keys
 from qswarm_net.swarm import ring_neighbours
 from qswarm_net.transport import SessionConfig, open_session
+
 from testkit import Collector, free_port, wait_matching
 
 pytestmark = pytest.mark.asyncio
