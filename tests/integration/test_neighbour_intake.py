@@ -62,6 +62,14 @@ async def test_a_session_hears_over_zenoh_exactly_the_neighbours_beyond_it():
         assert await heard_here[10].wait(1) == [9]
         assert here.intake_counts()["local"] == 10
         assert here.intake_counts()["remote"] == 0
+        # robot 1 leaves this session: robot 2 here now hears it from wherever it is
+        assert here.intake_counts()["subscribers"] == 2  # robots 11 and 20, over there
+        await buses[1].aclose()  # (robot 20 is heard by nobody here now: one less)
+        assert here.intake_counts()["subscribers"] == 2
+        moved = there.open_bus(1)
+        await wait_matching(there, keys.robot_key(swarm, Family.LOCALIZATION, 1))
+        moved.send(PositionUpdate(1.0, 1.0, 0.0))
+        assert sorted(await heard_here[2].wait(3)) == [1, 1, 3]
 
 
 async def test_past_its_exact_keys_a_group_takes_the_family_wildcard(monkeypatch):
