@@ -101,8 +101,11 @@ def check_png(path: Path) -> None:
     assert width > 100 and height > 100
     pixels = imread(path)
     assert pixels.shape[:2] == (height, width)
-    colours = np.unique(pixels.reshape(-1, pixels.shape[-1]), axis=0)
-    assert len(colours) > 20
+    # each pixel's channels as bytes packed into one integer: a 1-D unique, far cheaper
+    # than unique rows of floats
+    channels = np.round(pixels.reshape(-1, pixels.shape[-1]) * 255).astype(np.uint64)
+    packed = channels @ (np.uint64(256) ** np.arange(channels.shape[1], dtype=np.uint64))
+    assert len(np.unique(packed)) > 20
     assert float(pixels[..., :3].var()) > 1e-3
 
 
