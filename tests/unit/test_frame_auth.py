@@ -52,7 +52,7 @@ def test_the_tag_covers_the_frame_its_key_and_its_scheme(folder):
     assert robot.check(GLOBAL, frame, sealed[:-1]) == "auth_malformed"
     mac_on_a_signed_key = b"\xa5" + sealed[1:23]
     assert robot.check(GLOBAL, frame, mac_on_a_signed_key) == "auth_scheme"
-    assert robot.check("qswarm-channel/default/elsewhere", frame, sealed) == "auth_scheme"
+    assert robot.check(keys.mission_key("default"), frame, sealed) == "auth_scheme"  # a reply's key
 
 
 def test_a_fragment_keeps_its_header_and_is_tagged_with_it(folder):
