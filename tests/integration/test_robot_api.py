@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from qswarm_net.robots import Robot
-from qswarm_net.testing import SwarmHandle
+from qswarm_net.testing import SwarmHandle, free_endpoint
 
 from testkit import run_qswarm
 
@@ -85,7 +85,8 @@ def test_run_and_launch_host_a_robot_from_a_file_alike(tmp_path):
         """) + ":Stubborn"
     runs = {}
     for name, args in (("reference", ["run"]), ("run", ["run", "--robot", f"5={spec}"]),
-                       ("launch", ["launch", "--processes", "2", "--robot", f"5={spec}"])):
+                       ("launch", ["launch", "--processes", "2", "-l", free_endpoint(),
+                                   "--robot", f"5={spec}"])):
         proc = run_qswarm(*args, *MISSION, cwd=tmp_path)
         assert proc.returncode == 0, proc.stderr
         runs[name] = json.loads(proc.stdout)["final"]["trace_distance"]
@@ -101,7 +102,7 @@ def test_a_failing_hook_takes_only_its_robot_out(tmp_path):
                     raise RuntimeError("my model diverged")
                 return super().mix(psi, gamma, target)
         """) + ":Broken"
-    for args in (["run"], ["launch", "--processes", "2"]):
+    for args in (["run"], ["launch", "--processes", "2", "-l", free_endpoint()]):
         proc = run_qswarm(*args, *MISSION, "--robot", f"2={spec}", cwd=tmp_path)
         assert proc.returncode == 0, proc.stderr
         data = json.loads(proc.stdout)
@@ -155,7 +156,8 @@ def test_a_strategy_of_ones_own_steers_the_swarm_in_run_and_launch_alike():
     runs = {}
     mine = ["--strategy", spec, "--strategy-params", "sharpness=2"]
     for name, args in (("cptp", ["run", *MISSION]), ("run", ["run", *MISSION, *mine]),
-                       ("launch", ["launch", "--processes", "2", *MISSION, *mine])):
+                       ("launch", ["launch", "--processes", "2", "-l", free_endpoint(),
+                                   *MISSION, *mine])):
         proc = run_qswarm(*args)
         assert proc.returncode == 0, proc.stderr
         data = json.loads(proc.stdout)
@@ -198,7 +200,7 @@ def test_a_robot_class_that_cannot_be_built_stops_run_and_launch_before_the_miss
                 raise ValueError("no calibration file")
         """) + ":BadInit"
     logs = tmp_path / "logs"
-    for args in (["run"], ["launch", "--logs", str(logs)]):
+    for args in (["run"], ["launch", "--logs", str(logs), "-l", free_endpoint()]):
         proc = run_qswarm(*args, "--robots", "3", "--robot", f"2={spec}")
         assert proc.returncode == 2, proc.stderr
         assert "robot 2: BadInit() failed: ValueError: no calibration file" in proc.stderr
