@@ -54,15 +54,23 @@ async def learn_resume_point(session: Any, *, timeout: float = 1.0) -> ResumePoi
     """The round the swarm's robots are in, from every robot host; None before any report.
 
     The round is the newest one any robot reported; the reports of that round come along.
+    In a secure swarm a reply is tagged with one robot's key (`host/robot-<id>`) and may
+    speak for that robot alone: a reply naming any other robot (a holder of robot 3's key
+    answering for robot 5) is dropped whole and counted `sender_mismatch` in the
+    session's `rejected` counters.
     """
-    replies = await session.get(keys.host_pattern(session.swarm), timeout=timeout)
+    replies = await session.get_signed(keys.host_pattern(session.swarm), timeout=timeout)
     robots: list[dict] = []
-    for payload in replies:
+    for signer, payload in replies:
         try:
             data = msgpack.unpackb(payload)
-            robots.extend(r for r in data["robots"] if isinstance(r, dict))
+            told = [r for r in data["robots"] if isinstance(r, dict)]
         except Exception:  # a bad reply is ignored, like a malformed frame
             continue
+        if signer is not None and any(r.get("id") != signer for r in told):
+            session.commons.rejected["sender_mismatch"] += 1
+            continue
+        robots.extend(told)
     rounds = [int(r.get("round", -1)) for r in robots]
     if not rounds or max(rounds) < 0:
         return None

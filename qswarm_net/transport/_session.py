@@ -327,11 +327,18 @@ class SwarmSession:
         over it by the node their key names are kept; the others are counted by cause in
         `commons.rejected` and dropped. Replies are not consolidated then, so that a forged
         reply on a key cannot stand in for the genuine one."""
+        return [payload for _, payload in await self.get_signed(selector, timeout=timeout)]
+
+    async def get_signed(self, selector: str, *,
+                         timeout: float = 2.0) -> list[tuple[int | None, bytes]]:
+        """As `get`, each reply with the node whose key tagged it (a robot id, 0 for the
+        coordinator, `CHANNEL_SIGNER`), or None in a swarm without frame tags: what a reply
+        may speak for is bound to that node, not to what its payload says."""
         import zenoh
 
         self._check_open()
         done = self._loop.create_future()
-        replies: list[bytes] = []
+        replies: list[tuple[int | None, bytes]] = []
         auth = self._commons.auth
         nonce = secrets.token_bytes(NONCE_BYTES) if auth is not None else None
         call_soon = self._loop.call_soon_threadsafe
@@ -342,6 +349,7 @@ class SwarmSession:
             if ok is None:
                 return
             payload = ok.payload.to_bytes()
+            signer = None
             if auth is not None:
                 attachment = ok.attachment
                 verdict = auth.check_reply(str(ok.key_expr), payload,
@@ -350,7 +358,8 @@ class SwarmSession:
                 if type(verdict) is str:
                     call_soon(rejected.update, (verdict,))
                     return
-            call_soon(replies.append, payload)
+                signer = verdict
+            call_soon(replies.append, (signer, payload))
 
         def on_done() -> None:
             call_soon(lambda: done.done() or done.set_result(None))

@@ -99,3 +99,39 @@ async def test_a_secure_tap_shows_only_frames_tagged_by_their_sender(tmp_path):
         tap.close()
     assert frames == [frame, last]
     assert dict(tap.refused) == {"auth_replay": 1, "auth_missing": 1, "auth_bad_tag": 1}
+
+
+def _report(robot: int, round_: int) -> dict:
+    return {"id": robot, "round": round_, "applied": round_ - 1, "encoding": "amplitude",
+            "re": [1.0, 0.0], "im": [0.0, 0.0], "x": float(robot), "y": 0.0, "proximity": 0.0}
+
+
+async def test_a_resume_reply_speaks_only_for_the_robot_whose_key_tagged_it(tmp_path):
+    import msgpack
+
+    from qswarm_net.swarm import learn_resume_point
+
+    folder = init_secure(tmp_path / "keys", plan(robots=5))
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+
+    def config(*nodes: str, listen: bool = False) -> SessionConfig:
+        where = {"listen": (endpoint,)} if listen else {"mode": "client", "connect": (endpoint,)}
+        return SessionConfig(**where, auth=frame_auth(folder, list(nodes)))
+
+    def reply(robot: int, *reports: dict) -> tuple[str, bytes]:
+        return (keys.host_key("default", keys.robot_name(robot)),
+                msgpack.packb({"robots": list(reports)}))
+
+    async with (open_session(config("coordinator", listen=True)) as coordinator,
+                open_session(config("robot-1", "robot-2")) as host,
+                open_session(config("robot-3")) as thief):
+        host.declare_queryable(keys.host_key("default", "host-1"),
+                               lambda: [reply(1, _report(1, 4)), reply(2, _report(2, 4))])
+        # robot 3's key, answering for robot 5 (a later round, to move the mission on), and
+        # for itself and robot 5 in one reply
+        thief.declare_queryable(keys.host_key("default", "host-2"), lambda: [
+            reply(3, _report(5, 9)), reply(3, _report(3, 4), _report(5, 4))])
+        resume = await learn_resume_point(coordinator)
+    assert resume is not None and resume.round == 4
+    assert sorted(r[0] for r in resume.reports) == [1, 2]
+    assert dict(coordinator.commons.rejected) == {"sender_mismatch": 2}
