@@ -13,6 +13,7 @@ __all__ = [
     "Fragmenter",
     "Reassembler",
     "check_fragment",
+    "fragment_room",
     "pack_header",
     "split",
     "unpack_header",
@@ -38,6 +39,20 @@ def split(frame: bytes, mtu: int | None) -> list[bytes]:
         raise LinkError(f"a {n}-byte frame needs {count} fragments of {mtu} B; at most 65535")
     view = memoryview(frame)
     return [bytes(view[i : i + mtu]) for i in range(0, n, mtu)]
+
+
+def fragment_room(mtu: int | None, reserve: int = 0) -> int | None:
+    """The payload bytes one fragment may carry on a link of MTU `mtu` when `reserve`
+    bytes of each travel beside it (a secure swarm's auth block), so that what is on air
+    fits the MTU; None without an MTU.
+
+    Raises LinkError when `reserve` leaves no room (an MTU of at most `reserve` bytes)."""
+    if mtu is None:
+        return None
+    if mtu <= reserve:
+        raise LinkError(f"a {reserve}-byte auth block leaves no room in a fragment of "
+                        f"max_payload_bytes {mtu}")
+    return mtu - reserve
 
 
 def pack_header(message_id: int, index: int, count: int) -> bytes:
@@ -87,15 +102,17 @@ class _Partial:
 
 
 def check_fragment(index: int, count: int, chunk: bytes, *, mtu: int | None = None,
-                   limit: int = MAX_FRAME_BYTES) -> None:
+                   limit: int = MAX_FRAME_BYTES, reserve: int = 0) -> None:
     """Refuse a fragment that cannot belong to a frame of at most `limit` bytes on a link
     of MTU `mtu` (None: unknown): empty, longer than the MTU, or one of more fragments than
-    such a frame has. Raises ProtocolError("attachment", ...); nothing is allocated first."""
+    such a frame has, its sender cutting at `mtu` less at most `reserve` bytes (the auth
+    block of a secure swarm, `Fragmenter.pieces`). Raises ProtocolError("attachment",
+    ...); nothing is allocated first."""
     n = len(chunk)
     if n == 0 or n > limit or (mtu is not None and n > mtu):
         raise ProtocolError("attachment",
                             f"a fragment of {n} bytes (MTU {mtu}, frame limit {limit})")
-    width = mtu if mtu is not None else (n if index < count - 1 else 1)
+    width = max(mtu - reserve, 1) if mtu is not None else (n if index < count - 1 else 1)
     if (count - 1) * width >= limit:
         raise ProtocolError(
             "attachment", f"{count} fragments of {width} bytes exceed the frame limit of {limit}"
@@ -105,6 +122,9 @@ def check_fragment(index: int, count: int, chunk: bytes, *, mtu: int | None = No
 class Reassembler:
     """Collects fragments by key (source, message id); knows nothing of time.
 
+    `reserve`: what a sender keeps back from each fragment for what travels beside it (a
+    secure swarm's largest auth block), as `check_fragment`.
+
     `add` returns the whole frame once every fragment is in, else None. The caller expires
     incomplete messages with `pop`. Bounded: a fragment is checked (`check_fragment`)
     before anything is stored, one message never holds more than `limit` bytes, and at
@@ -112,12 +132,15 @@ class Reassembler:
     that the oldest is forgotten (counted in `evicted`).
     """
 
-    __slots__ = ("_partials", "bytes", "evicted", "limit", "max_bytes", "max_partials", "mtu")
+    __slots__ = ("_partials", "bytes", "evicted", "limit", "max_bytes", "max_partials", "mtu",
+                 "reserve")
 
     def __init__(self, *, mtu: int | None = None, limit: int = MAX_FRAME_BYTES,
-                 max_partials: int = 1024, max_bytes: int = 4 * MAX_FRAME_BYTES) -> None:
+                 max_partials: int = 1024, max_bytes: int = 4 * MAX_FRAME_BYTES,
+                 reserve: int = 0) -> None:
         self._partials: dict[Hashable, _Partial] = {}
         self.mtu = mtu
+        self.reserve = reserve
         self.limit = limit
         self.max_partials = max_partials
         self.max_bytes = max_bytes
@@ -133,7 +156,7 @@ class Reassembler:
         Raises ProtocolError("attachment", ...) for a fragment no frame within the limit
         has (the message it claimed to belong to is forgotten).
         """
-        check_fragment(index, count, chunk, mtu=self.mtu, limit=self.limit)
+        check_fragment(index, count, chunk, mtu=self.mtu, limit=self.limit, reserve=self.reserve)
         partial = self._partials.get(key)
         if partial is not None and partial.count != count:
             self.pop(key)
@@ -199,9 +222,12 @@ class Fragmenter:
         self._mtu = mtu
         self._message_id = 0
 
-    def pieces(self, frame: bytes) -> list[tuple[bytes, bytes | None]]:
-        """[(payload, attachment)] of `frame`, in order. Raises LinkError as `split`."""
-        chunks = split(frame, self._mtu)
+    def pieces(self, frame: bytes, reserve: int = 0) -> list[tuple[bytes, bytes | None]]:
+        """[(payload, attachment)] of `frame`, in order, each payload of at most the MTU
+        less `reserve` bytes (a secure swarm's auth block, which travels beside each
+        fragment: `fragment_room`). Raises LinkError as `split` and `fragment_room`."""
+        mtu = self._mtu
+        chunks = split(frame, mtu if not reserve else fragment_room(mtu, reserve))
         count = len(chunks)
         if count == 1:
             return [(chunks[0], None)]

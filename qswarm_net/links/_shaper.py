@@ -121,10 +121,12 @@ class TxShaper:
         `arrival_s` (modelled) is when the frame reaches the radio, default now; a later
         one waits for it (a load generator that schedules frames ahead of their time).
         `extra_bytes`: what each fragment carries beside its payload (a secure swarm's auth
-        block, `qswarm_net.transport`), charged airtime as payload bytes are.
+        block, `qswarm_net.transport`): the frame is cut at the MTU less it, so that what
+        is on air fits the MTU, and it is charged airtime as payload bytes are.
         Returns False if the frame was dropped (counted in stats.drops by cause). The
         ideal profile calls put(frame, None) at once, without yielding.
-        Raises LinkError after close(), or for a frame needing more than 65 535 fragments.
+        Raises LinkError after close(), for a frame needing more than 65 535 fragments,
+        or for `extra_bytes` that leave no room in a fragment (`fragment_room`).
         """
         stats = self.stats
         if self._ideal:
@@ -137,7 +139,7 @@ class TxShaper:
             return True
         if self._closed:
             raise LinkError("send on a closed TxShaper")
-        pieces = self._fragmenter.pieces(frame)
+        pieces = self._fragmenter.pieces(frame, extra_bytes)
 
         def on_air(index: int, end_s: float) -> None:
             put(*pieces[index])
@@ -266,13 +268,15 @@ class RxShaper:
     node_id, source), or by a key drawn once from `rng` when given: a source's fate does
     not depend on how sources interleave, and two receivers of one node hearing
     different sources are independent. `loop` defaults to the running loop when the
-    first timer is needed.
+    first timer is needed. `reserve`: the most bytes a sender keeps back from a fragment
+    for its auth block (a secure swarm: `Reassembler`).
     """
 
     def __init__(self, profile: LinkProfile, *, node_id: int, stats: LinkStats,
                  rng: np.random.Generator | None = None,
                  loop: asyncio.AbstractEventLoop | None = None,
-                 slack: TimerSlack | None = None, max_sources: int = MAX_SOURCES) -> None:
+                 slack: TimerSlack | None = None, max_sources: int = MAX_SOURCES,
+                 reserve: int = 0) -> None:
         self.profile = profile
         self.node_id = node_id
         self.stats = stats
@@ -289,7 +293,7 @@ class RxShaper:
         self._lossy = self._loss.active
         self._latency = LatencySampler(profile.latency, interval_s=profile.medium.interval_s)
         self._reassembler = Reassembler(mtu=profile.max_payload_bytes,
-                                        max_partials=min(max_sources, 1024))
+                                        max_partials=min(max_sources, 1024), reserve=reserve)
         self._timeout = profile.reassembly_timeout()
         self._timers: dict[object, asyncio.TimerHandle] = {}
         self._next_timer = 0

@@ -22,7 +22,7 @@ from qswarm_net.errors import ConfigError
 from qswarm_net.swarm._assembly import mission_link
 from qswarm_net.swarm._join import join_session
 from qswarm_net.swarm._mission import Mission
-from qswarm_net.transport import MAX_BLOCK_BYTES, SessionConfig
+from qswarm_net.transport import SessionConfig
 
 if TYPE_CHECKING:
     from qswarm_net.links import ChannelModel, LinkProfile
@@ -132,7 +132,6 @@ class ChannelService:
         self._flush_due = False
         self._auth = session.commons.auth
         self._window = None if self._auth is None else self._auth.window()
-        self._block_bytes = 0 if self._auth is None else MAX_BLOCK_BYTES
 
     @property
     def rejected(self) -> dict[str, int]:
@@ -149,7 +148,7 @@ class ChannelService:
                 return
         client = key.rsplit("/", 1)[1]
         try:
-            jobs = decode_jobs(payload, mtu=self._mtu, block_bytes=self._block_bytes)
+            jobs = decode_jobs(payload, mtu=self._mtu)
         except ProtocolError:
             self.malformed += 1
             return

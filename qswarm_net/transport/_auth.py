@@ -81,6 +81,7 @@ __all__ = [
     "ReplayWindow",
     "mac_key_for",
     "reply_scheme",
+    "require_room",
     "scheme_of_key",
 ]
 
@@ -179,6 +180,19 @@ def reply_scheme(key: str) -> tuple[int, int, int | None] | None:
         return 0, 0, None
     node = _node_of_name(parts[3])
     return None if not node else (node, 1, node)
+
+
+def require_room(link_name: str, mtu: int | None) -> None:
+    """Refuse a link whose MTU cannot carry a signed fragment: a secure sender cuts frames
+    at the MTU less each fragment's auth block, so that what is on air fits the MTU, and a
+    signature's block is `BLOCK_BYTES[SIGN]` (71) bytes. Raises ConfigError("link")."""
+    from qswarm_net.errors import ConfigError
+
+    if mtu is not None and mtu <= MAX_BLOCK_BYTES:
+        raise ConfigError("link", f"link {link_name!r} carries frames of at most {mtu} B "
+                                  f"(max_payload_bytes), no room beside a secure swarm's "
+                                  f"{MAX_BLOCK_BYTES}-byte signature; use a link of frames "
+                                  f"above {MAX_BLOCK_BYTES} B")
 
 
 def _counter_now() -> int:

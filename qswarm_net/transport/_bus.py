@@ -275,6 +275,10 @@ class Bus:
         else:
             self.medium = medium
         self._short = self._auth is not None and _short_tags(self.link)
+        if self._auth is not None and self._shaped:  # a fragment and its auth block fit
+            from qswarm_net.transport._auth import require_room
+
+            require_room(self.link.name, self.link.max_payload_bytes)
         self._token = None
         if announce:
             self.announce()
@@ -329,10 +333,12 @@ class Bus:
         if not self._shaped:
             return None
         from qswarm_net.links import RxShaper
+        from qswarm_net.transport._auth import MAX_BLOCK_BYTES
 
         return RxShaper(self.link, node_id=self.node_id, stats=self.link_stats,
                         slack=self._commons.timer_slack(),
-                        max_sources=self._commons.trust.max_sources)
+                        max_sources=self._commons.trust.max_sources,
+                        reserve=0 if self._auth is None else MAX_BLOCK_BYTES)
 
     def _track(self, awaitable: Any) -> None:
         task = asyncio.ensure_future(awaitable)

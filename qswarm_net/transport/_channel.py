@@ -145,11 +145,11 @@ def encode_jobs(jobs: list[Job]) -> bytes:
     return msgpack.packb([WIRE_VERSION, jobs], use_bin_type=True)
 
 
-def decode_jobs(payload: bytes, *, mtu: int | None, block_bytes: int = 0) -> list[Job]:
+def decode_jobs(payload: bytes, *, mtu: int | None) -> list[Job]:
     """The jobs of one batch; ProtocolError names what is wrong with a malformed one.
 
-    A fragment size must be 1..`mtu` + `block_bytes` bytes (a fragment and, in a secure
-    swarm, its auth block: `MAX_BLOCK_BYTES`); any positive size when `mtu` is None.
+    A fragment size must be 1..`mtu` bytes (in a secure swarm a fragment and its auth
+    block: a sender cuts at the MTU less the block); any positive size when `mtu` is None.
     """
     try:
         batch = msgpack.unpackb(payload, use_list=True)
@@ -158,7 +158,7 @@ def decode_jobs(payload: bytes, *, mtu: int | None, block_bytes: int = 0) -> lis
     if not (isinstance(batch, list) and len(batch) == 2 and batch[0] == WIRE_VERSION
             and isinstance(batch[1], list) and len(batch[1]) <= MAX_JOBS):
         raise ProtocolError("channel", "job batch is not [1, [jobs]]")
-    limit = mtu + block_bytes if mtu is not None else 2**32
+    limit = mtu if mtu is not None else 2**32
     for job in batch[1]:
         if not (isinstance(job, list) and len(job) == 4 and _is_uint32(job[0])
                 and _is_uint32(job[1]) and _is_time(job[2]) and isinstance(job[3], list)
@@ -342,10 +342,11 @@ class ChannelTx:
         """As `TxShaper.send`: put(payload, attachment) per fragment once the channel
         carried it; False if the frame was dropped (counted in stats.drops by cause).
         `arrival_s`: when the frame reaches the radio, modelled, default now;
-        `extra_bytes`: each fragment's auth block, charged airtime."""
+        `extra_bytes`: each fragment's auth block, kept back from the MTU and charged
+        airtime."""
         if self._closed:
             raise LinkError("send on a closed shared-channel radio")
-        pieces = self._fragmenter.pieces(frame)
+        pieces = self._fragmenter.pieces(frame, extra_bytes)
         client, stats, node = self.client, self.stats, self.node_id
         arrival = client.now() if arrival_s is None else arrival_s
         job_id, job = client.submit(node, arrival, [len(p) + extra_bytes for p, _ in pieces])

@@ -70,3 +70,36 @@ async def test_only_samples_tagged_by_their_sender_reach_a_handler(tmp_path):
                                                          MissionComplete(8, True)]
     # the shaper (loss and latency draws) saw only the genuine second frame
     assert coordinator.link_stats.frames_received == received + 1
+
+
+async def test_a_secure_fragment_and_its_auth_block_fit_the_links_mtu(tmp_path):
+    import dataclasses
+
+    from protocol import PositionUpdate
+    from qswarm_net.errors import ConfigError
+    from qswarm_net.links import LossConfig
+
+    folder = init_secure(tmp_path / "keys", plan(robots=1))
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    zigbee = dataclasses.replace(profile("zigbee"), loss=LossConfig())  # 84-byte frames
+    async with (open_session(SessionConfig(listen=(endpoint,),
+                                           auth=frame_auth(folder, ["robot-1"]))) as rs,
+                open_session(SessionConfig(mode="client", connect=(endpoint,),
+                                           auth=frame_auth(folder, ["coordinator"]))) as cs):
+        with pytest.raises(ConfigError) as refused:  # no room beside a 71-byte signature
+            rs.open_bus(1, link=profile("ble"))
+        assert refused.value.field == "link"
+        robot = rs.open_bus(1, link=zigbee)
+        coordinator = cs.open_bus(0, role="coordinator", link=zigbee)
+        key = keys.robot_key("default", Family.LOCALIZATION, 1)
+        got = collect(coordinator, key)
+        await wait_matching(rs, key)
+        on_air: list[int] = []  # each sample's payload and auth block (no fragment header)
+        tap = cs.zenoh.declare_subscriber(key, lambda s: on_air.append(
+            len(s.payload.to_bytes()) + len(s.attachment.to_bytes()) - 9))
+        position = PositionUpdate(1.5, -2.0, 0.25, covariance=[0.5] * 9)
+        assert await robot.publish(position)
+        await got.wait(1, timeout=10)
+        tap.undeclare()
+    assert got.items[0].message == position
+    assert len(on_air) > 1 and max(on_air) <= 84

@@ -337,3 +337,50 @@ def test_a_fragments_auth_block_is_charged_airtime_as_its_payload_is() -> None:
     assert airtime(0) == pytest.approx(lora.airtime(60))
     assert airtime(11) == pytest.approx(lora.airtime(71))  # a 4-byte MAC's block
     assert lora.airtime(71) > lora.airtime(60)
+
+
+def test_a_secure_sender_cuts_at_the_mtu_less_the_auth_block_so_what_is_on_air_fits() -> None:
+    zigbee = lossless("zigbee")  # 84-byte frames
+    frame = bytes(range(200))
+
+    async def main(extra: int) -> tuple[list[tuple[bytes, bytes | None]], list[bytes],
+                                        LinkStats]:
+        rx = RxShaper(zigbee, node_id=2, stats=LinkStats(), reserve=71)
+        stats = LinkStats()
+        tx = TxShaper(zigbee, Medium(zigbee), node_id=1, stats=stats)
+        puts: list[tuple[bytes, bytes | None]] = []
+        got: list[bytes] = []
+
+        def put(payload: bytes, att: bytes | None) -> None:
+            puts.append((payload, att))
+            rx.receive(keys.robot_key("s", "localization", 1), payload, att, got.append)
+
+        assert await tx.send(frame, put, extra_bytes=extra)
+        await asyncio.sleep(1.0)
+        return puts, got, stats
+
+    for extra, sizes in ((71, [13] * 15 + [5]), (11, [73, 73, 54]), (0, [84, 84, 32])):
+        puts, got, stats = run_virtual(main(extra))
+        assert [len(p) for p, _ in puts] == sizes
+        assert max(len(p) for p, _ in puts) + extra <= 84
+        assert got == [frame]
+        assert stats.bytes_sent == 200 + extra * len(sizes)
+        assert stats.airtime_s == pytest.approx(sum(zigbee.airtime(n + extra) for n in sizes))
+
+
+def test_an_auth_block_that_leaves_no_room_in_a_fragment_is_refused() -> None:
+    from qswarm_net.links import Fragmenter, check_fragment, fragment_room
+
+    assert fragment_room(None, 71) is None
+    assert fragment_room(84, 71) == 13
+    with pytest.raises(LinkError, match="max_payload_bytes 51"):
+        Fragmenter(51).pieces(bytes(100), 71)
+    assert [len(p) for p, _ in Fragmenter(51).pieces(bytes(100))] == [51, 49]
+    # a receiver that knows senders keep 71 bytes back takes the count of 13-byte pieces
+    # that a frame of the limit has, and still refuses one more than that
+    limit = 13 * 100
+    check_fragment(0, 100, bytes(13), mtu=84, limit=limit, reserve=71)
+    with pytest.raises(ProtocolError):
+        check_fragment(0, 100, bytes(13), mtu=84, limit=limit)
+    with pytest.raises(ProtocolError):
+        check_fragment(0, 101, bytes(13), mtu=84, limit=limit, reserve=71)
