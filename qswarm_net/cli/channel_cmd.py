@@ -36,10 +36,11 @@ def run(args: argparse.Namespace) -> int:
 
     mission = mission_from_args(args)
     args.swarm = mission.swarm
-    secure = secure_folder(args) is not None
+    folder = secure_folder(args)
+    secure = folder is not None
     session = session_from_args(args, embedded=True, node="channel" if secure else None)
     config = ChannelConfig(session=session, mission=mission, lag_s=args.channel_lag,
-                           secure=secure)
+                           secure=secure, hosts={} if folder is None else dict(folder.hosts))
     config.profile()  # a bad --link or --time-scale fails here, before any session opens
     return run_channel(lambda: _main(config, args), lag_s=config.lag_s)
 

@@ -15,7 +15,9 @@ session's TLS certificate. Default deny. What a node may *say* is decided at ing
   `qswarm-channel/<swarm>/job/robot-<id>` and `.../job/coordinator` (the service itself
   refuses a job for another node than the client's);
 - host-<k> (one process of many robots, one session): whatever each of its robots may, for
-  its robots alone (any set of ids), and declare_queryable and reply on `host/host-<k>`;
+  its robots alone (any set of ids), declare_queryable and reply on `host/host-<k>`, and
+  put its robots' frames to the channel service on `qswarm-channel/<swarm>/job/host-<k>`
+  (the service takes from it jobs for the host's own robots only);
 - observer: nothing.
 
 Every role may subscribe, query and watch liveliness (declare_subscriber, query,
@@ -119,13 +121,18 @@ def access_control(swarm: str, *, robots: int, routers: list[str],
     for host, ids in (hosts or {}).items():
         if host in revoked:
             continue
-        rules.append(_rule(f"{host}-serve", ("declare_queryable", "reply"), ("ingress",),
-                           [keys.host_key(swarm, host)]))
+        rules += [
+            _rule(f"{host}-serve", ("declare_queryable", "reply"), ("ingress",),
+                  [keys.host_key(swarm, host)]),
+            _rule(f"{host}-channel", ("put",), ("ingress",),
+                  [keys.channel_job_key(swarm, host)]),
+        ]
         subjects.append({"id": host, "cert_common_names": [host]})
         policies[1]["subjects"].append(host)
         own = [f"{robot_name(i)}-{what}" for i in ids if robot_name(i) not in revoked
                for what in ("put", "token", "serve")]
-        policies.append({"id": host, "rules": [*own, f"{host}-serve"], "subjects": [host]})
+        policies.append({"id": host, "rules": [*own, f"{host}-serve", f"{host}-channel"],
+                         "subjects": [host]})
     return {"enabled": True, "default_permission": "deny", "rules": rules,
             "subjects": subjects, "policies": policies}
 

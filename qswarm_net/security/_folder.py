@@ -146,7 +146,7 @@ def _write_folder(folder: Path, final: Path, layout: SecureLayout) -> None:
         cert, key = issue(name)
         write_config(name, client_config(ca=ca_path, cert=cert, key=key,
                                          connect=_preferred(endpoints, index)))
-    write_tag_keys(folder, layout.robots)
+    write_tag_keys(folder, layout.robots, layout.hosts)
     manifest = {"schema": 1, "swarm": layout.swarm, "robots": layout.robots,
                 "routers": layout.routers,
                 "hosts": {name: list(ids) for name, ids in layout.hosts.items()}}

@@ -87,7 +87,7 @@ class SecureFolder:
             if not set(ids) <= set(own):
                 raise ConfigError("ids", f"{name} may not speak for robots "
                                          f"{sorted(set(ids) - set(own))[:5]}")
-            options["auth"] = frame_auth(self.path, [robot_name(i) for i in ids])
+            options["auth"] = frame_auth(self.path, [name, *(robot_name(i) for i in ids)])
         elif node.role != ROUTER:
             options["auth"] = frame_auth(self.path, [name])
         return SessionConfig(

@@ -3,9 +3,10 @@ revoked (docs/security.md, "Frame tags").
 
     DIR/<node>.tags      a node's own keys, JSON, mode 0600: its Ed25519 seed (`sign`) and
                          its MAC key (`mac`; the coordinator: the `master` MAC key every
-                         robot's is derived from; the channel service: a seed alone)
+                         robot's is derived from; the channel service and a host: a seed
+                         alone, a host's for its batches to the channel service)
     DIR/signers.json     every signer's Ed25519 public key, by node id (0 = coordinator,
-                         `channel` = the shared channel's service)
+                         `channel` = the shared channel's service, `host-K` = a host)
     DIR/revoked.json     the deny list: node names refused from the next round on
 
 The keys are independent of the TLS certificates: a certificate says which router session
@@ -22,8 +23,8 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from qswarm_net.errors import ConfigError
-from qswarm_net.security._names import CHANNEL, COORDINATOR, parse_node, robot_name
-from qswarm_net.transport import CHANNEL_SIGNER, FrameAuth, mac_key_for
+from qswarm_net.security._names import CHANNEL, COORDINATOR, HOST, parse_node, robot_name
+from qswarm_net.transport import CHANNEL_SIGNER, FrameAuth, host_signer, mac_key_for
 
 SIGNERS = "signers.json"
 REVOKED = "revoked.json"
@@ -48,8 +49,14 @@ def _write_private(path: Path, data: bytes) -> None:
         f.write(data)
 
 
-def write_tag_keys(folder: Path, robots: int) -> None:
-    """Issue the tag keys of a swarm of robots 1..`robots` into `folder` (new files)."""
+def _host_id(name: str) -> int:
+    """The signer id of host `name` (`host-K`)."""
+    return host_signer(int(name.rpartition("-")[2]))
+
+
+def write_tag_keys(folder: Path, robots: int, hosts: Iterable[str] = ()) -> None:
+    """Issue the tag keys of a swarm of robots 1..`robots` and `hosts` (host-K names) into
+    `folder` (new files)."""
     master = secrets.token_bytes(32)
     public: dict[str, str] = {}
     seed, pub = _seed_and_public()
@@ -63,6 +70,11 @@ def write_tag_keys(folder: Path, robots: int) -> None:
         _write_private(folder / f"{name}{TAGS_SUFFIX}", json.dumps(
             {"node": name, "id": robot_id, "sign": seed.hex(),
              "mac": mac_key_for(master, robot_id).hex()}).encode())
+    for name in hosts:
+        seed, pub = _seed_and_public()
+        public[name] = pub.hex()
+        _write_private(folder / f"{name}{TAGS_SUFFIX}", json.dumps(
+            {"node": name, "id": _host_id(name), "sign": seed.hex()}).encode())
     seed, pub = _seed_and_public()
     public[CHANNEL] = pub.hex()
     _write_private(folder / f"{CHANNEL}{TAGS_SUFFIX}", json.dumps(
@@ -132,6 +144,8 @@ def _revoked_ids(folder: Path) -> frozenset[int]:
             ids.add(node.robot_id)
         elif node.role == COORDINATOR:
             ids.add(0)
+        elif node.role == HOST:
+            ids.add(_host_id(name))
     return frozenset(ids)
 
 
@@ -141,8 +155,8 @@ def _public_keys(folder: Path) -> dict[int, bytes]:
     it)."""
     table = _read_json(folder / SIGNERS, "signers' public keys")
     try:
-        return {CHANNEL_SIGNER if k == CHANNEL else int(k): bytes.fromhex(v)
-                for k, v in table["public"].items()}
+        return {CHANNEL_SIGNER if k == CHANNEL else _host_id(k) if k.startswith(f"{HOST}-")
+                else int(k): bytes.fromhex(v) for k, v in table["public"].items()}
     except (KeyError, ValueError, TypeError, AttributeError) as err:
         raise ConfigError("secure", f"{folder / SIGNERS} is malformed: {err}") from None
 
@@ -157,7 +171,7 @@ def frame_auth(folder: Path, nodes: Iterable[str]) -> FrameAuth:
     names = list(nodes)
     for name in names:
         node = parse_node(name)
-        if node.role not in ("robot", COORDINATOR, CHANNEL):
+        if node.role not in ("robot", COORDINATOR, CHANNEL, HOST):
             continue
         own = _read_json(folder / f"{name}{TAGS_SUFFIX}", f"frame-tag keys for {name}")
         try:
@@ -165,7 +179,7 @@ def frame_auth(folder: Path, nodes: Iterable[str]) -> FrameAuth:
             signing[node_id] = bytes.fromhex(own["sign"])
             if "master" in own:
                 master = bytes.fromhex(own["master"])
-            elif node_id != CHANNEL_SIGNER:
+            elif node_id > 0:
                 macs[node_id] = bytes.fromhex(own["mac"])
         except (KeyError, ValueError, TypeError) as err:
             raise ConfigError("secure", f"{folder / (name + TAGS_SUFFIX)} is malformed: "

@@ -141,7 +141,8 @@ class AgentsHost:
 
     async def join_channel(self) -> None:
         """Send every robot's frames through the swarm's channel service: one client per
-        session (in a secure swarm each robot's, under its node name)."""
+        session (in a secure swarm each robot's under its node name, or the host's under
+        its own: `host-K`, for its robots)."""
         from qswarm_net.swarm._join import join_channel
 
         timeout = self.config.join_timeout_s
@@ -151,8 +152,9 @@ class AgentsHost:
                                    timeout=timeout)
         else:
             name = self.config.name or f"agents-{os.getpid()}"
-            await join_channel(self.session, self.link,
-                               client=f"{name[:56]}-{secrets.token_hex(3)}", timeout=timeout)
+            if self.session.commons.auth is None:
+                name = f"{name[:56]}-{secrets.token_hex(3)}"
+            await join_channel(self.session, self.link, client=name, timeout=timeout)
         self.medium = None  # the buses take their session's channel
 
     def check(self) -> None:

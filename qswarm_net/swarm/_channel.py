@@ -6,14 +6,15 @@ frame a process submits within that lag is decided in modelled time, in order, a
 senders lived in one process (docs/links.md). The service answers on `info` with the
 swarm's clock (modelled t = 0 is its start), so that every process stamps frames on one
 clock. In a secure swarm it is the node `channel`, and a client may submit only for its
-own node (robot-ID for robot ID, coordinator for node 0).
+own node (robot-ID for robot ID, coordinator for node 0), or a host (host-K) for the robots
+the secure folder gives it.
 """
 
 from __future__ import annotations
 
 import asyncio
 import time
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -49,12 +50,14 @@ def scaled_lag(time_scale: float) -> float:
 @dataclass(frozen=True, slots=True)
 class ChannelConfig:
     """The channel of `mission`'s link (with its time scale and seed) for the swarm of
-    `session`. `secure`: clients are node names and submit for their own node only."""
+    `session`. `secure`: clients are node names and submit for their own node only, a
+    host of `hosts` (name -> its robot ids, the secure folder's) for its robots."""
 
     session: SessionConfig
     mission: Mission
     lag_s: float = DEFAULT_LAG_S
     secure: bool = False
+    hosts: Mapping[str, tuple[int, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         from qswarm_net.checks import check_number
@@ -101,17 +104,20 @@ class ChannelReport:
                 "link_stats": self.stats}
 
 
-def _client_node(client: str) -> int | None:
-    """The one node a secure client may submit for, None if it names no sending node."""
+def _client_nodes(client: str, hosts: Mapping[str, tuple[int, ...]]) -> frozenset[int]:
+    """The nodes a secure client may submit for: its own (a robot, the coordinator), a
+    host's robots (`hosts`, from the secure folder), none for any other name."""
     from qswarm_net.security import parse_node
 
     try:
         node = parse_node(client)
     except ConfigError:
-        return None
+        return frozenset()
     if node.role == "coordinator":
-        return COORDINATOR_NODE
-    return node.robot_id
+        return frozenset((COORDINATOR_NODE,))
+    if node.role == "host":
+        return frozenset(hosts.get(client, ()))
+    return frozenset(()) if node.robot_id is None else frozenset((node.robot_id,))
 
 
 class ChannelService:
@@ -119,10 +125,13 @@ class ChannelService:
 
     off_loop = False
 
-    def __init__(self, session: SwarmSession, model: ChannelModel, *, secure: bool) -> None:
+    def __init__(self, session: SwarmSession, model: ChannelModel, *, secure: bool,
+                 hosts: Mapping[str, tuple[int, ...]] | None = None) -> None:
         self.session = session
         self.model = model
         self.secure = secure
+        self._hosts = dict(hosts or {})
+        self._may: dict[str, frozenset[int]] = {}  # client -> the nodes it may submit for
         self.malformed = 0
         self.refused = 0
         self.clients: set[str] = set()
@@ -153,8 +162,10 @@ class ChannelService:
             self.malformed += 1
             return
         if self.secure:
-            own = _client_node(client)
-            if any(job[0] != own for job in jobs):
+            may = self._may.get(client)
+            if may is None:
+                may = self._may[client] = _client_nodes(client, self._hosts)
+            if not all(job[0] in may for job in jobs):
                 self.refused += 1
                 return
         self.clients.add(client)
@@ -218,7 +229,7 @@ async def serve_channel(config: ChannelConfig, stop: asyncio.Event, *,
     model = ChannelModel(link)
     report = ChannelReport(link=link.name, lag_s=loop.lag_s)
     async with join_session(config.session) as session:
-        service = ChannelService(session, model, secure=config.secure)
+        service = ChannelService(session, model, secure=config.secure, hosts=config.hosts)
         session.add_receiver(keys.channel_job_pattern(session.swarm), service, batched=True)
         session.declare_queryable(keys.channel_info_key(session.swarm), lambda: info)
         if on_ready is not None:

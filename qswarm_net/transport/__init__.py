@@ -7,6 +7,7 @@ from qswarm_net.transport._auth import (
     NONCE_BYTES,
     FrameAuth,
     ReplayWindow,
+    host_signer,
     mac_key_for,
 )
 from qswarm_net.transport._bridge import ThreadBridge
@@ -108,6 +109,7 @@ __all__ = [
     "env_swarm",
     "expected_sender",
     "free_port",
+    "host_signer",
     "live_swarms",
     "live_tokens",
     "mac_key_for",

@@ -79,6 +79,7 @@ __all__ = [
     "SIGN",
     "FrameAuth",
     "ReplayWindow",
+    "host_signer",
     "mac_key_for",
     "reply_scheme",
     "require_room",
@@ -110,6 +111,12 @@ DENY_POLL_S = 0.25
 MAC_FAMILIES = frozenset({"quantum", "status"})
 CHANNEL_SIGNER = -1
 """The signer id of the shared channel's service (no node id: node ids are unsigned)."""
+
+
+def host_signer(k: int) -> int:
+    """The signer id of host `host-<k>` (-1 - k: no node id, nor the channel's), which
+    signs its job batches to the shared channel's service."""
+    return -1 - k
 NONCE_BYTES = 16
 """The random nonce a secure querier attaches to a query; the replies' tags cover it."""
 _ROOT, _CHANNEL_ROOT = "qswarm", "qswarm-channel"
@@ -149,12 +156,17 @@ def scheme_of_key(key: str) -> tuple[int, int, int | None] | None:
 
 
 def _node_of_name(name: str) -> int | None:
-    """The node id of a secure node name that signs: `coordinator` 0, `robot-<id>`."""
+    """The signer id of a secure node name that signs: `coordinator` 0, `robot-<id>`,
+    `host-<k>` (`host_signer`)."""
     if name == "coordinator":
         return 0
     head, _, digits = name.partition("-")
-    if head == "robot" and digits.isdigit() and digits.isascii():
+    if not (digits.isdigit() and digits.isascii()):
+        return None
+    if head == "robot":
         return int(digits)
+    if head == "host" and digits[0] != "0":
+        return host_signer(int(digits))
     return None
 
 
@@ -179,7 +191,7 @@ def reply_scheme(key: str) -> tuple[int, int, int | None] | None:
     if parts[2] == "coordinator":
         return 0, 0, None
     node = _node_of_name(parts[3])
-    return None if not node else (node, 1, node)
+    return None if node is None or node <= 0 else (node, 1, node)
 
 
 def require_room(link_name: str, mtu: int | None) -> None:

@@ -103,3 +103,64 @@ async def test_a_secure_fragment_and_its_auth_block_fit_the_links_mtu(tmp_path):
         tap.undeclare()
     assert got.items[0].message == position
     assert len(on_air) > 1 and max(on_air) <= 84
+
+
+async def test_a_host_submits_to_the_channel_service_for_its_own_robots_only(tmp_path):
+    import asyncio
+    import dataclasses
+
+    from qswarm_net.links import ChannelModel, LinkStats, LossConfig
+    from qswarm_net.swarm._channel import ChannelService
+    from qswarm_net.transport import ChannelInfo, connect_channel, encode_jobs
+
+    folder = init_secure(tmp_path / "keys", plan(robots=3, hosts={"host-1": (1, 2)}))
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    link = dataclasses.replace(profile("zigbee"), loss=LossConfig())
+    swarm = "default"
+    job = keys.channel_job_key(swarm, "host-1")
+    async with (open_session(SessionConfig(listen=(endpoint,),
+                                           auth=frame_auth(folder, ["channel"]))) as cs,
+                open_session(SessionConfig(mode="client", connect=(endpoint,), auth=frame_auth(
+                    folder, ["host-1", "robot-1", "robot-2"]))) as host,
+                open_session(SessionConfig(mode="client", connect=(endpoint,),
+                                           auth=frame_auth(folder, ["robot-3"]))) as thief):
+        loop = asyncio.get_running_loop()
+        model = ChannelModel(link)
+        service = ChannelService(cs, model, secure=True, hosts={"host-1": (1, 2)})
+        forgery_refused = asyncio.Event()  # the thief's batch comes over another session
+
+        class Watched:
+            off_loop = False
+
+            def on_payload(self, *sample) -> None:
+                service.on_payload(*sample)
+                if service.rejected:
+                    forgery_refused.set()
+
+        cs.add_receiver(keys.channel_job_pattern(swarm), Watched(), batched=True)
+        epoch_ns = time.time_ns() - round(loop.time() * 1e9)  # modelled t = this loop's time
+        info = ChannelInfo(link.name, link.time_scale, link.seed, epoch_ns, 0.05).encode()
+        cs.declare_queryable(keys.channel_info_key(swarm), lambda: info)
+        client = await connect_channel(host, link, client="host-1", timeout=10)
+        await wait_matching(host, job)
+        await wait_matching(thief, job)
+        # the host's own batches for robot 3 (not its robot), and one on the host's key
+        # tagged with robot 3's key: refused; then a frame of each of its robots goes out
+        batch = encode_jobs([(3, 90, client.now(), [40])])
+        host.put_raw(job, batch, attachment=host.commons.auth.seal_named(job, batch))
+        forged = encode_jobs([(2, 91, client.now(), [40])])
+        thief.put_raw(job, forged, attachment=thief.commons.auth.seal_named(
+            keys.channel_job_key(swarm, "robot-3"), forged))
+        puts: list[int] = []
+        sent = await asyncio.gather(*(
+            client.transmitter(node, LinkStats()).send(b"x" * 40,
+                                                       lambda p, a, node=node: puts.append(node),
+                                                       extra_bytes=23)
+            for node in (1, 2)))
+        await asyncio.wait_for(forgery_refused.wait(), 10)
+        client.close()
+        await model.close()
+    assert sent == [True, True] and sorted(puts) == [1, 2]
+    assert service.refused == 1
+    assert service.rejected == {"auth_bad_tag": 1}
+    assert service.clients == {"host-1"}

@@ -10,6 +10,7 @@ import pytest
 from protocol import keys
 from qswarm_net.errors import ConfigError
 from qswarm_net.security import SecureFolder, init_secure, plan, read_revoked, revoke
+from qswarm_net.transport import host_signer
 
 from testkit import run_qswarm
 
@@ -24,7 +25,12 @@ def test_a_host_holds_one_certificate_for_any_set_of_robots_and_their_tag_keys(t
     policy = next(p for p in acl["policies"] if p["id"] == "host-1")
     assert {r.rsplit("-", 1)[0] for r in policy["rules"]} == {"robot-1", "robot-3", "robot-5",
                                                                "host-1"}
+    channel = next(r for r in acl["rules"] if r["id"] == "host-1-channel")  # its own job key
+    assert channel["key_exprs"] == [keys.channel_job_key(folder.swarm, "host-1")]
     auth = folder.session_config("host-1").auth
+    job = keys.channel_job_key(folder.swarm, "host-1")  # signed with the host's own key
+    assert auth.can_send(None, job) and not auth.can_send(None, keys.channel_job_key(
+        folder.swarm, "host-2"))
     status = keys.robot_key(folder.swarm, "status", 3)
     assert auth.can_send(3, status) and not auth.can_send(2, keys.robot_key(
         folder.swarm, "status", 2))
@@ -43,7 +49,8 @@ def test_revoking_a_host_revokes_its_robots_and_rewrites_the_routers_acl(tmp_pat
     acl = json.loads("".join(line for line in (folder.path / "router.json5").read_text()
                              .splitlines() if not line.startswith("//")))["access_control"]
     assert {p["id"] for p in acl["policies"]}.isdisjoint({"host-2", "robot-3", "robot-4"})
-    assert folder.session_config("coordinator").auth.denied() == {3, 4}
+    # the host's own signer (its batches to the channel service) and its robots
+    assert folder.session_config("coordinator").auth.denied() == {host_signer(2), 3, 4}
     assert run_qswarm("secure", "revoke", str(folder.path), "observer").returncode == 2
     revoke(folder.path, [], swarm=folder.swarm, robots=4, routers=["router"],
            hosts=folder.hosts)  # nothing new: the list stays
