@@ -1,6 +1,7 @@
 """`qswarm secure init DIR --robots N`: a CA, and for every node of a swarm a certificate,
 a key, its frame-tag keys and a complete Zenoh config, with the routers' access control;
-`qswarm secure revoke DIR NODE...`: the deny list (docs/security.md)."""
+`qswarm secure revoke DIR NODE...`: the deny list; `qswarm secure rotate DIR NODE...`: new
+keys for some robots or hosts, the rest of the swarm untouched (docs/security.md)."""
 
 from __future__ import annotations
 
@@ -46,6 +47,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                         "rewritten without it, in force when they restart.")
     revoke.add_argument("dir", metavar="DIR", help="the secure folder")
     revoke.add_argument("nodes", nargs="+", metavar="NODE", help="the nodes to revoke")
+    rotate = sub.add_parser("rotate", help="new keys for some robots or hosts of a secure "
+                                           "folder",
+                            description="Give NODE (robot-ID, or host-K: with its robots' "
+                                        "tag keys) a new certificate, TLS key and frame-tag "
+                                        "keys, signed by DIR's CA; every other node keeps "
+                                        "its keys. Running processes take the new public "
+                                        "keys within a second and refuse frames made with "
+                                        "the old ones; restart the rotated node with its "
+                                        "new files. Needs DIR's ca.key and coordinator.tags.")
+    rotate.add_argument("dir", metavar="DIR", help="the secure folder")
+    rotate.add_argument("nodes", nargs="+", metavar="NODE", help="the nodes to rotate")
+    rotate.add_argument("--reinstate", action="store_true",
+                        help="also take the nodes (a host: with its robots) off the deny list "
+                             "(`secure revoke`): a revoked node back with its new keys")
 
 
 def _hosts(args: argparse.Namespace) -> dict[str, tuple[int, ...]]:
@@ -84,11 +99,30 @@ def _revoke(args: argparse.Namespace) -> int:
     return ExitCode.OK
 
 
+def _rotate(args: argparse.Namespace) -> int:
+    from qswarm_net.security import SecureFolder, revoke, rotate
+
+    folder = SecureFolder.open(args.dir)
+    for name in args.nodes:
+        folder.node(name)  # a node the folder has
+    rotated = rotate(folder.path, args.nodes, hosts=folder.hosts)
+    print(f"rotated in {folder.path}: new keys for {', '.join(rotated)}; copy their files "
+          f"and signers.json to their hosts, and restart the rotated nodes", flush=True)
+    if args.reinstate:
+        denied = revoke(folder.path, rotated, swarm=folder.swarm, robots=folder.robots,
+                        routers=list(folder.routers), hosts=folder.hosts, reinstate=True)
+        print(f"reinstated: {len(denied)} node(s) left on the deny list; routers admit the "
+              "reinstated nodes when they restart", flush=True)
+    return ExitCode.OK
+
+
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.security import init_secure, plan
 
     if args.secure_command == "revoke":
         return _revoke(args)
+    if args.secure_command == "rotate":
+        return _rotate(args)
     layout = plan(robots=args.robots, swarm=args.swarm, routers=args.routers,
                   addresses=args.address, port=args.port, hosts=_hosts(args))
     path = init_secure(args.dir, layout, force=args.force)

@@ -6,6 +6,7 @@ from qswarm_net.security._certs import CertificateAuthority, Issued, common_name
 from qswarm_net.security._folder import SecureLayout, init_secure, plan
 from qswarm_net.security._load import SecureFolder
 from qswarm_net.security._names import Node, host_names, parse_node, robot_name, router_names
+from qswarm_net.security._rotate import rotate
 from qswarm_net.security._tags import frame_auth, read_revoked, revoke
 
 __all__ = [
@@ -26,5 +27,6 @@ __all__ = [
     "read_revoked",
     "revoke",
     "robot_name",
+    "rotate",
     "router_names",
 ]

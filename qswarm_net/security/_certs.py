@@ -66,6 +66,18 @@ class CertificateAuthority:
             .sign(self._key, hashes.SHA256())
         )
 
+    @classmethod
+    def load(cls, certificate: bytes, key: bytes, *, days: int = VALID_DAYS
+             ) -> CertificateAuthority:
+        """The CA of a secure folder, from its PEM `ca.crt` and `ca.key`: to issue one more
+        certificate (`qswarm secure rotate`) without making a new CA."""
+        ca = cls.__new__(cls)
+        ca._cert = x509.load_pem_x509_certificate(certificate)
+        ca._key = serialization.load_pem_private_key(key, password=None)
+        ca._name = ca._cert.subject
+        ca._days = days
+        return ca
+
     @property
     def certificate(self) -> bytes:
         return self._cert.public_bytes(serialization.Encoding.PEM)

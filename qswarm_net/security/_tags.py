@@ -149,16 +149,64 @@ def _revoked_ids(folder: Path) -> frozenset[int]:
     return frozenset(ids)
 
 
-@functools.lru_cache(maxsize=4)
-def _public_keys(folder: Path) -> dict[int, bytes]:
-    """Every signer's public key (read once per folder: a process of many robots shares
-    it)."""
+def _signer_id(name: str) -> int:
+    return CHANNEL_SIGNER if name == CHANNEL else _host_id(name) if name.startswith(
+        f"{HOST}-") else int(name)
+
+
+def _read_signers(folder: Path) -> tuple[dict[int, bytes], dict[int, int]]:
+    """Every signer's public key, and each rotated robot's MAC generation."""
     table = _read_json(folder / SIGNERS, "signers' public keys")
     try:
-        return {CHANNEL_SIGNER if k == CHANNEL else _host_id(k) if k.startswith(f"{HOST}-")
-                else int(k): bytes.fromhex(v) for k, v in table["public"].items()}
+        public = {_signer_id(k): bytes.fromhex(v) for k, v in table["public"].items()}
+        generations = {int(k): int(v) for k, v in table.get("generation", {}).items()}
     except (KeyError, ValueError, TypeError, AttributeError) as err:
         raise ConfigError("secure", f"{folder / SIGNERS} is malformed: {err}") from None
+    return public, generations
+
+
+class _Keyring:
+    """A folder's `signers.json`, read again whenever the file changes (a key rotated by
+    `qswarm secure rotate`); one per folder, shared by every `FrameAuth` of a process."""
+
+    __slots__ = ("_folder", "_generations", "_public", "_stamp", "version")
+    _stamp: tuple[int, int, int] | None
+
+    def __init__(self, folder: Path) -> None:
+        self._folder = folder
+        self._public, self._generations = _read_signers(folder)  # a bad folder fails here
+        self._stamp = self._mtime()
+        self.version = 0
+
+    def _mtime(self) -> tuple[int, int, int] | None:
+        try:
+            st = (self._folder / SIGNERS).stat()
+        except OSError:
+            return None
+        return st.st_mtime_ns, st.st_ino, st.st_size
+
+    def current(self) -> int:
+        """The version of the keys, moved on when the file changed (and reads whole)."""
+        stamp = self._mtime()
+        if stamp != self._stamp:
+            try:
+                self._public, self._generations = _read_signers(self._folder)
+            except ConfigError:
+                return self.version  # a file being rewritten: the next look sees it whole
+            self._stamp = stamp
+            self.version += 1
+        return self.version
+
+    def public(self, node: int) -> bytes | None:
+        return self._public.get(node)
+
+    def generation(self, robot: int) -> int:
+        return self._generations.get(robot, 0)
+
+
+@functools.lru_cache(maxsize=4)
+def _keyring(folder: Path) -> _Keyring:
+    return _Keyring(folder)
 
 
 def frame_auth(folder: Path, nodes: Iterable[str]) -> FrameAuth:
@@ -184,18 +232,22 @@ def frame_auth(folder: Path, nodes: Iterable[str]) -> FrameAuth:
         except (KeyError, ValueError, TypeError) as err:
             raise ConfigError("secure", f"{folder / (name + TAGS_SUFFIX)} is malformed: "
                                         f"{err}") from None
-    return FrameAuth(signing=signing, macs=macs, master=master, public=_public_keys(folder),
-                     revoked=_DenyList(folder), readonly=not signing)
+    keyring = _keyring(folder)
+    return FrameAuth(signing=signing, macs=macs, master=master, public=keyring.public,
+                     revoked=_DenyList(folder), generation=keyring.generation,
+                     key_version=keyring.current, readonly=not signing)
 
 
 def revoke(folder: Path, names: Iterable[str], *, swarm: str, robots: int,
-           routers: list[str], hosts: dict[str, tuple[int, ...]]) -> frozenset[str]:
-    """Put `names` on the folder's deny list and write the routers' access control without
-    them (routers read it when they start); the whole list. Coordinator, robots and hosts
-    re-read the list while they run."""
+           routers: list[str], hosts: dict[str, tuple[int, ...]],
+           reinstate: bool = False) -> frozenset[str]:
+    """Put `names` on the folder's deny list (`reinstate`: take them off it) and write the
+    routers' access control without the nodes on it (routers read it when they start); the
+    whole list. Coordinator, robots and hosts re-read the list while they run."""
     from qswarm_net.security._acl import access_control
 
-    denied = read_revoked(folder) | frozenset(names)
+    listed = read_revoked(folder)
+    denied = listed - frozenset(names) if reinstate else listed | frozenset(names)
     write_revoked(folder, denied)
     acl = access_control(swarm, robots=robots, routers=routers, hosts=hosts, revoked=denied)
     for router in routers:

@@ -130,10 +130,15 @@ AUTH_CAUSES: tuple[str, ...] = (
 """Why a receiver refuses a sample before using it (counted in `BusStats.rejected`)."""
 
 
-def mac_key_for(master: bytes, robot_id: int) -> bytes:
+def mac_key_for(master: bytes, robot_id: int, generation: int = 0) -> bytes:
     """Robot `robot_id`'s MAC key, derived from the swarm's master MAC key (which only
-    the coordinator holds): HMAC-SHA256(master, "qswarm mac robot-<id>")."""
-    return hmac.digest(master, f"qswarm mac robot-{robot_id}".encode(), "sha256")
+    the coordinator holds): HMAC-SHA256(master, "qswarm mac robot-<id>"), and after its
+    `generation`-th rotation (`qswarm secure rotate`) HMAC-SHA256(master, "qswarm mac
+    robot-<id> generation <g>"), so that one robot's key changes and no other's."""
+    label = f"qswarm mac robot-{robot_id}"
+    if generation:
+        label += f" generation {generation}"
+    return hmac.digest(master, label.encode(), "sha256")
 
 
 def scheme_of_key(key: str) -> tuple[int, int, int | None] | None:
@@ -220,7 +225,12 @@ class FrameAuth:
     coordinator's master key, from which every robot's is derived). `public`: node id ->
     Ed25519 public key (32 bytes), every signer's; a callable is asked on first use of
     each id. `revoked`: a callable giving the node ids refused now (the deny list),
-    asked at most every `DENY_POLL_S`. `short_tags`: tag with `SHORT_MAC`. `readonly`: a
+    asked at most every `DENY_POLL_S`. `generation`: robot id -> how often its MAC key
+    was rotated (the coordinator derives each robot's key from `master` with it; None: never).
+    `key_version`: a callable giving a token that changes when any signer's key or MAC
+    generation was rotated, asked with the deny list: every public key and derived MAC key
+    this process had cached is then dropped and asked again, without a restart.
+    `short_tags`: tag with `SHORT_MAC`. `readonly`: a
     process that only watches (the observer) takes MACs it holds no key for unchecked,
     counting them `unchecked`; any other refuses them (`auth_no_key`). `ahead_s`: how far a
     counter may run ahead of this host's clock.
@@ -231,6 +241,8 @@ class FrameAuth:
     master: bytes | None = None
     public: Mapping[int, bytes] | Callable[[int], bytes | None] = field(default_factory=dict)
     revoked: Callable[[], frozenset[int]] | None = None
+    generation: Callable[[int], int] | None = None
+    key_version: Callable[[], object] | None = None
     short_tags: bool = False
     readonly: bool = False
     ahead_s: float = DEFAULT_AHEAD_S
@@ -246,6 +258,7 @@ class FrameAuth:
         self._memo: tuple[Any, ...] = (None, None, None, None)
         self._denied: frozenset[int] = frozenset()
         self._denied_at = -1.0
+        self._version = None if self.key_version is None else self.key_version()
         self.equivocations: Counter = Counter()
         """Signer -> samples that showed its key in two hands (`auth_equivocation`)."""
         self.unchecked = 0
@@ -263,7 +276,8 @@ class FrameAuth:
     def _mac_key(self, robot: int) -> bytes | None:
         mac = self._mac_cache.get(robot)
         if mac is None and self.master is not None:
-            mac = self._mac_cache[robot] = mac_key_for(self.master, robot)
+            generation = 0 if self.generation is None else self.generation(robot)
+            mac = self._mac_cache[robot] = mac_key_for(self.master, robot, generation)
         return mac
 
     def _signer(self, node: int) -> Any:
@@ -299,7 +313,19 @@ class FrameAuth:
         if now or t - self._denied_at >= DENY_POLL_S:
             self._denied_at = t
             self._denied = self.revoked()
+            if self.key_version is not None:
+                version = self.key_version()
+                if version != self._version:
+                    self._version = version
+                    self._forget_keys()
         return self._denied
+
+    def _forget_keys(self) -> None:
+        """Drop the public keys and derived MAC keys asked so far (a key was rotated): each
+        is asked again on its next use. Replaced whole, for readers on other threads."""
+        self._verifiers = {}
+        self._mac_cache = dict(self.macs)
+        self._memo = (None, None, None, None)
 
     def block_bytes(self, key: str, *, short: bool = False) -> int:
         """The bytes of the auth block a sample on `key` carries (0 for a key that names no

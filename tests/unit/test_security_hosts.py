@@ -55,3 +55,37 @@ def test_revoking_a_host_revokes_its_robots_and_rewrites_the_routers_acl(tmp_pat
     revoke(folder.path, [], swarm=folder.swarm, robots=4, routers=["router"],
            hosts=folder.hosts)  # nothing new: the list stays
     assert read_revoked(folder.path) == {"host-2", "robot-3", "robot-4"}
+
+
+def test_rotating_a_host_gives_it_and_its_robots_new_keys_and_no_other_node(tmp_path):
+    from qswarm_net.security import common_name
+
+    folder = SecureFolder.open(init_secure(tmp_path / "keys", plan(robots=3, hosts={
+        "host-1": (2, 3)})))
+    path = folder.path
+    before = {p.name: p.read_bytes() for p in path.iterdir() if p.is_file()}
+    revoke(path, ["host-1", "robot-2", "robot-3"], swarm=folder.swarm, robots=3,
+           routers=["router"], hosts=folder.hosts)  # as `secure revoke DIR host-1`
+    proc = run_qswarm("secure", "rotate", str(path), "host-1", "--reinstate")
+    assert proc.returncode == 0, proc.stderr
+    changed = {p.name for p in path.iterdir() if p.is_file()
+               and before.get(p.name) != p.read_bytes()}
+    # its certificate, TLS key and tag key; its robots' tag keys (not their certificates);
+    # the public keys; the deny list and the routers' access control are as before the
+    # host was revoked (reinstated)
+    assert changed == {"host-1.crt", "host-1.key", "host-1.tags", "robot-2.tags",
+                       "robot-3.tags", "signers.json"}
+    assert common_name((path / "host-1.crt").read_bytes()) == "host-1"
+    assert read_revoked(path) == set()
+    signers = json.loads((path / "signers.json").read_text())
+    assert signers["generation"] == {"2": 1, "3": 1}
+    # the coordinator derives robot 2's new MAC key; robot 1's is as it was
+    coordinator = folder.session_config("coordinator").auth
+    status = keys.robot_key(folder.swarm, "status", 2)
+    new = folder.session_config("host-1").auth
+    sample = b"a status"
+    assert coordinator.check(status, sample, new.seal(2, status, sample, None))[0] == 2
+    old = json.loads(before["robot-2.tags"])["mac"]
+    assert old != json.loads((path / "robot-2.tags").read_text())["mac"]
+    proc = run_qswarm("secure", "rotate", str(path), "coordinator")
+    assert proc.returncode == 2 and "node" in proc.stderr
