@@ -35,6 +35,15 @@ def secure_folder(args: argparse.Namespace):  # -> SecureFolder | None
     return SecureFolder.open(args.secure)
 
 
+def check_secure_link(args: argparse.Namespace, link) -> None:
+    """With `--secure`, ConfigError("link") for a link whose frames have no room beside a
+    signature's auth block (`transport.require_room`): before any process or session."""
+    if getattr(args, "secure", None) and not link.is_ideal:
+        from qswarm_net.transport import require_room
+
+        require_room(link.name, link.max_payload_bytes)
+
+
 def session_from_args(args: argparse.Namespace, *, embedded: bool, node: str | None = None,
                       hub: bool = False):
     """The SessionConfig of a command: `--secure` as `node` (or `--as`), else the Zenoh
@@ -56,4 +65,4 @@ def session_from_args(args: argparse.Namespace, *, embedded: bool, node: str | N
                                listen=listen)
 
 
-__all__ = ["add_secure_flags", "secure_folder", "session_from_args"]
+__all__ = ["add_secure_flags", "check_secure_link", "secure_folder", "session_from_args"]

@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
 
     from protocol import keys
     from qswarm_net.cli._flags import mission_from_args
-    from qswarm_net.cli._secure import secure_folder, session_from_args
+    from qswarm_net.cli._secure import check_secure_link, secure_folder, session_from_args
     from qswarm_net.errors import ConfigError
     from qswarm_net.quantum import limit_blas_threads
     from qswarm_net.swarm import AgentsConfig, absolute_robot_entries, mission_link, parse_ids
@@ -69,7 +69,9 @@ def run(args: argparse.Namespace) -> int:
         session = session_from_args(args, embedded=True)
     config = AgentsConfig(ids=ids, session=session, mission=mission, name=name,
                           robot_session=robot_session)
-    mission_link(mission)  # a bad --link fails here, before any session opens
+    # a bad --link fails here, before any session opens (with --secure, one without room
+    # for an auth block)
+    check_secure_link(args, mission_link(mission))
     absolute_robot_entries(mission.robot)  # and a robot class that does not load
     return run_loop(_main(config, args))
 

@@ -23,7 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import check_json_target, mission_from_args
-    from qswarm_net.cli._secure import session_from_args
+    from qswarm_net.cli._secure import check_secure_link, session_from_args
     from qswarm_net.quantum import limit_blas_threads
     from qswarm_net.swarm import mission_link
     from qswarm_net.transport import run as run_loop
@@ -34,7 +34,9 @@ def run(args: argparse.Namespace) -> int:
     args.swarm = mission.swarm
     session = session_from_args(args, embedded=True, node="coordinator")
     check_json_target(args)
-    mission_link(mission)  # a bad --link fails here, before any session opens
+    # a bad --link fails here, before any session opens (with --secure, one without room
+    # for an auth block)
+    check_secure_link(args, mission_link(mission))
     return run_loop(_main(mission, session, args))
 
 

@@ -34,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import check_json_target, mission_from_args
-    from qswarm_net.cli._secure import secure_folder
+    from qswarm_net.cli._secure import check_secure_link, secure_folder
     from qswarm_net.errors import ConfigError
     from qswarm_net.swarm import (
         LaunchConfig,
@@ -67,8 +67,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         router = f"tcp/127.0.0.1:{free_port()}"
     check_json_target(args)
-    mission_link(mission)  # a bad --link fails here, before any process starts
-    # a robot class that does not load too; the children load the files by the same rule
+    # a bad --link fails here, before any process starts (with --secure, one without room
+    # for an auth block); a robot class that does not load too; the children load the files
+    # by the same rule
+    check_secure_link(args, mission_link(mission))
     mission = mission.replace(robot=absolute_robot_entries(mission.robot),
                               strategy=absolute_spec(mission.strategy))
     asyncio.run(check_robot_constructors(mission))  # a class that cannot be built: exit 2

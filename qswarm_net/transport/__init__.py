@@ -9,6 +9,7 @@ from qswarm_net.transport._auth import (
     ReplayWindow,
     host_signer,
     mac_key_for,
+    require_room,
 )
 from qswarm_net.transport._bridge import ThreadBridge
 from qswarm_net.transport._bus import Bus, Listener, Subscription
@@ -118,6 +119,7 @@ __all__ = [
     "open_session",
     "query_live_swarms",
     "query_live_tokens",
+    "require_room",
     "run",
     "run_modelled",
     "swarm_from_args",

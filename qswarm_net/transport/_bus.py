@@ -255,6 +255,10 @@ class Bus:
         self._tasks: set[asyncio.Task] = set()
         self._closed = False
         self._shaped = not self.link.is_ideal
+        if self._auth is not None and self._shaped:  # a fragment and its auth block fit
+            from qswarm_net.transport._auth import require_room
+
+            require_room(self.link.name, self.link.max_payload_bytes)
         self._tx = None
         self.remote_radio = False
         """Whether the swarm's channel service models this node's radio queue (a shared
@@ -275,10 +279,6 @@ class Bus:
         else:
             self.medium = medium
         self._short = self._auth is not None and _short_tags(self.link)
-        if self._auth is not None and self._shaped:  # a fragment and its auth block fit
-            from qswarm_net.transport._auth import require_room
-
-            require_room(self.link.name, self.link.max_payload_bytes)
         self._token = None
         if announce:
             self.announce()

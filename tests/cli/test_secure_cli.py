@@ -41,6 +41,7 @@ def test_init_writes_every_node_and_refuses_to_overwrite(keys):
     (["coordinator", "--robots", "3", "--swarm", "other"], "swarm:"),
     (["state", "--as", "robot-9"], "as: 'robot-9' has no config"),
     (["launch", "--robots", "3", "-l", "tls/127.0.0.1:7447"], "listen:"),
+    (["coordinator", "--robots", "3", "--link", "ble"], "link: link 'ble' carries frames"),
 ])
 def test_secure_refusals_name_the_flag(keys, command, field):
     proc = run_qswarm(*command, "--secure", str(keys), timeout=TIMEOUT)
