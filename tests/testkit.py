@@ -50,19 +50,23 @@ def put_matched(session: Any, key: str, payload: bytes, timeout: float = 10.0, *
     publisher.undeclare()
 
 
-async def wait_matching(session: Any, key: str, timeout: float = 10.0) -> None:
-    """Wait until a subscriber elsewhere (another session or process) matches `key`.
+async def wait_matching(session: Any, key: str, timeout: float = 10.0, *,
+                        queryable: bool = False) -> None:
+    """Wait until a subscriber elsewhere (another session or process) matches `key`
+    (`queryable`: a queryable, for a query on `key`).
 
     That is, until its declaration has arrived, so that what is published on `key` next
-    reaches it. `session` is a SwarmSession. Raises TimeoutError after `timeout` s.
+    reaches it (or a query on `key` reaches it). `session` is a SwarmSession. Raises
+    TimeoutError after `timeout` s.
     """
     loop = asyncio.get_running_loop()
     seen = asyncio.Event()
-    pub = session.zenoh.declare_publisher(key)
+    z = session.zenoh
+    pub = z.declare_querier(key) if queryable else z.declare_publisher(key)
     listener = pub.declare_matching_listener(
         lambda status: status.matching and loop.call_soon_threadsafe(seen.set))
     try:
-        if not pub.matching_status:
+        if not pub.matching_status.matching:
             await asyncio.wait_for(seen.wait(), timeout)
     finally:
         listener.undeclare()

@@ -131,6 +131,8 @@ async def test_a_resume_reply_speaks_only_for_the_robot_whose_key_tagged_it(tmp_
         # for itself and robot 5 in one reply
         thief.declare_queryable(keys.host_key("default", "host-2"), lambda: [
             reply(3, _report(5, 9)), reply(3, _report(3, 4), _report(5, 4))])
+        for name in ("host-1", "host-2"):
+            await wait_matching(coordinator, keys.host_key("default", name), queryable=True)
         resume = await learn_resume_point(coordinator)
     assert resume is not None and resume.round == 4
     assert sorted(r[0] for r in resume.reports) == [1, 2]
