@@ -8,7 +8,8 @@ Run by hand: `python bench/bench_security.py [--robots 100,1000] [--rounds 10]
    keys from a real secure folder): a robot's StateReport (HMAC-SHA256/16, which only the
    coordinator checks), a PositionUpdate (Ed25519, which every neighbour checks), the
    coordinator's broadcast MixingUpdate to `--tag-robots` robots (Ed25519), and the
-   bytes each adds.
+   bytes each adds; beside them, as a floor measured in the same run, one `hmac.digest` of
+   a StateReport's tagged bytes.
 
 1. Rounds. For each swarm size, three runs on loopback, alternating so that all see the
    same host: `tcp` (the baseline, a real `qswarm launch`: plain TCP, one Zenoh session
@@ -92,6 +93,18 @@ def tags(robots: int) -> list[tuple[str, int, float, float]]:
                 assert type(receiver._check(key, payload, attachment)) is tuple
             check_us = (time.perf_counter() - t0) / n * 1e6
             rows.append((name, len(sealed[0]), seal_us, check_us))
+        # the floor, in the same run: one hmac.digest of a StateReport's tagged bytes (what
+        # a MAC cost before keys kept their padded SHA-256 states)
+        import hmac
+
+        key, report = os.urandom(32), encode(cases[0][5], 1, 1, time.time_ns())
+        message = cases[0][4].encode() + b"\0" + bytes(7) + report
+        n = 20_000
+        t0 = time.perf_counter()
+        for _ in range(n):
+            hmac.digest(key, message, "sha256")
+        floor_us = (time.perf_counter() - t0) / n * 1e6
+        rows.append(("hmac.digest, StateReport (floor)", 0, floor_us, floor_us))
         return rows
 
 

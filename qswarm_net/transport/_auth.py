@@ -57,6 +57,7 @@ Nothing here reads files: `qswarm_net.security` loads the keys and gives them as
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 import threading
 import time
@@ -139,6 +140,29 @@ def mac_key_for(master: bytes, robot_id: int, generation: int = 0) -> bytes:
     if generation:
         label += f" generation {generation}"
     return hmac.digest(master, label.encode(), "sha256")
+
+
+class _Hmac:
+    """HMAC-SHA256 with one key, its padded inner and outer SHA-256 states computed once:
+    a tag is then two state copies and two short hashes (about 2 us, against 6 us for
+    `hmac.digest`, which sets the key up again each time). The same digest as
+    `hmac.digest(key, message, "sha256")`."""
+
+    __slots__ = ("_inner", "_outer")
+
+    def __init__(self, key: bytes) -> None:
+        if len(key) > 64:
+            key = hashlib.sha256(key).digest()
+        key = key.ljust(64, b"\0")
+        self._inner = hashlib.sha256(bytes(b ^ 0x36 for b in key))
+        self._outer = hashlib.sha256(bytes(b ^ 0x5C for b in key))
+
+    def digest(self, message: bytes) -> bytes:
+        inner = self._inner.copy()
+        inner.update(message)
+        outer = self._outer.copy()
+        outer.update(inner.digest())
+        return outer.digest()
 
 
 def scheme_of_key(key: str) -> tuple[int, int, int | None] | None:
@@ -252,7 +276,7 @@ class FrameAuth:
         self._lock = threading.Lock()
         self._signers: dict[int, Any] = {}
         self._verifiers: dict[int, Any] = {}
-        self._mac_cache: dict[int, bytes] = dict(self.macs)
+        self._mac_cache: dict[int, _Hmac] = {}
         self._counters: dict[int, int] = {}
         self._schemes: dict[str, tuple[int, int, int | None] | None] = {}
         self._memo: tuple[Any, ...] = (None, None, None, None)
@@ -273,11 +297,18 @@ class FrameAuth:
                 self._schemes[key] = rule
         return rule  # type: ignore[return-value]
 
-    def _mac_key(self, robot: int) -> bytes | None:
+    def _mac_key(self, robot: int) -> _Hmac | None:
         mac = self._mac_cache.get(robot)
-        if mac is None and self.master is not None:
-            generation = 0 if self.generation is None else self.generation(robot)
-            mac = self._mac_cache[robot] = mac_key_for(self.master, robot, generation)
+        if mac is None:
+            raw = self.macs.get(robot)
+            if raw is None and self.master is not None:
+                generation = 0 if self.generation is None else self.generation(robot)
+                raw = mac_key_for(self.master, robot, generation)
+            if raw is None:
+                return None
+            mac = _Hmac(raw)
+            if len(self._mac_cache) < self.max_sources:
+                self._mac_cache[robot] = mac
         return mac
 
     def _signer(self, node: int) -> Any:
@@ -324,7 +355,7 @@ class FrameAuth:
         """Drop the public keys and derived MAC keys asked so far (a key was rotated): each
         is asked again on its next use. Replaced whole, for readers on other threads."""
         self._verifiers = {}
-        self._mac_cache = dict(self.macs)
+        self._mac_cache = {}
         self._memo = (None, None, None, None)
 
     def block_bytes(self, key: str, *, short: bool = False) -> int:
@@ -390,8 +421,8 @@ class FrameAuth:
             mac = self._mac_key(rule[2])  # type: ignore[arg-type]
             if mac is None:
                 raise KeyError(f"no MAC key for robot {rule[2]} (sending on {key})")
-            tag = hmac.digest(mac, b"".join((key.encode(), b"\0", context, head, payload)),
-                              "sha256")[: TAG_BYTES[scheme]]
+            tag = mac.digest(b"".join((key.encode(), b"\0", context, head, payload))
+                             )[: TAG_BYTES[scheme]]
             return head + tag
         signer = self._signer(node)
         if signer is None:
@@ -475,7 +506,7 @@ class FrameAuth:
                 if not self.readonly:
                     return "auth_no_key"
                 self.unchecked += 1
-            elif not hmac.compare_digest(hmac.digest(mac, message, "sha256")[:size], tag):
+            elif not hmac.compare_digest(mac.digest(message)[:size], tag):
                 return "auth_bad_tag"
         counter = int.from_bytes(attachment[start + 1:head_end], "little")
         if counter > _counter_now() + int(self.ahead_s * _UNITS_PER_S):
