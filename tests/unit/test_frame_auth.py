@@ -124,3 +124,18 @@ def test_a_link_of_small_frames_takes_a_short_mac_which_no_other_receiver_takes(
     assert len(sealed) == 11  # scheme, counter, 4-byte MAC (LoRaWAN's MIC length)
     assert coordinator.window(short=True).admit(STATUS_1, frame, sealed) == (None,)
     assert coordinator.window().admit(STATUS_1, frame, sealed) == "auth_scheme"
+
+
+def test_a_kept_mac_key_gives_hmac_sha256_of_any_key_length() -> None:
+    import hmac
+    import random
+
+    from qswarm_net.transport._auth import _Hmac
+
+    rng = random.Random(7)
+    for size in (0, 16, 32, 63, 64, 65, 100):
+        key = rng.randbytes(size)
+        mac = _Hmac(key)
+        for n in (0, 1, 55, 56, 64, 200):
+            message = rng.randbytes(n)
+            assert mac.digest(message) == hmac.digest(key, message, "sha256")
