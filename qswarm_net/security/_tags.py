@@ -3,9 +3,10 @@ revoked (docs/security.md, "Frame tags").
 
     DIR/<node>.tags      a node's own keys, JSON, mode 0600: its Ed25519 seed (`sign`) and
                          its MAC key (`mac`; the coordinator: the `master` MAC key every
-                         robot's is derived from; the channel service: a seed alone)
+                         robot's is derived from; the channel service and a host: a seed
+                         alone, a host's for its batches to the channel service)
     DIR/signers.json     every signer's Ed25519 public key, by node id (0 = coordinator,
-                         `channel` = the shared channel's service)
+                         `channel` = the shared channel's service, `host-K` = a host)
     DIR/revoked.json     the deny list: node names refused from the next round on
 
 The keys are independent of the TLS certificates: a certificate says which router session
@@ -22,8 +23,8 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from qswarm_net.errors import ConfigError
-from qswarm_net.security._names import CHANNEL, COORDINATOR, parse_node, robot_name
-from qswarm_net.transport import CHANNEL_SIGNER, FrameAuth, mac_key_for
+from qswarm_net.security._names import CHANNEL, COORDINATOR, HOST, parse_node, robot_name
+from qswarm_net.transport import CHANNEL_SIGNER, FrameAuth, host_signer, mac_key_for
 
 SIGNERS = "signers.json"
 REVOKED = "revoked.json"
@@ -48,8 +49,14 @@ def _write_private(path: Path, data: bytes) -> None:
         f.write(data)
 
 
-def write_tag_keys(folder: Path, robots: int) -> None:
-    """Issue the tag keys of a swarm of robots 1..`robots` into `folder` (new files)."""
+def _host_id(name: str) -> int:
+    """The signer id of host `name` (`host-K`)."""
+    return host_signer(int(name.rpartition("-")[2]))
+
+
+def write_tag_keys(folder: Path, robots: int, hosts: Iterable[str] = ()) -> None:
+    """Issue the tag keys of a swarm of robots 1..`robots` and `hosts` (host-K names) into
+    `folder` (new files)."""
     master = secrets.token_bytes(32)
     public: dict[str, str] = {}
     seed, pub = _seed_and_public()
@@ -63,6 +70,11 @@ def write_tag_keys(folder: Path, robots: int) -> None:
         _write_private(folder / f"{name}{TAGS_SUFFIX}", json.dumps(
             {"node": name, "id": robot_id, "sign": seed.hex(),
              "mac": mac_key_for(master, robot_id).hex()}).encode())
+    for name in hosts:
+        seed, pub = _seed_and_public()
+        public[name] = pub.hex()
+        _write_private(folder / f"{name}{TAGS_SUFFIX}", json.dumps(
+            {"node": name, "id": _host_id(name), "sign": seed.hex()}).encode())
     seed, pub = _seed_and_public()
     public[CHANNEL] = pub.hex()
     _write_private(folder / f"{CHANNEL}{TAGS_SUFFIX}", json.dumps(
@@ -132,19 +144,69 @@ def _revoked_ids(folder: Path) -> frozenset[int]:
             ids.add(node.robot_id)
         elif node.role == COORDINATOR:
             ids.add(0)
+        elif node.role == HOST:
+            ids.add(_host_id(name))
     return frozenset(ids)
 
 
-@functools.lru_cache(maxsize=4)
-def _public_keys(folder: Path) -> dict[int, bytes]:
-    """Every signer's public key (read once per folder: a process of many robots shares
-    it)."""
+def _signer_id(name: str) -> int:
+    return CHANNEL_SIGNER if name == CHANNEL else _host_id(name) if name.startswith(
+        f"{HOST}-") else int(name)
+
+
+def _read_signers(folder: Path) -> tuple[dict[int, bytes], dict[int, int]]:
+    """Every signer's public key, and each rotated robot's MAC generation."""
     table = _read_json(folder / SIGNERS, "signers' public keys")
     try:
-        return {CHANNEL_SIGNER if k == CHANNEL else int(k): bytes.fromhex(v)
-                for k, v in table["public"].items()}
+        public = {_signer_id(k): bytes.fromhex(v) for k, v in table["public"].items()}
+        generations = {int(k): int(v) for k, v in table.get("generation", {}).items()}
     except (KeyError, ValueError, TypeError, AttributeError) as err:
         raise ConfigError("secure", f"{folder / SIGNERS} is malformed: {err}") from None
+    return public, generations
+
+
+class _Keyring:
+    """A folder's `signers.json`, read again whenever the file changes (a key rotated by
+    `qswarm secure rotate`); one per folder, shared by every `FrameAuth` of a process."""
+
+    __slots__ = ("_folder", "_generations", "_public", "_stamp", "version")
+    _stamp: tuple[int, int, int] | None
+
+    def __init__(self, folder: Path) -> None:
+        self._folder = folder
+        self._public, self._generations = _read_signers(folder)  # a bad folder fails here
+        self._stamp = self._mtime()
+        self.version = 0
+
+    def _mtime(self) -> tuple[int, int, int] | None:
+        try:
+            st = (self._folder / SIGNERS).stat()
+        except OSError:
+            return None
+        return st.st_mtime_ns, st.st_ino, st.st_size
+
+    def current(self) -> int:
+        """The version of the keys, moved on when the file changed (and reads whole)."""
+        stamp = self._mtime()
+        if stamp != self._stamp:
+            try:
+                self._public, self._generations = _read_signers(self._folder)
+            except ConfigError:
+                return self.version  # a file being rewritten: the next look sees it whole
+            self._stamp = stamp
+            self.version += 1
+        return self.version
+
+    def public(self, node: int) -> bytes | None:
+        return self._public.get(node)
+
+    def generation(self, robot: int) -> int:
+        return self._generations.get(robot, 0)
+
+
+@functools.lru_cache(maxsize=4)
+def _keyring(folder: Path) -> _Keyring:
+    return _Keyring(folder)
 
 
 def frame_auth(folder: Path, nodes: Iterable[str]) -> FrameAuth:
@@ -157,7 +219,7 @@ def frame_auth(folder: Path, nodes: Iterable[str]) -> FrameAuth:
     names = list(nodes)
     for name in names:
         node = parse_node(name)
-        if node.role not in ("robot", COORDINATOR, CHANNEL):
+        if node.role not in ("robot", COORDINATOR, CHANNEL, HOST):
             continue
         own = _read_json(folder / f"{name}{TAGS_SUFFIX}", f"frame-tag keys for {name}")
         try:
@@ -165,23 +227,27 @@ def frame_auth(folder: Path, nodes: Iterable[str]) -> FrameAuth:
             signing[node_id] = bytes.fromhex(own["sign"])
             if "master" in own:
                 master = bytes.fromhex(own["master"])
-            elif node_id != CHANNEL_SIGNER:
+            elif node_id > 0:
                 macs[node_id] = bytes.fromhex(own["mac"])
         except (KeyError, ValueError, TypeError) as err:
             raise ConfigError("secure", f"{folder / (name + TAGS_SUFFIX)} is malformed: "
                                         f"{err}") from None
-    return FrameAuth(signing=signing, macs=macs, master=master, public=_public_keys(folder),
-                     revoked=_DenyList(folder), readonly=not signing)
+    keyring = _keyring(folder)
+    return FrameAuth(signing=signing, macs=macs, master=master, public=keyring.public,
+                     revoked=_DenyList(folder), generation=keyring.generation,
+                     key_version=keyring.current, readonly=not signing)
 
 
 def revoke(folder: Path, names: Iterable[str], *, swarm: str, robots: int,
-           routers: list[str], hosts: dict[str, tuple[int, ...]]) -> frozenset[str]:
-    """Put `names` on the folder's deny list and write the routers' access control without
-    them (routers read it when they start); the whole list. Coordinator, robots and hosts
-    re-read the list while they run."""
+           routers: list[str], hosts: dict[str, tuple[int, ...]],
+           reinstate: bool = False) -> frozenset[str]:
+    """Put `names` on the folder's deny list (`reinstate`: take them off it) and write the
+    routers' access control without the nodes on it (routers read it when they start); the
+    whole list. Coordinator, robots and hosts re-read the list while they run."""
     from qswarm_net.security._acl import access_control
 
-    denied = read_revoked(folder) | frozenset(names)
+    listed = read_revoked(folder)
+    denied = listed - frozenset(names) if reinstate else listed | frozenset(names)
     write_revoked(folder, denied)
     acl = access_control(swarm, robots=robots, routers=routers, hosts=hosts, revoked=denied)
     for router in routers:

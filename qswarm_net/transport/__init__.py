@@ -7,7 +7,9 @@ from qswarm_net.transport._auth import (
     NONCE_BYTES,
     FrameAuth,
     ReplayWindow,
+    host_signer,
     mac_key_for,
+    require_room,
 )
 from qswarm_net.transport._bridge import ThreadBridge
 from qswarm_net.transport._bus import Bus, Listener, Subscription
@@ -108,6 +110,7 @@ __all__ = [
     "env_swarm",
     "expected_sender",
     "free_port",
+    "host_signer",
     "live_swarms",
     "live_tokens",
     "mac_key_for",
@@ -116,6 +119,7 @@ __all__ = [
     "open_session",
     "query_live_swarms",
     "query_live_tokens",
+    "require_room",
     "run",
     "run_modelled",
     "swarm_from_args",

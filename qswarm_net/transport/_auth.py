@@ -57,6 +57,7 @@ Nothing here reads files: `qswarm_net.security` loads the keys and gives them as
 
 from __future__ import annotations
 
+import hashlib
 import hmac
 import threading
 import time
@@ -79,8 +80,10 @@ __all__ = [
     "SIGN",
     "FrameAuth",
     "ReplayWindow",
+    "host_signer",
     "mac_key_for",
     "reply_scheme",
+    "require_room",
     "scheme_of_key",
 ]
 
@@ -109,6 +112,12 @@ DENY_POLL_S = 0.25
 MAC_FAMILIES = frozenset({"quantum", "status"})
 CHANNEL_SIGNER = -1
 """The signer id of the shared channel's service (no node id: node ids are unsigned)."""
+
+
+def host_signer(k: int) -> int:
+    """The signer id of host `host-<k>` (-1 - k: no node id, nor the channel's), which
+    signs its job batches to the shared channel's service."""
+    return -1 - k
 NONCE_BYTES = 16
 """The random nonce a secure querier attaches to a query; the replies' tags cover it."""
 _ROOT, _CHANNEL_ROOT = "qswarm", "qswarm-channel"
@@ -122,10 +131,38 @@ AUTH_CAUSES: tuple[str, ...] = (
 """Why a receiver refuses a sample before using it (counted in `BusStats.rejected`)."""
 
 
-def mac_key_for(master: bytes, robot_id: int) -> bytes:
+def mac_key_for(master: bytes, robot_id: int, generation: int = 0) -> bytes:
     """Robot `robot_id`'s MAC key, derived from the swarm's master MAC key (which only
-    the coordinator holds): HMAC-SHA256(master, "qswarm mac robot-<id>")."""
-    return hmac.digest(master, f"qswarm mac robot-{robot_id}".encode(), "sha256")
+    the coordinator holds): HMAC-SHA256(master, "qswarm mac robot-<id>"), and after its
+    `generation`-th rotation (`qswarm secure rotate`) HMAC-SHA256(master, "qswarm mac
+    robot-<id> generation <g>"), so that one robot's key changes and no other's."""
+    label = f"qswarm mac robot-{robot_id}"
+    if generation:
+        label += f" generation {generation}"
+    return hmac.digest(master, label.encode(), "sha256")
+
+
+class _Hmac:
+    """HMAC-SHA256 with one key, its padded inner and outer SHA-256 states computed once:
+    a tag is then two state copies and two short hashes (about 2 us, against 6 us for
+    `hmac.digest`, which sets the key up again each time). The same digest as
+    `hmac.digest(key, message, "sha256")`."""
+
+    __slots__ = ("_inner", "_outer")
+
+    def __init__(self, key: bytes) -> None:
+        if len(key) > 64:
+            key = hashlib.sha256(key).digest()
+        key = key.ljust(64, b"\0")
+        self._inner = hashlib.sha256(bytes(b ^ 0x36 for b in key))
+        self._outer = hashlib.sha256(bytes(b ^ 0x5C for b in key))
+
+    def digest(self, message: bytes) -> bytes:
+        inner = self._inner.copy()
+        inner.update(message)
+        outer = self._outer.copy()
+        outer.update(inner.digest())
+        return outer.digest()
 
 
 def scheme_of_key(key: str) -> tuple[int, int, int | None] | None:
@@ -148,12 +185,17 @@ def scheme_of_key(key: str) -> tuple[int, int, int | None] | None:
 
 
 def _node_of_name(name: str) -> int | None:
-    """The node id of a secure node name that signs: `coordinator` 0, `robot-<id>`."""
+    """The signer id of a secure node name that signs: `coordinator` 0, `robot-<id>`,
+    `host-<k>` (`host_signer`)."""
     if name == "coordinator":
         return 0
     head, _, digits = name.partition("-")
-    if head == "robot" and digits.isdigit() and digits.isascii():
+    if not (digits.isdigit() and digits.isascii()):
+        return None
+    if head == "robot":
         return int(digits)
+    if head == "host" and digits[0] != "0":
+        return host_signer(int(digits))
     return None
 
 
@@ -178,7 +220,20 @@ def reply_scheme(key: str) -> tuple[int, int, int | None] | None:
     if parts[2] == "coordinator":
         return 0, 0, None
     node = _node_of_name(parts[3])
-    return None if not node else (node, 1, node)
+    return None if node is None or node <= 0 else (node, 1, node)
+
+
+def require_room(link_name: str, mtu: int | None) -> None:
+    """Refuse a link whose MTU cannot carry a signed fragment: a secure sender cuts frames
+    at the MTU less each fragment's auth block, so that what is on air fits the MTU, and a
+    signature's block is `BLOCK_BYTES[SIGN]` (71) bytes. Raises ConfigError("link")."""
+    from qswarm_net.errors import ConfigError
+
+    if mtu is not None and mtu <= MAX_BLOCK_BYTES:
+        raise ConfigError("link", f"link {link_name!r} carries frames of at most {mtu} B "
+                                  f"(max_payload_bytes), no room beside a secure swarm's "
+                                  f"{MAX_BLOCK_BYTES}-byte signature; use a link of frames "
+                                  f"above {MAX_BLOCK_BYTES} B")
 
 
 def _counter_now() -> int:
@@ -194,7 +249,12 @@ class FrameAuth:
     coordinator's master key, from which every robot's is derived). `public`: node id ->
     Ed25519 public key (32 bytes), every signer's; a callable is asked on first use of
     each id. `revoked`: a callable giving the node ids refused now (the deny list),
-    asked at most every `DENY_POLL_S`. `short_tags`: tag with `SHORT_MAC`. `readonly`: a
+    asked at most every `DENY_POLL_S`. `generation`: robot id -> how often its MAC key
+    was rotated (the coordinator derives each robot's key from `master` with it; None: never).
+    `key_version`: a callable giving a token that changes when any signer's key or MAC
+    generation was rotated, asked with the deny list: every public key and derived MAC key
+    this process had cached is then dropped and asked again, without a restart.
+    `short_tags`: tag with `SHORT_MAC`. `readonly`: a
     process that only watches (the observer) takes MACs it holds no key for unchecked,
     counting them `unchecked`; any other refuses them (`auth_no_key`). `ahead_s`: how far a
     counter may run ahead of this host's clock.
@@ -205,6 +265,8 @@ class FrameAuth:
     master: bytes | None = None
     public: Mapping[int, bytes] | Callable[[int], bytes | None] = field(default_factory=dict)
     revoked: Callable[[], frozenset[int]] | None = None
+    generation: Callable[[int], int] | None = None
+    key_version: Callable[[], object] | None = None
     short_tags: bool = False
     readonly: bool = False
     ahead_s: float = DEFAULT_AHEAD_S
@@ -214,12 +276,13 @@ class FrameAuth:
         self._lock = threading.Lock()
         self._signers: dict[int, Any] = {}
         self._verifiers: dict[int, Any] = {}
-        self._mac_cache: dict[int, bytes] = dict(self.macs)
+        self._mac_cache: dict[int, _Hmac] = {}
         self._counters: dict[int, int] = {}
         self._schemes: dict[str, tuple[int, int, int | None] | None] = {}
         self._memo: tuple[Any, ...] = (None, None, None, None)
         self._denied: frozenset[int] = frozenset()
         self._denied_at = -1.0
+        self._version = None if self.key_version is None else self.key_version()
         self.equivocations: Counter = Counter()
         """Signer -> samples that showed its key in two hands (`auth_equivocation`)."""
         self.unchecked = 0
@@ -234,10 +297,18 @@ class FrameAuth:
                 self._schemes[key] = rule
         return rule  # type: ignore[return-value]
 
-    def _mac_key(self, robot: int) -> bytes | None:
+    def _mac_key(self, robot: int) -> _Hmac | None:
         mac = self._mac_cache.get(robot)
-        if mac is None and self.master is not None:
-            mac = self._mac_cache[robot] = mac_key_for(self.master, robot)
+        if mac is None:
+            raw = self.macs.get(robot)
+            if raw is None and self.master is not None:
+                generation = 0 if self.generation is None else self.generation(robot)
+                raw = mac_key_for(self.master, robot, generation)
+            if raw is None:
+                return None
+            mac = _Hmac(raw)
+            if len(self._mac_cache) < self.max_sources:
+                self._mac_cache[robot] = mac
         return mac
 
     def _signer(self, node: int) -> Any:
@@ -273,7 +344,19 @@ class FrameAuth:
         if now or t - self._denied_at >= DENY_POLL_S:
             self._denied_at = t
             self._denied = self.revoked()
+            if self.key_version is not None:
+                version = self.key_version()
+                if version != self._version:
+                    self._version = version
+                    self._forget_keys()
         return self._denied
+
+    def _forget_keys(self) -> None:
+        """Drop the public keys and derived MAC keys asked so far (a key was rotated): each
+        is asked again on its next use. Replaced whole, for readers on other threads."""
+        self._verifiers = {}
+        self._mac_cache = {}
+        self._memo = (None, None, None, None)
 
     def block_bytes(self, key: str, *, short: bool = False) -> int:
         """The bytes of the auth block a sample on `key` carries (0 for a key that names no
@@ -338,8 +421,8 @@ class FrameAuth:
             mac = self._mac_key(rule[2])  # type: ignore[arg-type]
             if mac is None:
                 raise KeyError(f"no MAC key for robot {rule[2]} (sending on {key})")
-            tag = hmac.digest(mac, b"".join((key.encode(), b"\0", context, head, payload)),
-                              "sha256")[: TAG_BYTES[scheme]]
+            tag = mac.digest(b"".join((key.encode(), b"\0", context, head, payload))
+                             )[: TAG_BYTES[scheme]]
             return head + tag
         signer = self._signer(node)
         if signer is None:
@@ -423,7 +506,7 @@ class FrameAuth:
                 if not self.readonly:
                     return "auth_no_key"
                 self.unchecked += 1
-            elif not hmac.compare_digest(hmac.digest(mac, message, "sha256")[:size], tag):
+            elif not hmac.compare_digest(mac.digest(message)[:size], tag):
                 return "auth_bad_tag"
         counter = int.from_bytes(attachment[start + 1:head_end], "little")
         if counter > _counter_now() + int(self.ahead_s * _UNITS_PER_S):
