@@ -6,10 +6,17 @@ Also the offline model of the loop, `simulate`.
 from coordinator.admission import Admission
 from coordinator.config import CoordinatorConfig
 from coordinator.coordinator import MEMBERSHIP, REJECTED_INPUT, Coordinator, CoordinatorResult
+from coordinator.frames import GatewayTiming, gateway_timing
 from coordinator.gateway import GATEWAY_REFUSED, Gateway, GatewayConfig, gateway_id
 from coordinator.history import KEPT_FIRST, KEPT_LAST, RoundHistory
 from coordinator.partials import PARTIAL_REFUSED
-from coordinator.rounds import DEADLINE_MARGIN, ReportTable, RoundRecord, round_deadline
+from coordinator.rounds import (
+    DEADLINE_MARGIN,
+    ReportTable,
+    RoundRecord,
+    relay_leg,
+    round_deadline,
+)
 from coordinator.simulate import SimulatedRound, simulate
 from coordinator.state import StateSnapshot, decode_state, encode_state
 from coordinator.target import estimate_target, target_state
@@ -40,6 +47,7 @@ __all__ = [
     "CptpParams",
     "Gateway",
     "GatewayConfig",
+    "GatewayTiming",
     "HybridParams",
     "MotionParams",
     "PureCptpParams",
@@ -55,6 +63,8 @@ __all__ = [
     "encode_state",
     "estimate_target",
     "gateway_id",
+    "gateway_timing",
+    "relay_leg",
     "round_deadline",
     "simulate",
     "strategy_params",

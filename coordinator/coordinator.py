@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from coordinator.admission import Admission
 from coordinator.config import CoordinatorConfig
+from coordinator.frames import GatewayTiming, gateway_timing, report_bytes
 from coordinator.history import RoundHistory
 from coordinator.partials import PARTIAL_REFUSED, PartialSum
 from coordinator.planning import plan_positions, plan_round
@@ -160,8 +161,12 @@ class Coordinator:
     the score's position-encoded one.
     """
 
-    def __init__(self, bus: Bus, config: CoordinatorConfig) -> None:
+    def __init__(self, bus: Bus, config: CoordinatorConfig, *,
+                 backhaul: Bus | None = None) -> None:
         self.bus = bus
+        self.backhaul = backhaul if backhaul is not None else bus
+        """Gateway mode: the bus of the coordinator's end of the backhaul, which the sites'
+        partials come in on (default `bus`, the radio)."""
         self.config = config
         self.params = config.strategy_params
         self._positions = isinstance(self.params, PositionParams)  # no quantum states
@@ -194,7 +199,9 @@ class Coordinator:
         self._round_stale = 0
         self._predicted: float | None = None  # D of the prediction made last round
         self._started = False
-        self._report_bytes = self._state_report_bytes()
+        self._report_bytes = report_bytes(self.encoding,
+                                          None if self._positions else self.target_psi)
+        self._timing: dict[int, GatewayTiming] = {}  # gateway mode, by robots
         self._update_bytes: dict[int, int] = {}
         self._resume: tuple[int, list[tuple]] | None = None
         self._host_wait = 0.0  # loop s waited past the rounds' deadlines (the slack)
@@ -242,8 +249,9 @@ class Coordinator:
         intake = ((PartialDensity, self._on_partial) if self.partials is not None
                   else (self.report_kind, self._on_report))
         subs = [
-            bus.subscribe(keys.family_pattern(swarm, "quantum"), intake[1],
-                          kinds=(intake[0],), batched=self.config.batched_intake),
+            (self.backhaul if self.partials is not None else bus).subscribe(
+                keys.family_pattern(swarm, "quantum"), intake[1], kinds=(intake[0],),
+                batched=self.config.batched_intake),
             bus.subscribe(keys.family_pattern(swarm, "task"), self._on_task,
                           kinds=(TaskClaim, TaskComplete)),
         ]
@@ -810,55 +818,23 @@ class Coordinator:
         if self.config.deadline_s is not None:
             return self.config.deadline_s + step
         if self.partials is not None:  # gateway mode: one RoundUpdate; a partial a site
-            sites = self.partials.sites
-            return step + round_deadline(
-                self.bus.link, robots, report_bytes=self._report_bytes,
-                update_bytes=self._round_update_bytes(), updates=2, relays=sites,
-                relay_bytes=self._partial_bytes(-(-robots // sites)))
+            timing = self._timing.get(robots)
+            if timing is None:
+                timing = self._timing[robots] = gateway_timing(
+                    self.bus.link, self.backhaul.link, robots, self.partials.sites,
+                    encoding=self.encoding, target_psi=self.target_psi)
+            return step + timing.deadline
         broadcast = self.config.broadcast
         update_bytes = self._mixing_bytes(robots if broadcast else 1)
         updates = (1 if broadcast else max(robots, 1)) + 2  # + RoundSummary + TargetCloud
         return step + round_deadline(self.bus.link, robots, report_bytes=self._report_bytes,
                                      update_bytes=update_bytes, updates=updates)
 
-    def _round_update_bytes(self) -> int:
-        """Frame size of a RoundUpdate (gateway mode) with nobody unheard or excluded."""
-        size = self._update_bytes.get(-1)
-        if size is None:
-            none = np.zeros(0, dtype=np.uint32)
-            msg = RoundUpdate(0, 0.5, complex_bytes(self.target_psi), 0.5, 0.0, 1.0, 1.0,
-                              0.0, 0.0, 1.0, none, none)
-            size = self._update_bytes[-1] = len(encode(msg, 0, 0, time.time_ns()))
-        return size
-
-    def _partial_bytes(self, reporters: int) -> int:
-        """Frame size of a site's PartialDensity covering `reporters` robots."""
-        size = self._update_bytes.get(-2 - reporters)  # beside the updates' sizes
-        if size is not None:
-            return size
-        d = self.encoding.dim
-        zeros = complex_bytes(np.zeros((d, d), dtype=np.complex128))
-        ids = np.arange(2**16, 2**16 + reporters, dtype=np.uint32)  # the wider id form
-        msg = PartialDensity(0, 0, self.encoding, zeros, float(reporters), ids, 0.0, 0.0,
-                             0.0, zeros, 0.0, 0, 0.0, 0)
-        size = self._update_bytes[-2 - reporters] = len(encode(msg, 2**32 - 1, 0,
-                                                              time.time_ns()))
-        return size
-
     def _wall_wait(self, deadline_s: float) -> float:
         cfg = self.config
         robots = int(np.count_nonzero(self.table.expected))
         wait = self.bus.link.modelled_to_real(deadline_s)
         return wait + cfg.slack_s + cfg.slack_per_robot_s * robots
-
-    def _state_report_bytes(self) -> int:
-        """Frame size of one report: a StateReport with complex amplitudes (the larger wire
-        form), or the PositionReport of a strategy without quantum states."""
-        if self._positions:
-            return len(encode(PositionReport(0, 0.5, 0.5, 0.5), 1, 0, time.time_ns()))
-        psi = self.target_psi * np.exp(0.25j)
-        msg = StateReport(0, self.encoding, psi, 0.0, 0.0, 0.0)
-        return len(encode(msg, 1, 0, time.time_ns()))
 
     def _mixing_bytes(self, robots: int) -> int:
         n = min(max(robots, 1), MAX_MIXING_ROBOTS)

@@ -3,7 +3,12 @@ coordinator does, and sends the coordinator one PartialDensity a round (docs/dis
 
 It watches the robots' liveliness for its site's members, follows the rounds by the
 coordinator's RoundUpdates, and sends round k's partial once every member of its site has
-reported round k, or `wait_s` wall seconds after the round's first report.
+reported round k, or `wait_s` wall seconds after round k began (when it heard the
+RoundUpdate of round k - 1, or the MissionStart for round 0; else at round k's first
+report): the coordinator's round
+deadline less the partials' leg (`coordinator.frames.gateway_timing`), so that a site with
+a report lost still sends the others in time. Its partials go on its backhaul bus (the
+link behind the gateway), the robots' reports come in on its radio bus.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from coordinator.partials import gamma_sum, partial_message, site_of, site_sums
-from protocol import U32_MAX, Encoding, RoundUpdate, StateReport, keys
+from protocol import U32_MAX, Encoding, MissionStart, RoundUpdate, StateReport, keys
 
 if TYPE_CHECKING:
     from protocol import Envelope
@@ -44,7 +49,7 @@ def gateway_id(site: int) -> int:
 class GatewayConfig:
     """A gateway's settings: its `site` of `sites`, the mission's encoding, arena and target
     (m), the cloud's sighting threshold, and `wait_s`, wall seconds a round waits for its
-    late reports after its first one."""
+    site's reports after it began."""
 
     site: int
     sites: int
@@ -91,12 +96,16 @@ class _Round:
 
 
 class Gateway:
-    """Site `config.site`'s gateway on `bus` (a bus opened with role None and node id
-    `gateway_id(site)`). `await run()` serves until `stop()`; `counters` holds the
-    refused reports by GATEWAY_REFUSED reason and "partials", the partials sent."""
+    """Site `config.site`'s gateway on `bus`, its radio (a bus opened with role None and
+    node id `gateway_id(site)`), sending its partials on `backhaul` (a bus of the same node
+    id on the backhaul's link; default `bus`). `await run()` serves until `stop()`;
+    `counters` holds the refused reports by GATEWAY_REFUSED reason and "partials", the
+    partials sent."""
 
-    def __init__(self, bus: Bus, config: GatewayConfig) -> None:
+    def __init__(self, bus: Bus, config: GatewayConfig, *, backhaul: Bus | None = None
+                 ) -> None:
         self.bus = bus
+        self.backhaul = backhaul if backhaul is not None else bus
         self.config = config
         self.encoding = Encoding.from_label(config.encoding)
         self.counters: Counter[str] = Counter()
@@ -105,6 +114,7 @@ class Gateway:
         self._done: dict[int, np.ndarray] = {}  # round -> its reporters' states, for the rate
         self._rate: tuple[int, float, int] = (0, 0.0, 0)
         self._members: set[int] = set()
+        self._began: tuple[int, float] = (-1, 0.0)  # (round, loop time it began here)
         self._wake = asyncio.Event()
         self._stop = asyncio.Event()
         self.listening = asyncio.Event()
@@ -168,10 +178,17 @@ class Gateway:
             self._rate = (m.round, total, int(states.shape[0]))
         for old in [r for r in self._done if r < m.round]:
             del self._done[old]
+        if m.round + 1 >= self.round_k and m.round + 1 > self._began[0]:
+            self._began = (m.round + 1, asyncio.get_running_loop().time())
         if m.round + 1 > self.round_k:  # the coordinator is ahead: follow it
             self.round_k = m.round + 1
             for old in [r for r in self._rounds if r < self.round_k]:
                 del self._rounds[old]
+            self._wake.set()
+
+    def _on_start(self, env: Envelope, key: str) -> None:
+        if env.sender == 0 and type(env.message) is MissionStart and self._began[0] < 0:
+            self._began = (0, asyncio.get_running_loop().time())
             self._wake.set()
 
     async def run(self) -> None:
@@ -183,6 +200,7 @@ class Gateway:
             bus.subscribe(keys.family_pattern(swarm, "quantum"), self._on_report,
                           kinds=(StateReport,)),
             bus.subscribe(keys.update_key(swarm, None), self._on_update, kinds=(RoundUpdate,)),
+            bus.subscribe(keys.global_key(swarm), self._on_start, kinds=(MissionStart,)),
         ]
         self.listening.set()
         loop = asyncio.get_running_loop()
@@ -194,7 +212,9 @@ class Gateway:
                     complete = (pending.n >= len(self._members)
                                 and self._members <= pending.seen)
                     assert pending.first is not None
-                    left = pending.first + self.config.wait_s - loop.time()
+                    began = self._began
+                    start = began[1] if began[0] == self.round_k else pending.first
+                    left = start + self.config.wait_s - loop.time()
                     if complete or left <= 0:
                         await self._send(self.round_k, pending)
                         continue
@@ -221,7 +241,7 @@ class Gateway:
         del self._rounds[k]
         self._done[k] = psis
         self.round_k = k + 1
-        if await self.bus.publish(message):
+        if await self.backhaul.publish(message):
             self.counters["partials"] += 1
         else:
             self.counters["partial_dropped"] += 1

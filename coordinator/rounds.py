@@ -14,7 +14,7 @@ from qswarm_net.checks import check_number, check_whole
 if TYPE_CHECKING:
     from qswarm_net.links import LinkProfile
 
-__all__ = ["DEADLINE_MARGIN", "ReportTable", "RoundRecord", "round_deadline"]
+__all__ = ["DEADLINE_MARGIN", "ReportTable", "RoundRecord", "relay_leg", "round_deadline"]
 
 DEADLINE_MARGIN = 2.0
 """Factor on the expected round time: a round should rarely cut off a report that is only
@@ -35,6 +35,7 @@ def round_deadline(
     margin: float = DEADLINE_MARGIN,
     relays: int = 0,
     relay_bytes: int = 0,
+    relay_profile: LinkProfile | None = None,
 ) -> float:
     """Modelled seconds a round waits for its reports on `profile` with `robots` robots.
 
@@ -48,11 +49,10 @@ def round_deadline(
     faster than its own duty cycle lets it; plus the latency tail of both legs,
     2 * the link's 99th-percentile latency beyond airtime (a mean-based deadline would cut
     off the slow reports of a long-tailed link such as Wi-Fi, whose p99 is ~80x its
-    median). Gateway mode adds a third leg: `relays` partials (one a site) of `relay_bytes`
-    that the gateways send once their sites' reports are in, sharing the medium as the
-    reports do (max(relays / medium_capacity, 1 / max_rate) + expected_delay), and its
-    latency tail. 0 on the ideal link. The real wait is this divided by
-    `profile.time_scale`. Raises ConfigError for a bad count or size.
+    median). Gateway mode adds a third leg, `relay_leg`: `relays` partials (one a site) of
+    `relay_bytes` that the gateways send once their sites' reports are in, over
+    `relay_profile` (the backhaul; default `profile`). 0 on the ideal link. The real wait
+    is this divided by `profile.time_scale`. Raises ConfigError for a bad count or size.
     """
     for name, value, low in (("robots", robots, 0), ("report_bytes", report_bytes, 0),
                              ("update_bytes", update_bytes, 0), ("updates", updates, 1),
@@ -70,18 +70,27 @@ def round_deadline(
         uplink = robots / capacity
     if robots and math.isfinite(own_rate):
         uplink = max(uplink, 1.0 / own_rate)
-    tails = 2.0
+    deadline = margin * (downlink + uplink) + 2.0 * profile.latency_quantile(TAIL_QUANTILE)
     if relays:
-        relay_capacity = profile.medium_capacity(relay_bytes)
-        relay_rate = profile.max_rate(relay_bytes)
-        relay = 0.0
-        if math.isfinite(relay_capacity):
-            relay = relays / relay_capacity
-        if math.isfinite(relay_rate):
-            relay = max(relay, 1.0 / relay_rate)
-        uplink += relay + profile.expected_delay(relay_bytes)
-        tails = 3.0
-    return margin * (downlink + uplink) + tails * profile.latency_quantile(TAIL_QUANTILE)
+        deadline += relay_leg(relay_profile or profile, relays, relay_bytes, margin=margin)
+    return deadline
+
+
+def relay_leg(profile: LinkProfile, relays: int, relay_bytes: int, *,
+              margin: float = DEADLINE_MARGIN) -> float:
+    """Modelled seconds the gateways' `relays` partials of `relay_bytes` take on `profile`
+    (their backhaul), with `margin`: margin * (max(relays / medium_capacity, 1 / max_rate)
+    + expected_delay) + the link's 99th-percentile latency; their share of a gateway-mode
+    round deadline, which a gateway keeps free at the end of the round for its partial."""
+    capacity = profile.medium_capacity(relay_bytes)
+    rate = profile.max_rate(relay_bytes)
+    leg = 0.0
+    if math.isfinite(capacity):
+        leg = relays / capacity
+    if math.isfinite(rate):
+        leg = max(leg, 1.0 / rate)
+    leg += profile.expected_delay(relay_bytes)
+    return margin * leg + profile.latency_quantile(TAIL_QUANTILE)
 
 
 @dataclass(frozen=True, slots=True)

@@ -3,8 +3,8 @@
 Sources (see docs/links.md): ns-3 `wifi-phy.cc` and Sui et al. (MobiSys 2016) for Wi-Fi;
 ns-3 `src/lr-wpan`, Zephyr drivers and the Digi XBee 3 manual for 802.15.4 / ZigBee;
 TI / Nordic / Novel Bits notes and the Bluetooth Core spec for BLE; Semtech AN1200.13,
-LoRaMac-node `RegionEU868.h` and LoRaWAN Regional Parameters 1.0.3 for LoRa. Values
-marked *default* are our calibration, not measurements.
+LoRaMac-node `RegionEU868.h` and LoRaWAN Regional Parameters 1.0.3 for LoRa; IEEE 802.3
+framing for Ethernet. Values marked *default* are our calibration, not measurements.
 """
 
 from __future__ import annotations
@@ -108,6 +108,16 @@ def builtin_profiles() -> dict[str, LinkProfile]:
         ),
         _ble("ble", 20),
         _ble("ble-dle", 244),
+        LinkProfile(
+            name="ethernet",                       # a wired backhaul (docs/distributed.md)
+            bitrate_bps=100e6,                     # 100BASE-TX (*default*)
+            overhead_bytes=66,                     # preamble 8, MAC 14, FCS 4, IFG 12, IP/UDP 28
+            max_payload_bytes=1472,                # MTU 1500 - IP/UDP 28
+            medium=MediumConfig(kind="none"),      # switched, full duplex: no contention
+            latency=LatencyConfig(kind="constant", value_s=0.5e-3),  # a few hops (*default*)
+            loss=LossConfig(kind="none"),
+            retries=0,
+        ),
     ]
     table.append(dataclasses.replace(_lora(7), name="lora"))   # `lora` is SF7 (DR5)
     table.extend(_lora(sf) for sf in range(7, 13))

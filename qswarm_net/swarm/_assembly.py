@@ -10,6 +10,7 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from protocol import PositionUpdate, StatusUpdate
+from qswarm_net.errors import ConfigError
 from qswarm_net.swarm._description import RunDescription
 from qswarm_net.swarm._mission import Mission
 from qswarm_net.swarm._tuning import answer_window, periodic_period
@@ -23,12 +24,14 @@ __all__ = [
     "COORDINATOR_ID",
     "MISSION_ID",
     "RobotAssembly",
+    "backhaul_link",
     "check_robot_constructors",
     "coordinator_config",
     "gateway_configs",
     "mission_link",
     "ring_neighbours",
     "run_description",
+    "same_radio",
     "swarm_ids",
 ]
 
@@ -138,17 +141,59 @@ def _slack(mission: Mission, *, host_slack: bool, shared_channel: bool) -> dict[
     return {}
 
 
-def gateway_configs(mission: Mission, link: LinkProfile) -> list[Any]:
+BACKHAUL_SEED = 0x6261636B
+"""Mixed into the mission's seed for the backhaul's draws, so that a gateway's radio and
+its backhaul (one node id) draw from streams of their own."""
+
+
+def backhaul_link(mission: Mission) -> LinkProfile:
+    """The link behind the gateways (the mission's `backhaul` table: `link`), on the radio
+    link's time scale (one modelled clock) and a seed of its own; the mission's link
+    itself (`mission_link`) when the table names the robots' own profile: the gateways
+    then relay over the robots' radio, on its medium (`same_radio`). Raises ConfigError
+    ("backhaul.link") for a profile that does not load."""
+    from qswarm_net.links import profile, with_options
+
+    radio = mission_link(mission)
+    try:
+        chosen = with_options(profile(mission.backhaul_profile), time_scale=radio.time_scale,
+                              seed=radio.seed)
+    except ConfigError as err:
+        raise ConfigError("backhaul.link", err.reason) from None
+    if chosen == radio:
+        return radio
+    return with_options(chosen, seed=mission.seed ^ BACKHAUL_SEED)
+
+
+def same_radio(link: LinkProfile, backhaul: LinkProfile) -> bool:
+    """Whether the gateways' backhaul is the robots' radio itself (`backhaul_link`): one bus
+    a gateway, and the coordinator's partials on its radio bus."""
+    return backhaul == link
+
+
+def gateway_configs(mission: Mission, link: LinkProfile, backhaul: LinkProfile, *,
+                    host_slack: bool = True, shared_channel: bool = False) -> list[Any]:
     """The `GatewayConfig` of each of the mission's gateways (none without `gateways`): its
-    site, the mission's geometry, the coordinator's sighting threshold, and the wait for a
-    site's late reports, the coordinator's round deadline for the whole swarm."""
-    from coordinator import GatewayConfig
+    site, the mission's geometry, the coordinator's sighting threshold, and how long a
+    round waits for its site's reports: the coordinator's round deadline less the
+    partials' leg on `backhaul` (`coordinator.frames.gateway_timing`), and the slack the
+    coordinator waits past it (`host_slack`, `shared_channel` as `coordinator_config`'s);
+    on the ideal radio, where nothing is lost, the coordinator's stall wait."""
+    from coordinator import GatewayConfig, gateway_timing, target_state
+    from protocol import Encoding
 
     if not mission.gateways:
         return []
-    config = coordinator_config(mission)
-    wait = max(link.modelled_to_real(config.deadline_s or 0.0) + config.slack_s, config.stall_s
-               if link.is_ideal else config.slack_s)
+    config = coordinator_config(mission, host_slack=host_slack, shared_channel=shared_channel)
+    if link.is_ideal:
+        wait = config.stall_s
+    else:
+        encoding = Encoding.from_label(mission.encoding)
+        timing = gateway_timing(link, backhaul, mission.robots, mission.gateways,
+                                encoding=encoding,
+                                target_psi=target_state(mission.encoding, mission.target_xy,
+                                                        mission.arena))
+        wait = link.modelled_to_real(timing.collect) + config.slack_s
     return [GatewayConfig(site=site, sites=mission.gateways, encoding=mission.encoding,
                           arena=mission.arena, target=mission.target_xy,
                           sighting=config.sighting, wait_s=wait)

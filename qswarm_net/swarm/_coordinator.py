@@ -25,9 +25,11 @@ from qswarm_net.errors import ConfigError
 from qswarm_net.swarm._announcement import declare_announcement
 from qswarm_net.swarm._assembly import (
     COORDINATOR_ID,
+    backhaul_link,
     coordinator_config,
     mission_link,
     run_description,
+    same_radio,
 )
 from qswarm_net.swarm._errors import JoinError
 from qswarm_net.swarm._gateway import wait_for_gateways
@@ -156,6 +158,16 @@ async def run_coordinator(
             await join_channel(session, link, client="coordinator",
                                timeout=mission.join_timeout)
         bus = session.open_bus(COORDINATOR_ID, link=link, role="coordinator")
+        buses = [bus]
+        backhaul = None
+        behind = backhaul_link(mission)
+        if mission.gateways and not same_radio(link, behind):  # partials: over the backhaul
+            from qswarm_net.links import Medium
+
+            backhaul = session.open_bus(
+                COORDINATOR_ID, link=behind, role=None, announce=False,
+                medium=None if behind.is_ideal else Medium(behind, seed=behind.seed))
+            buses.append(backhaul)
         declare_announcement(bus, mission, link)
         if mission.gateways:  # gateway mode: every site's gateway listens before a start
             await wait_for_gateways(session, mission.gateways, timeout=mission.join_timeout,
@@ -186,7 +198,7 @@ async def run_coordinator(
         setup_s = time.perf_counter() - started
         coordinator = Coordinator(bus, coordinator_config(
             mission, expected_robots=expected, complete_repeats=COMPLETE_REPEATS,
-            shared_channel=mission.channel == "shared"))
+            shared_channel=mission.channel == "shared"), backhaul=backhaul)
         if resume is not None:
             coordinator.resume(resume.round, resume.reports)
         trips = RoundTrips()
@@ -216,7 +228,7 @@ async def run_coordinator(
             outcome = coordinator.result_so_far()
         else:
             outcome = task.result()
-        stats = process_stats([bus], [session])
+        stats = process_stats(buses, [session])
         stats["rejected_input"] = rejected_input(stats["rejected"], coordinator.counters, [])
         stats["membership"] = membership(coordinator.counters)
         endpoints = session.config.listen_endpoints() or session.config.connect_endpoints()
@@ -231,5 +243,6 @@ async def run_coordinator(
         data["round_trip_ms"] = trips.as_dict()
         data["time"]["mission_start_unix"] = mission_start_unix
         data["time"]["setup_s"] = setup_s
-        await bus.aclose()
+        for each in buses:
+            await each.aclose()
         return CoordinatorRun(data, None if resume is None else resume.round, interrupted)

@@ -13,7 +13,13 @@ from typing import TYPE_CHECKING, Any
 
 from protocol import MissionComplete, keys
 from qswarm_net.errors import ConfigError
-from qswarm_net.swarm._assembly import COORDINATOR_ID, gateway_configs, mission_link
+from qswarm_net.swarm._assembly import (
+    COORDINATOR_ID,
+    backhaul_link,
+    gateway_configs,
+    mission_link,
+    same_radio,
+)
 from qswarm_net.swarm._errors import JoinError
 from qswarm_net.swarm._join import join_channel, join_session
 from qswarm_net.swarm._mission import Mission
@@ -27,30 +33,60 @@ __all__ = ["HostedGateways", "check_site", "run_gateway", "wait_for_gateways"]
 
 
 class HostedGateways:
-    """The gateways of `mission` on `session`; `start()` returns once they listen, and
-    `aclose()` stops them and closes their buses."""
+    """The gateways of `mission` on `session`, each with a bus on the radio `link` (its
+    site's reports; `medium` the robots' one) and one on the `backhaul` (its partials;
+    `backhaul_medium`, default a medium of the backhaul's own, not a shared channel);
+    `start()` returns once they listen, and `aclose()` stops them and closes their buses.
+    `host_slack` and `shared_channel` as `gateway_configs`'."""
 
-    def __init__(self, mission: Mission, link: LinkProfile, *, medium: Medium | None = None
-                 ) -> None:
+    def __init__(self, mission: Mission, link: LinkProfile, *, medium: Medium | None = None,
+                 backhaul: LinkProfile | None = None, backhaul_medium: Medium | None = None,
+                 host_slack: bool = True, shared_channel: bool = False) -> None:
         self.mission = mission
         self.link = link
         self.medium = medium
+        self.backhaul = backhaul if backhaul is not None else backhaul_link(mission)
+        self.backhaul_medium = backhaul_medium
+        self._host_slack = host_slack
+        self._shared_channel = shared_channel
         self.gateways: list[Any] = []
-        self.buses: list[Any] = []
+        self.radio_buses: list[Any] = []
+        """The gateways' buses on the radio (what counts as the swarm's airtime)."""
+        self._behind: list[Any] = []  # their buses on the backhaul, when it is not the radio
         self._tasks: list[asyncio.Task] = []
+
+    @property
+    def buses(self) -> list[Any]:
+        """Every bus of the gateways: on the radio, then on the backhaul."""
+        return self.radio_buses + self._behind
 
     async def start(self, session: Any, sites: tuple[int, ...] | None = None) -> None:
         """Start the gateways of `sites` (default: every site) on `session`."""
         from coordinator import Gateway, gateway_id
 
-        for config in gateway_configs(self.mission, self.link):
+        if (self.backhaul_medium is None and not self.backhaul.is_ideal
+                and not same_radio(self.link, self.backhaul)):
+            from qswarm_net.links import Medium
+
+            self.backhaul_medium = Medium(self.backhaul, seed=self.backhaul.seed)
+        configs = gateway_configs(self.mission, self.link, self.backhaul,
+                                  host_slack=self._host_slack,
+                                  shared_channel=self._shared_channel)
+        for config in configs:
             if sites is not None and config.site not in sites:
                 continue
-            bus = session.open_bus(gateway_id(config.site), link=self.link, medium=self.medium,
-                                   role=None, announce=False)
-            gateway = Gateway(bus, config)
+            node = gateway_id(config.site)
+            bus = session.open_bus(node, link=self.link, medium=self.medium, role=None,
+                                   announce=False)
+            behind = bus  # a backhaul of the robots' radio: the gateway relays on it
+            if not same_radio(self.link, self.backhaul):
+                behind = session.open_bus(node, link=self.backhaul,
+                                          medium=self.backhaul_medium, role=None,
+                                          announce=False)
+                self._behind.append(behind)
+            gateway = Gateway(bus, config, backhaul=behind)
             self.gateways.append(gateway)
-            self.buses.append(bus)
+            self.radio_buses.append(bus)
             self._tasks.append(asyncio.create_task(gateway.run(),
                                                    name=f"gateway-{config.site}"))
             await gateway.listening.wait()
@@ -90,7 +126,7 @@ async def run_gateway(
     link = mission_link(mission)
     started = time.perf_counter()
     done = asyncio.Event()
-    hosted = HostedGateways(mission, link)
+    hosted = HostedGateways(mission, link, shared_channel=mission.channel == "shared")
     async with contextlib.AsyncExitStack() as stack:
         swarm_session = await stack.enter_async_context(join_session(session_config))
         if mission.channel == "shared":

@@ -18,9 +18,11 @@ from qswarm_net.swarm._announcement import declare_announcement
 from qswarm_net.swarm._assembly import (
     COORDINATOR_ID,
     RobotAssembly,
+    backhaul_link,
     coordinator_config,
     mission_link,
     run_description,
+    same_radio,
     swarm_ids,
 )
 from qswarm_net.swarm._description import RunDescription
@@ -74,6 +76,11 @@ class Swarm:
         self._robots: RobotAssembly | None = None
         self._robot_classes = dict(robot or {})
         self.medium = None if self.link.is_ideal else Medium(self.link, seed=self.link.seed)
+        self.backhaul = backhaul_link(mission)
+        """The link between the gateways and the coordinator (gateway mode)."""
+        self.backhaul_medium = (None if self.backhaul.is_ideal
+                                or same_radio(self.link, self.backhaul)
+                                else Medium(self.backhaul, seed=self.backhaul.seed))
         self.agents: dict[int, Any] = {}
         self.coordinator: Any = None
         self._agent_buses: dict[int, Bus] = {}
@@ -85,7 +92,16 @@ class Swarm:
         self._closed_agents: list[Any] = []
         self._killed_buses: list[Bus] = []  # their link counters stay in the air's count
         self._coordinator_bus: Bus | None = None
-        self._gateways = HostedGateways(mission, self.link, medium=self.medium)
+        self._backhaul_bus: Bus | None = None  # the coordinator's end of the backhaul
+        # robots on the coordinator's own session, on its model clock: no host slack
+        from qswarm_net.links import VirtualClockLoop
+
+        self._host_slack = not (topology == "one-session" and isinstance(
+            asyncio.get_running_loop(), VirtualClockLoop))
+        self._gateways = HostedGateways(mission, self.link, medium=self.medium,
+                                        backhaul=self.backhaul,
+                                        backhaul_medium=self.backhaul_medium,
+                                        host_slack=self._host_slack)
         self._coordinator_task: asyncio.Task | None = None
         self._next_id = 1
         self._background: set[asyncio.Future] = set()
@@ -123,13 +139,16 @@ class Swarm:
         bus = self._bus(session, COORDINATOR_ID, "coordinator")
         # robots on the coordinator's own session: no intake thread to hand off to; and on
         # a model clock, no host slack (nothing reaches the coordinator behind the clock)
-        from qswarm_net.links import VirtualClockLoop
-
         one_session = self.topology == "one-session"
-        model_clock = isinstance(asyncio.get_running_loop(), VirtualClockLoop)
+        backhaul = None
+        if self.mission.gateways and not same_radio(self.link, self.backhaul):
+            # the partials come in over the backhaul
+            backhaul = self._backhaul_bus = session.open_bus(
+                COORDINATOR_ID, link=self.backhaul, medium=self.backhaul_medium, role=None,
+                announce=False)
         self.coordinator = Coordinator(bus, coordinator_config(
-            self.mission, batched_intake=not one_session,
-            host_slack=not (one_session and model_clock)))
+            self.mission, batched_intake=not one_session, host_slack=self._host_slack),
+            backhaul=backhaul)
         self.coordinator.air = self.air  # every node's bytes and airtime, in each round
         self._coordinator_bus = bus
         await self.coordinator.announce()  # refuses a swarm another coordinator runs
@@ -232,15 +251,20 @@ class Swarm:
         self._background.add(asyncio.ensure_future(expire()))
 
     def air(self) -> tuple[int, float]:
-        """(bytes, airtime s) every node of the swarm has spent on the air so far, killed
-        robots included: what each round's record keeps (one sum over the nodes a round)."""
-        stats = [bus.link_stats for bus in (*self.buses(), *self._killed_buses)]
+        """(bytes, airtime s) every node of the swarm has spent on the radio so far, killed
+        robots included (not the backhaul's): what each round's record keeps (one sum over
+        the nodes a round)."""
+        radio = [*self._agent_buses.values(), *self._gateways.radio_buses, *self._killed_buses]
+        if self._coordinator_bus is not None:
+            radio.append(self._coordinator_bus)
+        stats = [bus.link_stats for bus in radio]
         return sum(s.bytes_sent for s in stats), sum(s.airtime_s for s in stats)
 
     def buses(self) -> list[Bus]:
+        """Every node's buses: the robots', the gateways' (radio and backhaul) and the
+        coordinator's."""
         out = list(self._agent_buses.values()) + self._gateways.buses
-        if self._coordinator_bus is not None:
-            out.append(self._coordinator_bus)
+        out += [b for b in (self._coordinator_bus, self._backhaul_bus) if b is not None]
         return out
 
     def stats(self) -> dict:
@@ -251,7 +275,7 @@ class Swarm:
         merged = BusStats.merged([bus.stats for bus in buses] + self._closed_stats)
         links = LinkStats.merged([bus.link_stats for bus in buses]
                                  + [stats for _, stats in self._closed_link_stats])
-        links.with_media([self.medium])  # collisions are the medium's, counted once
+        links.with_media([self.medium, self.backhaul_medium])  # the media's, counted once
         merged.dropped.update({cause: n for cause, n in links.drops.items() if n})
         bridge = self.hub.bridge_dropped + sum(
             s.bridge_dropped for s in set(self._agent_sessions.values()) if s is not self.hub

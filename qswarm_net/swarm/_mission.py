@@ -8,7 +8,8 @@ are in its `Meta`; `Mission.checked()` (or `mission_from`) validates them.
 
 The tables `strategy_params`, `agent` and `coordinator` override fields of the strategy's
 parameters (`qswarm_net.strategies`), of every robot's `robot_agent.AgentConfig` and of the
-`coordinator.CoordinatorConfig`; their own declarations check them.
+`coordinator.CoordinatorConfig`; their own declarations check them. The `backhaul` table
+names the link behind the gateways (`BACKHAUL_KEYS`).
 """
 
 from __future__ import annotations
@@ -27,8 +28,11 @@ from qswarm_net.strategies import STRATEGY_NAMES
 
 __all__ = [
     "AGENT_MANAGED",
+    "BACKHAUL_KEYS",
     "COORDINATOR_MANAGED",
+    "DEFAULT_BACKHAUL",
     "MAX_PER_ROBOT_ROBOTS",
+    "MAX_ROBOTS",
     "Mission",
     "mission_from",
     "read_mission_file",
@@ -37,8 +41,16 @@ __all__ = [
 MAX_GATEWAYS = 4096
 """Most gateways (sites) of a mission."""
 MAX_PER_ROBOT_ROBOTS = 65_535
-"""Most robots of a swarm with per-robot updates (ids fit the 16-bit form of the wire);
-with broadcast updates the limit is what one MixingUpdate carries, `MAX_MIXING_ROBOTS`."""
+"""Most robots of a swarm without gateways, with per-robot updates (ids fit the 16-bit
+form of the wire); with broadcast updates the limit is what one MixingUpdate carries,
+`MAX_MIXING_ROBOTS`."""
+MAX_ROBOTS = 2**32 - 1 - MAX_GATEWAYS
+"""Most robots of a swarm with gateways: their ids (uint32 on the wire) stay below the
+gateways' own, which count down from 2**32 - 1."""
+DEFAULT_BACKHAUL = "ethernet"
+"""The link behind the gateways unless the `backhaul` table names one."""
+BACKHAUL_KEYS = ("link",)
+"""The keys of the `backhaul` table: `link`, a profile name or TOML file."""
 
 AGENT_MANAGED = frozenset({
     "robot_id", "encoding", "arena", "start", "initial_state", "strategy", "neighbours",
@@ -123,8 +135,9 @@ class Mission(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
 
     # -- the coordinator's side ---------------------------------------------------------
     robots: Annotated[int, _meta(
-        f"number of robots (up to {MAX_MIXING_ROBOTS} with broadcast updates)", side="mission",
-        ge=1, le=MAX_PER_ROBOT_ROBOTS)] = 10
+        f"number of robots (without gateways up to {MAX_MIXING_ROBOTS} with broadcast "
+        f"updates, {MAX_PER_ROBOT_ROBOTS} with per-robot ones)", side="mission",
+        ge=1, le=MAX_ROBOTS)] = 10
     iterations: Annotated[int, _meta("round limit (the run stops earlier at tolerance)",
                                      side="mission", ge=1)] = 200
     tolerance: Annotated[float, _meta("stop when the distance that stop_on names is below this",
@@ -147,6 +160,12 @@ class Mission(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
         "gateways, one a site, that sum their robots' reports for the coordinator, which "
         "then sends one RoundUpdate a round (0: the coordinator takes every report; "
         "docs/distributed.md)", side="mission", ge=0, le=MAX_GATEWAYS)] = 0
+    backhaul: Annotated[dict[str, Scalar], _meta(
+        "the link between the gateways and the coordinator: link = a profile name or TOML "
+        f"file (default {DEFAULT_BACKHAUL}; the robots reach their gateway over `link`; "
+        "docs/distributed.md)", side="mission",
+        metavar="NAME=VALUE")] = msgspec.field(default_factory=lambda: {
+            "link": DEFAULT_BACKHAUL})
     coordinator: Annotated[dict[str, Scalar], _meta(
         "coordinator parameters, fields of CoordinatorConfig (docs/algorithm.md)",
         side="mission", metavar="NAME=VALUE")] = {}
@@ -164,7 +183,19 @@ class Mission(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
         if self.broadcast and self.robots > MAX_MIXING_ROBOTS and not self.gateways:
             raise ConfigError("robots", f"{self.robots} is more than one broadcast MixingUpdate "
                                         f"carries ({MAX_MIXING_ROBOTS}); up to "
-                                        f"{MAX_PER_ROBOT_ROBOTS} with per-robot updates")
+                                        f"{MAX_PER_ROBOT_ROBOTS} with per-robot updates, "
+                                        f"up to {MAX_ROBOTS} with gateways (gateways = K)")
+        if self.robots > MAX_PER_ROBOT_ROBOTS and not self.gateways:
+            raise ConfigError("robots", f"{self.robots} is more than a swarm without gateways "
+                                        f"addresses ({MAX_PER_ROBOT_ROBOTS}); up to "
+                                        f"{MAX_ROBOTS} with gateways (gateways = K)")
+        for key, value in self.backhaul.items():
+            if key not in BACKHAUL_KEYS:
+                raise ConfigError(f"backhaul.{key}", "not a setting; allowed: "
+                                                     f"{', '.join(BACKHAUL_KEYS)}")
+            if not isinstance(value, str) or not value:
+                raise ConfigError(f"backhaul.{key}", f"{value!r} is not a profile name or "
+                                                     "TOML file")
         try:
             validate_swarm(self.swarm)
         except ProtocolError as err:
@@ -213,7 +244,7 @@ class Mission(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
             if array.ndim == 2:  # complex amplitudes, not [re, im] pairs yet
                 array = array.astype(np.complex128)
                 fields["initial_states"] = np.stack([array.real, array.imag], -1).tolist()
-        for table in ("strategy_params", "agent", "coordinator"):
+        for table in ("strategy_params", "agent", "coordinator", "backhaul"):
             if isinstance(fields.get(table), (list, tuple)):
                 fields[table] = dict(fields[table])
         return mission_from(fields)
@@ -221,6 +252,12 @@ class Mission(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
     def replace(self, **changes: Any) -> Mission:
         """This mission with `changes`, checked."""
         return mission_from({**self.as_dict(), **changes})
+
+    @property
+    def backhaul_profile(self) -> str:
+        """The backhaul's profile name or file (`DEFAULT_BACKHAUL` unless the table names
+        one)."""
+        return str(self.backhaul.get("link", DEFAULT_BACKHAUL))
 
     @property
     def target_xy(self) -> Pair:
