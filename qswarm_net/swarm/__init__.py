@@ -13,11 +13,14 @@ from qswarm_net.swarm._assembly import (
     COORDINATOR_ID,
     MISSION_ID,
     RobotAssembly,
+    backhaul_link,
     check_robot_constructors,
     coordinator_config,
+    gateway_configs,
     mission_link,
     ring_neighbours,
     run_description,
+    same_radio,
     swarm_ids,
 )
 from qswarm_net.swarm._channel import (
@@ -55,7 +58,9 @@ from qswarm_net.swarm._launch import (
 )
 from qswarm_net.swarm._local import TOPOLOGIES, Swarm, open_swarm, run_swarm
 from qswarm_net.swarm._mission import (
+    DEFAULT_BACKHAUL,
     MAX_PER_ROBOT_ROBOTS,
+    MAX_ROBOTS,
     Mission,
     mission_from,
     read_mission_file,
@@ -83,10 +88,12 @@ from qswarm_net.swarm._supervisor import (
 
 __all__ = [
     "COORDINATOR_ID",
+    "DEFAULT_BACKHAUL",
     "DEFAULT_LAG_S",
     "ENTRY_POINT_GROUPS",
     "LAG_RANGE",
     "MAX_PER_ROBOT_ROBOTS",
+    "MAX_ROBOTS",
     "MISSION_ID",
     "ROUTER_SESSIONS",
     "TOPOLOGIES",
@@ -109,6 +116,7 @@ __all__ = [
     "SwarmResult",
     "absolute_robot_entries",
     "absolute_spec",
+    "backhaul_link",
     "check_listen_ports",
     "check_processes",
     "check_robot_constructors",
@@ -118,6 +126,7 @@ __all__ = [
     "default_log_dir",
     "dense",
     "format_ids",
+    "gateway_configs",
     "host_report",
     "host_warning",
     "hosted_robot",
@@ -145,6 +154,7 @@ __all__ = [
     "run_gateway",
     "run_router",
     "run_swarm",
+    "same_radio",
     "serve_channel",
     "split_ids",
     "swarm_ids",
