@@ -23,8 +23,10 @@ from qswarm_net.links._random import ROLE_RX, ROLE_TX, SourceStream, node_rng, s
 from qswarm_net.links._stats import LinkStats
 from qswarm_net.links._timer import ON_TIME_S, TimerSlack
 
-MAX_SOURCES = 16_384
-"""Sources one receiver keeps loss state for; the least recently heard is forgotten first."""
+MAX_SOURCES = 65_536
+"""Sources one receiver keeps loss state for by default (a bus passes its session's
+`max_sources`, which the runners size from the swarm); the least recently heard is
+forgotten first."""
 
 __all__ = ["ABANDONED", "RxShaper", "TxShaper"]
 

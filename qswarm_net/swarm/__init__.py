@@ -21,7 +21,9 @@ from qswarm_net.swarm._assembly import (
     ring_neighbours,
     run_description,
     same_radio,
+    sized_session,
     swarm_ids,
+    swarm_sources,
 )
 from qswarm_net.swarm._channel import (
     DEFAULT_LAG_S,
@@ -156,7 +158,9 @@ __all__ = [
     "run_swarm",
     "same_radio",
     "serve_channel",
+    "sized_session",
     "split_ids",
     "swarm_ids",
+    "swarm_sources",
     "wait_for_gateways",
 ]

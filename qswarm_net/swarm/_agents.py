@@ -29,7 +29,7 @@ from protocol import Family, RoundSummary, keys
 from qswarm_net.errors import ConfigError
 from qswarm_net.swarm._air import AirLog
 from qswarm_net.swarm._announcement import Announcement
-from qswarm_net.swarm._assembly import RobotAssembly, mission_link, swarm_ids
+from qswarm_net.swarm._assembly import RobotAssembly, mission_link, sized_session, swarm_ids
 from qswarm_net.swarm._errors import JoinError
 from qswarm_net.swarm._join import join_session, wait_for_mission
 from qswarm_net.swarm._mission import Mission
@@ -320,7 +320,8 @@ async def run_agents(config: AgentsConfig, *, ready: asyncio.Event | None = None
     (so that an interrupted caller can still report).
     """
     async with contextlib.AsyncExitStack() as stack:
-        session = await stack.enter_async_context(join_session(config.session))
+        session = await stack.enter_async_context(join_session(
+            sized_session(config.session, config.mission)))
         announced = await wait_for_mission(session, timeout=config.join_timeout_s)
         sessions: dict[int, Any] = {}
         host = AgentsHost(config, session, announced, sessions=sessions)

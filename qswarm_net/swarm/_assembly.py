@@ -18,6 +18,7 @@ from qswarm_net.swarm._tuning import answer_window, periodic_period
 if TYPE_CHECKING:
     from coordinator import CoordinatorConfig
     from qswarm_net.links import LinkProfile
+    from qswarm_net.transport import SessionConfig
     from robot_agent import AgentConfig
 
 __all__ = [
@@ -32,7 +33,9 @@ __all__ = [
     "ring_neighbours",
     "run_description",
     "same_radio",
+    "sized_session",
     "swarm_ids",
+    "swarm_sources",
 ]
 
 COORDINATOR_ID = 0
@@ -78,6 +81,23 @@ def swarm_ids(mission: Mission, hosted: Sequence[int] = ()) -> Sequence[int]:
     return sorted(every)
 
 
+def swarm_sources(mission: Mission) -> int:
+    """The senders a receiver of `mission` may hear: every robot, for its reports and for
+    everyone's task bids, and room beside (the coordinator, the gateways, late joiners)."""
+    return 2 * mission.robots + 64 + 2 * mission.gateways
+
+
+def sized_session(config: SessionConfig, mission: Mission) -> SessionConfig:
+    """`config` with room for the senders of `mission` (`swarm_sources`) in its receivers'
+    freshness and loss tables, if it has less."""
+    import dataclasses
+
+    need = swarm_sources(mission)
+    if config.max_sources >= need:
+        return config
+    return dataclasses.replace(config, max_sources=need)
+
+
 def coordinator_config(mission: Mission, *, expected_robots: int | None = None,
                        batched_intake: bool = True, complete_repeats: int = 0,
                        host_slack: bool = True, shared_channel: bool = False
@@ -89,8 +109,8 @@ def coordinator_config(mission: Mission, *, expected_robots: int | None = None,
     every node shares the coordinator's model clock (one session on a model-clock loop:
     the host's time is not modelled time, so a round waits for its deadline alone);
     `shared_channel` for a coordinator on a swarm's channel service, whose wait past the
-    deadline is `SHARED_SLACK_S` of modelled time. The mission's `[coordinator]` table
-    wins over both."""
+    deadline is `SHARED_SLACK_S` of modelled time. `max_members` is sized from the swarm
+    (`DEFAULT_MAX_MEMBERS`). The mission's `[coordinator]` table wins over all of these."""
     from coordinator import CoordinatorConfig
     from qswarm_net.swarm._plugins import strategy_of
 
@@ -113,10 +133,15 @@ def coordinator_config(mission: Mission, *, expected_robots: int | None = None,
         complete_repeats=complete_repeats,
         batched_intake=batched_intake,
         gateways=mission.gateways,
-        **(_slack(mission, host_slack=host_slack, shared_channel=shared_channel)
+        **({"max_members": max(DEFAULT_MAX_MEMBERS, 2 * mission.robots)}
+           | _slack(mission, host_slack=host_slack, shared_channel=shared_channel)
            | dict(mission.coordinator)),
     )
 
+
+DEFAULT_MAX_MEMBERS = 65_535
+"""The coordinator's member slots for a swarm of up to half as many robots; a larger
+swarm's coordinator has room for as many late joiners as it has robots."""
 
 SHARED_SLACK_S = 0.03
 """Modelled seconds a round on a shared channel waits past its deadline for the hops of

@@ -30,6 +30,7 @@ from qswarm_net.swarm._assembly import (
     mission_link,
     run_description,
     same_radio,
+    sized_session,
 )
 from qswarm_net.swarm._errors import JoinError
 from qswarm_net.swarm._gateway import wait_for_gateways
@@ -136,7 +137,7 @@ async def run_coordinator(
         rejected_input,
     )
 
-    session_config = session or SessionConfig(swarm=mission.swarm)
+    session_config = sized_session(session or SessionConfig(swarm=mission.swarm), mission)
     started = time.perf_counter()
     async with contextlib.AsyncExitStack() as stack:
         session = await stack.enter_async_context(join_session(session_config))

@@ -19,6 +19,7 @@ from qswarm_net.swarm._assembly import (
     gateway_configs,
     mission_link,
     same_radio,
+    sized_session,
 )
 from qswarm_net.swarm._errors import JoinError
 from qswarm_net.swarm._join import join_channel, join_session
@@ -122,7 +123,7 @@ async def run_gateway(
     `qswarm/<s>/gateway/<site>`, which the coordinator waits for. Raises ConfigError for a
     site the mission has not, JoinError if it cannot join the swarm."""
     check_site(mission, site)
-    session_config = session or SessionConfig(swarm=mission.swarm)
+    session_config = sized_session(session or SessionConfig(swarm=mission.swarm), mission)
     link = mission_link(mission)
     started = time.perf_counter()
     done = asyncio.Event()

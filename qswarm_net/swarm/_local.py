@@ -23,6 +23,7 @@ from qswarm_net.swarm._assembly import (
     mission_link,
     run_description,
     same_radio,
+    sized_session,
     swarm_ids,
 )
 from qswarm_net.swarm._description import RunDescription
@@ -394,10 +395,7 @@ async def open_swarm(
         session_config = dataclasses.replace(session_config, swarm=mission.swarm)
     if topology == "clients" and session_config.mode == "peer":
         session_config = dataclasses.replace(session_config, mode="router")
-    if session_config.max_sources < 2 * mission.robots + 64:
-        # every robot is a source of the coordinator's reports and of everyone's task bids
-        session_config = dataclasses.replace(session_config,
-                                             max_sources=2 * mission.robots + 64)
+    session_config = sized_session(session_config, mission)
     async with AsyncExitStack() as stack:
         hub = await stack.enter_async_context(open_session(session_config))
         swarm = Swarm(mission, stack, hub, topology=topology, robot=robot)

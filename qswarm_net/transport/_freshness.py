@@ -42,8 +42,10 @@ DEFAULT_MAX_AGE_S = 600.0
 """How old (wall seconds) a frame may be when it arrives: more than any queue of ours holds
 a frame (a duty-cycled radio waits at most a minute), less than the age of an older run."""
 
-DEFAULT_MAX_SOURCES = 16_384
-"""Sources (key, sender, kind) one receiver remembers the last frame of."""
+DEFAULT_MAX_SOURCES = 65_536
+"""Sources (key, sender, kind) one receiver remembers the last frame of, unless its session
+is sized for its swarm (`SessionConfig.max_sources`; the runners size it from the mission):
+a bound on what a flood of forged senders costs, not an allocation."""
 
 _NS = 1_000_000_000
 _COORDINATOR_FAMILIES = frozenset({"update", "global"})

@@ -104,3 +104,28 @@ def test_a_swarm_with_gateways_may_have_more_than_65535_robots():
         with pytest.raises(ConfigError) as err:
             Mission.checked(**fields)
         assert err.value.field == "robots" and "gateways" in err.value.reason
+
+
+def test_a_large_swarms_tables_are_sized_from_the_swarm():
+    from qswarm_net.swarm import sized_session, swarm_sources
+    from qswarm_net.transport import SessionConfig
+
+    big = Mission.checked(robots=100_000, gateways=8)
+    assert coordinator_config(big).max_members == 200_000
+    assert coordinator_config(Mission.checked(robots=10)).max_members == 65_535
+    assert coordinator_config(big.replace(coordinator={"max_members": 7})).max_members == 7
+    session = sized_session(SessionConfig(swarm="s"), big)
+    assert session.max_sources == swarm_sources(big) > 2 * big.robots
+    roomy = SessionConfig(swarm="s", max_sources=10**6)
+    assert sized_session(roomy, big) is roomy
+
+
+def test_a_receiver_keeps_loss_state_for_every_robot_of_a_large_site():
+    from qswarm_net.links import LinkStats, RxShaper
+
+    zigbee = profile("zigbee")
+    rx = RxShaper(zigbee, node_id=1, stats=LinkStats())  # the default limit
+    for source in range(20_000):  # more robots than the former 16 384-source limit
+        rx.receive(f"qswarm/s/quantum/{source}", b"x", None, lambda frame: None)
+    assert len(rx._peers) == 20_000
+    rx.close()
