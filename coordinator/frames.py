@@ -62,10 +62,14 @@ class GatewayTiming:
     """A gateway-mode round, in modelled seconds: `deadline`, the coordinator's wait for
     its partials; `relay`, the share of it that the partials' leg over the backhaul takes,
     which a gateway leaves free: it sends its partial `collect` = deadline - relay after
-    the round began, if its site's reports are not all in by then."""
+    the round began, if its site's reports are not all in by then. `downlink` and
+    `report`: the expected delays of the coordinator's RoundUpdate and of a robot's report
+    on the radio, from which a gateway reckons back to when the round began."""
 
     deadline: float
     relay: float
+    downlink: float = 0.0
+    report: float = 0.0
 
     @property
     def collect(self) -> float:
@@ -78,8 +82,11 @@ def gateway_timing(link: LinkProfile, backhaul: LinkProfile, robots: int, sites:
     coordinator's RoundUpdate (and MissionComplete or TargetCloud beside it) on the radio
     `link`, the sites' partials on `backhaul` (`round_deadline`, `relay_leg`)."""
     relay_bytes = partial_bytes(encoding, -(-robots // max(sites, 1)))
-    deadline = round_deadline(link, robots, report_bytes=report_bytes(encoding, target_psi),
-                              update_bytes=round_update_bytes(target_psi), updates=2,
-                              relays=sites, relay_bytes=relay_bytes, relay_profile=backhaul)
+    report = report_bytes(encoding, target_psi)
+    update = round_update_bytes(target_psi)
+    deadline = round_deadline(link, robots, report_bytes=report, update_bytes=update,
+                              updates=2, relays=sites, relay_bytes=relay_bytes,
+                              relay_profile=backhaul)
     relay = relay_leg(backhaul, sites, relay_bytes) if sites else 0.0
-    return GatewayTiming(deadline, relay)
+    return GatewayTiming(deadline, relay, link.expected_delay(update),
+                         link.expected_delay(report))

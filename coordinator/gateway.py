@@ -3,12 +3,15 @@ coordinator does, and sends the coordinator one PartialDensity a round (docs/dis
 
 It watches the robots' liveliness for its site's members, follows the rounds by the
 coordinator's RoundUpdates, and sends round k's partial once every member of its site has
-reported round k, or `wait_s` wall seconds after round k began (when it heard the
-RoundUpdate of round k - 1, or the MissionStart for round 0; else at round k's first
-report): the coordinator's round
-deadline less the partials' leg (`coordinator.frames.gateway_timing`), so that a site with
-a report lost still sends the others in time. Its partials go on its backhaul bus (the
-link behind the gateway), the robots' reports come in on its radio bus.
+reported round k, or `wait_s` wall seconds after round k began at the coordinator: the
+coordinator's round deadline less the partials' leg (`coordinator.frames.gateway_timing`),
+so that a site with a report lost still sends the others in time. When round k began it
+reckons back from the RoundUpdate of round k - 1 (the MissionStart for round 0), heard
+`heard_s` after it at most; without one (the radio lost it), from the round's first
+report, `first_s` after it at most, and never before its own partial of round k - 1: an
+early guess, which costs a late report at worst, not the site's whole partial. Its
+partials go on its backhaul bus (the link behind the gateway), the robots' reports come
+in on its radio bus.
 """
 
 from __future__ import annotations
@@ -49,7 +52,8 @@ def gateway_id(site: int) -> int:
 class GatewayConfig:
     """A gateway's settings: its `site` of `sites`, the mission's encoding, arena and target
     (m), the cloud's sighting threshold, and `wait_s`, wall seconds a round waits for its
-    site's reports after it began."""
+    site's reports after it began at the coordinator; `heard_s` and `first_s`, the most
+    wall seconds after that that its RoundUpdate and its first report reach the gateway."""
 
     site: int
     sites: int
@@ -58,6 +62,8 @@ class GatewayConfig:
     target: tuple[float, float]
     sighting: float = 0.95
     wait_s: float = 10.0
+    heard_s: float = 0.0
+    first_s: float = 0.0
 
 
 class _Round:
@@ -114,7 +120,8 @@ class Gateway:
         self._done: dict[int, np.ndarray] = {}  # round -> its reporters' states, for the rate
         self._rate: tuple[int, float, int] = (0, 0.0, 0)
         self._members: set[int] = set()
-        self._began: tuple[int, float] = (-1, 0.0)  # (round, loop time it began here)
+        self._began: tuple[int, float] = (-1, 0.0)  # (round, loop time its start was heard)
+        self._sent_at: float | None = None  # loop time of the last partial sent
         self._wake = asyncio.Event()
         self._stop = asyncio.Event()
         self.listening = asyncio.Event()
@@ -212,9 +219,7 @@ class Gateway:
                     complete = (pending.n >= len(self._members)
                                 and self._members <= pending.seen)
                     assert pending.first is not None
-                    began = self._began
-                    start = began[1] if began[0] == self.round_k else pending.first
-                    left = start + self.config.wait_s - loop.time()
+                    left = self._start(pending.first) + self.config.wait_s - loop.time()
                     if complete or left <= 0:
                         await self._send(self.round_k, pending)
                         continue
@@ -230,6 +235,17 @@ class Gateway:
             for sub in subs:
                 sub.close()
 
+    def _start(self, first: float) -> float:
+        """When the round being collected began at the coordinator, loop time (at the
+        latest: an early guess only shortens the wait)."""
+        cfg = self.config
+        if self._began[0] == self.round_k:
+            return self._began[1] - cfg.heard_s
+        start = first - cfg.first_s
+        if self._sent_at is not None:
+            start = max(start, self._sent_at)
+        return start
+
     async def _send(self, k: int, pending: _Round) -> None:
         """Round k's partial from `pending` (array sums, no loop over the robots); the
         gateway moves on to round k + 1."""
@@ -239,6 +255,7 @@ class Gateway:
                          sighting=cfg.sighting)
         message = partial_message(k, cfg.site, self.encoding, ids, sums, self._rate)
         del self._rounds[k]
+        self._sent_at = asyncio.get_running_loop().time()
         self._done[k] = psis
         self.round_k = k + 1
         if await self.backhaul.publish(message):

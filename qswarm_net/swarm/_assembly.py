@@ -204,24 +204,27 @@ def gateway_configs(mission: Mission, link: LinkProfile, backhaul: LinkProfile, 
     partials' leg on `backhaul` (`coordinator.frames.gateway_timing`), and the slack the
     coordinator waits past it (`host_slack`, `shared_channel` as `coordinator_config`'s);
     on the ideal radio, where nothing is lost, the coordinator's stall wait."""
-    from coordinator import GatewayConfig, gateway_timing, target_state
+    from coordinator import DEADLINE_MARGIN, GatewayConfig, gateway_timing, target_state
     from protocol import Encoding
 
     if not mission.gateways:
         return []
     config = coordinator_config(mission, host_slack=host_slack, shared_channel=shared_channel)
-    if link.is_ideal:
-        wait = config.stall_s
-    else:
+    times = {"wait_s": config.stall_s}
+    if not link.is_ideal:
         encoding = Encoding.from_label(mission.encoding)
         timing = gateway_timing(link, backhaul, mission.robots, mission.gateways,
                                 encoding=encoding,
                                 target_psi=target_state(mission.encoding, mission.target_xy,
                                                         mission.arena))
-        wait = link.modelled_to_real(timing.collect) + config.slack_s
+        real = link.modelled_to_real
+        spread = answer_window(link, robots=mission.robots)  # the robots' report spread
+        times = {"wait_s": real(timing.collect) + config.slack_s,
+                 "heard_s": real(timing.downlink),
+                 "first_s": real(DEADLINE_MARGIN * (timing.downlink + timing.report) + spread)}
     return [GatewayConfig(site=site, sites=mission.gateways, encoding=mission.encoding,
                           arena=mission.arena, target=mission.target_xy,
-                          sighting=config.sighting, wait_s=wait)
+                          sighting=config.sighting, **times)
             for site in range(mission.gateways)]
 
 
