@@ -121,11 +121,12 @@ def test_a_large_swarms_tables_are_sized_from_the_swarm():
 
 
 def test_a_receiver_keeps_loss_state_for_every_robot_of_a_large_site():
+    from protocol import keys
     from qswarm_net.links import LinkStats, RxShaper
 
     zigbee = profile("zigbee")
     rx = RxShaper(zigbee, node_id=1, stats=LinkStats())  # the default limit
     for source in range(20_000):  # more robots than the former 16 384-source limit
-        rx.receive(f"qswarm/s/quantum/{source}", b"x", None, lambda frame: None)
+        rx.receive(keys.robot_key("s", "quantum", source), b"x", None, lambda frame: None)
     assert len(rx._peers) == 20_000
     rx.close()
