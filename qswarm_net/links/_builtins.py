@@ -112,7 +112,7 @@ def builtin_profiles() -> dict[str, LinkProfile]:
             name="ethernet",                       # a wired backhaul (docs/distributed.md)
             bitrate_bps=100e6,                     # 100BASE-TX (*default*)
             overhead_bytes=66,                     # preamble 8, MAC 14, FCS 4, IFG 12, IP/UDP 28
-            max_payload_bytes=1472,                # MTU 1500 - IP/UDP 28
+            max_payload_bytes=None,                # IP fragments a datagram out of sight
             medium=MediumConfig(kind="none"),      # switched, full duplex: no contention
             latency=LatencyConfig(kind="constant", value_s=0.5e-3),  # a few hops (*default*)
             loss=LossConfig(kind="none"),
