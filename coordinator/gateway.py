@@ -3,7 +3,15 @@ coordinator does, and sends the coordinator one PartialDensity a round (docs/dis
 
 It watches the robots' liveliness for its site's members, follows the rounds by the
 coordinator's RoundUpdates, and sends round k's partial once every member of its site has
-reported round k, or `wait_s` wall seconds after the round's first report.
+reported round k, or `wait_s` wall seconds after round k began at the coordinator: the
+coordinator's round deadline less the partials' leg (`coordinator.frames.gateway_timing`),
+so that a site with a report lost still sends the others in time. When round k began it
+reckons back from the RoundUpdate of round k - 1 (the MissionStart for round 0), heard
+`heard_s` after it at most; without one (the radio lost it), from the round's first
+report, `first_s` after it at most, and never before its own partial of round k - 1: an
+early guess, which costs a late report at worst, not the site's whole partial. Its
+partials go on its backhaul bus (the link behind the gateway), the robots' reports come
+in on its radio bus.
 """
 
 from __future__ import annotations
@@ -18,7 +26,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from coordinator.partials import gamma_sum, partial_message, site_of, site_sums
-from protocol import U32_MAX, Encoding, RoundUpdate, StateReport, keys
+from protocol import U32_MAX, Encoding, MissionStart, RoundUpdate, StateReport, keys
 
 if TYPE_CHECKING:
     from protocol import Envelope
@@ -44,7 +52,8 @@ def gateway_id(site: int) -> int:
 class GatewayConfig:
     """A gateway's settings: its `site` of `sites`, the mission's encoding, arena and target
     (m), the cloud's sighting threshold, and `wait_s`, wall seconds a round waits for its
-    late reports after its first one."""
+    site's reports after it began at the coordinator; `heard_s` and `first_s`, the most
+    wall seconds after that that its RoundUpdate and its first report reach the gateway."""
 
     site: int
     sites: int
@@ -53,6 +62,8 @@ class GatewayConfig:
     target: tuple[float, float]
     sighting: float = 0.95
     wait_s: float = 10.0
+    heard_s: float = 0.0
+    first_s: float = 0.0
 
 
 class _Round:
@@ -91,12 +102,16 @@ class _Round:
 
 
 class Gateway:
-    """Site `config.site`'s gateway on `bus` (a bus opened with role None and node id
-    `gateway_id(site)`). `await run()` serves until `stop()`; `counters` holds the
-    refused reports by GATEWAY_REFUSED reason and "partials", the partials sent."""
+    """Site `config.site`'s gateway on `bus`, its radio (a bus opened with role None and
+    node id `gateway_id(site)`), sending its partials on `backhaul` (a bus of the same node
+    id on the backhaul's link; default `bus`). `await run()` serves until `stop()`;
+    `counters` holds the refused reports by GATEWAY_REFUSED reason and "partials", the
+    partials sent."""
 
-    def __init__(self, bus: Bus, config: GatewayConfig) -> None:
+    def __init__(self, bus: Bus, config: GatewayConfig, *, backhaul: Bus | None = None
+                 ) -> None:
         self.bus = bus
+        self.backhaul = backhaul if backhaul is not None else bus
         self.config = config
         self.encoding = Encoding.from_label(config.encoding)
         self.counters: Counter[str] = Counter()
@@ -105,6 +120,8 @@ class Gateway:
         self._done: dict[int, np.ndarray] = {}  # round -> its reporters' states, for the rate
         self._rate: tuple[int, float, int] = (0, 0.0, 0)
         self._members: set[int] = set()
+        self._began: tuple[int, float] = (-1, 0.0)  # (round, loop time its start was heard)
+        self._sent_at: float | None = None  # loop time of the last partial sent
         self._wake = asyncio.Event()
         self._stop = asyncio.Event()
         self.listening = asyncio.Event()
@@ -168,10 +185,17 @@ class Gateway:
             self._rate = (m.round, total, int(states.shape[0]))
         for old in [r for r in self._done if r < m.round]:
             del self._done[old]
+        if m.round + 1 >= self.round_k and m.round + 1 > self._began[0]:
+            self._began = (m.round + 1, asyncio.get_running_loop().time())
         if m.round + 1 > self.round_k:  # the coordinator is ahead: follow it
             self.round_k = m.round + 1
             for old in [r for r in self._rounds if r < self.round_k]:
                 del self._rounds[old]
+            self._wake.set()
+
+    def _on_start(self, env: Envelope, key: str) -> None:
+        if env.sender == 0 and type(env.message) is MissionStart and self._began[0] < 0:
+            self._began = (0, asyncio.get_running_loop().time())
             self._wake.set()
 
     async def run(self) -> None:
@@ -183,6 +207,7 @@ class Gateway:
             bus.subscribe(keys.family_pattern(swarm, "quantum"), self._on_report,
                           kinds=(StateReport,)),
             bus.subscribe(keys.update_key(swarm, None), self._on_update, kinds=(RoundUpdate,)),
+            bus.subscribe(keys.global_key(swarm), self._on_start, kinds=(MissionStart,)),
         ]
         self.listening.set()
         loop = asyncio.get_running_loop()
@@ -194,7 +219,7 @@ class Gateway:
                     complete = (pending.n >= len(self._members)
                                 and self._members <= pending.seen)
                     assert pending.first is not None
-                    left = pending.first + self.config.wait_s - loop.time()
+                    left = self._start(pending.first) + self.config.wait_s - loop.time()
                     if complete or left <= 0:
                         await self._send(self.round_k, pending)
                         continue
@@ -210,6 +235,17 @@ class Gateway:
             for sub in subs:
                 sub.close()
 
+    def _start(self, first: float) -> float:
+        """When the round being collected began at the coordinator, loop time (at the
+        latest: an early guess only shortens the wait)."""
+        cfg = self.config
+        if self._began[0] == self.round_k:
+            return self._began[1] - cfg.heard_s
+        start = first - cfg.first_s
+        if self._sent_at is not None:
+            start = max(start, self._sent_at)
+        return start
+
     async def _send(self, k: int, pending: _Round) -> None:
         """Round k's partial from `pending` (array sums, no loop over the robots); the
         gateway moves on to round k + 1."""
@@ -219,9 +255,10 @@ class Gateway:
                          sighting=cfg.sighting)
         message = partial_message(k, cfg.site, self.encoding, ids, sums, self._rate)
         del self._rounds[k]
+        self._sent_at = asyncio.get_running_loop().time()
         self._done[k] = psis
         self.round_k = k + 1
-        if await self.bus.publish(message):
+        if await self.backhaul.publish(message):
             self.counters["partials"] += 1
         else:
             self.counters["partial_dropped"] += 1

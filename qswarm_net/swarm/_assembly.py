@@ -10,6 +10,7 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from protocol import PositionUpdate, StatusUpdate
+from qswarm_net.errors import ConfigError
 from qswarm_net.swarm._description import RunDescription
 from qswarm_net.swarm._mission import Mission
 from qswarm_net.swarm._tuning import answer_window, periodic_period
@@ -17,19 +18,24 @@ from qswarm_net.swarm._tuning import answer_window, periodic_period
 if TYPE_CHECKING:
     from coordinator import CoordinatorConfig
     from qswarm_net.links import LinkProfile
+    from qswarm_net.transport import SessionConfig
     from robot_agent import AgentConfig
 
 __all__ = [
     "COORDINATOR_ID",
     "MISSION_ID",
     "RobotAssembly",
+    "backhaul_link",
     "check_robot_constructors",
     "coordinator_config",
     "gateway_configs",
     "mission_link",
     "ring_neighbours",
     "run_description",
+    "same_radio",
+    "sized_session",
     "swarm_ids",
+    "swarm_sources",
 ]
 
 COORDINATOR_ID = 0
@@ -75,6 +81,23 @@ def swarm_ids(mission: Mission, hosted: Sequence[int] = ()) -> Sequence[int]:
     return sorted(every)
 
 
+def swarm_sources(mission: Mission) -> int:
+    """The senders a receiver of `mission` may hear: every robot, for its reports and for
+    everyone's task bids, and room beside (the coordinator, the gateways, late joiners)."""
+    return 2 * mission.robots + 64 + 2 * mission.gateways
+
+
+def sized_session(config: SessionConfig, mission: Mission) -> SessionConfig:
+    """`config` with room for the senders of `mission` (`swarm_sources`) in its receivers'
+    freshness and loss tables, if it has less."""
+    import dataclasses
+
+    need = swarm_sources(mission)
+    if config.max_sources >= need:
+        return config
+    return dataclasses.replace(config, max_sources=need)
+
+
 def coordinator_config(mission: Mission, *, expected_robots: int | None = None,
                        batched_intake: bool = True, complete_repeats: int = 0,
                        host_slack: bool = True, shared_channel: bool = False
@@ -86,8 +109,8 @@ def coordinator_config(mission: Mission, *, expected_robots: int | None = None,
     every node shares the coordinator's model clock (one session on a model-clock loop:
     the host's time is not modelled time, so a round waits for its deadline alone);
     `shared_channel` for a coordinator on a swarm's channel service, whose wait past the
-    deadline is `SHARED_SLACK_S` of modelled time. The mission's `[coordinator]` table
-    wins over both."""
+    deadline is `SHARED_SLACK_S` of modelled time. `max_members` is sized from the swarm
+    (`DEFAULT_MAX_MEMBERS`). The mission's `[coordinator]` table wins over all of these."""
     from coordinator import CoordinatorConfig
     from qswarm_net.swarm._plugins import strategy_of
 
@@ -110,10 +133,15 @@ def coordinator_config(mission: Mission, *, expected_robots: int | None = None,
         complete_repeats=complete_repeats,
         batched_intake=batched_intake,
         gateways=mission.gateways,
-        **(_slack(mission, host_slack=host_slack, shared_channel=shared_channel)
+        **({"max_members": max(DEFAULT_MAX_MEMBERS, 2 * mission.robots)}
+           | _slack(mission, host_slack=host_slack, shared_channel=shared_channel)
            | dict(mission.coordinator)),
     )
 
+
+DEFAULT_MAX_MEMBERS = 65_535
+"""The coordinator's member slots for a swarm of up to half as many robots; a larger
+swarm's coordinator has room for as many late joiners as it has robots."""
 
 SHARED_SLACK_S = 0.03
 """Modelled seconds a round on a shared channel waits past its deadline for the hops of
@@ -138,20 +166,65 @@ def _slack(mission: Mission, *, host_slack: bool, shared_channel: bool) -> dict[
     return {}
 
 
-def gateway_configs(mission: Mission, link: LinkProfile) -> list[Any]:
+BACKHAUL_SEED = 0x6261636B
+"""Mixed into the mission's seed for the backhaul's draws, so that a gateway's radio and
+its backhaul (one node id) draw from streams of their own."""
+
+
+def backhaul_link(mission: Mission) -> LinkProfile:
+    """The link behind the gateways (the mission's `backhaul` table: `link`), on the radio
+    link's time scale (one modelled clock) and a seed of its own; the mission's link
+    itself (`mission_link`) when the table names the robots' own profile: the gateways
+    then relay over the robots' radio, on its medium (`same_radio`). Raises ConfigError
+    ("backhaul.link") for a profile that does not load."""
+    from qswarm_net.links import profile, with_options
+
+    radio = mission_link(mission)
+    try:
+        chosen = with_options(profile(mission.backhaul_profile), time_scale=radio.time_scale,
+                              seed=radio.seed)
+    except ConfigError as err:
+        raise ConfigError("backhaul.link", err.reason) from None
+    if chosen == radio:
+        return radio
+    return with_options(chosen, seed=mission.seed ^ BACKHAUL_SEED)
+
+
+def same_radio(link: LinkProfile, backhaul: LinkProfile) -> bool:
+    """Whether the gateways' backhaul is the robots' radio itself (`backhaul_link`): one bus
+    a gateway, and the coordinator's partials on its radio bus."""
+    return backhaul == link
+
+
+def gateway_configs(mission: Mission, link: LinkProfile, backhaul: LinkProfile, *,
+                    host_slack: bool = True, shared_channel: bool = False) -> list[Any]:
     """The `GatewayConfig` of each of the mission's gateways (none without `gateways`): its
-    site, the mission's geometry, the coordinator's sighting threshold, and the wait for a
-    site's late reports, the coordinator's round deadline for the whole swarm."""
-    from coordinator import GatewayConfig
+    site, the mission's geometry, the coordinator's sighting threshold, and how long a
+    round waits for its site's reports: the coordinator's round deadline less the
+    partials' leg on `backhaul` (`coordinator.frames.gateway_timing`), and the slack the
+    coordinator waits past it (`host_slack`, `shared_channel` as `coordinator_config`'s);
+    on the ideal radio, where nothing is lost, the coordinator's stall wait."""
+    from coordinator import DEADLINE_MARGIN, GatewayConfig, gateway_timing, target_state
+    from protocol import Encoding
 
     if not mission.gateways:
         return []
-    config = coordinator_config(mission)
-    wait = max(link.modelled_to_real(config.deadline_s or 0.0) + config.slack_s, config.stall_s
-               if link.is_ideal else config.slack_s)
+    config = coordinator_config(mission, host_slack=host_slack, shared_channel=shared_channel)
+    times = {"wait_s": config.stall_s}
+    if not link.is_ideal:
+        encoding = Encoding.from_label(mission.encoding)
+        timing = gateway_timing(link, backhaul, mission.robots, mission.gateways,
+                                encoding=encoding,
+                                target_psi=target_state(mission.encoding, mission.target_xy,
+                                                        mission.arena))
+        real = link.modelled_to_real
+        spread = answer_window(link, robots=mission.robots)  # the robots' report spread
+        times = {"wait_s": real(timing.collect) + config.slack_s,
+                 "heard_s": real(timing.downlink),
+                 "first_s": real(DEADLINE_MARGIN * (timing.downlink + timing.report) + spread)}
     return [GatewayConfig(site=site, sites=mission.gateways, encoding=mission.encoding,
                           arena=mission.arena, target=mission.target_xy,
-                          sighting=config.sighting, wait_s=wait)
+                          sighting=config.sighting, **times)
             for site in range(mission.gateways)]
 
 
