@@ -138,11 +138,12 @@ def measure_floor(robots: int, rounds: int, port: int) -> dict:
             "cpu_ms": float(np.median(np.diff(cpu)) * 1e3)}
 
 
-def measure_run(robots: int, link: str, rounds: int) -> dict:
-    """Ours: `qswarm run`'s swarm, in a child process (its own RSS)."""
+def measure_run(robots: int, link: str, rounds: int, *, host: bool = True) -> dict:
+    """Ours: `qswarm run`'s swarm, in a child process (its own RSS); without `host`, one
+    `RobotAgent` per robot (the per-robot reference) instead of the robots host."""
     out = subprocess.run(
         [sys.executable, __file__, "--child", str(robots), "--links", link,
-         "--rounds", str(rounds)],
+         "--rounds", str(rounds), *([] if host else ["--per-robot"])],
         capture_output=True, text=True, timeout=600 + robots * 0.1,
     )
     if out.returncode != 0:
@@ -184,11 +185,16 @@ def measure_launch(robots: int, link: str, rounds: int) -> dict:
     }
 
 
-MODES: dict[str, Callable[[int, str, int], dict]] = {"run": measure_run, "launch": measure_launch}
-"""How each mode runs a swarm of N robots: in one process, or over processes."""
+MODES: dict[str, Callable[[int, str, int], dict]] = {
+    "run": measure_run,
+    "run-per-robot": lambda robots, link, rounds: measure_run(robots, link, rounds, host=False),
+    "launch": measure_launch,
+}
+"""How each mode runs a swarm of N robots: in one process (its reference robots on the
+robots host, or one `RobotAgent` each), or over processes."""
 
 
-def child(robots: int, link: str, rounds: int) -> None:
+def child(robots: int, link: str, rounds: int, *, host: bool = True) -> None:
     """One swarm run in this process; prints its figures as one JSON line."""
     import gc
 
@@ -202,7 +208,7 @@ def child(robots: int, link: str, rounds: int) -> None:
     cpu: list[float] = []  # the process's CPU time (every thread) at each round's end
 
     async def run_swarm(mission: Mission, session: SessionConfig):  # as `qswarm run` does it
-        async with open_swarm(mission, session=session) as swarm:
+        async with open_swarm(mission, session=session, host=host) as swarm:
             gc.collect()
             gc.freeze()
             return await swarm.run(on_round=lambda record: cpu.append(time.process_time()))
@@ -236,14 +242,15 @@ def main() -> None:
     parser.add_argument("--modes", default="run", help=f"of {', '.join(MODES)}")
     parser.add_argument("--processes", type=int, default=8, help="agents processes of launch")
     parser.add_argument("--child", type=int, default=0, help=argparse.SUPPRESS)
+    parser.add_argument("--per-robot", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     PROCESSES[0] = args.processes
     if args.child:
-        child(args.child, args.links, args.rounds)
+        child(args.child, args.links, args.rounds, host=not args.per_robot)
         return
     from testkit import free_port
 
-    print(f"{'mode':>5} {'robots':>7} {'link':>8} {'floor ms':>9} {'p50 ms':>9} {'p99 ms':>9} "
+    print(f"{'mode':>13} {'robots':>7} {'link':>8} {'floor ms':>9} {'p50 ms':>9} {'p99 ms':>9} "
           f"{'p50/floor':>9} {'p99/p50':>8} {'cpu/floor':>9} {'setup s':>8} {'RSS MB':>7}  "
           "reports")
     for mode in args.modes.split(","):
@@ -262,12 +269,12 @@ def main() -> None:
                 fewest = min(o["reports_min"] for o in ours)
                 cpu_ratio = float(np.median([o["cpu_ms"] for o in ours])
                                   / np.median([f["cpu_ms"] for f in floors]))
-                print(f"{mode:>5} {robots:>7} {link:>8} {floor:>9.1f} {p50:>9.1f} {p99:>9.1f} "
+                print(f"{mode:>13} {robots:>7} {link:>8} {floor:>9.1f} {p50:>9.1f} {p99:>9.1f} "
                       f"{p50 / floor:>9.1f} {p99 / p50:>8.2f} {cpu_ratio:>9.1f} {setup:>8.1f} "
                       f"{rss:>7.0f}  {'all' if fewest == robots else f'fewest {fewest}'}",
                       flush=True)
                 for f, o in zip(floors, ours, strict=True):
-                    print(f"{'':>23} repeat: floor {f['p50_ms']:.1f} ms ({f['cpu_ms']:.1f} ms "
+                    print(f"{'':>31} repeat: floor {f['p50_ms']:.1f} ms ({f['cpu_ms']:.1f} ms "
                           f"CPU), ours {o['p50_ms']:.1f} / {o['p99_ms']:.1f} ms "
                           f"({o['cpu_ms']:.1f} ms CPU), ratio {o['p50_ms'] / f['p50_ms']:.1f}, "
                           f"setup {o['setup_s']:.1f} s", flush=True)

@@ -1,6 +1,7 @@
 """One asyncio robot: state, motion, sensors, tasks and message handling."""
 
 from robot_agent._handlers import REJECTED_INPUT
+from robot_agent._host import HostedRobot, RobotsHost, hostable
 from robot_agent._io import FLUSH_TIMEOUT_S
 from robot_agent._state import RobotState
 from robot_agent.agent import RobotAgent
@@ -33,13 +34,16 @@ __all__ = [
     "AgentConfig",
     "Battery",
     "BatteryCrossing",
+    "HostedRobot",
     "ProximitySensor",
     "RobotAgent",
     "RobotState",
+    "RobotsHost",
     "SensorFaults",
     "TaskBoard",
     "bound_step",
     "consensus_delta",
+    "hostable",
     "plan_step",
     "proximity",
     "separation_delta",

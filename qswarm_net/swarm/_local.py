@@ -87,6 +87,9 @@ class Swarm:
         self._coordinator_bus: Bus | None = None
         self._gateways = HostedGateways(mission, self.link, medium=self.medium)
         self._coordinator_task: asyncio.Task | None = None
+        self._host: Any = None  # the robots host of the reference robots (`add_robots`)
+        self._host_task: asyncio.Task | None = None
+        self._host_bus: Bus | None = None
         self._next_id = 1
         self._background: set[asyncio.Future] = set()
         self.recorder: Any = None
@@ -162,12 +165,57 @@ class Swarm:
         """Start one more robot agent (a late joiner when the run is under way)."""
         robot_id = self._next_id
         self._next_id += 1
+        self._assemble([robot_id])
+        return await self._start_agent(robot_id)
+
+    def _assemble(self, ids: list[int]) -> RobotAssembly:
         # the whole swarm's ring (1..robots and any late joiner), not those started so far:
         # a robot's neighbours are the same whichever process hosts it (qswarm agents)
-        if self._robots is None or robot_id > len(self._robots.ids):
+        if self._robots is None or max(ids) > len(self._robots.ids):
             self._robots = RobotAssembly(self.mission, self.link,
-                                         swarm_ids(self.mission, [robot_id]),
+                                         swarm_ids(self.mission, ids),
                                          classes=self._robot_classes)
+        return self._robots
+
+    async def add_robots(self, count: int, *, host: bool = True) -> None:
+        """Start `count` robots: the reference robots together on one `RobotsHost` (with
+        `host`, on the `ideal` link and one session: `robot_agent.hostable`), every other
+        robot (a class of its own, or not hostable) stepped alone on its `RobotAgent`."""
+        from robot_agent import RobotAgent, RobotsHost, hostable
+
+        ids = list(range(self._next_id, self._next_id + count))
+        self._next_id += count
+        if not ids:
+            return
+        robots = self._assemble(ids)
+        hosted = [i for i in ids if host and self.topology == "one-session"
+                  and self._host is None and robots.robot_class(i) is RobotAgent
+                  and hostable(robots.config(i), self.link)]
+        chosen = set(hosted)
+        for robot_id in ids:
+            if robot_id not in chosen:
+                await self._start_agent(robot_id)
+        if not hosted:
+            return
+        buses = [self._bus(self.hub, i, "robot") for i in hosted]
+        listen = self.hub.open_bus(hosted[0], link=self.link, medium=self.medium, role=None,
+                                   announce=False)
+        self._host_bus = listen
+        host = self._host = RobotsHost(buses, [robots.config(i) for i in hosted],
+                                       listen=listen)
+        task = self._host_task = asyncio.create_task(host.run(), name="robots-host")
+        for robot_id, bus in zip(hosted, buses, strict=True):
+            self.agents[robot_id] = host.robots[robot_id]
+            self._agent_buses[robot_id] = bus
+            self._agent_sessions[robot_id] = self.hub
+        started = asyncio.ensure_future(host.started.wait())
+        await asyncio.wait([started, task], return_when=asyncio.FIRST_COMPLETED)
+        if not started.done():
+            started.cancel()
+            await task  # run() ended before it started: raise its error
+
+    async def _start_agent(self, robot_id: int) -> Any:
+        """Robot `robot_id` on a `RobotAgent` (or its own class) of its own."""
         session = await self._session_for_node()
         bus = self._bus(session, robot_id, "robot")
         agent = self._robots.build(robot_id, bus)
@@ -207,6 +255,10 @@ class Swarm:
         and only drops from the members when the lease expires.
         """
         task = self._agent_tasks.pop(robot_id, None)
+        if task is None and self._host is not None and robot_id in self._host.robots \
+                and robot_id in self._agent_buses:
+            self._host.kill(robot_id)
+            task = asyncio.ensure_future(asyncio.sleep(0))
         if task is None:
             raise ConfigError(
                 "robot_id", f"no running agent {robot_id}; running: {sorted(self._agent_tasks)}"
@@ -239,6 +291,8 @@ class Swarm:
 
     def buses(self) -> list[Bus]:
         out = list(self._agent_buses.values()) + self._gateways.buses
+        if self._host_bus is not None:
+            out.append(self._host_bus)
         if self._coordinator_bus is not None:
             out.append(self._coordinator_bus)
         return out
@@ -317,7 +371,8 @@ class Swarm:
                             time_scale=self.link.time_scale, late_frames=late, behind_s=behind)
 
     async def aclose(self) -> None:
-        tasks = [t for t in [self._coordinator_task, *self._agent_tasks.values()] if t is not None]
+        tasks = [t for t in [self._coordinator_task, self._host_task,
+                             *self._agent_tasks.values()] if t is not None]
         tasks += list(self._background)
         for task in tasks:
             task.cancel()
@@ -338,6 +393,7 @@ async def open_swarm(
     robot: Mapping[int, type] | None = None,
     record: str | os.PathLike | None = None,
     record_overwrite: bool = False,
+    host: bool = True,
 ) -> AsyncIterator[Swarm]:
     """Start `mission.robots` agents, then a coordinator; tear everything down on exit.
 
@@ -347,7 +403,9 @@ async def open_swarm(
     `robot` entries (classes of a test, which a mission file cannot name).
     `record` names an MCAP file: the recorder starts on the hub session before any node,
     so the recording holds the whole run, and is finished after the last node is closed
-    (`swarm.recorder` while running). Raises ConfigError for a mission this runner cannot
+    (`swarm.recorder` while running). `host` False steps every robot on a `RobotAgent` of
+    its own, as the per-robot reference (else the reference robots share a `RobotsHost`
+    where they can, `Swarm.add_robots`). Raises ConfigError for a mission this runner cannot
     run (a shared channel is the processes runner's), or for a loop whose clock runs
     ahead of the wall clock (a bare `VirtualClockLoop`: the join's waits, which are wall
     time, would time out at once; the model clock is `model_clock_loop`).
@@ -398,8 +456,7 @@ async def open_swarm(
         # the robots have subscribed and announced, so it finds them all at once.
         await swarm.start_coordinator(run=False)
         await swarm.start_gateways()
-        for _ in range(mission.robots):
-            await swarm.add_agent()
+        await swarm.add_robots(mission.robots, host=host)
         await swarm.run_coordinator()
         yield swarm
 
