@@ -53,7 +53,8 @@ class SwarmHandle:
     it; pass `tolerance`/`iterations` to let it end by itself.
 
     `options` are further `Mission` fields (`broadcast`, `target`, `arena`, `neighbours`,
-    `initial_states`, `strategy_params`, `agent`, ...) and the runner's `topology`.
+    `initial_states`, `strategy_params`, `agent`, ...) and the runner's `topology` and `host`
+    (False: one `RobotAgent` per robot, not the robots host; `open_swarm`).
     `robot` ({ids: a `qswarm_net.robots.Robot` subclass or a SPEC}, ids an int, a list or
     "1-3,7") puts the user's robots in the swarm. `swarm` and
     `endpoint` override the generated name and endpoint (a given endpoint is not retried).
@@ -89,7 +90,7 @@ class SwarmHandle:
         record: str | os.PathLike | None = None,
         **options: Any,
     ) -> None:
-        allowed = sorted({*Mission.__struct_fields__, "topology"} - _MANAGED)
+        allowed = sorted({*Mission.__struct_fields__, "topology", "host"} - _MANAGED)
         for name in options:
             if name not in allowed:
                 raise ConfigError(
@@ -108,6 +109,7 @@ class SwarmHandle:
         self.robot_classes, entries = _robot_option(options.pop("robot", None))
         if entries:
             options["robot"] = entries
+        self.host = bool(options.pop("host", True))
         self.topology = options.pop("topology", TOPOLOGIES[0])
         if self.topology not in TOPOLOGIES:
             raise ConfigError("topology", f"{self.topology!r}; allowed: {', '.join(TOPOLOGIES)}")
@@ -156,7 +158,7 @@ class SwarmHandle:
                 async with asyncio.timeout(wait):
                     swarm = await stack.enter_async_context(
                         open_swarm(self.mission, session=session, topology=self.topology,
-                                   robot=self.robot_classes, record=self.record,
+                                   robot=self.robot_classes, record=self.record, host=self.host,
                                    record_overwrite=True))
             except TransportError:
                 await stack.aclose()
