@@ -4,13 +4,13 @@ the host; a link the host cannot model keeps one agent per robot."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from protocol import MoveIntent, StateReport
+from qswarm_net.robots import Robot
 from qswarm_net.testing import SwarmHandle
 from robot_agent import HostedRobot, RobotAgent
-
-from test_robot_api import Stubborn
 
 pytestmark = pytest.mark.asyncio
 
@@ -20,6 +20,13 @@ NO_SEPARATION = {"min_separation": 0.0}
 """The separation push reads the neighbours' intents as they arrive, which races with the
 round (in both implementations alike): without it, where a robot goes is a function of the
 seed and the updates alone."""
+
+
+class Stubborn(Robot):
+    """Never moves its state toward the target (its own `mix`)."""
+
+    def mix(self, psi, gamma, target):
+        return psi
 
 
 async def _run(*, host: bool, strategy: str) -> tuple[list, dict, dict]:
@@ -57,7 +64,8 @@ async def test_the_host_runs_the_same_mission_as_one_agent_per_robot(strategy):
     for robot, moves in alone["moves"].items():
         n = min(len(moves), len(hosted["moves"][robot]))
         assert n >= ROUNDS - 1
-        assert hosted["moves"][robot][:n] == pytest.approx(moves[:n], abs=TOL)
+        assert np.array(hosted["moves"][robot][:n]) == pytest.approx(np.array(moves[:n]),
+                                                                     abs=TOL)
     for robot, (pos, psi, prox, last, report) in alone["final"].items():
         hpos, hpsi, hprox, hlast, hreport = hosted["final"][robot]
         assert (hlast, hreport) == (last, report)
