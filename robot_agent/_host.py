@@ -1085,9 +1085,55 @@ class HostedRobot:
     def counters(self) -> Counter[str]:
         return self._host.counters(self._row)
 
+    @property
+    def tasks(self) -> Any:
+        """The robot's `TaskBoard`."""
+        return self._host.boards[self._row]
+
+    @property
+    def battery(self) -> HostedBattery:
+        return HostedBattery(self._host, self._row)
+
+    @property
+    def encoding(self) -> Encoding:
+        return self._host.encoding
+
+    def heard(self) -> frozenset[int]:
+        """The neighbours heard within `heard_within_s` (consensus uses these)."""
+        h = self._host
+        since = asyncio.get_running_loop().time() - h.link.modelled_to_real(
+            self.config.heard_within_s)
+        cols = h.nbr[self._row]
+        return frozenset(j for j, c in zip(self.config.neighbours, cols.tolist(), strict=False)
+                         if h.heard_t[c] >= since)
+
     def end_mission(self, mission_id: int) -> bool:
         return self._host.end_mission(self._row, mission_id)
 
     async def wait_until(self, predicate: Callable[[HostedRobot], bool], *,
                          timeout: float) -> None:
         await self._host.wait_until(lambda: predicate(self), timeout=timeout)
+
+
+class HostedBattery:
+    """A hosted robot's battery, as `Battery` reads (the host's arrays)."""
+
+    def __init__(self, host: RobotsHost, row: int) -> None:
+        self._host = host
+        self._row = row
+
+    @property
+    def level(self) -> float:
+        return float(self._host.level[self._row])
+
+    @property
+    def is_low(self) -> bool:
+        return bool(self._host.below_low[self._row])
+
+    @property
+    def is_critical(self) -> bool:
+        return bool(self._host.below_critical[self._row])
+
+    @property
+    def empty(self) -> bool:
+        return self.level <= 0.0

@@ -39,7 +39,8 @@ DRAIN_PER_S = 0.01
 async def _run_recorded(config: dict, path):
     """The result, and per robot: the motion time its clock skipped and the charge it used
     for time alone (driving drains nothing here)."""
-    async with open_swarm(**config, record=path) as swarm:
+    # one RobotAgent per robot (host=False): the test reads and sets each one's own state
+    async with open_swarm(**config, record=path, host=False) as swarm:
         for agent in swarm.agents.values():
             agent.state.battery.drain_per_m = 0.0
             agent.state.battery.drain_per_s = DRAIN_PER_S
