@@ -298,12 +298,13 @@ class RobotsHost:
         bus, swarm = self.listen, self.listen.swarm
         updates = (MixingUpdate, TargetCloud, RoundUpdate)
         subs = [
-            bus.subscribe(keys.update_key(swarm, None), self._guard(self.on_update),
-                          kinds=updates),
-            bus.subscribe(keys.global_key(swarm), self._guard(self.on_global)),
-            bus.subscribe(keys.family_pattern(swarm, Family.TASK), self._guard(self.on_task)),
-            bus.subscribe(keys.family_pattern(swarm, Family.ROLES), self._guard(self.on_role),
-                          kinds=(RoleAssignment,)),
+            bus.subscribe(keys.update_key(swarm, None),
+                          self._guard(self.on_update, fan=Family.UPDATE), kinds=updates),
+            bus.subscribe(keys.global_key(swarm), self._guard(self.on_global, fan=Family.GLOBAL)),
+            bus.subscribe(keys.family_pattern(swarm, Family.TASK),
+                          self._guard(self.on_task, fan=Family.TASK)),
+            bus.subscribe(keys.family_pattern(swarm, Family.ROLES),
+                          self._guard(self.on_role, fan=Family.ROLES), kinds=(RoleAssignment,)),
         ]
         # an update for one robot (per-robot updates) is on that robot's key
         for i in self.ids:
@@ -324,8 +325,18 @@ class RobotsHost:
         for sub in subs:
             sub.close()
 
-    def _guard(self, handler: Callable[[Envelope], None]) -> Callable[[Envelope, str], None]:
+    def _guard(self, handler: Callable[[Envelope], None], *, fan: Family | None = None
+               ) -> Callable[[Envelope, str], None]:
+        """`handler`, its failures counted and logged; with `fan`, one delivery of that
+        family is counted once per robot here that heard it, as N agents' subscriptions
+        counted it (the delivery ratios of experiments read these counts)."""
+        delivered = self.listen.stats.delivered
+
         def guarded(env: Envelope, key: str) -> None:
+            if fan is not None:
+                hearing = int(np.count_nonzero(self.alive & (self.mode != _DONE)))
+                if hearing > 1:
+                    delivered[fan.value] += hearing - 1
             try:
                 handler(env)
             except Exception:

@@ -25,7 +25,7 @@ from typing import Any
 import msgpack
 import numpy as np
 
-from protocol import Family, RoundSummary, keys
+from protocol import Family, RobotMode, RoundSummary, keys
 from qswarm_net.errors import ConfigError
 from qswarm_net.swarm._air import AirLog
 from qswarm_net.swarm._announcement import Announcement
@@ -38,6 +38,8 @@ from qswarm_net.swarm._stats import process_stats
 from qswarm_net.transport import SessionConfig, alive_robots
 
 OBSERVER_ID = 2**32 - 1
+HOST_TASK = 0
+"""The key of the robots host's task among the robots' (no robot has id 0)."""
 """The node id of the process's own listener (it sends nothing, declares no token)."""
 
 SNAPSHOT_PERIOD_S = 0.05
@@ -137,6 +139,9 @@ class AgentsHost:
         self._signature: tuple = ()
         self.air = AirLog()
         self._observer: Any = None
+        self.robots_host: Any = None
+        """The `RobotsHost` of this process's reference robots (`build`), or None."""
+        self._host_bus: Any = None
 
     async def join_channel(self) -> None:
         """Send every robot's frames through the swarm's channel service: one client per
@@ -166,17 +171,51 @@ class AgentsHost:
         if self.config.mission.robot:  # this host's own robot classes win for its robots
             mission = mission.replace(robot=self.config.mission.robot)
         robots = RobotAssembly(mission, self.link, swarm_ids(mission, self.config.ids))
+        hosted = self._hosted(robots)
+        chosen = set(hosted)
         for robot_id in self.config.ids:
+            if robot_id in chosen:
+                continue
             session = self.sessions.get(robot_id, self.session)
             bus = session.open_bus(robot_id, link=self.link, medium=self.medium,
                                    role="robot", announce=False)
             self.buses[robot_id] = bus
             self.agents[robot_id] = robots.build(robot_id, bus)
+        if hosted:
+            from robot_agent import RobotsHost
+
+            buses = [self.session.open_bus(i, link=self.link, medium=self.medium, role="robot",
+                                           announce=False) for i in hosted]
+            self._host_bus = self.session.open_bus(hosted[0], link=self.link,
+                                                   medium=self.medium, role=None,
+                                                   announce=False)
+            host = self.robots_host = RobotsHost(buses, [robots.config(i) for i in hosted],
+                                                 listen=self._host_bus)
+            for robot_id, bus in zip(hosted, buses, strict=True):
+                self.buses[robot_id] = bus
+                self.agents[robot_id] = host.robots[robot_id]
+
+    def _hosted(self, robots: RobotAssembly) -> list[int]:
+        """The robots of this process that the robots host steps together: the reference
+        robots, on one session (a secure swarm's robots each have their own), on a link the
+        host models (`robot_agent.hostable`), without a shared channel."""
+        from robot_agent import RobotAgent, hostable
+
+        if self.sessions or self.mission.channel == "shared" or not self.config.ids:
+            return []
+        if not hostable(robots.config(self.config.ids[0]), self.link):
+            return []
+        return [i for i in self.config.ids if robots.robot_class(i) is RobotAgent]
 
     async def start(self) -> None:
         """Start every robot; each announces itself once it listens."""
+        host = self.robots_host
         for robot_id, agent in self.agents.items():
-            self.tasks[robot_id] = asyncio.create_task(agent.run(), name=keys.robot_name(robot_id))
+            if host is None or robot_id not in host.robots:
+                self.tasks[robot_id] = asyncio.create_task(agent.run(),
+                                                           name=keys.robot_name(robot_id))
+        if host is not None:
+            self.tasks[HOST_TASK] = asyncio.create_task(host.run(), name="robots-host")
         started = asyncio.gather(*(a.started.wait() for a in self.agents.values()))
         await asyncio.wait([started, *self.tasks.values()], return_when=asyncio.FIRST_COMPLETED)
         if not started.done():
@@ -284,10 +323,15 @@ class AgentsHost:
         counters: Counter = Counter()
         for agent in self.agents.values():
             counters.update(agent.counters)
-        done = sum(1 for t in self.tasks.values() if t.done() and not t.cancelled())
+        host = self.robots_host
+        done = sum(1 for i, t in self.tasks.items()
+                   if t.done() and not t.cancelled() and i != HOST_TASK)
+        if host is not None:
+            done += sum(1 for a in host.robots.values() if a.mode is RobotMode.DONE)
         return AgentsReport(ids=self.config.ids, mission=self.announced, completed=done,
                             counters=counters, failures=robot_failures(self.agents.values()),
-                            stats=process_stats(self.buses.values(),
+                            stats=process_stats([*self.buses.values(), *(
+                                [] if self._host_bus is None else [self._host_bus])],
                                                 [self.session, *self.sessions.values()]),
                             air=self.air)
 
@@ -297,6 +341,8 @@ class AgentsHost:
         await asyncio.gather(*self.tasks.values(), return_exceptions=True)
         for bus in self.buses.values():
             await bus.aclose()
+        if self._host_bus is not None:
+            await self._host_bus.aclose()
         if self._observer is not None:
             await self._observer.aclose()
 
