@@ -62,7 +62,6 @@ from protocol import (
     TaskAnnounce,
     TaskClaim,
     TaskComplete,
-    as_received,
     keys,
 )
 from qswarm_net.errors import InvalidStateError, ProtocolError, TransportError
@@ -86,6 +85,12 @@ _IDLE, _ACTIVE, _PAUSED, _RETURNING, _DONE = (int(RobotMode.IDLE), int(RobotMode
                                               int(RobotMode.PAUSED), int(RobotMode.RETURNING),
                                               int(RobotMode.DONE))
 _SENSOR_FAULT_TEXT = "proximity sensor fault"
+TIMER_SLACK = 1 / 16
+"""The fraction of its period by which the host's one timer may send a robot's periodic
+message early, so that the robots whose StatusUpdate or PositionUpdate falls due within
+that span share one wake-up: their phases spread them over the period, and a wake-up per
+robot would cost the O(N) look at every robot's clock N times a period. Each robot still
+sends one message a period, on its own grid (`run_periodic`)."""
 _HOT = ("applied", "clocked", "reports", "moves")
 """The counters every robot counts every round: kept in arrays, not in N Counters."""
 
@@ -224,7 +229,12 @@ class RobotsHost:
     # -- sending ----------------------------------------------------------------------------
 
     def send(self, r: int, message: Any) -> None:
-        """Robot r's message, on its own bus (one frame on its own key)."""
+        """Robot r's message, on its own bus: one frame on its own key, on Zenoh when this
+        returns (the `ideal` link; an agent's outbox sends so there too).
+
+        Not from a thread of the host's own: zenoh-python lets go of the GIL in each put,
+        and a thread that puts while the loop computes waits for the GIL again at every
+        put (measured: rounds 1.8x slower at 1 000 robots, docs/performance.md)."""
         if not self.alive[r]:
             return
         try:
@@ -239,6 +249,12 @@ class RobotsHost:
     def send_all(self, r: int, messages: list[Any]) -> None:
         for message in messages:
             self.send(r, message)
+
+    def send_batch(self, batch: list[tuple[int, Any]]) -> None:
+        """(row, message) pairs, in order."""
+        send = self.send
+        for r, message in batch:
+            send(r, message)
 
     def status(self, r: int) -> StatusUpdate:
         return StatusUpdate(float(self.level[r]), RobotMode(int(self.mode[r])),
@@ -400,7 +416,9 @@ class RobotsHost:
             wall_now = asyncio.get_running_loop().time()
             now = self.clocks.now(wall_now)
             for period, due, job in self._due:
-                rows = np.flatnonzero((due <= now + ON_TIME_S) & self.alive)
+                # what falls due within TIMER_SLACK of the period goes now, together
+                rows = np.flatnonzero((due <= now + TIMER_SLACK * period + ON_TIME_S)
+                                      & self.alive)
                 if rows.size:
                     job(rows, wall_now)
                     due[rows] += period * (np.floor(np.maximum(now[rows] - due[rows], 0.0)
@@ -658,15 +676,25 @@ class RobotsHost:
         reports = self.reports(rows, report_round)
         after = cfg.step_s if cfg.paced else 0.0
         spread = cfg.report_spread_s
+        batch: list[tuple[int, Any]] = []
         for i, r in enumerate(rows.tolist()):
-            messages = [reports[i]]
             intent = intents.get(r)  # only when nothing was said before the move
+            said = out.get(r)
+            if said is None and not (spread > 0.0 or after > 0.0):
+                batch.append((r, reports[i]))  # the common case: report and intent
+                if intent is not None:
+                    batch.append((r, intent))
+                continue
+            messages = [reports[i]]
             if intent is not None:
                 messages.append(intent)
-            said = out.get(r)
             if said is not None:
                 messages += said
-            self._answer(r, messages, after, spread)
+            if spread > 0.0 or after > 0.0:
+                self._answer(r, messages, after, spread)
+            else:
+                batch.extend((r, m) for m in messages)
+        self.send_batch(batch)
         for r in rows.tolist():
             if self.boards[r].current is None:
                 self.claim(r)
@@ -1013,8 +1041,10 @@ def _ordered_sum(values: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _as_received(psi: NDArray[np.complex128]) -> NDArray[np.complex128]:
-    """`as_received` of each row."""
-    return np.array([as_received(p) for p in psi]) if psi.shape[0] else psi.copy()
+    """`as_received` of each row, in one cast: a row whose imaginary parts are all 0 in
+    float32 goes on the wire as float32 reals, which is what complex64 makes of it too
+    (up to the sign of a zero imaginary part, which no fidelity sees)."""
+    return psi.astype(np.complex64).astype(np.complex128)
 
 
 class HostedRobot:

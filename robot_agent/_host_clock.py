@@ -57,11 +57,9 @@ class ModelledClocks:
         value = self.now(loop_time)
         end = self.ramp_start + self.ramp_len
         ramping = (self.ramp_s != 0.0) & (loop_time < end)
-        at_end = value.copy()
-        if ramping.any():
-            ends = end[ramping]
-            at_end[ramping] = (np.array([link.real_to_modelled(e) for e in ends])
-                               + self.skipped[ramping] + self.ramp_s[ramping])
+        # the link's time is linear in loop time: real_to_modelled takes the array
+        at_end = np.where(ramping, link.real_to_modelled(end) + self.skipped + self.ramp_s,
+                          value)
         rate = self._scale + np.where(ramping, self.ramp_s / self.ramp_len, 0.0)
         in_ramp = (target - value) / rate
         after = (end - loop_time) + (target - at_end) / self._scale
