@@ -26,6 +26,7 @@ process would be one receiver. Missions on other links run one `RobotAgent` per 
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import math
 from collections import Counter
@@ -323,9 +324,10 @@ class RobotsHost:
                           self._guard(self.on_role, fan=Family.ROLES), kinds=(RoleAssignment,)),
         ]
         # an update for one robot (per-robot updates) is on that robot's key
-        for i in self.ids:
-            subs.append(bus.subscribe(keys.update_key(swarm, int(i)),
-                                      self._guard(self.on_update), kinds=updates))
+        for r, i in enumerate(self.ids.tolist()):
+            subs.append(bus.subscribe(keys.update_key(swarm, i),
+                                      self._guard(functools.partial(self.on_update, only=r)),
+                                      kinds=updates))
         if self.nbr.shape[1]:
             loop = asyncio.get_running_loop()
             subs.append(bus.subscribe(keys.family_pattern(swarm, Family.LOCALIZATION),
@@ -526,17 +528,19 @@ class RobotsHost:
         jumps_a = np.array(jumps, dtype=np.intp)
         return np.sort(np.concatenate([ok, jumps_a])), jumps_a
 
-    def on_update(self, env: Envelope) -> None:
+    def on_update(self, env: Envelope, *, only: int | None = None) -> None:
+        """An update on the broadcast key (every robot here hears it), or on robot `only`'s
+        own key."""
         m = env.message
         rows = np.flatnonzero(self.alive & (self.mode != _DONE))
+        if only is not None:
+            rows = rows[rows == only]
         paused = rows[self.mode[rows] == _PAUSED]
         self.count(paused, "paused_update")
         rows = rows[self.mode[rows] != _PAUSED]
         if env.sender != COORDINATOR:
             self.count(rows, "not_coordinator")
             return
-        if isinstance(m, MixingUpdate) and m.robot_ids.shape[0] == 1:
-            rows = rows[self.ids[rows] == int(m.robot_ids[0])]  # a per-robot update
         rows, jumps = self._follow(rows, m.round)
         if jumps.size:
             self.last_round[jumps], self.cloud_round[jumps] = -1, -1
