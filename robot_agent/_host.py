@@ -328,11 +328,17 @@ class RobotsHost:
             subs.append(bus.subscribe(keys.update_key(swarm, i),
                                       self._guard(functools.partial(self.on_update, only=r)),
                                       kinds=updates))
-        if self.nbr.shape[1]:
-            loop = asyncio.get_running_loop()
+        # the neighbours' sightings, only where the model reads them: positions feed
+        # hybrid's consensus, intents that too and the separation push (a reference robot
+        # has no hook that would read them otherwise)
+        cfg = self.config
+        hybrid = cfg.strategy == Strategy.HYBRID
+        loop = asyncio.get_running_loop()
+        if self.nbr.shape[1] and hybrid:
             subs.append(bus.subscribe(keys.family_pattern(swarm, Family.LOCALIZATION),
                                       self._sighting(loop, intent=False),
                                       kinds=(PositionUpdate,), threadsafe=True))
+        if self.nbr.shape[1] and (hybrid or cfg.min_separation > 0.0):
             subs.append(bus.subscribe(keys.family_pattern(swarm, Family.MOTION),
                                       self._sighting(loop, intent=True),
                                       kinds=(MoveIntent,), threadsafe=True))
@@ -1144,7 +1150,9 @@ class HostedRobot:
         return self._host.encoding
 
     def heard(self) -> frozenset[int]:
-        """The neighbours heard within `heard_within_s` (consensus uses these)."""
+        """The neighbours heard within `heard_within_s` (consensus uses these); the host
+        listens to their positions only under hybrid, and to their intents only where the
+        separation push or consensus reads them."""
         h = self._host
         since = asyncio.get_running_loop().time() - h.link.modelled_to_real(
             self.config.heard_within_s)
