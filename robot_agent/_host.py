@@ -73,6 +73,7 @@ from robot_agent._handlers import COORDINATOR
 from robot_agent._host_clock import ModelledClocks
 from robot_agent._state import RobotState
 from robot_agent.config import AgentConfig
+from robot_agent.motion import plan_rows
 from robot_agent.sensors import MAX_TIME_LEFT_S, SENSOR_FAULT_CODE
 
 if TYPE_CHECKING:
@@ -748,47 +749,21 @@ class RobotsHost:
         ax = np.where(returning, self.home[rows, 0], ax)
         ay = np.where(returning, self.home[rows, 1], ay)
         nbr = self.nbr[rows]
-        if cfg.strategy == Strategy.HYBRID:
-            beta = cfg.beta
-            live = self.heard_t[nbr] >= since  # (M, k)
-            k = live.sum(axis=1)
-            hx = np.where(live, self.heard_xy[nbr, 0], 0.0)
-            hy = np.where(live, self.heard_xy[nbr, 1], 0.0)
-            sx, sy = _ordered_sum(hx), _ordered_sum(hy)
-            safe = np.maximum(k, 1)
-            cx = np.where(k > 0, beta * (sx / safe - x), 0.0)
-            cy = np.where(k > 0, beta * (sy / safe - y), 0.0)
-            dx = x + cx + cfg.attraction * (ax - x)
-            dy = y + cy + cfg.attraction * (ay - y)
-            if returning.any():  # pure-cptp home, beta 1
-                dx = np.where(returning, (1.0 - 1.0) * x + 1.0 * ax, dx)
-                dy = np.where(returning, (1.0 - 1.0) * y + 1.0 * ay, dy)
-        else:
-            beta = np.where(returning, 1.0, cfg.beta)
-            dx, dy = (1.0 - beta) * x + beta * ax, (1.0 - beta) * y + beta * ay
-        sep = cfg.min_separation
-        if nbr.shape[1] and sep > 0.0:
-            live = self.intent_t[nbr] >= since
-            ux = dx[:, None] - self.intent_xy[nbr, 0]
-            uy = dy[:, None] - self.intent_xy[nbr, 1]
-            dist = np.hypot(ux, uy)
-            close = live & (dist < sep)
-            if close.any():
-                tie = dist == 0.0
-                safe = np.where(tie, 1.0, dist)
-                ux = np.where(tie, np.cos(self.tie[rows])[:, None], ux / safe)
-                uy = np.where(tie, np.sin(self.tie[rows])[:, None], uy / safe)
-                gap = sep - dist
-                dx = dx + _ordered_sum(np.where(close, gap * ux, 0.0))
-                dy = dy + _ordered_sum(np.where(close, gap * uy, 0.0))
-        step_x, step_y = dx - x, dy - y
-        length = np.hypot(step_x, step_y)
-        long = length > max_step
-        scale = np.where(long, max_step / np.where(long, length, 1.0), 1.0)
-        step_x = np.where(long, step_x * scale, step_x)
-        step_y = np.where(long, step_y * scale, step_y)
-        nx = np.minimum(np.maximum(x + step_x, 0.0), self.arena[0])
-        ny = np.minimum(np.maximum(y + step_y, 0.0), self.arena[1])
+        hybrid = np.full(rows.shape[0], cfg.strategy == Strategy.HYBRID) & ~returning
+        neighbours = intents = None
+        if hybrid.any():
+            neighbours = (self.heard_xy[nbr, 0], self.heard_xy[nbr, 1],
+                          self.heard_t[nbr] >= since)
+        if cfg.min_separation > 0.0:
+            intents = (self.intent_xy[nbr, 0], self.intent_xy[nbr, 1],
+                       self.intent_t[nbr] >= since)
+        # RETURNING: pure-cptp toward home, beta 1, no neighbours (`RoundStep._move`)
+        nx, ny = plan_rows(x, y, attractor=(ax, ay), hybrid=hybrid,
+                           beta=np.where(returning, 1.0, cfg.beta), attraction=cfg.attraction,
+                           neighbours=neighbours, intents=intents,
+                           min_separation=cfg.min_separation, max_step=max_step,
+                           arena=(float(self.arena[0]), float(self.arena[1])),
+                           tie_angle=self.tie[rows])
         mx, my = nx - x, ny - y
         metres = np.hypot(mx, my)
         moved = metres != 0.0
@@ -1039,15 +1014,6 @@ class RobotsHost:
             self.scout[r] = m.role is Role.SCOUT
             self.roles[r] = m.role
             self.rare[r]["role_assigned"] += 1
-
-
-def _ordered_sum(values: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Row sums of (M, k) taken column by column, left to right: the order of `plan_xy`'s
-    sums (a numpy reduction may pair them otherwise)."""
-    out = values[:, 0].copy() if values.shape[1] else np.zeros(values.shape[0])
-    for c in range(1, values.shape[1]):
-        out += values[:, c]
-    return out
 
 
 def _as_received(psi: NDArray[np.complex128]) -> NDArray[np.complex128]:

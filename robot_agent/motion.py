@@ -219,3 +219,76 @@ def settle_xy(
         step_x, step_y = step_x * scale, step_y * scale
     width, height = arena
     return min(max(x + step_x, 0.0), width), min(max(y + step_y, 0.0), height)
+
+
+Sightings = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]
+"""Points heard by M robots, k columns each: x (M, k), y (M, k) in m, and which are live."""
+
+
+def plan_rows(
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    *,
+    attractor: tuple[NDArray[np.float64], NDArray[np.float64]],
+    hybrid: NDArray[np.bool_],
+    beta: NDArray[np.float64],
+    attraction: float,
+    neighbours: Sightings | None,
+    intents: Sightings | None,
+    min_separation: float,
+    max_step: NDArray[np.float64],
+    arena: tuple[float, float],
+    tie_angle: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """`plan_xy` of M robots at once (the robots host's step), on (M,) arrays: row i is
+    `plan_xy(x[i], y[i], ...)` with row i's live neighbours and intents in column order,
+    the hybrid rule where `hybrid[i]`, else the CPTP rule with `beta[i]`. The same
+    operations in the same order (sums column by column, left to right); the unit tests
+    hold the two against each other."""
+    ax, ay = attractor
+    dx, dy = (1.0 - beta) * x + beta * ax, (1.0 - beta) * y + beta * ay
+    if hybrid.any():
+        cx = cy = 0.0
+        if neighbours is not None and neighbours[2].shape[1]:
+            hx, hy, live = neighbours
+            k = live.sum(axis=1)
+            sx = _column_sum(np.where(live, hx, 0.0))
+            sy = _column_sum(np.where(live, hy, 0.0))
+            safe = np.maximum(k, 1)
+            cx = np.where(k > 0, beta * (sx / safe - x), 0.0)
+            cy = np.where(k > 0, beta * (sy / safe - y), 0.0)
+        hdx = x + cx + attraction * (ax - x)
+        hdy = y + cy + attraction * (ay - y)
+        dx, dy = np.where(hybrid, hdx, dx), np.where(hybrid, hdy, dy)
+    if intents is not None and intents[2].shape[1] and min_separation > 0.0:
+        ix, iy, live = intents
+        ux, uy = dx[:, None] - ix, dy[:, None] - iy
+        dist = np.hypot(ux, uy)
+        close = live & (dist < min_separation)
+        if close.any():
+            tie = dist == 0.0
+            safe = np.where(tie, 1.0, dist)
+            ux = np.where(tie, np.cos(tie_angle)[:, None], ux / safe)
+            uy = np.where(tie, np.sin(tie_angle)[:, None], uy / safe)
+            gap = min_separation - dist
+            pushed = close.any(axis=1)
+            dx = np.where(pushed, dx + _column_sum(np.where(close, gap * ux, 0.0)), dx)
+            dy = np.where(pushed, dy + _column_sum(np.where(close, gap * uy, 0.0)), dy)
+    step_x, step_y = dx - x, dy - y
+    length = np.hypot(step_x, step_y)
+    long = length > max_step
+    scale = np.where(long, max_step / np.where(long, length, 1.0), 1.0)
+    step_x = np.where(long, step_x * scale, step_x)
+    step_y = np.where(long, step_y * scale, step_y)
+    width, height = arena
+    return (np.minimum(np.maximum(x + step_x, 0.0), width),
+            np.minimum(np.maximum(y + step_y, 0.0), height))
+
+
+def _column_sum(values: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Row sums of (M, k), column by column from the left (a numpy reduction may pair the
+    terms otherwise). A masked column adds 0.0, which changes no sum."""
+    out = values[:, 0].copy()
+    for c in range(1, values.shape[1]):
+        out += values[:, c]
+    return out

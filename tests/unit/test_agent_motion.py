@@ -14,6 +14,7 @@ from qswarm_net.errors import ConfigError
 from robot_agent.motion import (
     bound_step,
     consensus_delta,
+    plan_rows,
     plan_step,
     plan_xy,
     rule_xy,
@@ -213,3 +214,66 @@ def test_the_float_planner_is_the_numpy_functions_composed(
                   min_separation=min_separation, max_step=max_step,
                   arena=(float(ARENA[0]), float(ARENA[1])), tie_angle=tie_angle)
     assert got == pytest.approx(tuple(want), abs=1e-12, rel=0)
+
+
+@pytest.mark.parametrize("strategy", ["hybrid", "cptp"])
+def test_plan_rows_is_plan_xy_row_by_row(strategy):
+    """The robots host's motion of M robots at once against each robot's own plan_xy:
+    live and stale neighbours, intents close enough to push (one exactly on the point the
+    rule goes for: the tie), long steps cut to reach, points outside the arena."""
+    rng = np.random.default_rng(11)
+    m, k, arena, sep = 200, 6, (10.0, 8.0), 0.6
+    x, y = rng.uniform(0, 10, m), rng.uniform(0, 8, m)
+    ax, ay = rng.uniform(-2, 12, m), rng.uniform(-2, 10, m)
+    hx, hy = x[:, None] + rng.normal(0, 1, (m, k)), y[:, None] + rng.normal(0, 1, (m, k))
+    heard = rng.random((m, k)) < 0.7
+    beta = np.where(rng.random(m) < 0.2, 1.0, 0.4)  # some rows go home (beta 1)
+    hybrid = np.full(m, strategy == "hybrid") & (beta < 1.0)
+    cx = np.where(hybrid, x + 0.4 * (np.where(heard, hx, 0).sum(1) / np.maximum(heard.sum(1), 1)
+                                     - x) + 0.2 * (ax - x), 0.6 * x + 0.4 * ax)
+    ix = cx[:, None] + rng.normal(0, 0.4, (m, k))
+    iy = rng.normal(0, 0.4, (m, k))
+    iy += np.where(hybrid, y + 0.4 * (np.where(heard, hy, 0).sum(1)
+                                      / np.maximum(heard.sum(1), 1) - y) + 0.2 * (ay - y),
+                   0.6 * y + 0.4 * ay)[:, None]
+    live = rng.random((m, k)) < 0.8
+    max_step = np.where(rng.random(m) < 0.5, 0.5, 1.0)
+    tie = rng.uniform(0, 2 * np.pi, m)
+    nx, ny = plan_rows(x, y, attractor=(ax, ay), hybrid=hybrid, beta=beta, attraction=0.2,
+                       neighbours=(hx, hy, heard), intents=(ix, iy, live),
+                       min_separation=sep, max_step=max_step, arena=arena, tie_angle=tie)
+    pushed = 0
+    for i in range(m):
+        rule = "hybrid" if hybrid[i] else "pure-cptp"
+        neighbours = [(a, b) for a, b, h in zip(hx[i], hy[i], heard[i], strict=True) if h]
+        intents = [(a, b) for a, b, h in zip(ix[i], iy[i], live[i], strict=True) if h]
+        want = plan_xy(float(x[i]), float(y[i]), strategy=rule,
+                       attractor=(float(ax[i]), float(ay[i])), beta=float(beta[i]),
+                       attraction=0.2, neighbours=neighbours if hybrid[i] else [],
+                       intents=intents, min_separation=sep, max_step=float(max_step[i]),
+                       arena=arena, tie_angle=float(tie[i]))
+        alone = plan_xy(float(x[i]), float(y[i]), strategy=rule,
+                        attractor=(float(ax[i]), float(ay[i])), beta=float(beta[i]),
+                        attraction=0.2, neighbours=neighbours if hybrid[i] else [],
+                        intents=[], min_separation=sep, max_step=float(max_step[i]),
+                        arena=arena, tie_angle=float(tie[i]))
+        pushed += want != alone
+        assert (nx[i], ny[i]) == pytest.approx(want, abs=1e-12), i
+    assert pushed > 20  # the separation push was exercised
+
+
+def test_plan_rows_parts_coincident_robots_along_their_tie_angles():
+    x, y = np.array([2.0, 5.0]), np.array([2.0, 5.0])
+    point = (np.array([3.0, 5.0]), np.array([2.0, 6.0]))  # where the rule goes (beta 1)
+    intents = (point[0][:, None], point[1][:, None], np.ones((2, 1), dtype=bool))
+    tie = np.array([0.5, 2.0])
+    nx, ny = plan_rows(x, y, attractor=point, hybrid=np.zeros(2, bool), beta=np.ones(2),
+                       attraction=0.0, neighbours=None, intents=intents, min_separation=0.3,
+                       max_step=np.full(2, 5.0), arena=(10.0, 10.0), tie_angle=tie)
+    for i in range(2):
+        want = plan_xy(float(x[i]), float(y[i]), strategy="cptp",
+                       attractor=(float(point[0][i]), float(point[1][i])), beta=1.0,
+                       attraction=0.0, neighbours=[],
+                       intents=[(float(point[0][i]), float(point[1][i]))], min_separation=0.3,
+                       max_step=5.0, arena=(10.0, 10.0), tie_angle=float(tie[i]))
+        assert (nx[i], ny[i]) == pytest.approx(want, abs=1e-12)
