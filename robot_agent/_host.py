@@ -42,12 +42,7 @@ from protocol import (
     Envelope,
     ErrorAlert,
     Family,
-    GlobalAlert,
     LowBattery,
-    MissionComplete,
-    MissionPause,
-    MissionResume,
-    MissionStart,
     MixingUpdate,
     MoveIntent,
     PositionReport,
@@ -60,8 +55,6 @@ from protocol import (
     StatusUpdate,
     Strategy,
     TargetCloud,
-    TaskAnnounce,
-    TaskClaim,
     TaskComplete,
     keys,
 )
@@ -71,6 +64,8 @@ from qswarm_net.quantum import fidelities, mix_states, state_from_position
 from qswarm_net.strategies import local_gamma
 from robot_agent._handlers import COORDINATOR
 from robot_agent._host_clock import ModelledClocks
+from robot_agent._host_control import ACTIVE, DONE, IDLE, PAUSED, RETURNING, HostControl
+from robot_agent._host_view import HostedRobot
 from robot_agent._state import RobotState
 from robot_agent.config import AgentConfig
 from robot_agent.motion import plan_rows
@@ -83,9 +78,7 @@ __all__ = ["HostedRobot", "RobotsHost", "hostable"]
 
 log = logging.getLogger("robot_agent")
 
-_IDLE, _ACTIVE, _PAUSED, _RETURNING, _DONE = (int(RobotMode.IDLE), int(RobotMode.ACTIVE),
-                                              int(RobotMode.PAUSED), int(RobotMode.RETURNING),
-                                              int(RobotMode.DONE))
+_IDLE, _ACTIVE, _PAUSED, _RETURNING, _DONE = IDLE, ACTIVE, PAUSED, RETURNING, DONE
 _SENSOR_FAULT_TEXT = "proximity sensor fault"
 TIMER_SLACK = 1 / 16
 """The fraction of its period by which the host's one timer may send a robot's periodic
@@ -109,7 +102,7 @@ def _common(config: AgentConfig) -> AgentConfig:
     return dataclasses.replace(config, robot_id=1, neighbours=(), initial_state=None)
 
 
-class RobotsHost:
+class RobotsHost(HostControl):
     """The reference robots `configs` (one `AgentConfig` each, equal but for robot_id,
     neighbours and initial_state), each with its bus `buses[i]` (whose node id is its
     robot id), and `listen`, the bus the host subscribes on (one that is no robot's: a
@@ -868,291 +861,9 @@ class RobotsHost:
         self.send_all(r, said)
         self.send(r, self.status(r))
 
-    # -- mission control, tasks, roles (rare: robot by robot) -------------------------------
-
-    def on_global(self, env: Envelope) -> None:
-        m = env.message
-        rows = np.flatnonzero(self.alive)
-        if env.sender != COORDINATOR:
-            self.count(rows, "not_coordinator")
-            return
-        if type(m) is not MissionStart:
-            before = env.stamp_ns < self.started_ns[rows]
-            self.count(rows[before], "before_start")
-            rows = rows[~before]
-        for r in rows.tolist():
-            match m:
-                case MissionStart():
-                    self._start(r, m)
-                    if m.mission_id == self.mission_id[r]:
-                        self.started_ns[r] = max(int(self.started_ns[r]), env.stamp_ns)
-                case MissionPause():
-                    self._pause(r, m.mission_id)
-                case MissionResume():
-                    self._resume(r, m.mission_id)
-                case MissionComplete():
-                    self._complete(r, m.mission_id)
-                case GlobalAlert():
-                    self.rare[r][f"alert_level_{m.level}"] += 1
-                    if m.level >= self.config.alert_level:
-                        self.go_home(r, "alert_return")
-                case _:
-                    self.rare[r]["unexpected_kind"] += 1
-
-    def _mission_matches(self, r: int, mission_id: int) -> bool:
-        mine = self.mission_id[r]
-        if mine is None or mission_id == mine:
-            return True
-        self.rare[r]["foreign_mission"] += 1
-        return False
-
-    def _start(self, r: int, m: MissionStart) -> None:
-        if self.mode[r] == _DONE:
-            self.rare[r]["after_done"] += 1
-            return
-        if m.mission_id == self.mission_id[r]:
-            self.rare[r]["duplicate_start"] += 1
-            self.following[r], self.candidate[r], self.seen[r] = False, -1, 0
-            self.last_round[r], self.cloud_round[r] = -1, -1
-            return
-        self.target[r] = (m.target_x, m.target_y)
-        self.has_target[r] = True
-        if self.mission_id[r] is None and self.mode[r] != _IDLE:
-            self.mission_id[r] = m.mission_id
-            self.rare[r]["mission_adopted"] += 1
-            return
-        self.mission_id[r] = m.mission_id
-        self.has_cloud[r], self.cloud_round[r] = False, -1
-        self.last_round[r] = -1
-        self.following[r], self.candidate[r], self.seen[r] = False, -1, 0
-        self.mode[r] = _ACTIVE
-        self.rare[r]["mission_start"] += 1
-        said = self._sense_one(r)
-        self.psi[r] = self.initial_psi(r, float(self.proximity[r]))
-        messages = [*self.reports(np.array([r], dtype=np.intp), 0), *said, self.status(r)]
-        cfg = self.config
-        self._answer(r, messages, 0.0, cfg.report_spread_s)
-        self.claim(r)
-
-    def _pause(self, r: int, mission_id: int) -> None:
-        if not self._mission_matches(r, mission_id):
-            return
-        if self.mode[r] not in (_ACTIVE, _RETURNING):
-            self.rare[r]["unexpected_pause"] += 1
-            return
-        self.resume_mode[r], self.mode[r] = self.mode[r], _PAUSED
-        self.rare[r]["paused"] += 1
-        self.send(r, self.status(r))
-
-    def _resume(self, r: int, mission_id: int) -> None:
-        if not self._mission_matches(r, mission_id):
-            return
-        if self.mode[r] != _PAUSED:
-            self.rare[r]["unexpected_resume"] += 1
-            return
-        self.mode[r] = self.resume_mode[r]
-        self.rare[r]["resumed"] += 1
-        self.send(r, self.status(r))
-
-    def _complete(self, r: int, mission_id: int) -> None:
-        if self.mode[r] == _DONE:
-            return
-        mine = self.mission_id[r]
-        if mission_id != mine if mine is not None else self.mode[r] == _IDLE:
-            self.rare[r]["foreign_mission"] += 1
-            return
-        self.finish(r, "completed")
-
-    def finish(self, r: int, reason: str) -> None:
-        """Robot r is DONE (counting `reason`); the host ends when every robot is."""
-        self.mode[r] = _DONE
-        self.rare[r][reason] += 1
-        self.send(r, self.status(r))
-        if not (self.alive & (self.mode != _DONE)).any():
-            self._stop.set()
-
-    def end_mission(self, r: int, mission_id: int) -> bool:
-        """`RobotAgent.end_mission` of robot r."""
-        mine = self.mission_id[r]
-        if self.mode[r] == _DONE or mine not in (None, mission_id):
-            return False
-        self.finish(r, "completed_by_host")
-        self._notify()
-        return True
-
-    def on_task(self, env: Envelope) -> None:
-        m = env.message
-        rows = np.flatnonzero(self.alive)
-        rows = rows[self.ids[rows] != env.sender]
-        if type(m) is TaskAnnounce and env.sender != COORDINATOR:
-            self.count(rows, "not_coordinator")
-            return
-        loop_now = asyncio.get_running_loop().time()
-        for r in rows.tolist():
-            board = self.boards[r]
-            match m:
-                case TaskAnnounce():
-                    board.announce(m.task_id, m.x, m.y, m.deadline_s,
-                                   now=self.clock_of(r, loop_now))
-                    self.claim(r)
-                case TaskClaim():
-                    if board.hear_claim(m.task_id, m.cost, env.sender):
-                        self.rare[r]["task_yielded"] += 1
-                        self.claim(r)
-                case TaskComplete():
-                    if board.hear_complete(m.task_id):
-                        self.rare[r]["task_lost"] += 1
-                        self.claim(r)
-
-    def on_role(self, env: Envelope) -> None:
-        m = env.message
-        if env.sender != COORDINATOR:
-            self.count(np.flatnonzero(self.alive), "not_coordinator")
-            return
-        r = self._row.get(m.robot_id)
-        if r is not None and self.alive[r]:
-            self.scout[r] = m.role is Role.SCOUT
-            self.roles[r] = m.role
-            self.rare[r]["role_assigned"] += 1
-
 
 def _as_received(psi: NDArray[np.complex128]) -> NDArray[np.complex128]:
     """`as_received` of each row, in one cast: a row whose imaginary parts are all 0 in
     float32 goes on the wire as float32 reals, which is what complex64 makes of it too
     (up to the sign of a zero imaginary part, which no fidelity sees)."""
     return psi.astype(np.complex64).astype(np.complex128)
-
-
-class HostedRobot:
-    """One robot of a `RobotsHost`, as a `RobotAgent` shows itself: its state (read-only
-    views of the host's arrays) and counters."""
-
-    def __init__(self, host: RobotsHost, row: int) -> None:
-        self._host = host
-        self._row = row
-        self.robot_id = int(host.ids[row])
-        self.config = host.configs[row]
-        self.bus = host.buses[row]
-        self.failure: dict | None = None
-
-    @property
-    def started(self) -> asyncio.Event:
-        return self._host.started
-
-    @property
-    def psi(self) -> NDArray[np.complex128]:
-        psi = self._host.psi[self._row].copy()
-        psi.setflags(write=False)
-        return psi
-
-    @property
-    def position(self) -> tuple[float, float]:
-        x, y = self._host.pos[self._row]
-        return float(x), float(y)
-
-    @property
-    def home(self) -> tuple[float, float]:
-        x, y = self._host.home[self._row]
-        return float(x), float(y)
-
-    @property
-    def heading(self) -> float:
-        return float(self._host.heading[self._row])
-
-    @property
-    def cloud(self) -> tuple[float, float, float] | None:
-        h, r = self._host, self._row
-        if not h.has_cloud[r]:
-            return None
-        return float(h.cloud[r, 0]), float(h.cloud[r, 1]), float(h.sigma[r])
-
-    @property
-    def mode(self) -> RobotMode:
-        return RobotMode(int(self._host.mode[self._row]))
-
-    @property
-    def role(self) -> Role:
-        return self._host.roles[self._row]
-
-    @property
-    def mission_id(self) -> int | None:
-        return self._host.mission_id[self._row]
-
-    @property
-    def last_round(self) -> int:
-        return int(self._host.last_round[self._row])
-
-    @property
-    def report_round(self) -> int:
-        return int(self._host.report_round[self._row])
-
-    @property
-    def proximity(self) -> float:
-        return float(self._host.proximity[self._row])
-
-    @property
-    def error_code(self) -> int:
-        return int(self._host.error_code[self._row])
-
-    @property
-    def battery_level(self) -> float:
-        return float(self._host.level[self._row])
-
-    @property
-    def counters(self) -> Counter[str]:
-        return self._host.counters(self._row)
-
-    @property
-    def tasks(self) -> Any:
-        """The robot's `TaskBoard`."""
-        return self._host.boards[self._row]
-
-    @property
-    def battery(self) -> HostedBattery:
-        return HostedBattery(self._host, self._row)
-
-    @property
-    def encoding(self) -> Encoding:
-        return self._host.encoding
-
-    def heard(self) -> frozenset[int]:
-        """The neighbours heard within `heard_within_s` (consensus uses these); the host
-        listens to their positions only under hybrid, and to their intents only where the
-        separation push or consensus reads them."""
-        h = self._host
-        since = asyncio.get_running_loop().time() - h.link.modelled_to_real(
-            self.config.heard_within_s)
-        cols = h.nbr[self._row]
-        return frozenset(j for j, c in zip(self.config.neighbours, cols.tolist(), strict=False)
-                         if h.heard_t[c] >= since)
-
-    def end_mission(self, mission_id: int) -> bool:
-        return self._host.end_mission(self._row, mission_id)
-
-    async def wait_until(self, predicate: Callable[[HostedRobot], bool], *,
-                         timeout: float) -> None:
-        await self._host.wait_until(lambda: predicate(self), timeout=timeout)
-
-
-class HostedBattery:
-    """A hosted robot's battery, as `Battery` reads (the host's arrays)."""
-
-    def __init__(self, host: RobotsHost, row: int) -> None:
-        self._host = host
-        self._row = row
-
-    @property
-    def level(self) -> float:
-        return float(self._host.level[self._row])
-
-    @property
-    def is_low(self) -> bool:
-        return bool(self._host.below_low[self._row])
-
-    @property
-    def is_critical(self) -> bool:
-        return bool(self._host.below_critical[self._row])
-
-    @property
-    def empty(self) -> bool:
-        return self.level <= 0.0
