@@ -138,10 +138,12 @@ class RobotsHost(HostControl):
         self.home = self.pos.copy()
         self.psi = np.array([s.psi for s in states])
         self.initial_states = [c.initial_state for c in configs]
-        self.sensor_rngs = [s.sensor._rng for s in states]
-        self.fault_rngs = [s.faults._rng for s in states]
-        self.cloud_rngs = [s.cloud_rng for s in states]
-        self.spread_rngs = [s.spread_rng for s in states]
+        self.sensor_rngs = [s.sensor._rng for s in states] if cfg.sensor_sigma > 0 else []
+        # the streams a setting never draws from are not kept (a robot's own are its own:
+        # each drawn only by its one use)
+        self.fault_rngs = [s.faults._rng for s in states] if cfg.fault_probability > 0 else []
+        self.cloud_rngs = [s.cloud_rng for s in states] if cfg.sample_cloud else []
+        self.spread_rngs = [s.spread_rng for s in states] if cfg.report_spread_s > 0 else []
         self.boards = [s.tasks for s in states]
         self.phase = np.array([s.timer_phase for s in states])
         self.tie = np.array([s.tie_angle for s in states])

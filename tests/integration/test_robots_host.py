@@ -29,9 +29,18 @@ class Stubborn(Robot):
         return psi
 
 
-async def _run(*, host: bool, strategy: str) -> tuple[list, dict, dict]:
+RARE_PATHS = {**NO_SEPARATION, "fault_probability": 0.3, "sample_cloud": True,
+              "battery_initial": 0.24, "battery_low": 0.2, "battery_critical": 0.15,
+              "drain_per_m": 0.04, "drain_per_s": 0.0}
+"""Seeded sensor faults and cloud samples (each robot's own Generators), and batteries
+that cross their thresholds on the way (LowBattery, then home): drained per metre only,
+since a drain per second would follow each robot's start time."""
+
+
+async def _run(*, host: bool, strategy: str, agent: dict | None = None
+               ) -> tuple[list, dict, dict]:
     async with SwarmHandle(10, strategy=strategy, seed=5, host=host,
-                           agent=NO_SEPARATION) as swarm:
+                           agent=agent or NO_SEPARATION) as swarm:
         async with swarm.capture(StateReport) as reports, swarm.capture(MoveIntent) as moves:
             records = await swarm.run_rounds(ROUNDS)
         kinds = {type(a) for a in swarm.agents.values()}
@@ -43,14 +52,27 @@ async def _run(*, host: bool, strategy: str) -> tuple[list, dict, dict]:
                                                   e.message.vy))
         final = {i: (a.position, a.psi, a.proximity, a.last_round, a.report_round)
                  for i, a in swarm.agents.items()}
+        counted = {i: {k: a.counters[k] for k in RARE_COUNTERS}
+                   for i, a in swarm.agents.items()}
         return [(r.round, r.reports, r.trace_distance) for r in records], said, \
-            {"moves": went, "final": final}
+            {"moves": went, "final": final, "counted": counted,
+             "modes": {i: a.mode for i, a in swarm.agents.items()}}
 
 
-@pytest.mark.parametrize("strategy", ["cptp", "pure-cptp"])
-async def test_the_host_runs_the_same_mission_as_one_agent_per_robot(strategy):
-    alone_rounds, alone_said, alone = await _run(host=False, strategy=strategy)
-    host_rounds, host_said, hosted = await _run(host=True, strategy=strategy)
+RARE_COUNTERS = ("sensor_fault", "low_battery", "critical_battery", "battery_return",
+                 "moves", "reports", "applied")
+
+
+@pytest.mark.parametrize(("strategy", "agent"), [("cptp", None), ("pure-cptp", None),
+                                                 ("cptp", RARE_PATHS)])
+async def test_the_host_runs_the_same_mission_as_one_agent_per_robot(strategy, agent):
+    alone_rounds, alone_said, alone = await _run(host=False, strategy=strategy, agent=agent)
+    host_rounds, host_said, hosted = await _run(host=True, strategy=strategy, agent=agent)
+    assert hosted["counted"] == alone["counted"]
+    assert hosted["modes"] == alone["modes"]
+    if agent is RARE_PATHS:  # the rare paths were taken
+        assert sum(c["sensor_fault"] for c in alone["counted"].values()) > 5
+        assert sum(c["battery_return"] for c in alone["counted"].values()) > 0
     assert [r[:2] for r in host_rounds] == [r[:2] for r in alone_rounds]
     assert [r[2] for r in host_rounds] == pytest.approx([r[2] for r in alone_rounds], abs=TOL)
     # the same reports, robot by robot and round by round
