@@ -1,4 +1,5 @@
-"""One asyncio robot: state, motion, sensors, tasks and message handling."""
+"""One asyncio robot (state, motion, sensors, tasks, message handling), and the robots host
+that steps the reference robots of a process together."""
 
 from robot_agent._handlers import REJECTED_INPUT
 from robot_agent._host import HostedRobot, RobotsHost, hostable

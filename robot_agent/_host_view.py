@@ -7,15 +7,12 @@ from __future__ import annotations
 import asyncio
 from collections import Counter
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from protocol import Encoding, RobotMode, Role
-
-if TYPE_CHECKING:
-    from robot_agent._host import RobotsHost
 
 __all__ = ["HostedBattery", "HostedRobot"]
 
@@ -24,7 +21,7 @@ class HostedRobot:
     """One robot of a `RobotsHost`, as a `RobotAgent` shows itself: its state (read-only
     views of the host's arrays) and counters."""
 
-    def __init__(self, host: RobotsHost, row: int) -> None:
+    def __init__(self, host: Any, row: int) -> None:
         self._host = host
         self._row = row
         self.robot_id = int(host.ids[row])
@@ -134,7 +131,7 @@ class HostedRobot:
 class HostedBattery:
     """A hosted robot's battery, as `Battery` reads (the host's arrays)."""
 
-    def __init__(self, host: RobotsHost, row: int) -> None:
+    def __init__(self, host: Any, row: int) -> None:
         self._host = host
         self._row = row
 
