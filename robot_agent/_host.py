@@ -66,10 +66,12 @@ from robot_agent._handlers import COORDINATOR
 from robot_agent._host_clock import ModelledClocks
 from robot_agent._host_control import ACTIVE, DONE, IDLE, PAUSED, RETURNING, HostControl
 from robot_agent._host_view import HostedRobot
+from robot_agent._state import GOLDEN_ANGLE as _GOLDEN_ANGLE
 from robot_agent._state import RobotState
 from robot_agent.config import AgentConfig
 from robot_agent.motion import plan_rows
 from robot_agent.sensors import MAX_TIME_LEFT_S, SENSOR_FAULT_CODE
+from robot_agent.tasks import TaskBoard
 
 if TYPE_CHECKING:
     from qswarm_net.transport import Bus, Subscription
@@ -95,11 +97,16 @@ def hostable(config: AgentConfig, link: Any) -> bool:
     return bool(link.is_ideal)
 
 
-def _common(config: AgentConfig) -> AgentConfig:
-    """What the robots of one host share: the config without what is each robot's own."""
+_OWN = frozenset({"robot_id", "neighbours", "initial_state"})
+"""The settings that are each robot's own; the robots of one host share every other."""
+
+
+def _common(config: AgentConfig) -> tuple:
+    """What the robots of one host share: the config's values but for each robot's own."""
     import dataclasses
 
-    return dataclasses.replace(config, robot_id=1, neighbours=(), initial_state=None)
+    return tuple(getattr(config, f.name) for f in dataclasses.fields(config)
+                 if f.name not in _OWN)
 
 
 class RobotsHost(HostControl):
@@ -131,22 +138,21 @@ class RobotsHost(HostControl):
         n = self.n = len(configs)
         self.ids = np.array([c.robot_id for c in configs], dtype=np.int64)
         self._row = {int(i): r for r, i in enumerate(self.ids)}
-        states = [RobotState.start(c, link=self.link) for c in configs]
+        seeded = [RobotState.seeded(c) for c in configs]  # each robot's own streams
         self.encoding = Encoding.from_label(cfg.encoding)
         self.arena = np.array(cfg.arena, dtype=np.float64)
-        self.pos = np.array([s.pos for s in states])
+        self.pos = np.array([s.start for s in seeded])
         self.home = self.pos.copy()
-        self.psi = np.array([s.psi for s in states])
         self.initial_states = [c.initial_state for c in configs]
-        self.sensor_rngs = [s.sensor._rng for s in states] if cfg.sensor_sigma > 0 else []
-        # the streams a setting never draws from are not kept (a robot's own are its own:
-        # each drawn only by its one use)
-        self.fault_rngs = [s.faults._rng for s in states] if cfg.fault_probability > 0 else []
-        self.cloud_rngs = [s.cloud_rng for s in states] if cfg.sample_cloud else []
-        self.spread_rngs = [s.spread_rng for s in states] if cfg.report_spread_s > 0 else []
-        self.boards = [s.tasks for s in states]
-        self.phase = np.array([s.timer_phase for s in states])
-        self.tie = np.array([s.tie_angle for s in states])
+        self.psi = self._initial_psis(np.zeros(n))
+        self.sensor_rngs = [s.sensor_rng for s in seeded] if cfg.sensor_sigma > 0 else []
+        # the streams a setting never draws from are not kept (each is drawn by its one use)
+        self.fault_rngs = [s.fault_rng for s in seeded] if cfg.fault_probability > 0 else []
+        self.cloud_rngs = [s.cloud_rng for s in seeded] if cfg.sample_cloud else []
+        self.spread_rngs = [s.spread_rng for s in seeded] if cfg.report_spread_s > 0 else []
+        self.boards = [TaskBoard(c.robot_id, rate=c.task_rate) for c in configs]
+        self.phase = np.array([s.timer_phase for s in seeded])
+        self.tie = (self.ids * _GOLDEN_ANGLE) % (2.0 * math.pi)
         self.max_step = cfg.max_speed * cfg.step_s
         self.heading = np.zeros(n)
         self.mode = np.full(n, _IDLE, dtype=np.int8)
@@ -838,6 +844,20 @@ class RobotsHost(HostControl):
         if claim is not None:
             self.rare[r]["task_claimed"] += 1
             self.send(r, claim)
+
+    def _initial_psis(self, s: NDArray[np.float64]) -> NDArray[np.complex128]:
+        """`initial_psi` of every robot at once (proximities `s`)."""
+        u = np.clip(self.pos / self.arena, 0.0, 1.0)
+        if self.encoding is Encoding.LINE:
+            psi = state_from_position(u[:, 0], s=s)
+        elif self.encoding is Encoding.PLANE:
+            psi = state_from_position(u[:, 0], u[:, 1])
+        else:
+            psi = state_from_position(u[:, 0], u[:, 1], s)
+        for r, given in enumerate(self.initial_states):
+            if given is not None:
+                psi[r] = np.array(given, dtype=np.complex128)
+        return psi
 
     def initial_psi(self, r: int, s: float) -> NDArray[np.complex128]:
         given = self.initial_states[r]

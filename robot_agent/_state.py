@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,9 +26,22 @@ from robot_agent.tasks import TaskBoard
 if TYPE_CHECKING:
     from qswarm_net.links import LinkProfile
 
-__all__ = ["RobotState", "Sighting"]
+__all__ = ["GOLDEN_ANGLE", "RobotState", "Seeded", "Sighting"]
 
-_GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
+GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
+"""The step between robots' tie angles, rad: robot i sidesteps along i x this."""
+
+class Seeded(NamedTuple):
+    """A robot's seeded draws at switch-on (`RobotState.seeded`)."""
+
+    start: NDArray[np.float64]
+    """(x, y), m: its start (drawn in the arena, or the configured one)."""
+    timer_phase: float
+    sensor_rng: np.random.Generator
+    fault_rng: np.random.Generator
+    cloud_rng: np.random.Generator
+    spread_rng: np.random.Generator
+
 
 Sighting = tuple[float, float, float]
 """A neighbour's last position or intent: x, y in m, and the loop time it was heard, s."""
@@ -102,10 +115,10 @@ class RobotState:
     counters: Counter[str] = field(default_factory=Counter)
     """What the robot did and the input it ignored, by cause (docs/agents.md)."""
 
-    @classmethod
-    def start(cls, config: AgentConfig, *, link: LinkProfile) -> RobotState:
-        """The state of a robot that has just been switched on: idle, at its (seeded or
-        configured) start, in its initial state."""
+    @staticmethod
+    def seeded(config: AgentConfig) -> Seeded:
+        """What a robot draws from its seed when it is switched on (`Seeded`): the six
+        streams of `SeedSequence([seed, robot_id]).spawn(6)`, two of them drawn at once."""
         seeds = np.random.SeedSequence([config.seed, config.robot_id]).spawn(6)
         start_rng, sensor_rng, fault_rng, cloud_rng, phase_rng, spread_rng = (
             np.random.default_rng(s) for s in seeds
@@ -115,6 +128,15 @@ class RobotState:
             start = start_rng.uniform(0.0, 1.0, 2) * arena
         else:
             start = np.array(config.start, dtype=np.float64)
+        return Seeded(start, float(phase_rng.random()), sensor_rng, fault_rng, cloud_rng,
+                      spread_rng)
+
+    @classmethod
+    def start(cls, config: AgentConfig, *, link: LinkProfile) -> RobotState:
+        """The state of a robot that has just been switched on: idle, at its (seeded or
+        configured) start, in its initial state."""
+        start, timer_phase, sensor_rng, fault_rng, cloud_rng, spread_rng = cls.seeded(config)
+        arena = np.array(config.arena, dtype=np.float64)
         state = cls(
             config=config,
             encoding=Encoding.from_label(config.encoding),
@@ -137,8 +159,8 @@ class RobotState:
             tasks=TaskBoard(config.robot_id, rate=config.task_rate),
             cloud_rng=cloud_rng,
             spread_rng=spread_rng,
-            timer_phase=float(phase_rng.random()),
-            tie_angle=(config.robot_id * _GOLDEN_ANGLE) % (2.0 * math.pi),
+            timer_phase=timer_phase,
+            tie_angle=(config.robot_id * GOLDEN_ANGLE) % (2.0 * math.pi),
             max_step=config.max_speed * config.step_s,
             steps=ModelledClock(link, step_s=config.step_s, paced=config.paced),
             rounds=RoundFollower(window=config.round_window,

@@ -188,9 +188,10 @@ class Swarm:
         if not ids:
             return
         robots = self._assemble(ids)
-        hosted = [i for i in ids if host and self.topology == "one-session"
-                  and self._host is None and robots.robot_class(i) is RobotAgent
-                  and hostable(robots.config(i), self.link)]
+        configs = {}
+        if host and self.topology == "one-session" and self._host is None:
+            configs = {i: robots.config(i) for i in ids if robots.robot_class(i) is RobotAgent}
+        hosted = [i for i, config in configs.items() if hostable(config, self.link)]
         chosen = set(hosted)
         for robot_id in ids:
             if robot_id not in chosen:
@@ -201,8 +202,7 @@ class Swarm:
         listen = self.hub.open_bus(hosted[0], link=self.link, medium=self.medium, role=None,
                                    announce=False)
         self._host_bus = listen
-        host = self._host = RobotsHost(buses, [robots.config(i) for i in hosted],
-                                       listen=listen)
+        host = self._host = RobotsHost(buses, [configs[i] for i in hosted], listen=listen)
         task = self._host_task = asyncio.create_task(host.run(), name="robots-host")
         for robot_id, bus in zip(hosted, buses, strict=True):
             self.agents[robot_id] = host.robots[robot_id]
