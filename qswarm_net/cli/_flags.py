@@ -44,8 +44,15 @@ def _bounds(info: Any) -> str:
     for attr, sign in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")):
         value = getattr(info, attr, None)
         if value is not None:
-            parts.append(f"{sign} {'2**63-1' if value == 2**63 - 1 else f'{value:g}'}")
+            parts.append(f"{sign} {_number(value)}")
     return " and ".join(parts)
+
+
+def _number(value: float) -> str:
+    """A bound as a reader writes it: integers whole (4294963199, 2**63-1), floats short."""
+    if value == 2**63 - 1:
+        return "2**63-1"
+    return str(value) if isinstance(value, int) else f"{value:g}"
 
 
 def _mission_fields(sides: tuple[str, ...], only: tuple[str, ...] | None):

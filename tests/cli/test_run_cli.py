@@ -105,7 +105,7 @@ BAD_NUMBERS = [
     (["--time-scale", "1e6"], "--time-scale", "<= 10000"),
     (["--time-scale", "1e-300"], "--time-scale", ">= 0.001"),
     (["--robots", "20000"], "--robots", "broadcast MixingUpdate carries (16384)"),
-    (["--robots", "1000000000", "--per-robot"], "--robots", "<= 65535"),
+    (["--robots", "1000000000", "--per-robot"], "--robots", "without gateways addresses (65535)"),
     (["--link", "{tmp}/latin1.toml"], "link", "not UTF-8"),
     (["--link", "{tmp}/duty.toml"], "duty_cycle", ">= 0.001"),
     (["--link", "{tmp}/empty.toml"], "base", "describes no link"),
@@ -129,4 +129,4 @@ def test_help_states_the_allowed_ranges():
     proc = run_qswarm("run", "--help", timeout=TIMEOUT)
     text = " ".join(proc.stdout.split())
     assert ">= 0.001 and <= 10000" in text and "up to 16384 with broadcast" in text
-    assert ">= 1 and <= 65535" in text
+    assert ">= 1 and <= 4294963199" in text and "65535 with per-robot" in text

@@ -48,7 +48,7 @@ async def test_a_seeded_swarm_on_a_lossy_link_runs_the_same_rounds_twice(
 async def _rounds_and_counts(swarm_factory, link: str, name: str, *, grouped: bool
                              ) -> tuple[list[tuple], dict, dict]:
     swarm = await swarm_factory(robots=6, link=link, seed=11, strategy="cptp", swarm=name,
-                                agent=QUIET_UNTIL_START,
+                                agent=QUIET_UNTIL_START, host=False,
                                 session_options={"group_subscriptions": grouped})
     records = await swarm.run_rounds(ROUNDS + 1)
     # the robots' positions as they reported them: the position state's D, distance to target
@@ -61,7 +61,9 @@ async def _rounds_and_counts(swarm_factory, link: str, name: str, *, grouped: bo
 @pytest.mark.parametrize("link", ["ideal", "zigbee"])
 async def test_frames_to_the_own_process_skip_zenoh_and_change_nothing(swarm_factory, link):
     """Neighbours in one process hear each other from the put (key groups) or back through
-    Zenoh (a subscriber per key): the same rounds, positions and link losses."""
+    Zenoh (a subscriber per key): the same rounds, positions and link losses. One agent a
+    robot, so that on `ideal` too each robot hears its neighbours on its own bus (a robots
+    host takes its neighbours' frames once for the process)."""
     name = f"local-delivery-{link}"
     via_zenoh = await _rounds_and_counts(swarm_factory, link, name, grouped=False)
     direct = await _rounds_and_counts(swarm_factory, link, name, grouped=True)
@@ -71,7 +73,7 @@ async def test_frames_to_the_own_process_skip_zenoh_and_change_nothing(swarm_fac
     assert all(None not in r[5:] for r in direct[0])
     assert direct[1] == via_zenoh[1]
     counts = direct[2]
-    assert counts["local"] > 0 and counts["remote"] == 0
+    assert counts["local"] > 0 and counts["remote"] == 0, counts
     assert counts["subscribers"] == 6  # the robots' own update keys; no neighbour's
     assert via_zenoh[2]["local"] == 0  # no key groups: every frame came back through Zenoh
     if link != "ideal":
