@@ -25,8 +25,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from coordinator.partials import gamma_sum, partial_message, site_of, site_sums
-from protocol import U32_MAX, Encoding, MissionStart, RoundUpdate, StateReport, keys
+from coordinator.partials import gamma_sum, partial_message, site_sums
+from protocol import (
+    Encoding,
+    MissionStart,
+    RoundUpdate,
+    StateReport,
+    gateway_id,
+    keys,
+    site_of,
+)
 
 if TYPE_CHECKING:
     from protocol import Envelope
@@ -40,12 +48,6 @@ GATEWAY_REFUSED: tuple[str, ...] = (
     "stale", "wrong_encoding", "non_member", "duplicate", "sender_mismatch",
 )
 """A gateway's counters of StateReports it refused, by reason, as the coordinator's."""
-
-
-def gateway_id(site: int) -> int:
-    """The node id of site `site`'s gateway: counted down from 2**32 - 1, above every
-    robot id a swarm uses."""
-    return U32_MAX - site
 
 
 @dataclass(frozen=True, slots=True)

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from coordinator.scoring import distances_to, position_states
-from protocol import Encoding, PartialDensity, complex_bytes
+from protocol import Encoding, PartialDensity, complex_bytes, gateway_id, site_of
 from qswarm_net.quantum import fidelities
 from qswarm_net.strategies import local_gamma
 
@@ -28,12 +28,9 @@ PARTIAL_REFUSED: tuple[str, ...] = (
 )
 """The coordinator's counters of PartialDensity frames it refused, by reason: another
 round's, a second one of a site in a round, a sender that is not the key's, a site beyond
-`gateways`, another encoding, reporters that another partial of the round already covers."""
-
-
-def site_of(robot_id: int | NDArray[np.integer], sites: int) -> int | NDArray[np.integer]:
-    """The site (0..sites - 1) whose gateway takes robot `robot_id`'s reports."""
-    return robot_id % sites
+`gateways` or not its sender's own (gateway `gateway_id(site)` speaks for `site` alone, so
+a gateway's valid tag on another site's partial is refused), another encoding, reporters
+that another partial of the round already covers."""
 
 
 def _sum_states(psis: NDArray[np.complex128], d: int) -> NDArray[np.complex128]:
@@ -124,7 +121,7 @@ class PartialSum:
         """The PARTIAL_REFUSED reason `m` is refused for, or None."""
         if not key.endswith(f"/{sender}"):
             return "partial_sender"
-        if m.site >= self.sites:
+        if m.site >= self.sites or sender != gateway_id(m.site):
             return "partial_site"
         if m.encoding is not self.encoding:
             return "partial_encoding"

@@ -17,15 +17,40 @@ from msgspec import Meta
 from protocol.enums import Encoding, Family
 from protocol.messages._base import Message
 from protocol.messages._checks import fail
-from protocol.messages._fields import U32, Finite, Fraction, NonNegative, Positive, RobotIds
+from protocol.messages._fields import (
+    U32,
+    U32_MAX,
+    Finite,
+    Fraction,
+    NonNegative,
+    Positive,
+    RobotIds,
+)
 from protocol.messages._vectors import NORM_TOLERANCE
 
-__all__ = ["PartialDensity", "RoundUpdate", "as_received", "complex_bytes"]
+__all__ = ["MAX_SITES", "PartialDensity", "RoundUpdate", "as_received", "complex_bytes",
+           "gateway_id", "site_of"]
 
 _C16 = np.dtype("<c16")
 _DIMS = frozenset(e.dim for e in Encoding)
 _ROUND = Meta(description="the round of the algorithm")
 _F32_HALF_TINY = 2.0**-150
+
+
+MAX_SITES = 4096
+"""Gateways a swarm may have (sites 0..4095): their ids, 2**32 - 1 - site, are above every
+robot id a swarm uses."""
+
+
+def gateway_id(site: int) -> int:
+    """The node id of site `site`'s gateway, the sender of its PartialDensity: counted down
+    from 2**32 - 1, above every robot id a swarm uses."""
+    return U32_MAX - site
+
+
+def site_of(robot_id: int | np.ndarray, sites: int) -> int | np.ndarray:
+    """The site (0..sites - 1) whose gateway takes robot `robot_id`'s reports."""
+    return robot_id % sites
 
 
 def as_received(amplitudes: np.ndarray) -> np.ndarray:

@@ -15,8 +15,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     init = sub.add_parser("init", help="write a secure folder: CA, certificates, keys, configs",
                           description="Write DIR: a CA, and for each node (router or router-1 "
                                       ".. router-K, coordinator, channel, robot-1 .. robot-N, "
-                                      "observer) a certificate (CN = the node), a key (mode "
-                                      "0600) and a Zenoh config DIR/<node>.json5.")
+                                      "hosts, gateways, observer) a certificate (CN = the "
+                                      "node), a key (mode 0600) and a Zenoh config "
+                                      "DIR/<node>.json5.")
     init.add_argument("dir", metavar="DIR", help="the folder to write (new, or empty)")
     init.add_argument("--robots", type=int, required=True,
                       help="number of robots: robot-1 .. robot-N get an identity each")
@@ -38,6 +39,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     init.add_argument("--host", action="append", default=[], metavar="host-K=IDS",
                       help="a host and the robots it speaks for, any set (e.g. "
                            "host-3=1-10,40,77); may repeat")
+    init.add_argument("--gateways", type=int, default=0, metavar="K",
+                      help="gateway mode's sites: gateway-0 .. gateway-<K-1> get an identity "
+                           "each, holding the MAC keys of their site's robots (robot i is in "
+                           "site i mod K, as `launch --gateways K`; default 0: none)")
     init.add_argument("-f", "--force", action="store_true", help="replace DIR if not empty")
     revoke = sub.add_parser("revoke", help="put nodes on the secure folder's deny list",
                             description="Put NODE (robot-ID, host-K: with its robots, or "
@@ -47,15 +52,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                         "rewritten without it, in force when they restart.")
     revoke.add_argument("dir", metavar="DIR", help="the secure folder")
     revoke.add_argument("nodes", nargs="+", metavar="NODE", help="the nodes to revoke")
-    rotate = sub.add_parser("rotate", help="new keys for some robots or hosts of a secure "
-                                           "folder",
-                            description="Give NODE (robot-ID, or host-K: with its robots' "
-                                        "tag keys) a new certificate, TLS key and frame-tag "
-                                        "keys, signed by DIR's CA; every other node keeps "
-                                        "its keys. Running processes take the new public "
-                                        "keys within a second and refuse frames made with "
-                                        "the old ones; restart the rotated node with its "
-                                        "new files. Needs DIR's ca.key and coordinator.tags.")
+    rotate = sub.add_parser("rotate", help="new keys for some robots, hosts or gateways of a "
+                                           "secure folder",
+                            description="Give NODE (robot-ID, gateway-S, or host-K: with its "
+                                        "robots' tag keys) a new certificate, TLS key and "
+                                        "frame-tag keys, signed by DIR's CA; every other node "
+                                        "keeps its keys (a gateway's copy of its site's robots' "
+                                        "MAC keys is written again). Running processes take "
+                                        "the new public keys within a second and refuse frames "
+                                        "made with the old ones; restart the rotated node "
+                                        "(and its site's gateway) with its new files. Needs "
+                                        "DIR's ca.key and coordinator.tags.")
     rotate.add_argument("dir", metavar="DIR", help="the secure folder")
     rotate.add_argument("nodes", nargs="+", metavar="NODE", help="the nodes to rotate")
     rotate.add_argument("--reinstate", action="store_true",
@@ -87,13 +94,14 @@ def _revoke(args: argparse.Namespace) -> int:
     names: list[str] = []
     for name in args.nodes:
         node = folder.node(name)
-        if node.role not in ("robot", "host", "coordinator"):
-            raise ConfigError("node", f"{name!r}: only robot-ID, host-K or the coordinator "
-                                      "can be revoked")
+        if node.role not in ("robot", "host", "gateway", "coordinator"):
+            raise ConfigError("node", f"{name!r}: only robot-ID, host-K, gateway-S or the "
+                                      "coordinator can be revoked")
         names.append(name)
         names += [f"robot-{i}" for i in folder.hosts.get(name, ())]  # a host holds their keys
     denied = revoke(folder.path, names, swarm=folder.swarm, robots=folder.robots,
-                    routers=list(folder.routers), hosts=folder.hosts)
+                    routers=list(folder.routers), hosts=folder.hosts,
+                    gateways=folder.gateways)
     print(f"revoked in {folder.path}: {len(denied)} node(s) on the deny list; routers enforce "
           "it when they restart", flush=True)
     return ExitCode.OK
@@ -105,12 +113,14 @@ def _rotate(args: argparse.Namespace) -> int:
     folder = SecureFolder.open(args.dir)
     for name in args.nodes:
         folder.node(name)  # a node the folder has
-    rotated = rotate(folder.path, args.nodes, hosts=folder.hosts)
+    rotated = rotate(folder.path, args.nodes, hosts=folder.hosts, gateways=folder.gateways,
+                     robots_total=folder.robots)
     print(f"rotated in {folder.path}: new keys for {', '.join(rotated)}; copy their files "
           f"and signers.json to their hosts, and restart the rotated nodes", flush=True)
     if args.reinstate:
         denied = revoke(folder.path, rotated, swarm=folder.swarm, robots=folder.robots,
-                        routers=list(folder.routers), hosts=folder.hosts, reinstate=True)
+                        routers=list(folder.routers), hosts=folder.hosts,
+                        gateways=folder.gateways, reinstate=True)
         print(f"reinstated: {len(denied)} node(s) left on the deny list; routers admit the "
               "reinstated nodes when they restart", flush=True)
     return ExitCode.OK
@@ -124,10 +134,13 @@ def run(args: argparse.Namespace) -> int:
     if args.secure_command == "rotate":
         return _rotate(args)
     layout = plan(robots=args.robots, swarm=args.swarm, routers=args.routers,
-                  addresses=args.address, port=args.port, hosts=_hosts(args))
+                  addresses=args.address, port=args.port, hosts=_hosts(args),
+                  gateways=args.gateways)
     path = init_secure(args.dir, layout, force=args.force)
     routers = ", ".join(f"{name} on {endpoint}" for name, endpoint in layout.routers.items())
     hosts = "".join(f", {name}" for name in layout.hosts)
+    if layout.gateways:
+        hosts += f", gateway-0 .. gateway-{layout.gateways - 1}"
     print(f"secure swarm {layout.swarm!r} in {path}: {len(layout.nodes())} nodes "
           f"({routers}; coordinator, channel, robot-1 .. robot-{layout.robots}{hosts}, "
           "observer)")

@@ -18,6 +18,10 @@ session's TLS certificate. Default deny. What a node may *say* is decided at ing
   its robots alone (any set of ids), declare_queryable and reply on `host/host-<k>`, and
   put its robots' frames to the channel service on `qswarm-channel/<swarm>/job/host-<k>`
   (the service takes from it jobs for the host's own robots only);
+- gateway-<site> (gateway mode: the sums of site `site`'s reports): put its PartialDensity
+  on `quantum/<gateway_id(site)>` alone (never a robot's key, the coordinator's or another
+  site's), declare_queryable and reply on `gateway/<site>`, and put its frames to the
+  channel service on `qswarm-channel/<swarm>/job/gateway-<site>`;
 - observer: nothing.
 
 Every role may subscribe, query and watch liveliness (declare_subscriber, query,
@@ -28,8 +32,15 @@ on every key.
 
 from __future__ import annotations
 
-from protocol import Family, keys
-from qswarm_net.security._names import CHANNEL, COORDINATOR, OBSERVER, robot_name
+from protocol import Family, gateway_id, keys
+from qswarm_net.security._names import (
+    CHANNEL,
+    COORDINATOR,
+    GATEWAY,
+    OBSERVER,
+    gateway_name,
+    robot_name,
+)
 
 MESSAGES = ("put", "delete", "declare_subscriber", "query", "reply", "declare_queryable",
             "liveliness_token", "liveliness_query", "declare_liveliness_subscriber")
@@ -61,17 +72,25 @@ def coordinator_put_keys(swarm: str) -> list[str]:
             keys.channel_job_key(swarm, COORDINATOR)]
 
 
+def gateway_put_keys(swarm: str, site: int) -> list[str]:
+    """The keys site `site`'s gateway may publish on: its partials, on its own sender key
+    (`quantum/<gateway_id(site)>`), and its frames for the shared channel."""
+    return [keys.robot_key(swarm, Family.QUANTUM, gateway_id(site)),
+            keys.channel_job_key(swarm, gateway_name(site))]
+
+
 def channel_put_keys(swarm: str) -> list[str]:
     """The keys the channel service may publish on: its answers to every client."""
     return [keys.channel_grant_pattern(swarm)]
 
 
 def access_control(swarm: str, *, robots: int, routers: list[str],
-                   hosts: dict[str, tuple[int, ...]] | None = None,
+                   hosts: dict[str, tuple[int, ...]] | None = None, gateways: int = 0,
                    revoked: frozenset[str] = frozenset()) -> dict:
-    """The `access_control` section of a router's config for a swarm of robots 1..`robots`
-    and the `hosts` (name -> the robot ids it may speak for: any set); the `revoked` nodes
-    (the deny list) get no policy at all, and a host none for its revoked robots."""
+    """The `access_control` section of a router's config for a swarm of robots 1..`robots`,
+    the `hosts` (name -> the robot ids it may speak for: any set) and the gateways of sites
+    0..`gateways` - 1; the `revoked` nodes (the deny list) get no policy at all, and a host
+    none for its revoked robots."""
     everything = [keys.swarm_pattern(swarm), keys.channel_pattern(swarm)]
     coordinator_services = [keys.state_key(swarm), keys.mission_key(swarm),
                             keys.mission_start_key(swarm)]
@@ -133,6 +152,19 @@ def access_control(swarm: str, *, robots: int, routers: list[str],
                for what in ("put", "token", "serve")]
         policies.append({"id": host, "rules": [*own, f"{host}-serve", f"{host}-channel"],
                          "subjects": [host]})
+    for site in range(gateways):
+        name = gateway_name(site)
+        rules += [
+            _rule(f"{name}-put", ("put",), ("ingress",), gateway_put_keys(swarm, site)),
+            _rule(f"{name}-serve", ("declare_queryable", "reply"), ("ingress",),
+                  [keys.gateway_key(swarm, site)]),
+        ]
+        if name in revoked:
+            continue
+        subjects.append({"id": name, "cert_common_names": [name]})
+        policies[1]["subjects"].append(name)
+        policies.append({"id": name, "rules": [f"{name}-put", f"{name}-serve"],
+                         "subjects": [name]})
     return {"enabled": True, "default_permission": "deny", "rules": rules,
             "subjects": subjects, "policies": policies}
 
@@ -149,6 +181,9 @@ def allowed_puts(swarm: str, node: str) -> list[str]:
     if parsed.role == "robot":
         assert parsed.robot_id is not None
         return robot_put_keys(swarm, parsed.robot_id)
+    if parsed.role == GATEWAY:
+        assert parsed.site is not None
+        return gateway_put_keys(swarm, parsed.site)
     return []
 
 

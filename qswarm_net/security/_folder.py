@@ -3,7 +3,7 @@
     DIR/ca.crt  ca.key             the certificate authority (keep ca.key off the robots)
     DIR/<node>.crt <node>.key      a node's certificate (CN = node) and key (mode 0600)
     DIR/<node>.json5               its complete Zenoh config (zenoh.Config.from_file)
-    DIR/secure.json                swarm, robots, routers and their endpoints
+    DIR/secure.json                swarm, robots, routers and their endpoints, hosts, gateways
     DIR/<node>.tags, signers.json  the frame-tag keys (`_tags`), revoked.json the deny list
 
 The folder is written whole or not at all: it is built next to DIR and renamed into place.
@@ -18,6 +18,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from protocol import MAX_SITES
 from protocol.keys import validate_swarm
 from qswarm_net.errors import ConfigError, ProtocolError
 from qswarm_net.security._acl import access_control
@@ -27,6 +28,7 @@ from qswarm_net.security._names import (
     CHANNEL,
     COORDINATOR,
     OBSERVER,
+    gateway_name,
     parse_node,
     robot_name,
     router_names,
@@ -43,17 +45,20 @@ MAX_ROUTERS = 64
 
 @dataclass(frozen=True, slots=True)
 class SecureLayout:
-    """What `init_secure` writes: the swarm, its robots, each router's endpoint, and the
-    hosts (processes of many robots: one certificate and session each) with their ids."""
+    """What `init_secure` writes: the swarm, its robots, each router's endpoint, the
+    hosts (processes of many robots: one certificate and session each) with their ids, and
+    the gateways of sites 0..`gateways` - 1 (gateway mode: robot i in site i mod K)."""
 
     swarm: str
     robots: int
     routers: dict[str, str]  # name -> tls/ endpoint it listens on
     hosts: dict[str, tuple[int, ...]] = field(default_factory=dict)  # name -> robot ids
+    gateways: int = 0
 
     def nodes(self) -> list[str]:
         return [*self.routers, COORDINATOR, CHANNEL,
-                *(robot_name(i) for i in range(1, self.robots + 1)), *self.hosts, OBSERVER]
+                *(robot_name(i) for i in range(1, self.robots + 1)), *self.hosts,
+                *(gateway_name(s) for s in range(self.gateways)), OBSERVER]
 
 
 def _write_private(path: Path, data: bytes) -> None:
@@ -75,12 +80,13 @@ def _router_hosts(addresses: list[str], count: int) -> list[str]:
 
 def plan(*, robots: int, swarm: str = "default", routers: int = 1,
          addresses: list[str] | None = None, port: int = DEFAULT_PORT,
-         hosts: dict[str, tuple[int, ...]] | None = None) -> SecureLayout:
+         hosts: dict[str, tuple[int, ...]] | None = None, gateways: int = 0) -> SecureLayout:
     """The layout of a secure swarm; ConfigError names a bad argument.
 
     Router k (1-based) listens on `tls/<address>:<port + k - 1>`: `addresses` gives one
     host for every router or one per router (default 127.0.0.1). `hosts`: name
-    (`host-K`) -> the robots (any set of 1..`robots`) that host speaks for.
+    (`host-K`) -> the robots (any set of 1..`robots`) that host speaks for. `gateways`:
+    gateway mode's sites, `gateway-0` .. `gateway-<K-1>` (a mission's `--gateways K`).
     """
     if type(robots) is not int or not 1 <= robots <= MAX_ROBOTS:
         raise ConfigError("robots", f"{robots!r} is not a whole number in [1, {MAX_ROBOTS}]")
@@ -93,6 +99,8 @@ def plan(*, robots: int, swarm: str = "default", routers: int = 1,
         swarm = validate_swarm(swarm)
     except ProtocolError as err:
         raise ConfigError("swarm", err.reason) from err
+    if type(gateways) is not int or not 0 <= gateways <= MAX_SITES:
+        raise ConfigError("gateways", f"{gateways!r} is not a whole number in [0, {MAX_SITES}]")
     names = router_names(routers)
     router_hosts = _router_hosts(list(addresses or []), routers)
     endpoints = {}
@@ -105,7 +113,8 @@ def plan(*, robots: int, swarm: str = "default", routers: int = 1,
         if not ids or not all(type(i) is int and 1 <= i <= robots for i in ids):
             raise ConfigError("hosts", f"{name} needs robot ids in [1, {robots}]")
     return SecureLayout(swarm=swarm, robots=robots, routers=endpoints,
-                        hosts={k: tuple(sorted(set(v))) for k, v in (hosts or {}).items()})
+                        hosts={k: tuple(sorted(set(v))) for k, v in (hosts or {}).items()},
+                        gateways=gateways)
 
 
 def _preferred(endpoints: list[str], index: int) -> list[str]:
@@ -122,7 +131,7 @@ def _write_folder(folder: Path, final: Path, layout: SecureLayout) -> None:
     ca_path = str(final / CA_CERT)
     endpoints = list(layout.routers.values())
     acl = access_control(layout.swarm, robots=layout.robots, routers=list(layout.routers),
-                         hosts=layout.hosts)
+                         hosts=layout.hosts, gateways=layout.gateways)
 
     def issue(name: str, hosts: list[str] | None = None) -> tuple[str, str]:
         issued = ca.issue(name, hosts=hosts)
@@ -141,15 +150,17 @@ def _write_folder(folder: Path, final: Path, layout: SecureLayout) -> None:
                                          connect=endpoints[:k], access_control=acl))
     nodes = [(COORDINATOR, 0), (CHANNEL, 0),
              *((robot_name(i), i - 1) for i in range(1, layout.robots + 1)),
-             *((name, ids[0] - 1) for name, ids in layout.hosts.items()), (OBSERVER, 0)]
+             *((name, ids[0] - 1) for name, ids in layout.hosts.items()),
+             *((gateway_name(site), site) for site in range(layout.gateways)), (OBSERVER, 0)]
     for name, index in nodes:
         cert, key = issue(name)
         write_config(name, client_config(ca=ca_path, cert=cert, key=key,
                                          connect=_preferred(endpoints, index)))
-    write_tag_keys(folder, layout.robots, layout.hosts)
+    write_tag_keys(folder, layout.robots, layout.hosts, layout.gateways)
     manifest = {"schema": 1, "swarm": layout.swarm, "robots": layout.robots,
                 "routers": layout.routers,
-                "hosts": {name: list(ids) for name, ids in layout.hosts.items()}}
+                "hosts": {name: list(ids) for name, ids in layout.hosts.items()},
+                "gateways": layout.gateways}
     (folder / MANIFEST).write_text(json.dumps(manifest, indent=2) + "\n")
 
 

@@ -24,6 +24,8 @@ class SecureFolder:
     routers: dict[str, str] = field(default_factory=dict)
     hosts: dict[str, tuple[int, ...]] = field(default_factory=dict)
     """Processes of many robots with one identity each: name -> the robots it speaks for."""
+    gateways: int = 0
+    """Gateway mode's sites with an identity each (`gateway-0` .. `gateway-<K-1>`)."""
 
     @classmethod
     def open(cls, directory: str | os.PathLike) -> SecureFolder:
@@ -34,7 +36,8 @@ class SecureFolder:
             return cls(path=path, swarm=str(manifest["swarm"]), robots=int(manifest["robots"]),
                        routers={str(k): str(v) for k, v in manifest["routers"].items()},
                        hosts={str(k): tuple(int(i) for i in v)
-                              for k, v in manifest.get("hosts", {}).items()})
+                              for k, v in manifest.get("hosts", {}).items()},
+                       gateways=int(manifest.get("gateways", 0)))
         except FileNotFoundError:
             raise ConfigError("secure", f"{path} is not a secure folder (no {MANIFEST}; "
                                         "make one with `qswarm secure init`)") from None
@@ -45,10 +48,12 @@ class SecureFolder:
         """The node `name` of this folder; ConfigError("as") if it has no config here."""
         node = parse_node(name)
         hosts = "".join(f"{h}, " for h in self.hosts)
+        gateways = "" if not self.gateways else (
+            f"gateway-0 .. gateway-{self.gateways - 1}, " if self.gateways > 1 else "gateway-0, ")
         if not (self.path / f"{name}.json5").is_file():
             raise ConfigError("as", f"{name!r} has no config in {self.path} (its nodes: "
                                     f"{', '.join(self.routers)}, coordinator, channel, robot-1 .. "
-                                    f"robot-{self.robots}, {hosts}observer)")
+                                    f"robot-{self.robots}, {hosts}{gateways}observer)")
         return node
 
     def host_for(self, ids: tuple[int, ...]) -> str | None:

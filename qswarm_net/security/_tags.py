@@ -4,9 +4,12 @@ revoked (docs/security.md, "Frame tags").
     DIR/<node>.tags      a node's own keys, JSON, mode 0600: its Ed25519 seed (`sign`) and
                          its MAC key (`mac`; the coordinator: the `master` MAC key every
                          robot's is derived from; the channel service and a host: a seed
-                         alone, a host's for its batches to the channel service)
+                         alone, a host's for its batches to the channel service; a
+                         gateway: its own MAC key, for its partials, and `macs`, the MAC
+                         keys of its site's robots, by id, to check their reports)
     DIR/signers.json     every signer's Ed25519 public key, by node id (0 = coordinator,
-                         `channel` = the shared channel's service, `host-K` = a host)
+                         `channel` = the shared channel's service, `host-K` = a host,
+                         `gateway-S` = site S's gateway)
     DIR/revoked.json     the deny list: node names refused from the next round on
 
 The keys are independent of the TLS certificates: a certificate says which router session
@@ -19,11 +22,21 @@ import functools
 import json
 import os
 import secrets
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from protocol import gateway_id
 from qswarm_net.errors import ConfigError
-from qswarm_net.security._names import CHANNEL, COORDINATOR, HOST, parse_node, robot_name
+from qswarm_net.security._names import (
+    CHANNEL,
+    COORDINATOR,
+    GATEWAY,
+    HOST,
+    gateway_name,
+    gateway_robots,
+    parse_node,
+    robot_name,
+)
 from qswarm_net.transport import CHANNEL_SIGNER, FrameAuth, host_signer, mac_key_for
 
 SIGNERS = "signers.json"
@@ -54,9 +67,23 @@ def _host_id(name: str) -> int:
     return host_signer(int(name.rpartition("-")[2]))
 
 
-def write_tag_keys(folder: Path, robots: int, hosts: Iterable[str] = ()) -> None:
-    """Issue the tag keys of a swarm of robots 1..`robots` and `hosts` (host-K names) into
-    `folder` (new files)."""
+def gateway_tags(master: bytes, site: int, *, gateways: int, robots: int,
+                 seed: bytes, generation: Callable[[int], int]) -> bytes:
+    """The `.tags` of site `site`'s gateway: its Ed25519 `seed`, its own MAC key (its
+    partials: node `gateway_id(site)`, as a robot's) and the MAC keys of its site's robots
+    (their reports, which it checks in the coordinator's place), each of its `generation`."""
+    node = gateway_id(site)
+    macs = {str(i): mac_key_for(master, i, generation(i)).hex()
+            for i in gateway_robots(site, gateways=gateways, robots=robots)}
+    return json.dumps({"node": gateway_name(site), "id": node, "sign": seed.hex(),
+                       "mac": mac_key_for(master, node, generation(node)).hex(),
+                       "macs": macs}).encode()
+
+
+def write_tag_keys(folder: Path, robots: int, hosts: Iterable[str] = (),
+                   gateways: int = 0) -> None:
+    """Issue the tag keys of a swarm of robots 1..`robots`, `hosts` (host-K names) and the
+    gateways of sites 0..`gateways` - 1 into `folder` (new files)."""
     master = secrets.token_bytes(32)
     public: dict[str, str] = {}
     seed, pub = _seed_and_public()
@@ -75,6 +102,12 @@ def write_tag_keys(folder: Path, robots: int, hosts: Iterable[str] = ()) -> None
         public[name] = pub.hex()
         _write_private(folder / f"{name}{TAGS_SUFFIX}", json.dumps(
             {"node": name, "id": _host_id(name), "sign": seed.hex()}).encode())
+    for site in range(gateways):
+        seed, pub = _seed_and_public()
+        public[gateway_name(site)] = pub.hex()
+        _write_private(folder / f"{gateway_name(site)}{TAGS_SUFFIX}", gateway_tags(
+            master, site, gateways=gateways, robots=robots, seed=seed,
+            generation=lambda _: 0))
     seed, pub = _seed_and_public()
     public[CHANNEL] = pub.hex()
     _write_private(folder / f"{CHANNEL}{TAGS_SUFFIX}", json.dumps(
@@ -146,12 +179,19 @@ def _revoked_ids(folder: Path) -> frozenset[int]:
             ids.add(0)
         elif node.role == HOST:
             ids.add(_host_id(name))
+        elif node.role == GATEWAY:
+            ids.add(gateway_id(node.site))
     return frozenset(ids)
 
 
 def _signer_id(name: str) -> int:
-    return CHANNEL_SIGNER if name == CHANNEL else _host_id(name) if name.startswith(
-        f"{HOST}-") else int(name)
+    if name == CHANNEL:
+        return CHANNEL_SIGNER
+    if name.startswith(f"{HOST}-"):
+        return _host_id(name)
+    if name.startswith(f"{GATEWAY}-"):
+        return gateway_id(int(name.rpartition("-")[2]))
+    return int(name)
 
 
 def _read_signers(folder: Path) -> tuple[dict[int, bytes], dict[int, int]]:
@@ -219,7 +259,7 @@ def frame_auth(folder: Path, nodes: Iterable[str]) -> FrameAuth:
     names = list(nodes)
     for name in names:
         node = parse_node(name)
-        if node.role not in ("robot", COORDINATOR, CHANNEL, HOST):
+        if node.role not in ("robot", COORDINATOR, CHANNEL, HOST, GATEWAY):
             continue
         own = _read_json(folder / f"{name}{TAGS_SUFFIX}", f"frame-tag keys for {name}")
         try:
@@ -229,6 +269,8 @@ def frame_auth(folder: Path, nodes: Iterable[str]) -> FrameAuth:
                 master = bytes.fromhex(own["master"])
             elif node_id > 0:
                 macs[node_id] = bytes.fromhex(own["mac"])
+            for robot, mac in own.get("macs", {}).items():  # a gateway: its site's robots
+                macs[int(robot)] = bytes.fromhex(mac)
         except (KeyError, ValueError, TypeError) as err:
             raise ConfigError("secure", f"{folder / (name + TAGS_SUFFIX)} is malformed: "
                                         f"{err}") from None
@@ -239,7 +281,7 @@ def frame_auth(folder: Path, nodes: Iterable[str]) -> FrameAuth:
 
 
 def revoke(folder: Path, names: Iterable[str], *, swarm: str, robots: int,
-           routers: list[str], hosts: dict[str, tuple[int, ...]],
+           routers: list[str], hosts: dict[str, tuple[int, ...]], gateways: int = 0,
            reinstate: bool = False) -> frozenset[str]:
     """Put `names` on the folder's deny list (`reinstate`: take them off it) and write the
     routers' access control without the nodes on it (routers read it when they start); the
@@ -249,7 +291,8 @@ def revoke(folder: Path, names: Iterable[str], *, swarm: str, robots: int,
     listed = read_revoked(folder)
     denied = listed - frozenset(names) if reinstate else listed | frozenset(names)
     write_revoked(folder, denied)
-    acl = access_control(swarm, robots=robots, routers=routers, hosts=hosts, revoked=denied)
+    acl = access_control(swarm, robots=robots, routers=routers, hosts=hosts,
+                         gateways=gateways, revoked=denied)
     for router in routers:
         path = folder / f"{router}.json5"
         lines = path.read_text().splitlines(keepends=True)

@@ -21,7 +21,7 @@ from typing import Annotated, Any, Literal
 
 import msgspec
 
-from protocol import MAX_MIXING_ROBOTS, Encoding
+from protocol import MAX_MIXING_ROBOTS, MAX_SITES, Encoding
 from qswarm_net.errors import ConfigError
 from qswarm_net.links import TIME_SCALE_RANGE
 from qswarm_net.strategies import STRATEGY_NAMES
@@ -38,7 +38,7 @@ __all__ = [
     "read_mission_file",
 ]
 
-MAX_GATEWAYS = 4096
+MAX_GATEWAYS = MAX_SITES
 """Most gateways (sites) of a mission."""
 MAX_PER_ROBOT_ROBOTS = 65_535
 """Most robots of a swarm without gateways, with per-robot updates (ids fit the 16-bit

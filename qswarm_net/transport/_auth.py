@@ -15,18 +15,22 @@ key expression, the fragment header (if any), the scheme, the counter and the pa
   other robots read (localization, motion, task, info, roles).
 - `MAC` (0xA5): HMAC-SHA256 truncated to 16 bytes (`SHORT_MAC`, 0xA6: to 4 bytes, as
   LoRaWAN's MIC, on links whose frames are at most `SHORT_TAG_MTU` bytes), with a key that
-  robot `i` shares with the coordinator alone. For what only the coordinator reads: a
-  robot's reports and status (`quantum/<i>`, `status/<i>`), and the coordinator's
+  robot `i` shares with the coordinator alone (and, in gateway mode, with its site's
+  gateway). For what only the coordinator (or a site's gateway) reads: a robot's reports
+  and status (`quantum/<i>`, `status/<i>`), a gateway's partials (`quantum/<id>` of
+  node `gateway_id(site)`, with that gateway's own key), and the coordinator's
   per-robot updates (`update/<i>`).
 
 The same blocks tag what is not a stream of samples (`reply_scheme`):
 
 - **query replies**: the coordinator's queryables (`coordinator/state`, `mission`,
   `start`) are signed by the coordinator, a robot's last report (`host/robot-<id>`) is
-  MACed with that robot's key, and the channel service's `qswarm-channel/<s>/info` is
-  signed by the channel service (`CHANNEL_SIGNER`). A querier in a secure swarm sends a
-  random 16-byte nonce as the query's attachment, and the tag covers it, so that a reply
-  recorded earlier cannot answer a later query (`auth_bad_tag`);
+  MACed with that robot's key, a site's gateway state (`gateway/<site>`) is signed by
+  that gateway (node `gateway_id(site)`), and the channel service's
+  `qswarm-channel/<s>/info` is signed by the channel service (`CHANNEL_SIGNER`). A
+  querier in a secure swarm sends a random 16-byte nonce as the query's attachment, and
+  the tag covers it, so that a reply recorded earlier cannot answer a later query
+  (`auth_bad_tag`);
 - **the shared channel's batches**: a client's jobs (`job/<node name>`) are signed by
   that node, the service's grants (`grant/<client>`) by the channel service, and both
   pass a replay window as samples do.
@@ -66,6 +70,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from protocol import MAX_SITES, gateway_id
 from qswarm_net.transport._freshness import DEFAULT_AHEAD_S, DEFAULT_MAX_SOURCES, expected_sender
 
 __all__ = [
@@ -121,7 +126,7 @@ def host_signer(k: int) -> int:
 NONCE_BYTES = 16
 """The random nonce a secure querier attaches to a query; the replies' tags cover it."""
 _ROOT, _CHANNEL_ROOT = "qswarm", "qswarm-channel"
-_REPLY_FAMILIES = frozenset({"coordinator", "host"})
+_REPLY_FAMILIES = frozenset({"coordinator", "host", "gateway"})
 """A robot's families that only the coordinator reads: MACs, not signatures."""
 
 AUTH_CAUSES: tuple[str, ...] = (
@@ -186,7 +191,7 @@ def scheme_of_key(key: str) -> tuple[int, int, int | None] | None:
 
 def _node_of_name(name: str) -> int | None:
     """The signer id of a secure node name that signs: `coordinator` 0, `robot-<id>`,
-    `host-<k>` (`host_signer`)."""
+    `host-<k>` (`host_signer`), `gateway-<site>` (`gateway_id`)."""
     if name == "coordinator":
         return 0
     head, _, digits = name.partition("-")
@@ -196,6 +201,8 @@ def _node_of_name(name: str) -> int | None:
         return int(digits)
     if head == "host" and digits[0] != "0":
         return host_signer(int(digits))
+    if head == "gateway" and (digits == "0" or digits[0] != "0") and int(digits) < MAX_SITES:
+        return gateway_id(int(digits))
     return None
 
 
@@ -219,8 +226,11 @@ def reply_scheme(key: str) -> tuple[int, int, int | None] | None:
         return None
     if parts[2] == "coordinator":
         return 0, 0, None
-    node = _node_of_name(parts[3])
-    return None if node is None or node <= 0 else (node, 1, node)
+    if parts[2] == "gateway":
+        node = _node_of_name(f"gateway-{parts[3]}")
+        return None if node is None else (node, 0, None)
+    node = _node_of_name(parts[3]) if parts[3].startswith("robot-") else None
+    return None if node is None else (node, 1, node)
 
 
 def require_room(link_name: str, mtu: int | None) -> None:
