@@ -12,6 +12,13 @@ report, `first_s` after it at most, and never before its own partial of round k 
 early guess, which costs a late report at worst, not the site's whole partial. Its
 partials go on its backhaul bus (the link behind the gateway), the robots' reports come
 in on its radio bus.
+
+In a secure swarm (a bus with frame tags) the gateway takes over the coordinator's trust
+checks for its site: its bus checks each report's MAC with the robot's key (the gateway
+holds its site's robots' keys, and no other's) before anything here sees it, and a token
+alone admits nobody, as at the coordinator (`coordinator.trust`): a robot of the site is a
+member once its token is alive and the gateway has taken a tagged StatusUpdate of it. A
+revoked robot leaves at the next round.
 """
 
 from __future__ import annotations
@@ -26,11 +33,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from coordinator.partials import gamma_sum, partial_message, site_sums
+from coordinator.trust import TrustGate
 from protocol import (
     Encoding,
     MissionStart,
     RoundUpdate,
     StateReport,
+    StatusUpdate,
     gateway_id,
     keys,
     site_of,
@@ -55,7 +64,9 @@ class GatewayConfig:
     """A gateway's settings: its `site` of `sites`, the mission's encoding, arena and target
     (m), the cloud's sighting threshold, and `wait_s`, wall seconds a round waits for its
     site's reports after it began at the coordinator; `heard_s` and `first_s`, the most
-    wall seconds after that that its RoundUpdate and its first report reach the gateway."""
+    wall seconds after that that its RoundUpdate and its first report reach the gateway;
+    `max_members`, the robots a secure gateway remembers as heard or with a token, as the
+    coordinator's `max_members`."""
 
     site: int
     sites: int
@@ -66,6 +77,7 @@ class GatewayConfig:
     wait_s: float = 10.0
     heard_s: float = 0.0
     first_s: float = 0.0
+    max_members: int = 65_535
 
 
 class _Round:
@@ -129,6 +141,9 @@ class Gateway:
         self.listening = asyncio.Event()
         self.on_partial: Callable[[int], None] | None = None
         """Called with the round after each partial is sent (the process's status)."""
+        secure = getattr(bus, "authenticated", False)
+        self.trust = TrustGate(config.max_members) if secure else None
+        """A secure swarm's admission of the site's robots; None without frame tags."""
 
     def stop(self) -> None:
         """End `run()`."""
@@ -141,11 +156,21 @@ class Gateway:
     def _on_member(self, event: MembershipEvent) -> None:
         if event.role != "robot" or not self._mine(event.node_id):
             return
-        if event.joined:
+        trust = self.trust
+        admitted = trust is None or trust.token(event.node_id, event.joined)
+        if event.joined and admitted:
             self._members.add(event.node_id)
-        else:
+        elif not event.joined:
             self._members.discard(event.node_id)
         self._wake.set()
+
+    def _on_heard(self, env: Envelope, key: str) -> None:
+        """A robot's tagged StatusUpdate (secure swarms): with its token, it is a member."""
+        sender = env.sender
+        trust = self.trust
+        if trust is not None and self._mine(sender) and trust.heard(sender):
+            self._members.add(sender)
+            self._wake.set()
 
     def _on_report(self, env: Envelope, key: str) -> None:
         report: StateReport = env.message  # type: ignore[assignment]
@@ -204,13 +229,18 @@ class Gateway:
         """Serve the site until `stop()`."""
         bus, swarm = self.bus, self.bus.swarm
         unwatch = bus.watch_members(self._on_member)
-        self._members = {i for i in bus.members() if self._mine(i)}
+        trust = self.trust
+        self._members = {i for i in bus.members()
+                         if self._mine(i) and (trust is None or trust.token(i, True))}
         subs = [
             bus.subscribe(keys.family_pattern(swarm, "quantum"), self._on_report,
                           kinds=(StateReport,)),
             bus.subscribe(keys.update_key(swarm, None), self._on_update, kinds=(RoundUpdate,)),
             bus.subscribe(keys.global_key(swarm), self._on_start, kinds=(MissionStart,)),
         ]
+        if trust is not None:  # a token admits nobody: a robot's tagged status does
+            subs.append(bus.subscribe(keys.family_pattern(swarm, "status"), self._on_heard,
+                                      kinds=(StatusUpdate,)))
         self.listening.set()
         loop = asyncio.get_running_loop()
         try:
@@ -257,6 +287,8 @@ class Gateway:
                          sighting=cfg.sighting)
         message = partial_message(k, cfg.site, self.encoding, ids, sums, self._rate)
         del self._rounds[k]
+        if self.trust is not None:  # the deny list, once a round: revoked robots leave
+            self._members -= self.bus.revoked()
         self._sent_at = asyncio.get_running_loop().time()
         self._done[k] = psis
         self.round_k = k + 1

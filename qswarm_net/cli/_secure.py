@@ -44,6 +44,20 @@ def check_secure_link(args: argparse.Namespace, link) -> None:
         require_room(link.name, link.max_payload_bytes)
 
 
+def check_secure_gateways(args: argparse.Namespace, gateways: int) -> None:
+    """With `--secure`, ConfigError("gateways") unless a mission of `gateways` sites (> 0)
+    has the folder's gateways: each holds the MAC keys of its site's robots, robot i in
+    site i mod K, so the folder's K must be the mission's."""
+    folder = secure_folder(args)
+    if folder is None or not gateways or folder.gateways == gateways:
+        return
+    from qswarm_net.errors import ConfigError
+
+    raise ConfigError("gateways", f"the mission has {gateways} gateways, {folder.path} "
+                                  f"{folder.gateways} (make it with `qswarm secure init "
+                                  f"--gateways {gateways}`)")
+
+
 def session_from_args(args: argparse.Namespace, *, embedded: bool, node: str | None = None,
                       hub: bool = False):
     """The SessionConfig of a command: `--secure` as `node` (or `--as`), else the Zenoh
@@ -65,4 +79,5 @@ def session_from_args(args: argparse.Namespace, *, embedded: bool, node: str | N
                                listen=listen)
 
 
-__all__ = ["add_secure_flags", "check_secure_link", "secure_folder", "session_from_args"]
+__all__ = ["add_secure_flags", "check_secure_gateways", "check_secure_link", "secure_folder",
+           "session_from_args"]

@@ -5,7 +5,9 @@ SIGTERM (exit 130).
 It hears its site's robots' StateReports (robot i is in site i mod N), checks them as the
 coordinator does, and sends the coordinator one PartialDensity a round (docs/distributed.md).
 The coordinator waits for every site's gateway before it starts the mission; `qswarm launch`
-starts one of these per site by itself, and starts one again if it crashes.
+starts one of these per site by itself, and starts one again if it crashes. With `--secure
+DIR` it is the folder's node `gateway-K`: it checks its site's robots' report tags with
+their MAC keys, which it holds, and tags its partials with its own (docs/security.md).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import argparse
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._flags import add_json_flag, add_mission_flags
+    from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 
     parser.add_argument("--site", type=int, required=True, metavar="K",
@@ -24,21 +27,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_json_flag(parser, "the gateway's report (its partials, the reports it refused), when "
                           "it stops,")
     add_zenoh_arguments(parser, swarm=False)
+    add_secure_flags(parser, node=None)
 
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import mission_from_args
+    from qswarm_net.cli._secure import check_secure_gateways, check_secure_link, session_from_args
     from qswarm_net.quantum import limit_blas_threads
+    from qswarm_net.security import gateway_name
     from qswarm_net.swarm import check_site, mission_link
-    from qswarm_net.transport import config_from_args
     from qswarm_net.transport import run as run_loop
 
     limit_blas_threads(1)
     mission = mission_from_args(args)
     args.swarm = mission.swarm
     check_site(mission, args.site)  # a site the mission has not: exit 2, before any session
-    mission_link(mission)
-    session = config_from_args(args, embedded=True)
+    check_secure_gateways(args, mission.gateways)
+    check_secure_link(args, mission_link(mission))
+    session = session_from_args(args, embedded=True, node=gateway_name(args.site))
     return run_loop(_main(mission, session, args))
 
 

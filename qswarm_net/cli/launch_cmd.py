@@ -34,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from qswarm_net.cli._flags import check_json_target, mission_from_args
-    from qswarm_net.cli._secure import check_secure_link, secure_folder
+    from qswarm_net.cli._secure import check_secure_gateways, check_secure_link, secure_folder
     from qswarm_net.errors import ConfigError
     from qswarm_net.swarm import (
         LaunchConfig,
@@ -71,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
     # for an auth block); a robot class that does not load too; the children load the files
     # by the same rule
     check_secure_link(args, mission_link(mission))
+    check_secure_gateways(args, mission.gateways)
     mission = mission.replace(robot=absolute_robot_entries(mission.robot),
                               strategy=absolute_spec(mission.strategy))
     asyncio.run(check_robot_constructors(mission))  # a class that cannot be built: exit 2

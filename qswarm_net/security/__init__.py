@@ -5,7 +5,15 @@ from qswarm_net.security._acl import access_control, allowed_puts, forbidden_put
 from qswarm_net.security._certs import CertificateAuthority, Issued, common_name
 from qswarm_net.security._folder import SecureLayout, init_secure, plan
 from qswarm_net.security._load import SecureFolder
-from qswarm_net.security._names import Node, host_names, parse_node, robot_name, router_names
+from qswarm_net.security._names import (
+    Node,
+    gateway_name,
+    gateway_robots,
+    host_names,
+    parse_node,
+    robot_name,
+    router_names,
+)
 from qswarm_net.security._rotate import rotate
 from qswarm_net.security._tags import frame_auth, read_revoked, revoke
 
@@ -20,6 +28,8 @@ __all__ = [
     "common_name",
     "forbidden_puts",
     "frame_auth",
+    "gateway_name",
+    "gateway_robots",
     "host_names",
     "init_secure",
     "parse_node",

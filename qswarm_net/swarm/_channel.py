@@ -18,7 +18,7 @@ from collections.abc import Awaitable, Callable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, TypeVar
 
-from protocol import ProtocolError, keys
+from protocol import ProtocolError, gateway_id, keys
 from qswarm_net.errors import ConfigError
 from qswarm_net.swarm._assembly import mission_link
 from qswarm_net.swarm._join import join_session
@@ -105,8 +105,8 @@ class ChannelReport:
 
 
 def _client_nodes(client: str, hosts: Mapping[str, tuple[int, ...]]) -> frozenset[int]:
-    """The nodes a secure client may submit for: its own (a robot, the coordinator), a
-    host's robots (`hosts`, from the secure folder), none for any other name."""
+    """The nodes a secure client may submit for: its own (a robot, the coordinator, a
+    gateway), a host's robots (`hosts`, from the secure folder), none for any other name."""
     from qswarm_net.security import parse_node
 
     try:
@@ -117,6 +117,9 @@ def _client_nodes(client: str, hosts: Mapping[str, tuple[int, ...]]) -> frozense
         return frozenset((COORDINATOR_NODE,))
     if node.role == "host":
         return frozenset(hosts.get(client, ()))
+    if node.role == "gateway":
+        assert node.site is not None
+        return frozenset((gateway_id(node.site),))
     return frozenset(()) if node.robot_id is None else frozenset((node.robot_id,))
 
 

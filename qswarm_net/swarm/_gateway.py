@@ -119,7 +119,8 @@ async def run_gateway(
 ) -> dict:
     """Serve site `site` of `mission` in this process until the coordinator says
     MissionComplete or `stop` is set; the gateway's report (its site, the partials it sent
-    and the reports it refused, by reason). Its state answers on
+    and the reports it refused, by reason; `rejected`, the frames its buses refused before
+    use, `refused_frames`). Its state answers on
     `qswarm/<s>/gateway/<site>`, which the coordinator waits for. Raises ConfigError for a
     site the mission has not, JoinError if it cannot join the swarm."""
     check_site(mission, site)
@@ -165,9 +166,23 @@ async def run_gateway(
             for w in waits:
                 w.cancel()
         report = gateway.status()
+        report["rejected"] = refused_frames(hosted.buses)
     report.update(role="gateway", complete=done.is_set(),
                   wall_s=time.perf_counter() - started)
     return report
+
+
+def refused_frames(buses: list[Any]) -> dict[str, int]:
+    """The frames the gateway's buses refused before use, by cause (a secure swarm's tag
+    checks: `auth_bad_tag`, `auth_replay`, ...), but `auth_no_key`: the reports and
+    status of other sites' robots, and the other gateways' partials, which a gateway holds
+    no key for and which are not for it."""
+    from collections import Counter
+
+    total: Counter[str] = Counter()
+    for bus in buses:
+        total.update(bus.snapshot().rejected)
+    return {cause: n for cause, n in sorted(total.items()) if n and cause != "auth_no_key"}
 
 
 async def wait_for_gateways(session: SwarmSession, sites: int, *, timeout: float,

@@ -51,9 +51,6 @@ class LaunchConfig:
 
     def __post_init__(self) -> None:
         split_ids(self.mission.robots, self.processes)  # raises ConfigError("processes")
-        if self.secure is not None and self.mission.gateways:
-            raise ConfigError("gateways", "a secure swarm has no gateway identities yet "
-                                          "(docs/security.md): leave --gateways out")
 
     @property
     def mission_file(self) -> Path:
