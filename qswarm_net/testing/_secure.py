@@ -15,17 +15,18 @@ class SecureProcessSwarm(ProcessSwarm):
     """A ProcessSwarm whose children join with `--secure`: the router listens on TLS only,
     the coordinator and each robot use their own identity, the watcher is the observer.
 
-    `robots` is the number of robot identities made (robot-1 .. robot-N). The secure
-    folder is `log_dir/secure` (`self.folder`).
+    `robots` is the number of robot identities made (robot-1 .. robot-N), `gateways`
+    the gateway identities (gateway-0 .. gateway-<K-1>, for a mission of `--gateways K`).
+    The secure folder is `log_dir/secure` (`self.folder`).
     """
 
-    def __init__(self, log_dir: Path, *, robots: int, swarm: str | None = None,
-                 timeout: float = 60.0) -> None:
+    def __init__(self, log_dir: Path, *, robots: int, gateways: int = 0,
+                 swarm: str | None = None, timeout: float = 60.0) -> None:
         from qswarm_net.security import SecureFolder, init_secure, plan
 
         super().__init__(log_dir, swarm=swarm, timeout=timeout)
         port = int(free_endpoint().rsplit(":", 1)[1])
-        layout = plan(robots=robots, swarm=self.swarm, port=port)
+        layout = plan(robots=robots, swarm=self.swarm, port=port, gateways=gateways)
         self.folder = SecureFolder.open(init_secure(self.log_dir / "secure", layout))
         self.router = next(iter(layout.routers.values()))
 

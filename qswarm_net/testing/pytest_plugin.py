@@ -269,7 +269,7 @@ async def _secure_process_swarm(
 ) -> AsyncIterator[Callable[..., Awaitable[Any]]]:
     """`procs = await secure_process_swarm(robots=4)`: a SecureProcessSwarm (TLS, access
     control, an identity per node, certificates made in the test's temp folder), every
-    child stopped after the test. Options: robots, swarm, timeout."""
+    child stopped after the test. Options: robots, gateways, swarm, timeout."""
     from qswarm_net.testing._secure import SecureProcessSwarm
 
     async for factory in _process_swarms(SecureProcessSwarm, request, tmp_path_factory):

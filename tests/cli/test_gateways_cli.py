@@ -31,6 +31,45 @@ def test_launch_with_two_gateways_sums_two_partials_a_round_as_the_flat_run(tmp_
         assert abs(x["trace_distance"] - y["trace_distance"]) < 1e-9
 
 
+def test_a_secure_launch_with_two_gateways_converges_with_two_partials_a_round(tmp_path):
+    keys = tmp_path / "keys"
+    port = free_endpoint().rsplit(":", 1)[1]
+    proc = run_qswarm("secure", "init", str(keys), "--robots", "4", "--gateways", "2",
+                      "--port", port, timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr
+    mission = ["--robots", "4", "--strategy", "cptp", "--seed", "3", "--iterations", "60",
+               "--quiet"]
+    sited, flat = tmp_path / "sited.json", tmp_path / "flat.json"
+    proc = run_qswarm("launch", *mission, "--secure", str(keys), "--gateways", "2",
+                      "--json", str(sited), "--logs", str(tmp_path / "logs"), timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr
+    proc = run_qswarm("run", *mission, "--json", str(flat), "-l", free_endpoint(),
+                      timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr
+    a, b = json.loads(flat.read_text()), json.loads(sited.read_text())
+    assert b["converged"] and b["rounds_run"] == a["rounds_run"] < 60
+    assert {(r["reports"], r["partials"]) for r in b["rounds"]} == {(4, 2)}
+    for x, y in zip(a["rounds"], b["rounds"], strict=True):
+        assert abs(x["trace_distance"] - y["trace_distance"]) < 1e-9
+    assert b["rejected_input"]["total"] == 0 and not b["messages"]["rejected_by_cause"]
+    for site in (0, 1):
+        gateway = json.loads((tmp_path / "logs" / f"gateway-{site}.json").read_text())
+        assert gateway["counters"] == {"partials": len(b["rounds"])}
+        assert gateway["rejected"] == {}  # every report of its site took its tag check
+
+
+def test_a_secure_folder_made_for_other_gateways_is_refused(tmp_path):
+    proc = run_qswarm("secure", "init", str(tmp_path / "keys"), "--robots", "4",
+                      "--gateways", "3", "--port", free_endpoint().rsplit(":", 1)[1],
+                      timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr
+    for argv in (["launch", "--robots", "4"], ["gateway", "--site", "0"]):
+        proc = run_qswarm(*argv, "--gateways", "2", "--secure", str(tmp_path / "keys"),
+                          timeout=TIMEOUT)
+        assert proc.returncode == 2, proc.stderr
+        assert "gateways: the mission has 2 gateways" in proc.stderr
+
+
 def test_gateways_with_a_strategy_without_quantum_states_is_refused(tmp_path):
     proc = run_qswarm("run", "--robots", "4", "--strategy", "classical", "--gateways", "2",
                       timeout=TIMEOUT)

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 import pytest
 import zenoh
 
-from protocol import keys
+from protocol import gateway_id, keys
 from qswarm_net.security import SecureFolder, init_secure, plan
 from qswarm_net.testing import free_endpoint
 
@@ -23,7 +23,7 @@ WAIT_S = 5.0
 def folder(tmp_path_factory) -> SecureFolder:
     port = int(free_endpoint().rsplit(":", 1)[1])
     path = init_secure(tmp_path_factory.mktemp("tls") / "swarm",
-                       plan(robots=3, swarm=SWARM, port=port))
+                       plan(robots=3, swarm=SWARM, port=port, gateways=2))
     return SecureFolder.open(path)
 
 
@@ -178,6 +178,30 @@ def test_an_observer_can_watch_but_not_publish(open_node):
     put_matched(robot, keys.robot_key(SWARM, "quantum", 3), b"robot")
     # the observer hears the robot
     watching.block_until(lambda heard: keys.robot_key(SWARM, "quantum", 3) in heard, WAIT_S)
+
+
+def test_a_gateway_puts_its_own_sites_partials_and_serves_its_own_state_alone(open_node):
+    coordinator = open_node("coordinator")
+    inbox = _heard(coordinator)
+    gateway = open_node("gateway-0")
+    own = keys.robot_key(SWARM, "quantum", gateway_id(0))
+    forged = [keys.robot_key(SWARM, "quantum", gateway_id(1)),  # another site's partial
+              keys.robot_key(SWARM, "quantum", 2), keys.robot_key(SWARM, "status", 2),
+              keys.robot_key(SWARM, "quantum", 0), keys.update_key(SWARM, None),
+              keys.global_key(SWARM)]  # its robots' reports, the coordinator's frames
+    for key in forged:
+        put_matched(gateway, key, b"forged")
+    put_matched(gateway, own, b"partial")  # after the forgeries, on the same link
+    inbox.block_until(lambda heard: own in heard, WAIT_S)
+    assert inbox.items == [own]
+    other = keys.gateway_key(SWARM, 1)
+    fake = gateway.declare_queryable(other, lambda q: q.reply(other, b"fake"))
+    mine = keys.gateway_key(SWARM, 0)
+    real = gateway.declare_queryable(mine, lambda q: q.reply(mine, b"state"))
+    assert eventually(lambda: _replies(coordinator, mine), "reply") == [b"state"]
+    assert _replies(coordinator, other) == []  # declared first on the same link: refused
+    real.undeclare()
+    fake.undeclare()
 
 
 def test_two_routers_mesh_over_mutual_tls_and_both_apply_the_rules(tmp_path):
