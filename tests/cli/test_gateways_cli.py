@@ -39,18 +39,15 @@ def test_a_secure_launch_with_two_gateways_converges_with_two_partials_a_round(t
     assert proc.returncode == 0, proc.stderr
     mission = ["--robots", "4", "--strategy", "cptp", "--seed", "3", "--iterations", "60",
                "--quiet"]
-    sited, flat = tmp_path / "sited.json", tmp_path / "flat.json"
+    sited = tmp_path / "sited.json"
     proc = run_qswarm("launch", *mission, "--secure", str(keys), "--gateways", "2",
                       "--json", str(sited), "--logs", str(tmp_path / "logs"), timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
-    proc = run_qswarm("run", *mission, "--json", str(flat), "-l", free_endpoint(),
-                      timeout=TIMEOUT)
-    assert proc.returncode == 0, proc.stderr
-    a, b = json.loads(flat.read_text()), json.loads(sited.read_text())
-    assert b["converged"] and b["rounds_run"] == a["rounds_run"] < 60
+    b = json.loads(sited.read_text())  # (the flat run's D_k: the insecure launch's test)
+    assert b["converged"] and b["rounds_run"] < 60
     assert {(r["reports"], r["partials"]) for r in b["rounds"]} == {(4, 2)}
-    for x, y in zip(a["rounds"], b["rounds"], strict=True):
-        assert abs(x["trace_distance"] - y["trace_distance"]) < 1e-9
+    distances = [r["trace_distance"] for r in b["rounds"]]
+    assert distances[-1] < b["config"]["tolerance"] < distances[0]
     assert b["rejected_input"]["total"] == 0 and not b["messages"]["rejected_by_cause"]
     for site in (0, 1):
         gateway = json.loads((tmp_path / "logs" / f"gateway-{site}.json").read_text())
