@@ -44,6 +44,7 @@ from protocol import (
     TaskComplete,
     complex_bytes,
     encode,
+    gateway_id,
     keys,
 )
 from qswarm_net.errors import ConfigError, InvalidStateError, JoinTimeoutError
@@ -344,12 +345,14 @@ class Coordinator:
         if trust is None or not trust.quarantine(robot_id, why):
             return
         self.counters["equivocations"] += 1
-        log.warning("robot %d quarantined: %s", robot_id, why)
+        sites = 0 if self.partials is None else self.partials.sites
+        who = (f"gateway-{gateway_id(0) - robot_id}" if robot_id > gateway_id(sites)
+               else f"robot {robot_id}")  # a gateway's partials are refused from now on
+        log.warning("%s quarantined: %s", who, why)
         self.table.leave(robot_id)
         if self._collecting and self._in():
             self._all_in.set()
-        self.bus.send(GlobalAlert(0, QUARANTINE_ALERT_CODE,
-                                  f"robot {robot_id} quarantined: equivocation"))
+        self.bus.send(GlobalAlert(0, QUARANTINE_ALERT_CODE, f"{who} quarantined: equivocation"))
 
     def _police(self) -> None:
         """Between rounds: quarantine the keys the transport saw in two hands, and let the
@@ -404,6 +407,9 @@ class Coordinator:
         m: PartialDensity = env.message  # type: ignore[assignment]
         partials, table = self.partials, self.table
         assert partials is not None
+        if self.trust is not None and env.sender in self.trust.quarantined:
+            self.counters["quarantined"] += 1  # a gateway whose key is in two hands
+            return
         reason = partials.check(m, env.sender, key, collecting=self._collecting)
         slots = table.slots_of(m.reporters) if reason is None else None
         if slots is not None:

@@ -1,6 +1,7 @@
 """Secure gateway mode with real processes over TLS: a partial is checked end to end like
 any frame. A gateway's valid tag on another site's partial, and a partial whose tag does
-not hold, are counted by the coordinator and dropped; the mission ends as a clean one."""
+not hold, are counted by the coordinator and dropped, the mission ending as a clean one;
+a gateway's key in two hands is quarantined, its site missing from then on."""
 
 from __future__ import annotations
 
@@ -16,6 +17,8 @@ from coordinator.partials import partial_message, site_sums
 from protocol import Encoding, PartialDensity, encode, gateway_id, keys
 from qswarm_net.swarm import Mission, gateway_configs, mission_link
 from qswarm_net.transport import open_session
+
+from testkit import put_matched
 
 pytestmark = pytest.mark.asyncio
 
@@ -84,3 +87,63 @@ async def test_another_sites_partial_and_a_bad_tag_are_counted_and_dropped(
     assert refused["partial_site"] == FORGED_ROUNDS
     assert result["messages"]["rejected_by_cause"] == {"auth_bad_tag": FORGED_ROUNDS}
     assert procs.result(others)["rejected"] == {}
+
+
+def _second_holder(folder, swarm: str) -> None:
+    """Gateway 0's stolen credentials and keys in a second hand: a partial of the genuine
+    gateway's, captured, sent again with its counter over another payload, validly tagged
+    with the gateway's own MAC key (what a thief holding `gateway-0.tags` can make)."""
+    import hashlib
+    import hmac
+    import threading
+
+    import zenoh
+
+    key = keys.robot_key(swarm, "quantum", gateway_id(0))
+    session = zenoh.open(folder.session_config("gateway-0").to_zenoh())
+    try:
+        captured: list[tuple[bytes, bytes]] = []
+        got = threading.Event()
+
+        def capture(sample) -> None:
+            if sample.attachment is not None and not got.is_set():
+                captured.append((sample.payload.to_bytes(), sample.attachment.to_bytes()))
+                got.set()
+
+        tap = session.declare_subscriber(key, capture)
+        assert got.wait(30), "no partial of gateway 0 seen"
+        tap.undeclare()
+        payload, attachment = captured[0]
+        other = bytearray(payload)
+        other[-1] ^= 0x01  # another frame (its last byte: the gammas' count)
+        mac = bytes.fromhex(json.loads((folder.path / "gateway-0.tags").read_text())["mac"])
+        head = attachment[:7]  # the scheme and the genuine counter
+        tag = hmac.new(mac, key.encode() + b"\0" + head + bytes(other), hashlib.sha256)
+        put_matched(session, key, bytes(other), attachment=head + tag.digest()[:16])
+    finally:
+        session.close()
+
+
+async def test_a_gateway_key_in_two_hands_is_quarantined_and_its_site_goes_missing(
+        secure_process_swarm):
+    procs = await secure_process_swarm(robots=4, gateways=2)
+    mission = (*ROBOT, "--gateways", "2", "--iterations", "12", "--tolerance", "0",
+               "--coordinator", "stall_s=0.5")  # a round without site 0 closes after 0.5 s
+    await procs.start_router()
+    coordinator = await procs.start_coordinator(*mission, robots=4)
+    gateways = [await procs.start_gateway(site, *mission) for site in (0, 1)]
+    agents = await procs.start_agents("1-4", *ROBOT)
+    await procs.wait_round(2)
+    await asyncio.to_thread(_second_holder, procs.folder, procs.swarm)
+    assert await procs.wait_exit(coordinator) == 0
+    assert await procs.wait_exit(agents) == 0
+    assert all([await procs.wait_exit(g) == 0 for g in gateways])
+    result = procs.result(coordinator)
+    assert result["membership"]["equivocations"] == 1
+    assert result["messages"]["rejected_by_cause"]["auth_equivocation"] >= 1
+    rounds = result["rounds"]
+    assert all(r["partials"] == 2 and r["reports"] == 4 for r in rounds[:3])
+    after = [r for r in rounds if r["partials"] == 1]  # site 0's partials refused from then on
+    assert after and after[-1] is rounds[-1]
+    assert all(r["reports"] == 2 and r["missing"] == 2 for r in after)
+    assert result["rejected_input"]["coordinator"]["quarantined"] >= len(after) - 1
