@@ -52,9 +52,10 @@ class CoordinatorConfig:
         for the whole swarm. Needs broadcast and a strategy whose gamma is a function of
         (F_i, D_k) (hybrid, cptp, pure-cptp; ConfigError("gateways", ...) otherwise).
     expected_robots: how many robots to wait for before MissionStart, >= 1; default 1.
-    join_timeout_s: wall seconds to wait for them, > 0; default 30. A mission starts only
-        with every expected robot a member: otherwise `run` raises JoinTimeoutError,
-        which says how many joined.
+    join_timeout_s: wall seconds, > 0, default 30: the mission gives up waiting for them
+        once none has joined for this long. A mission starts only with every expected
+        robot a member: otherwise `run` raises JoinTimeoutError, which says how many
+        joined.
     deadline_s: a round's deadline in modelled seconds, > 0; None (default) derives it from
         the link and the swarm size (`round_deadline`).
     slack_s, slack_per_robot_s: wall seconds added to every round's wait for host

@@ -550,12 +550,9 @@ class Coordinator:
         timeout = self.config.join_timeout_s
         try:
             if self.trust is None:
-                await self.bus.wait_members(count, timeout=timeout)
+                await self.bus.wait_members(count, timeout=timeout, stall=initial)
             else:  # members, not tokens: each needs a tagged frame too
-                async with asyncio.timeout(timeout):
-                    while self.table.members().size < count:
-                        self._joined.clear()
-                        await self._joined.wait()
+                await self._wait_admitted(count, timeout, stall=initial)
             return True
         except TimeoutError:
             pass
@@ -566,6 +563,18 @@ class Coordinator:
             return True
         log.warning("every robot left; ending the mission")
         return False
+
+    async def _wait_admitted(self, count: int, timeout: float, *, stall: bool) -> None:
+        """Until `count` robots are members (a secure swarm's admission): TimeoutError
+        after `timeout` s, or with `stall` once none has been admitted for `timeout` s."""
+        members = self.table.members
+        async with asyncio.timeout(timeout) as deadline:
+            while members().size < count:
+                before = members().size
+                self._joined.clear()
+                await self._joined.wait()
+                if stall and members().size > before:
+                    deadline.reschedule(asyncio.get_running_loop().time() + timeout)
 
     def _start_round(self, k: int, addressed: NDArray[np.bool_] | None) -> None:
         self.table.start_round(k, self.admission.expected(self.table, addressed))

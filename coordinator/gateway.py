@@ -1,8 +1,12 @@
 """A gateway: the node of one site that takes its robots' StateReports, checks them as the
 coordinator does, and sends the coordinator one PartialDensity a round (docs/distributed.md).
 
-It watches the robots' liveliness for its site's members, follows the rounds by the
-coordinator's RoundUpdates, and sends round k's partial once every member of its site has
+Its site's members are the mission's robots of that site (ids 1..`robots`, robot i in
+site i mod `sites`) less those the coordinator's last RoundUpdate excluded, and a late
+joiner of the site once it reports: the coordinator's own membership, without a watch on
+the swarm's liveliness (Zenoh's cost of a token grows with its watchers: 10 000 tokens
+reached one watcher in 5.9 s and each of nine in 58 s, docs/performance.md). It follows
+the rounds by the coordinator's RoundUpdates, and sends round k's partial once every member of its site has
 reported round k, or `wait_s` wall seconds after round k began at the coordinator: the
 coordinator's round deadline less the partials' leg (`coordinator.frames.gateway_timing`),
 so that a site with a report lost still sends the others in time. When round k began it
@@ -17,8 +21,8 @@ In a secure swarm (a bus with frame tags) the gateway takes over the coordinator
 checks for its site: its bus checks each report's MAC with the robot's key (the gateway
 holds its site's robots' keys, and no other's) before anything here sees it, and a token
 alone admits nobody, as at the coordinator (`coordinator.trust`): a robot of the site is a
-member once its token is alive and the gateway has taken a tagged StatusUpdate of it. A
-revoked robot leaves at the next round.
+member once its token is alive (a secure gateway watches the liveliness) and the gateway
+has taken a tagged StatusUpdate of it. A revoked robot leaves at the next round.
 """
 
 from __future__ import annotations
@@ -66,7 +70,8 @@ class GatewayConfig:
     site's reports after it began at the coordinator; `heard_s` and `first_s`, the most
     wall seconds after that that its RoundUpdate and its first report reach the gateway;
     `max_members`, the robots a secure gateway remembers as heard or with a token, as the
-    coordinator's `max_members`."""
+    coordinator's `max_members`; `robots`, the mission's robots (ids 1..robots), the
+    members a gateway starts with."""
 
     site: int
     sites: int
@@ -78,6 +83,7 @@ class GatewayConfig:
     heard_s: float = 0.0
     first_s: float = 0.0
     max_members: int = 65_535
+    robots: int = 0
 
 
 class _Round:
@@ -134,6 +140,7 @@ class Gateway:
         self._done: dict[int, np.ndarray] = {}  # round -> its reporters' states, for the rate
         self._rate: tuple[int, float, int] = (0, 0.0, 0)
         self._members: set[int] = set()
+        self._excluded: set[int] = set()  # the site's robots the last RoundUpdate excluded
         self._began: tuple[int, float] = (-1, 0.0)  # (round, loop time its start was heard)
         self._sent_at: float | None = None  # loop time of the last partial sent
         self._wake = asyncio.Event()
@@ -184,8 +191,10 @@ class Gateway:
             self.counters["wrong_encoding"] += 1
             return
         if sender not in self._members:
-            self.counters["non_member"] += 1
-            return
+            if self.trust is not None or sender in self._excluded:
+                self.counters["non_member"] += 1
+                return
+            self._members.add(sender)  # a late joiner of the site
         if report.round not in (self.round_k, self.round_k + 1):
             self.counters["stale"] += 1
             return
@@ -205,6 +214,8 @@ class Gateway:
         m: RoundUpdate = env.message  # type: ignore[assignment]
         if env.sender != 0:
             return
+        if self.trust is None:
+            self._follow_membership(m.excluded)
         states = self._done.pop(m.round, None)
         if states is not None:
             total = gamma_sum(states, m.target_psi, m.distance,
@@ -220,6 +231,19 @@ class Gateway:
                 del self._rounds[old]
             self._wake.set()
 
+    def _follow_membership(self, excluded: np.ndarray) -> None:
+        """The coordinator's membership for this site: who it now excludes leaves, who it
+        excluded before and no longer does is back (array work, no loop over the site)."""
+        cfg = self.config
+        mine = excluded[site_of(excluded, cfg.sites) == cfg.site]
+        now = set(mine.tolist())
+        if now == self._excluded:
+            return
+        self._members |= self._excluded - now
+        self._members -= now
+        self._excluded = now
+        self._wake.set()
+
     def _on_start(self, env: Envelope, key: str) -> None:
         if env.sender == 0 and type(env.message) is MissionStart and self._began[0] < 0:
             self._began = (0, asyncio.get_running_loop().time())
@@ -227,11 +251,15 @@ class Gateway:
 
     async def run(self) -> None:
         """Serve the site until `stop()`."""
-        bus, swarm = self.bus, self.bus.swarm
-        unwatch = bus.watch_members(self._on_member)
+        bus, swarm, cfg = self.bus, self.bus.swarm, self.config
         trust = self.trust
-        self._members = {i for i in bus.members()
-                         if self._mine(i) and (trust is None or trust.token(i, True))}
+        if trust is None:
+            unwatch = None
+            self._members = set(range(cfg.site or cfg.sites, cfg.robots + 1, cfg.sites))
+        else:
+            unwatch = bus.watch_members(self._on_member)
+            self._members = {i for i in bus.members()
+                             if self._mine(i) and trust.token(i, True)}
         subs = [
             bus.subscribe(keys.family_pattern(swarm, "quantum"), self._on_report,
                           kinds=(StateReport,)),
@@ -263,7 +291,8 @@ class Gateway:
                 except TimeoutError:
                     pass
         finally:
-            unwatch()
+            if unwatch is not None:
+                unwatch()
             for sub in subs:
                 sub.close()
 

@@ -80,7 +80,7 @@ class JoinTimeoutError(QswarmError, TimeoutError):
         self.expected = expected
         self.timeout_s = timeout_s
         super().__init__(
-            f"only {joined} of the {expected} expected robots joined within the join timeout "
-            f"of {timeout_s:g} s; the mission did not start (raise --join-timeout, or run "
-            "fewer robots)"
+            f"only {joined} of the {expected} expected robots joined, none in the last "
+            f"{timeout_s:g} s (the join timeout); the mission did not start (raise "
+            "--join-timeout, or run fewer robots)"
         )

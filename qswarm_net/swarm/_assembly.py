@@ -224,7 +224,8 @@ def gateway_configs(mission: Mission, link: LinkProfile, backhaul: LinkProfile, 
                  "first_s": real(DEADLINE_MARGIN * (timing.downlink + timing.report) + spread)}
     return [GatewayConfig(site=site, sites=mission.gateways, encoding=mission.encoding,
                           arena=mission.arena, target=mission.target_xy,
-                          sighting=config.sighting, max_members=config.max_members, **times)
+                          sighting=config.sighting, max_members=config.max_members,
+                          robots=mission.robots, **times)
             for site in range(mission.gateways)]
 
 

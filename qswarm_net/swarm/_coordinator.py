@@ -196,11 +196,12 @@ async def run_coordinator(
         expected = mission.robots
         if resume is None:
             try:
-                await bus.wait_members(mission.robots, timeout=mission.join_timeout)
+                await bus.wait_members(mission.robots, timeout=mission.join_timeout,
+                                       stall=True)
             except TimeoutError:
                 have = len(bus.members())
-                raise JoinError(f"{have} of {mission.robots} robots joined within "
-                                f"{mission.join_timeout:g} s") from None
+                raise JoinError(f"{have} of {mission.robots} robots joined; none came in "
+                                f"the last {mission.join_timeout:g} s") from None
         else:
             expected = max(len(members), 1)
         mission_start_unix = time.time()

@@ -22,7 +22,7 @@ from qswarm_net.swarm._assembly import (
     sized_session,
 )
 from qswarm_net.swarm._errors import JoinError
-from qswarm_net.swarm._join import join_channel, join_session
+from qswarm_net.swarm._join import join_channel, join_session, wait_for_mission
 from qswarm_net.swarm._mission import Mission
 from qswarm_net.transport import SessionConfig
 
@@ -128,9 +128,12 @@ async def run_gateway(
     link = mission_link(mission)
     started = time.perf_counter()
     done = asyncio.Event()
-    hosted = HostedGateways(mission, link, shared_channel=mission.channel == "shared")
     async with contextlib.AsyncExitStack() as stack:
         swarm_session = await stack.enter_async_context(join_session(session_config))
+        # the site's members start as the coordinator's robots, not as this flag's count
+        announced = await wait_for_mission(swarm_session, timeout=mission.join_timeout)
+        mission = mission.replace(robots=announced.mission.robots)
+        hosted = HostedGateways(mission, link, shared_channel=mission.channel == "shared")
         if mission.channel == "shared":
             await join_channel(swarm_session, link, client=f"gateway-{site}",
                                timeout=mission.join_timeout)

@@ -107,7 +107,8 @@ class Mission(msgspec.Struct, frozen=True, kw_only=True, forbid_unknown_fields=T
     swarm: Annotated[str, _meta("swarm name, the key chunk after qswarm/", side="robot",
                                 metavar="NAME")] = "default"
     join_timeout: Annotated[float, _meta(
-        "give up (exit code 3) when the swarm has not come together within this",
+        "give up (exit code 3) when no robot has joined for this long while the swarm comes "
+        "together (other waits: within this)",
         side="robot", unit="s", gt=0)] = 30.0
     neighbours: Annotated[int, _meta("radio neighbours of each robot (a ring)",
                                      side="robot", ge=1)] = 6

@@ -495,10 +495,15 @@ class Bus:
         """Call `callback(event)` on every join and leave; returns a function that stops it."""
         return self._session.membership.watch(callback)
 
-    async def wait_members(self, count: int, *, timeout: float) -> frozenset[int]:
-        """Wait until at least `count` robots are alive; raises TimeoutError."""
+    async def wait_members(self, count: int, *, timeout: float, stall: bool = False
+                           ) -> frozenset[int]:
+        """Wait until at least `count` robots are alive; raises TimeoutError after
+        `timeout` s, or with `stall` once no robot has joined for `timeout` s."""
         membership = self._session.membership
-        await membership.wait_for(lambda m: m.robot_count >= count, timeout)
+        if stall:
+            await membership.wait_joining(count, timeout)
+        else:
+            await membership.wait_for(lambda m: m.robot_count >= count, timeout)
         return membership.robots()
 
     def equivocations(self) -> frozenset[int]:

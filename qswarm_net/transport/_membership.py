@@ -67,6 +67,16 @@ class Membership:
 
         return unwatch
 
+    async def wait_joining(self, count: int, stall_s: float) -> None:
+        """Wait until at least `count` robots are alive, for as long as they keep coming:
+        TimeoutError once no robot has joined for `stall_s` seconds (a large swarm takes
+        longer to come together than a small one, and is not stuck while it still grows)."""
+        while self.robot_count < count:
+            before = self.robot_count
+            async with asyncio.timeout(stall_s):
+                while self.robot_count <= before:
+                    await self._changed.wait()
+
     async def wait_for(self, predicate: Callable[[Membership], bool], timeout: float) -> None:
         """Wait until `predicate(self)` holds; raises TimeoutError after `timeout` seconds."""
         async with asyncio.timeout(timeout):

@@ -48,7 +48,7 @@ def test_a_swarm_that_does_not_assemble_in_time_is_exit_code_3():
     proc = run_qswarm("coordinator", "--robots", "3", "--join-timeout", "0.5", "-l",
                       free_endpoint(), timeout=TIMEOUT)
     assert proc.returncode == 3, proc.stderr
-    assert "0 of 3 robots joined within 0.5 s" in proc.stderr
+    assert "0 of 3 robots joined; none came in the last 0.5 s" in proc.stderr
     proc = run_qswarm("agents", "--ids", "1-3", "--join-timeout", "0.5", "-l", free_endpoint(),
                       timeout=TIMEOUT)
     assert proc.returncode == 3, proc.stderr
