@@ -6,16 +6,16 @@ site i mod `sites`) less those the coordinator's last RoundUpdate excluded, and 
 joiner of the site once it reports: the coordinator's own membership, without a watch on
 the swarm's liveliness (Zenoh's cost of a token grows with its watchers: 10 000 tokens
 reached one watcher in 5.9 s and each of nine in 58 s, docs/performance.md). It follows
-the rounds by the coordinator's RoundUpdates, and sends round k's partial once every member of its site has
-reported round k, or `wait_s` wall seconds after round k began at the coordinator: the
-coordinator's round deadline less the partials' leg (`coordinator.frames.gateway_timing`),
-so that a site with a report lost still sends the others in time. When round k began it
-reckons back from the RoundUpdate of round k - 1 (the MissionStart for round 0), heard
-`heard_s` after it at most; without one (the radio lost it), from the round's first
-report, `first_s` after it at most, and never before its own partial of round k - 1: an
-early guess, which costs a late report at worst, not the site's whole partial. Its
-partials go on its backhaul bus (the link behind the gateway), the robots' reports come
-in on its radio bus.
+the rounds by the coordinator's RoundUpdates, and sends round k's partial once every
+member of its site has reported round k, or `wait_s` wall seconds after round k began at
+the coordinator: the coordinator's round deadline less the partials' leg
+(`coordinator.frames.gateway_timing`), so that a site with a report lost still sends the
+others in time. When round k began it reckons back from the RoundUpdate of round k - 1
+(the MissionStart for round 0), heard `heard_s` after it at most; without one (the radio
+lost it), from the round's first report, `first_s` after it at most, and never before
+its own partial of round k - 1: an early guess, which costs a late report at worst, not
+the site's whole partial. Its partials go on its backhaul bus (the link behind the
+gateway), the robots' reports come in on its radio bus.
 
 In a secure swarm (a bus with frame tags) the gateway takes over the coordinator's trust
 checks for its site: its bus checks each report's MAC with the robot's key (the gateway
