@@ -584,9 +584,11 @@ class Coordinator:
         self._collecting = True
 
     def _in(self) -> bool:
-        """Every awaited report is in: all of them, or past the wait, every due one."""
-        table = self.table
-        return table.waiting <= 0 or (self._late and table.due <= 0)
+        """Every awaited report is in: all of them, or past the wait, every due one; in
+        gateway mode, or every site's partial (a site sends one a round: no more can come)."""
+        table, partials = self.table, self.partials
+        return (table.waiting <= 0 or (self._late and table.due <= 0)
+                or (partials is not None and partials.partials >= partials.sites))
 
     async def _collect(self, wait_s: float) -> None:
         if self.table.waiting <= 0:

@@ -10,12 +10,14 @@ the rounds by the coordinator's RoundUpdates, and sends round k's partial once e
 member of its site has reported round k, or `wait_s` wall seconds after round k began at
 the coordinator: the coordinator's round deadline less the partials' leg
 (`coordinator.frames.gateway_timing`), so that a site with a report lost still sends the
-others in time. When round k began it reckons back from the RoundUpdate of round k - 1
-(the MissionStart for round 0), heard `heard_s` after it at most; without one (the radio
-lost it), from the round's first report, `first_s` after it at most, and never before
-its own partial of round k - 1: an early guess, which costs a late report at worst, not
-the site's whole partial. Its partials go on its backhaul bus (the link behind the
-gateway), the robots' reports come in on its radio bus.
+others in time; on the ideal radio, which loses nothing, `wait_s` wall seconds after the
+round's last report (the coordinator's stall wait). When round k began it reckons back
+from the RoundUpdate of round k - 1 (the MissionStart for round 0), heard `heard_s`
+after it at most; without one (the radio lost it), from the round's first report,
+`first_s` after it at most, and never before its own partial of round k - 1: an early
+guess, which costs a late report at worst, not the site's whole partial. Its partials go
+on its backhaul bus (the link behind the gateway), the robots' reports come in on its
+radio bus.
 
 In a secure swarm (a bus with frame tags) the gateway takes over the coordinator's trust
 checks for its site: its bus checks each report's MAC with the robot's key (the gateway
@@ -71,7 +73,9 @@ class GatewayConfig:
     wall seconds after that that its RoundUpdate and its first report reach the gateway;
     `max_members`, the robots a secure gateway remembers as heard or with a token, as the
     coordinator's `max_members`; `robots`, the mission's robots (ids 1..robots), the
-    members a gateway starts with."""
+    members a gateway starts with; `quiet`, on a radio that loses nothing (`ideal`),
+    `wait_s` counts from the round's last report instead, as the coordinator's stall wait:
+    the site's reports are waited for while they keep coming, however loaded the host."""
 
     site: int
     sites: int
@@ -84,6 +88,7 @@ class GatewayConfig:
     first_s: float = 0.0
     max_members: int = 65_535
     robots: int = 0
+    quiet: bool = False
 
 
 class _Round:
@@ -99,6 +104,7 @@ class _Round:
         self.proximity = np.empty(capacity, dtype=np.float64)
         self.seen: set[int] = set()
         self.first: float | None = None
+        self.last: float | None = None  # loop time of the latest report
 
     def add(self, robot_id: int, psi: np.ndarray, x: float, y: float, proximity: float) -> None:
         n = self.n
@@ -206,8 +212,9 @@ class Gateway:
             self.counters["duplicate"] += 1
             return
         pending.add(sender, report.amplitudes, report.x, report.y, report.proximity)
+        pending.last = asyncio.get_running_loop().time()
         if pending.first is None:
-            pending.first = asyncio.get_running_loop().time()
+            pending.first = pending.last
         self._wake.set()
 
     def _on_update(self, env: Envelope, key: str) -> None:
@@ -278,8 +285,10 @@ class Gateway:
                 if pending is not None and pending.n:
                     complete = (pending.n >= len(self._members)
                                 and self._members <= pending.seen)
-                    assert pending.first is not None
-                    left = self._start(pending.first) + self.config.wait_s - loop.time()
+                    assert pending.first is not None and pending.last is not None
+                    since = (pending.last if self.config.quiet
+                             else self._start(pending.first))
+                    left = since + self.config.wait_s - loop.time()
                     if complete or left <= 0:
                         await self._send(self.round_k, pending)
                         continue

@@ -203,14 +203,15 @@ def gateway_configs(mission: Mission, link: LinkProfile, backhaul: LinkProfile, 
     round waits for its site's reports: the coordinator's round deadline less the
     partials' leg on `backhaul` (`coordinator.frames.gateway_timing`), and the slack the
     coordinator waits past it (`host_slack`, `shared_channel` as `coordinator_config`'s);
-    on the ideal radio, where nothing is lost, the coordinator's stall wait."""
+    on the ideal radio, where nothing is lost, the coordinator's stall wait, counted from
+    the round's last report (`quiet`)."""
     from coordinator import DEADLINE_MARGIN, GatewayConfig, gateway_timing, target_state
     from protocol import Encoding
 
     if not mission.gateways:
         return []
     config = coordinator_config(mission, host_slack=host_slack, shared_channel=shared_channel)
-    times = {"wait_s": config.stall_s}
+    times = {"wait_s": config.stall_s, "quiet": True}
     if not link.is_ideal:
         encoding = Encoding.from_label(mission.encoding)
         timing = gateway_timing(link, backhaul, mission.robots, mission.gateways,
