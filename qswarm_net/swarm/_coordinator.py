@@ -177,11 +177,13 @@ async def run_coordinator(
                 COORDINATOR_ID, link=behind, role=None, announce=False,
                 medium=None if behind.is_ideal else Medium(behind, seed=behind.seed))
             buses.append(backhaul)
+        # watch the liveliness before the announcement lets a robot join: tokens declared
+        # after the watch come as they are declared, not in its history query's one reply
+        bus.members()
         declare_announcement(bus, mission, link)
         if mission.gateways:  # gateway mode: every site's gateway listens before a start
             await wait_for_gateways(session, mission.gateways, timeout=mission.join_timeout,
                                     say=say)
-        bus.members()  # starts watching liveliness now
         resume = await learn_resume_point(session)
         if resume is not None:  # wait until the watch has caught up with the snapshot
             alive = await alive_robots(session)
