@@ -137,3 +137,14 @@ def test_the_example_sweep_file_plans_its_grid():
     assert len(runs) == 2 * 3 * 3  # strategies x loss probabilities x repeats
     assert {r.factors["link_params.loss.p"] for r in runs} == {0.0, 0.05, 0.1}
     assert {r.factors["link_params.loss.kind"] for r in runs} == {"bernoulli"}
+
+
+def test_the_gateway_sweep_file_plans_each_size_with_and_without_gateways():
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parents[2] / "examples" / "sweep-gateways.toml"
+    axes = read_sweep_file(example)
+    runs = plan_runs(SweepConfig(axes=axes, repeats=axes.repeats, seed=axes.seed))
+    assert len(runs) == 2 * 2 * 3  # robots x gateways x repeats
+    assert {(r.factors["robots"], r.factors["gateways"]) for r in runs} == {
+        (40, 0), (40, 4), (100, 0), (100, 4)}
