@@ -202,7 +202,7 @@ def sessions(args: argparse.Namespace, folder: Path, secure: bool) -> dict:
                                                 hard))
     n = args.sessions
     if secure:
-        sec = SecureFolder.open(_secure_folder(folder, n, "sec-sessions"))
+        sec = SecureFolder.open(_secure_folder(folder, n, "sec-sessions", 1))
         router_args = ["router", "--secure", str(sec.path)]
         configs = [sec.session_config(robot_name(i)) for i in range(1, n + 1)]
     else:
