@@ -5,19 +5,19 @@ Its site's members are the mission's robots of that site (ids 1..`robots`, robot
 site i mod `sites`) less those the coordinator's last RoundUpdate excluded, and a late
 joiner of the site once it reports: the coordinator's own membership, without a watch on
 the swarm's liveliness (Zenoh's cost of a token grows with its watchers: 10 000 tokens
-reached one watcher in 5.9 s and each of nine in 58 s, docs/performance.md). It follows
-the rounds by the coordinator's RoundUpdates, and sends round k's partial once every
-member of its site has reported round k, or `wait_s` wall seconds after round k began at
-the coordinator: the coordinator's round deadline less the partials' leg
-(`coordinator.frames.gateway_timing`), so that a site with a report lost still sends the
-others in time; on the ideal radio, which loses nothing, `wait_s` wall seconds after the
-round's last report (the coordinator's stall wait). When round k began it reckons back
-from the RoundUpdate of round k - 1 (the MissionStart for round 0), heard `heard_s`
-after it at most; without one (the radio lost it), from the round's first report,
-`first_s` after it at most, and never before its own partial of round k - 1: an early
-guess, which costs a late report at worst, not the site's whole partial. Its partials go
-on its backhaul bus (the link behind the gateway), the robots' reports come in on its
-radio bus.
+reached one watcher in 5.9 s and each of nine in 58 s, docs/distributed.md, "Gateway
+mode at scale"). It follows the rounds by the coordinator's RoundUpdates, and sends
+round k's partial once every member of its site has reported round k, or `wait_s` wall
+seconds after round k began at the coordinator: the coordinator's round deadline less
+the partials' leg (`coordinator.frames.gateway_timing`), so that a site with a report
+lost still sends the others in time; on the ideal radio, which loses nothing, `wait_s`
+wall seconds after the round's last report (the coordinator's stall wait). When round k
+began it reckons back from the RoundUpdate of round k - 1 (the MissionStart for round
+0), heard `heard_s` after it at most; without one (the radio lost it), from the round's
+first report, `first_s` after it at most, and never before its own partial of round k -
+1: an early guess, which costs a late report at worst, not the site's whole partial. Its
+partials go on its backhaul bus (the link behind the gateway), the robots' reports come
+in on its radio bus.
 
 In a secure swarm (a bus with frame tags) the gateway takes over the coordinator's trust
 checks for its site: its bus checks each report's MAC with the robot's key (the gateway
@@ -167,11 +167,11 @@ class Gateway:
         return int(site_of(robot_id, self.config.sites)) == self.config.site
 
     def _on_member(self, event: MembershipEvent) -> None:
-        if event.role != "robot" or not self._mine(event.node_id):
-            return
+        """A token of the site's (secure swarms): a member once its tagged status is in."""
         trust = self.trust
-        admitted = trust is None or trust.token(event.node_id, event.joined)
-        if event.joined and admitted:
+        if trust is None or event.role != "robot" or not self._mine(event.node_id):
+            return
+        if trust.token(event.node_id, event.joined) and event.joined:
             self._members.add(event.node_id)
         elif not event.joined:
             self._members.discard(event.node_id)
