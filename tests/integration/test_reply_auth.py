@@ -17,13 +17,20 @@ from testkit import free_port, wait_matching
 pytestmark = pytest.mark.asyncio
 
 
-async def test_only_replies_tagged_over_the_querys_nonce_by_their_node_are_kept(tmp_path):
-    folder = init_secure(tmp_path / "keys", plan(robots=2))
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+def _node_config(folder, endpoint: str):
+    """`config(*nodes, listen=False)`: a session on `endpoint` tagging as `nodes`."""
 
     def config(*nodes: str, listen: bool = False) -> SessionConfig:
         where = {"listen": (endpoint,)} if listen else {"mode": "client", "connect": (endpoint,)}
         return SessionConfig(**where, auth=frame_auth(folder, list(nodes)))
+
+    return config
+
+
+async def test_only_replies_tagged_over_the_querys_nonce_by_their_node_are_kept(tmp_path):
+    folder = init_secure(tmp_path / "keys", plan(robots=2))
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    config = _node_config(folder, endpoint)
 
     state, host, info = (keys.state_key("default"), keys.host_pattern("default"),
                          keys.channel_info_key("default"))
@@ -44,19 +51,28 @@ async def test_only_replies_tagged_over_the_querys_nonce_by_their_node_are_kept(
         # a reply recorded from an earlier query, answered again (over another nonce)
         recorded = next(iter(observer.zenoh.get(state, attachment=b"n" * 16))).ok
         recorded = recorded.attachment.to_bytes()
+        asked: set[str] = set()  # which of the thief's queryables a query has reached
+
+        def replay(q: zenoh.Query) -> None:
+            asked.add("replayer")
+            q.reply(state, b"genuine state", attachment=recorded)
+
+        def forge(q: zenoh.Query) -> None:  # an untagged reply, and robot 1 speaking
+            asked.add("forger")                # for robot 2 with its own key
+            q.reply(keys.host_key("default", "robot-2"), b"forged 2")
+            q.reply(keys.host_key("default", "robot-2"), b"forged 2", attachment=frame_auth(
+                folder, ["robot-1"]).seal_reply(keys.host_key("default", "robot-1"),
+                                                b"forged 2", q.attachment.to_bytes()))
+
         replayer = thief.zenoh.declare_queryable(
-            state, zenoh.handlers.Callback(
-                lambda q: q.reply(state, b"genuine state", attachment=recorded), indirect=False))
-        forger = thief.zenoh.declare_queryable(  # an untagged reply, and robot 1 speaking
-            keys.host_key("default", "host-2"),   # for robot 2 with its own key
-            zenoh.handlers.Callback(lambda q: (
-                q.reply(keys.host_key("default", "robot-2"), b"forged 2"),
-                q.reply(keys.host_key("default", "robot-2"), b"forged 2", attachment=
-                        frame_auth(folder, ["robot-1"]).seal_reply(
-                            keys.host_key("default", "robot-1"), b"forged 2",
-                            q.attachment.to_bytes()))), indirect=False))
-        assert await observer.get(state) == [b"genuine state"]
-        assert sorted(await coordinator.get(host)) == [b"report 1", b"report 2"]
+            state, zenoh.handlers.Callback(replay, indirect=False))
+        forger = thief.zenoh.declare_queryable(
+            keys.host_key("default", "host-2"), zenoh.handlers.Callback(forge, indirect=False))
+        # until its declaration has reached the router, a query does not reach a queryable
+        while "replayer" not in asked:
+            assert await observer.get(state) == [b"genuine state"]
+        while "forger" not in asked:
+            assert sorted(await coordinator.get(host)) == [b"report 1", b"report 2"]
         replayer.undeclare()
         forger.undeclare()
     assert dict(observer.commons.rejected) == {"auth_bad_tag": 1}
@@ -113,10 +129,7 @@ async def test_a_resume_reply_speaks_only_for_the_robot_whose_key_tagged_it(tmp_
 
     folder = init_secure(tmp_path / "keys", plan(robots=5))
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-
-    def config(*nodes: str, listen: bool = False) -> SessionConfig:
-        where = {"listen": (endpoint,)} if listen else {"mode": "client", "connect": (endpoint,)}
-        return SessionConfig(**where, auth=frame_auth(folder, list(nodes)))
+    config = _node_config(folder, endpoint)
 
     def reply(robot: int, *reports: dict) -> tuple[str, bytes]:
         return (keys.host_key("default", keys.robot_name(robot)),
