@@ -5,7 +5,7 @@ Its site's members are the mission's robots of that site (ids 1..`robots`, robot
 site i mod `sites`) less those the coordinator's last RoundUpdate excluded, and a late
 joiner of the site once it reports: the coordinator's own membership, without a watch on
 the swarm's liveliness (Zenoh's cost of a token grows with its watchers: 10 000 tokens
-reached one watcher in 5.9 s and each of nine in 58 s, docs/distributed.md, "Gateway
+reached one watcher in 4.7 s and each of nine in 50 s, docs/distributed.md, "Gateway
 mode at scale"). It follows the rounds by the coordinator's RoundUpdates, and sends
 round k's partial once every member of its site has reported round k, or `wait_s` wall
 seconds after round k began at the coordinator: the coordinator's round deadline less
