@@ -269,6 +269,16 @@ def write_json(path: str, data: Any) -> None:
         write_json_atomic(path, data, field="json")
 
 
+def run_swarm_process(main: Awaitable[int], mission: Any) -> int:
+    """Run a swarm process's `main` (a coroutine): on a model clock when the mission's channel
+    is the shared one, whose service keeps the clock of every process (docs/links.md, "One
+    clock across processes"), else on the precise wall-clock loop."""
+    from qswarm_net.transport import run, run_modelled
+
+    runner = run_modelled if mission.channel == "shared" else run
+    return runner(main)  # type: ignore[arg-type]
+
+
 async def until_signal(work: Callable[[asyncio.Event], Awaitable[int]]) -> int:
     """Run `work(stop)` with SIGINT and SIGTERM setting `stop`; its exit code."""
     loop = asyncio.get_running_loop()

@@ -32,12 +32,11 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     from protocol import keys
-    from qswarm_net.cli._flags import mission_from_args
+    from qswarm_net.cli._flags import mission_from_args, run_swarm_process
     from qswarm_net.cli._secure import check_secure_link, secure_folder, session_from_args
     from qswarm_net.errors import ConfigError
     from qswarm_net.quantum import limit_blas_threads
     from qswarm_net.swarm import AgentsConfig, absolute_robot_entries, mission_link, parse_ids
-    from qswarm_net.transport import run as run_loop
 
     limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
 
@@ -73,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     # for an auth block)
     check_secure_link(args, mission_link(mission))
     absolute_robot_entries(mission.robot)  # and a robot class that does not load
-    return run_loop(_main(config, args))
+    return run_swarm_process(_main(config, args), mission)
 
 
 async def _main(config, args: argparse.Namespace) -> int:

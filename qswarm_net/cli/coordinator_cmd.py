@@ -22,11 +22,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from qswarm_net.cli._flags import check_json_target, mission_from_args
+    from qswarm_net.cli._flags import check_json_target, mission_from_args, run_swarm_process
     from qswarm_net.cli._secure import check_secure_link, session_from_args
     from qswarm_net.quantum import limit_blas_threads
     from qswarm_net.swarm import mission_link
-    from qswarm_net.transport import run as run_loop
 
     limit_blas_threads(1)  # a swarm's math is small: a second BLAS thread only spins
 
@@ -37,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     # a bad --link fails here, before any session opens (with --secure, one without room
     # for an auth block)
     check_secure_link(args, mission_link(mission))
-    return run_loop(_main(mission, session, args))
+    return run_swarm_process(_main(mission, session, args), mission)
 
 
 async def _main(mission, session, args: argparse.Namespace) -> int:

@@ -31,12 +31,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from qswarm_net.cli._flags import mission_from_args
+    from qswarm_net.cli._flags import mission_from_args, run_swarm_process
     from qswarm_net.cli._secure import check_secure_gateways, check_secure_link, session_from_args
     from qswarm_net.quantum import limit_blas_threads
     from qswarm_net.security import gateway_name
     from qswarm_net.swarm import check_site, mission_link
-    from qswarm_net.transport import run as run_loop
 
     limit_blas_threads(1)
     mission = mission_from_args(args)
@@ -45,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     check_secure_gateways(args, mission.gateways)
     check_secure_link(args, mission_link(mission))
     session = session_from_args(args, embedded=True, node=gateway_name(args.site))
-    return run_loop(_main(mission, session, args))
+    return run_swarm_process(_main(mission, session, args), mission)
 
 
 async def _main(mission, session, args: argparse.Namespace) -> int:

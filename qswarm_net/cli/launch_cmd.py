@@ -19,7 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from qswarm_net.cli._secure import add_secure_flags
     from qswarm_net.transport import add_zenoh_arguments
 
-    # a contended link gets the swarm's one channel service by itself: no --channel
+    # a link but ideal gets the swarm's one channel service by itself: no --channel
     add_mission_flags(parser, exclude=("channel",))
     add_output_flags(parser)
     parser.add_argument("--processes", type=int, default=2,

@@ -21,7 +21,7 @@ from qswarm_net.links._medium import Medium
 from qswarm_net.links._profile import LinkProfile
 from qswarm_net.links._shaper import OnAir, TxShaper
 from qswarm_net.links._stats import LinkStats
-from qswarm_net.links._timer import TimerSlack
+from qswarm_net.links._timer import ON_TIME_S, TimerSlack
 
 __all__ = ["ChannelModel", "Done"]
 
@@ -81,9 +81,9 @@ class ChannelModel:
         loop = asyncio.get_running_loop()
         self.frames += 1
         when = self.profile.modelled_to_real(arrival_s)
-        if when < loop.time():
+        if when < loop.time() - ON_TIME_S:  # a lockstep clock's instants, up to rounding
             self.late += 1
-            when = loop.time()
+        when = max(when, loop.time())
         loop.call_at(when, self._start, node, arrival_s, sizes, on_air, on_done)
 
     def _sender(self, node: int) -> TxShaper:

@@ -19,6 +19,7 @@ instant it was put, however long the host takes to hand it over. One that takes 
 from __future__ import annotations
 
 import asyncio
+import math
 import selectors
 import threading
 import time
@@ -27,6 +28,8 @@ from typing import Any
 
 __all__ = ["IN_FLIGHT_WAIT_S", "HorizonClockLoop", "VirtualClockLoop", "model_clock_loop"]
 
+PERMIT_POLL_S = 0.05
+"""Real seconds a loop held at its permit waits for I/O before it looks again."""
 IN_FLIGHT_WAIT_S = 1.0
 """Real seconds the clock waits, at most, for frames in flight to this process's own
 subscribers before it moves on without them (a host that stalls Zenoh's threads)."""
@@ -81,7 +84,9 @@ class _JumpSelector(selectors.BaseSelector):
 
 class _HorizonSelector(_JumpSelector):
     """Jumps to the next timer when the horizon has passed it; else waits for the horizon
-    to get there (or for I/O) in real time, and moves the clock as far as it may."""
+    to get there (or for I/O) in real time, and moves the clock as far as it may. Before
+    it waits it tells the loop's `idle` hook when its next timer is due (a lockstep
+    clock's participants report it)."""
 
     _loop: HorizonClockLoop
 
@@ -94,27 +99,29 @@ class _HorizonSelector(_JumpSelector):
         loop = self._loop
         if timeout is not None and timeout <= 0:
             return self._inner.select(0)
-        now = loop.time()
-        if timeout is None:                      # no timers: wait for I/O
-            if loop.unsettled():
-                return self._settle()
-            events = self._inner.select(None)
-            loop.advance(max(loop.horizon() - now, 0.0))
-            return events
-        target = now + timeout
-        ahead = target - loop.horizon()
-        if ahead <= 0:
-            if loop.unsettled():
-                return self._settle()
-            loop.behind(-ahead)
-            loop.advance(timeout)
-            return self._inner.select(0)
         if loop.unsettled():
             return self._settle()
-        events = self._inner.select(ahead)
-        loop.advance(max(min(target, loop.horizon()) - now, 0.0))
+        now = loop.time()
+        target = math.inf if timeout is None else now + timeout
+        if loop.idle_hook is not None:
+            loop.idle_hook(target)
+        wall = loop.wall_horizon()
+        if target <= min(wall, loop.permit):
+            loop.behind(wall - target)
+            loop.advance(timeout)  # type: ignore[arg-type]  # finite: target is
+            return self._inner.select(0)
+        limit = min(target, loop.permit)
+        if limit == math.inf:                    # no timers, no permit: wait for I/O
+            events = self._inner.select(None)
+        elif limit <= wall:
+            if now < limit:                      # up to a new permit at once
+                loop.advance(limit - now)
+                return self._inner.select(0)
+            events = self._inner.select(PERMIT_POLL_S)  # held at the permit: wait for a new one
+        else:
+            events = self._inner.select(limit - wall)
+        loop.advance(max(min(limit, loop.horizon()) - now, 0.0))
         return events
-
 
 
 class VirtualClockLoop(asyncio.SelectorEventLoop):
@@ -178,7 +185,7 @@ class VirtualClockLoop(asyncio.SelectorEventLoop):
 
 
 class HorizonClockLoop(VirtualClockLoop):
-    """A virtual-clock loop whose clock never passes `real elapsed - lag_s`.
+    """A virtual-clock loop whose clock never passes `real elapsed - lag_s`, nor `permit`.
 
     Its time is the real seconds since `origin` (a `time.monotonic()` value) as far as
     timers have been run: it jumps straight to each due timer once the horizon
@@ -187,6 +194,10 @@ class HorizonClockLoop(VirtualClockLoop):
     before the clock moves on: order follows due times exactly, however late the host
     runs the loop. Something scheduled from outside for a time ahead of the clock (at
     most `lag_s` late in real time) runs on its time.
+
+    `permit` (loop time, default no bound) holds the clock for a lockstep clock across
+    processes (`qswarm_net.transport.ChannelClient`); `idle_hook(next_due)` is called
+    whenever the loop is about to wait, with its next timer's due time (inf for none).
     """
 
     _selector_class = _HorizonSelector
@@ -196,14 +207,21 @@ class HorizonClockLoop(VirtualClockLoop):
         self.origin = origin
         self.lag_s = lag_s
         self._monotonic = monotonic
+        self.permit = math.inf
+        self.idle_hook: Callable[[float], None] | None = None
         self.behind_max_s = 0.0
         """The most the clock trailed its horizon when it had to jump (real s): how far the
         host fell behind the pace the time scale asks for."""
-        super().__init__(start=self.horizon())
+        super().__init__(start=self.wall_horizon())
+
+    def wall_horizon(self) -> float:
+        """How far the real clock lets the clock go now: real seconds since `origin`, less
+        the lag."""
+        return self._monotonic() - self.origin - self.lag_s
 
     def horizon(self) -> float:
-        """How far the clock may go now: real seconds since `origin`, less the lag."""
-        return self._monotonic() - self.origin - self.lag_s
+        """How far the clock may go now: the real clock's horizon, held at `permit`."""
+        return min(self.wall_horizon(), self.permit)
 
     def behind(self, seconds: float) -> None:
         if seconds > self.behind_max_s:

@@ -29,6 +29,7 @@ from qswarm_net.swarm._channel import (
     DEFAULT_LAG_S,
     LAG_RANGE,
     ChannelConfig,
+    LockstepClock,
     run_channel,
     serve_channel,
 )
@@ -108,6 +109,7 @@ __all__ = [
     "CoordinatorRun",
     "JoinError",
     "LaunchConfig",
+    "LockstepClock",
     "Mission",
     "MissionMismatchError",
     "ResumePoint",

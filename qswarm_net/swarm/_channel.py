@@ -13,6 +13,8 @@ the secure folder gives it.
 from __future__ import annotations
 
 import asyncio
+import logging
+import math
 import time
 from collections.abc import Awaitable, Callable, Mapping
 from dataclasses import dataclass, field
@@ -23,13 +25,14 @@ from qswarm_net.errors import ConfigError
 from qswarm_net.swarm._assembly import mission_link
 from qswarm_net.swarm._join import join_session
 from qswarm_net.swarm._mission import Mission
-from qswarm_net.transport import SessionConfig
+from qswarm_net.transport import CLOCK_STALL_S, SessionConfig
 
 if TYPE_CHECKING:
     from qswarm_net.links import ChannelModel, LinkProfile
     from qswarm_net.transport import SwarmSession
 
 T = TypeVar("T")
+log = logging.getLogger(__name__)
 
 DEFAULT_LAG_S = 0.05
 """Real seconds the channel's decisions trail the real clock: longer than a frame's trip
@@ -37,6 +40,9 @@ from any process to the service (~0.1-5 ms on one machine) plus the stalls of a 
 process's event loop (tens of ms on a loaded 2-core machine)."""
 LAG_RANGE = (1e-3, 10.0)
 COORDINATOR_NODE = 0
+IDLE_STEP_S = 0.05
+"""Real seconds the permit moves at most when no participant has a timer: the clocks follow
+the real clock in steps while the swarm waits for something from outside."""
 
 
 def scaled_lag(time_scale: float) -> float:
@@ -91,6 +97,8 @@ class ChannelReport:
     clients: list[str] = field(default_factory=list)
     stats: dict = field(default_factory=dict)
     cpu_s: float = 0.0
+    ticks: int = 0
+    clock_stalls: int = 0
 
     def as_dict(self) -> dict:
         from qswarm_net.provenance import provenance
@@ -101,6 +109,7 @@ class ChannelReport:
                 "late": self.late, "malformed": self.malformed, "refused": self.refused,
                 "rejected_by_cause": self.rejected_by_cause,
                 "senders": self.senders, "clients": self.clients, "cpu_s": self.cpu_s,
+                "ticks": self.ticks, "clock_stalls": self.clock_stalls,
                 "link_stats": self.stats}
 
 
@@ -121,6 +130,148 @@ def _client_nodes(client: str, hosts: Mapping[str, tuple[int, ...]]) -> frozense
         assert node.site is not None
         return frozenset((gateway_id(node.site),))
     return frozenset(()) if node.robot_id is None else frozenset((node.robot_id,))
+
+
+@dataclass(slots=True)
+class _Participant:
+    """A client on the lockstep clock: its last report, and the batches between us."""
+
+    seq: int = 0
+    next_s: float = math.inf
+    sent: int = 0             # job batches it says it put
+    received: int = 0         # grant batches it says it took
+    batches_in: int = 0       # job batches that reached the service
+    batches_out: int = 0      # grant batches the service put to it
+    heard: float = 0.0        # monotonic time of its last report
+    absent: bool = False      # stalled past CLOCK_STALL_S: not waited for until it reports
+
+
+class LockstepClock:
+    """One modelled clock for the service and every client on a `HorizonClockLoop`.
+
+    The service moves the permit (the instant no clock may pass) to the earliest next timer
+    of itself and of every participant, and only once each participant has answered the
+    latest tick with nothing in flight either way, and no grant went out since the tick
+    before it (a grant's fragments are put before their sender's next report, so they have
+    reached every receiver before the receivers answer the tick after it: one router
+    delivers a session's messages in order). Hosts then take no modelled time, and the
+    channel a swarm over processes models does not depend on the time scale (docs/links.md,
+    "One clock across processes").
+    """
+
+    def __init__(self, loop: Any, send_tick: Callable[[str, tuple[int, float]], None]) -> None:
+        self.loop = loop
+        self._send_tick = send_tick
+        self.parts: dict[str, _Participant] = {}
+        self.seq = 1  # a newcomer has seen tick 0: it is sent the current one at once
+        self.permit = 0.0
+        self.activity = 0            # grant batches with answers put so far
+        self._activity_at = (0, 0)   # activity at the tick before last and at the last
+        self._waiting_since: float | None = None
+        self.ticks = 0
+        self.stalls = 0
+
+    def on_batch(self, client: str, clock: tuple | None) -> None:
+        """A job batch from `client` came in, with its clock report or none."""
+        part = self.parts.get(client)
+        if part is not None and clock is not None and clock[2] < part.sent:
+            part = None  # its counts went back: a new process of that name (a restart)
+        if part is None:
+            if clock is None or clock[4]:
+                self.parts.pop(client, None)
+                return
+            if not self.parts:  # the first participant: the clock is held from here (a
+                # service that has just started is still before the swarm's t = 0)
+                self.permit = max(self.loop.time(), 0.0)
+                self.loop.permit = self.permit
+            part = self.parts[client] = _Participant(batches_in=clock[2] - 1)
+        part.batches_in += 1
+        if clock is None:
+            return
+        seq, next_s, part.sent, part.received, leaving = clock
+        if leaving:
+            del self.parts[client]
+            if not self.parts:
+                self.loop.permit = math.inf
+            return
+        part.seq, part.next_s = seq, math.inf if next_s is None else next_s
+        part.heard, part.absent = time.monotonic(), False
+        if seq < self.seq:  # it has not seen the latest tick (a newcomer): send it again
+            self._tick_one(client, part)
+
+    def on_grants(self, client: str) -> None:
+        part = self.parts.get(client)
+        if part is not None:
+            part.batches_out += 1
+        self.activity += 1
+
+    def _stalled(self, part: _Participant, now: float) -> None:
+        """`part` did not answer in CLOCK_STALL_S: one heard of lately may have lost a
+        batch on the way (a router restarted), so take its counts as they are and tick it
+        again; one silent for twice as long is not waited for until it reports."""
+        client = next(c for c, p in self.parts.items() if p is part)
+        if now - part.heard < 2 * CLOCK_STALL_S:
+            log.warning("the lockstep clock takes %s's counts (batches %d of %d in, %d of "
+                        "%d out): a batch was lost", client, part.batches_in, part.sent,
+                        part.received, part.batches_out)
+            part.batches_in, part.batches_out = part.sent, part.received
+            self._tick_one(client, part)
+            return
+        part.absent = True
+        log.warning("the lockstep clock goes on without %s: no answer to tick %d in %g s",
+                    client, self.seq, CLOCK_STALL_S)
+
+    def _tick_one(self, client: str, part: _Participant) -> None:
+        part.batches_out += 1
+        self._send_tick(client, (self.seq, self.permit))
+
+    def _fresh(self, part: _Participant) -> bool:
+        return (part.seq == self.seq and part.sent == part.batches_in
+                and part.received == part.batches_out)
+
+    def on_idle(self, next_due: float) -> None:
+        """The service's loop is about to wait, its next timer at `next_due`: move the
+        permit if every participant is done up to it."""
+        parts = [p for p in self.parts.values() if not p.absent]
+        if not parts:
+            self.loop.permit = math.inf
+            return
+        waiting = [p for p in parts if not self._fresh(p)]
+        if waiting:
+            now = time.monotonic()
+            if self._waiting_since is None:
+                self._waiting_since = now
+            elif now - self._waiting_since > CLOCK_STALL_S:
+                for part in waiting:
+                    self._stalled(part, now)
+                self.stalls += len(waiting)
+                self._waiting_since = None
+                if all(p.absent for p in self.parts.values()):
+                    self.loop.permit = math.inf
+            return
+        self._waiting_since = None
+        permit = self.permit
+        if self.loop.permit < permit:  # every participant is on the new permit: so is the
+            self.loop.permit = permit  # service (a message from outside the channel that a
+            return                     # client handled before the tick came is not late)
+        if (next_due <= permit or any(p.next_s <= permit for p in parts)
+                or self.loop.time() < permit):
+            return  # work left at or before the permit, or the real clock is not there yet
+        if self.activity != self._activity_at[0]:
+            self._tick(permit)  # grants went out: one more answer from everyone first
+            return
+        # at most a step past the real clock: what a client starts on a message from outside
+        # the channel (a robot joining) cannot run far ahead of the service
+        step = max(self.loop.wall_horizon() + IDLE_STEP_S, permit)
+        self._tick(min(next_due, min(p.next_s for p in parts), step))
+
+    def _tick(self, permit: float) -> None:
+        self._activity_at = (self._activity_at[1], self.activity)
+        self.seq += 1
+        self.ticks += 1
+        self.permit = permit
+        for client, part in self.parts.items():  # an absent one too: it rejoins on it
+            self._tick_one(client, part)
 
 
 class ChannelService:
@@ -144,6 +295,11 @@ class ChannelService:
         self._flush_due = False
         self._auth = session.commons.auth
         self._window = None if self._auth is None else self._auth.window()
+        self.clock: LockstepClock | None = None
+        loop = asyncio.get_running_loop()
+        if hasattr(loop, "idle_hook"):
+            self.clock = LockstepClock(loop, self._put_tick)
+            loop.idle_hook = self.clock.on_idle
 
     @property
     def rejected(self) -> dict[str, int]:
@@ -151,7 +307,7 @@ class ChannelService:
         return dict(sorted(self.session.commons.rejected.items()))
 
     def on_payload(self, key: str, payload: bytes, attachment: bytes | None) -> None:
-        from qswarm_net.transport import decode_jobs
+        from qswarm_net.transport import decode_job_batch
 
         if self._window is not None:
             verdict = self._window.admit(key, payload, attachment)
@@ -160,10 +316,12 @@ class ChannelService:
                 return
         client = key.rsplit("/", 1)[1]
         try:
-            jobs = decode_jobs(payload, mtu=self._mtu)
+            jobs, clock = decode_job_batch(payload, mtu=self._mtu)
         except ProtocolError:
             self.malformed += 1
             return
+        if self.clock is not None:
+            self.clock.on_batch(client, clock)
         if self.secure:
             may = self._may.get(client)
             if may is None:
@@ -204,12 +362,23 @@ class ChannelService:
         self._on_air, self._done = {}, {}
         if self.session.closed:
             return
-        auth = self._auth
         for client in on_air.keys() | done.keys():
-            key = keys.channel_grant_key(self.session.swarm, client)
-            batch = encode_grants(on_air.get(client, []), done.get(client, []))
-            self.session.put_raw(key, batch, attachment=None if auth is None
-                                 else auth.seal_named(key, batch))
+            self._put_grants(client, encode_grants(on_air.get(client, []),
+                                                   done.get(client, [])))
+            if self.clock is not None:
+                self.clock.on_grants(client)
+
+    def _put_tick(self, client: str, tick: tuple[int, float]) -> None:
+        from qswarm_net.transport import encode_grants
+
+        if not self.session.closed:
+            self._put_grants(client, encode_grants([], [], tick))
+
+    def _put_grants(self, client: str, batch: bytes) -> None:
+        key = keys.channel_grant_key(self.session.swarm, client)
+        auth = self._auth
+        self.session.put_raw(key, batch, attachment=None if auth is None
+                             else auth.seal_named(key, batch))
 
 
 async def serve_channel(config: ChannelConfig, stop: asyncio.Event, *,
@@ -228,7 +397,8 @@ async def serve_channel(config: ChannelConfig, stop: asyncio.Event, *,
                                   "(use run_channel)")
     link = config.profile()
     epoch_ns = time.time_ns() - round((time.monotonic() - loop.origin) * 1e9)
-    info = ChannelInfo(link.name, link.time_scale, link.seed, epoch_ns, loop.lag_s).encode()
+    info = ChannelInfo(link.name, link.time_scale, link.seed, epoch_ns, loop.lag_s,
+                       lockstep=True).encode()
     model = ChannelModel(link)
     report = ChannelReport(link=link.name, lag_s=loop.lag_s)
     async with join_session(config.session) as session:
@@ -248,6 +418,9 @@ async def serve_channel(config: ChannelConfig, stop: asyncio.Event, *,
             report.clients = sorted(service.clients)
             report.stats = model.node_stats().as_dict()
             report.cpu_s = time.process_time()
+            if service.clock is not None:
+                report.ticks, report.clock_stalls = service.clock.ticks, service.clock.stalls
+                loop.idle_hook = None
     return report
 
 
@@ -260,5 +433,5 @@ def run_channel(work: Callable[[], Awaitable[T]], *, lag_s: float) -> T:
         return runner.run(work())  # type: ignore[arg-type]
 
 
-__all__ = ["DEFAULT_LAG_S", "ChannelConfig", "ChannelReport", "ChannelService",
+__all__ = ["DEFAULT_LAG_S", "ChannelConfig", "ChannelReport", "ChannelService", "LockstepClock",
            "run_channel", "scaled_lag", "serve_channel"]

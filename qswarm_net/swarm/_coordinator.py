@@ -208,9 +208,12 @@ async def run_coordinator(
             expected = max(len(members), 1)
         mission_start_unix = time.time()
         setup_s = time.perf_counter() - started
+        channel = session.commons.channel
+        lockstep = channel is not None and channel.lockstep  # hops take no modelled time
         coordinator = Coordinator(bus, coordinator_config(
             mission, expected_robots=expected, complete_repeats=COMPLETE_REPEATS,
-            shared_channel=mission.channel == "shared"), backhaul=backhaul)
+            host_slack=not lockstep, shared_channel=mission.channel == "shared"),
+            backhaul=backhaul)
         if resume is not None:
             coordinator.resume(resume.round, resume.reports)
         trips = RoundTrips()

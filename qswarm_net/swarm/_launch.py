@@ -1,5 +1,5 @@
 """The processes runner: a router, a coordinator and K agents processes on this machine
-(and the channel service on a contended link), supervised. Each child is handed the mission
+(and the channel service on every link but ideal), supervised. Each child is handed the mission
 itself, as the JSON file `mission.json` in the log folder, never re-spelled as flags."""
 
 from __future__ import annotations
@@ -316,11 +316,13 @@ async def launch(
 
 
 def shares_channel(link: str) -> bool:
-    """Whether the frames of a swarm on `link` contend for one channel (ALOHA, CSMA/CA,
-    802.15.4 CSMA-CA): then launch runs a channel service and every process uses it."""
+    """Whether launch runs a channel service for a swarm on `link`: on every link but the
+    ideal one. Frames that contend (ALOHA, CSMA/CA, 802.15.4 CSMA-CA, BLE's connection
+    events) need one medium, and every link's delays need one modelled clock, which the
+    service keeps for every process (docs/links.md, "One clock across processes")."""
     from qswarm_net.links import profile
 
-    return profile(link).medium.kind in ("aloha", "csma", "csma-ca")
+    return not profile(link).is_ideal
 
 
 def channel_summary(channel: Child | None) -> dict | None:
@@ -334,7 +336,8 @@ def channel_summary(channel: Child | None) -> dict | None:
             "frames": data.get("frames"), "late": data.get("late"),
             "malformed": data.get("malformed"), "refused": data.get("refused"),
             "senders": data.get("senders"), "collisions": stats.get("collisions"),
-            "busy_s": stats.get("busy_s"), "drops": stats.get("drops")}
+            "busy_s": stats.get("busy_s"), "drops": stats.get("drops"),
+            "ticks": data.get("ticks"), "clock_stalls": data.get("clock_stalls")}
 
 
 def _exit_code(coordinator: Child | None, interrupted: bool) -> ExitCode:

@@ -18,7 +18,7 @@ from qswarm_net.swarm._description import RunDescription
 if TYPE_CHECKING:
     from coordinator import CoordinatorResult
 
-SCHEMA_VERSION = 13
+SCHEMA_VERSION = 14
 """13: gateway mode (`config.gateways`): each round's `partials`, the PartialDensity frames
 summed (0 without gateways), beside `reports`, the robots they cover; `p90_distance_m` is
 null in gateway mode (a percentile is not a sum of the sites'); the coordinator's

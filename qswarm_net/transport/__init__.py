@@ -14,12 +14,15 @@ from qswarm_net.transport._auth import (
 from qswarm_net.transport._bridge import ThreadBridge
 from qswarm_net.transport._bus import Bus, Listener, Subscription
 from qswarm_net.transport._channel import (
+    CLOCK_STALL_S,
     ChannelClient,
     ChannelError,
     ChannelInfo,
     ChannelTimeoutError,
     connect_channel,
+    decode_grant_batch,
     decode_grants,
+    decode_job_batch,
     decode_jobs,
     encode_grants,
     encode_jobs,
@@ -64,6 +67,7 @@ from qswarm_net.transport._stats import REJECTION_CAUSES, BusStats
 __all__ = [
     "AUTH_CAUSES",
     "CHANNEL_SIGNER",
+    "CLOCK_STALL_S",
     "CONNECT_ENV",
     "DEFAULT_ENDPOINT",
     "DEFAULT_PORT",
@@ -100,7 +104,9 @@ __all__ = [
     "config_from_args",
     "connect_channel",
     "coordinator_alive",
+    "decode_grant_batch",
     "decode_grants",
+    "decode_job_batch",
     "decode_jobs",
     "embedded_config",
     "encode_grants",

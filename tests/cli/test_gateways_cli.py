@@ -24,7 +24,7 @@ def test_launch_with_two_gateways_sums_two_partials_a_round_as_the_flat_run(tmp_
                       timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     a, b = json.loads(flat.read_text()), json.loads(sited.read_text())
-    assert b["schema"] == 13 and b["config"]["gateways"] == 2
+    assert b["schema"] == 14 and b["config"]["gateways"] == 2
     assert [(r["reports"], r["partials"]) for r in b["rounds"]] == [(8, 2)] * 4
     assert [r["partials"] for r in a["rounds"]] == [0] * 4
     for x, y in zip(a["rounds"], b["rounds"], strict=True):

@@ -51,7 +51,7 @@ def test_launch_merges_the_processes_and_a_robot_behaves_as_in_one_process(tmp_p
                       "-l", free_endpoint(), timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(out.read_text())
-    assert data["schema"] == 13 and len(data["rounds"]) == 11
+    assert data["schema"] == 14 and len(data["rounds"]) == 11
     assert set(data["rejected_input"]) == {"bus", "coordinator", "robots", "total"}
     roles = [(p["role"], p["robots"], p["exit_code"]) for p in data["processes"]]
     assert roles[1:] == [("coordinator", 0, 0), ("agents", 2, 0), ("agents", 2, 0),
@@ -127,8 +127,9 @@ def test_sigint_stops_every_process_and_leaves_no_orphan(tmp_path):
     assert all(_gone(pid) for pid in children.values()), children
     data = json.loads(out.read_text())
     assert len(data["rounds"]) >= 3
-    assert {p["role"] for p in data["processes"]} == {"router", "coordinator", "agents"}
-    assert data["processes"][1]["exit_code"] == 130  # the coordinator reported, then ended
+    roles = {p["role"]: p for p in data["processes"]}
+    assert set(roles) == {"router", "channel", "coordinator", "agents"}  # ble: one channel
+    assert roles["coordinator"]["exit_code"] == 130  # the coordinator reported, then ended
 
 
 def test_a_dying_child_is_reported_and_the_others_finish(tmp_path):

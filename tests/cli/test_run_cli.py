@@ -37,7 +37,7 @@ def test_run_writes_the_documented_json_schema(tmp_path):
         assert set(pct) == {"p50", "p90", "p99"}, family
         assert 0 <= pct["p50"] <= pct["p90"] <= pct["p99"]
     assert "final trace distance" in proc.stdout  # the summary table
-    assert data["schema"] == 13
+    assert data["schema"] == 14
     refused = data["rejected_input"]
     assert set(refused) == {"bus", "coordinator", "robots", "total"}
     assert {"future_stamp", "expired_stamp", "sender_mismatch", "malformed"} <= set(

@@ -43,7 +43,7 @@ def test_json_to_stdout_is_alone_there_and_shows_the_config_files_endpoints(tmp_
                       "--quiet", "--json", "-")
     assert done.returncode == 0, done.stderr
     data = json.loads(done.stdout)  # nothing but the JSON on standard output
-    assert data["schema"] == 13 and len(data["rounds"]) == 4
+    assert data["schema"] == 14 and len(data["rounds"]) == 4
     assert data["config"]["endpoints"] == [endpoint]
     assert f"on {endpoint}:" in done.stderr and "connect-only" not in done.stderr
     assert "final trace distance" in done.stderr  # the summary went to standard error
@@ -74,7 +74,7 @@ def test_force_overwrites_the_json_and_run_record_keeps_the_provenance(tmp_path)
                       "--json", str(out), "--record", str(mcap),
                       "-l", f"tcp/127.0.0.1:{free_port()}")
     assert done.returncode == 0, done.stderr
-    assert json.loads(out.read_text())["schema"] == 13
+    assert json.loads(out.read_text())["schema"] == 14
     assert "final trace distance" in done.stdout  # with a file, the summary stays on stdout
     _check_provenance(read_metadata(mcap)["qswarm"], "run", "--record")
 

@@ -1,14 +1,16 @@
 """A time scale only speeds a run up: the same seeded mission models the same channel at
-time scales 1, 5 and 20 in one process (the model clock), and over processes (the shared
-channel) at time scales 1 and 5 as in one process, or says that its host did not keep
-up. Medium statistics are compared as a held-out check would: two-proportion z-tests on
-the share of frames lost to the medium, Poisson z on the frames decided, binomial z on the
-reports."""
+time scales 1, 5 and 20 in one process (the model clock), and over processes (the channel
+service's lockstep clock) as in one process at every time scale, with no frame late.
+Medium statistics are compared as a held-out check would: two-proportion z-tests on the
+share of frames lost to the medium, Poisson z on the frames decided and the collisions,
+binomial z on the reports."""
 
 from __future__ import annotations
 
 import json
 import math
+
+import pytest
 
 from qswarm_net.swarm import Mission, run_swarm
 from qswarm_net.testing import free_endpoint
@@ -51,9 +53,9 @@ def _agree(one: dict[str, float], other: dict[str, float]) -> dict[str, float]:
     }
 
 
-def _run(time_scale: float) -> dict:
+def _run(time_scale: float, *, link: str = "zigbee") -> dict:
     swarm = f"scale{free_port()}"
-    mission = Mission.checked(robots=ROBOTS, link="zigbee", strategy="cptp", seed=SEED,
+    mission = Mission.checked(robots=ROBOTS, link=link, strategy="cptp", seed=SEED,
                               iterations=ROUNDS, tolerance=0.0, time_scale=time_scale,
                               swarm=swarm)
     session = SessionConfig(swarm=swarm, listen=(f"tcp/127.0.0.1:{free_port()}",))
@@ -73,22 +75,32 @@ def test_run_models_the_same_channel_at_time_scales_1_5_and_20():
         assert set(host) == {"kept_up", "late_frames", "behind_s", "wait_modelled_s"}
 
 
-def test_launch_models_the_channel_of_one_process_at_time_scales_1_and_5(tmp_path):
-    one = _medium(_run(1.0))
-    for scale in ("1", "5"):
+def _collisions_z(one: dict, other: dict) -> float:
+    """Poisson z of two runs' collision counts."""
+    a, b = one["link_stats"]["collisions"], other["link_stats"]["collisions"]
+    return abs(a - b) / math.sqrt(max(a + b, 1))
+
+
+@pytest.mark.parametrize(("link", "scales"), [("zigbee", ("1", "5", "20")),
+                                              ("wifi", ("5", "20"))])
+def test_launch_models_the_channel_of_one_process_at_every_time_scale(tmp_path, link, scales):
+    """Over processes every clock is the channel service's lockstep clock: no frame is
+    late, whatever the time scale asks of the host, and the medium is one process's."""
+    one_data = _run(1.0, link=link)
+    one = _medium(one_data)
+    for scale in scales:
         out = tmp_path / f"launch{scale}.json"
         proc = run_qswarm("launch", "--robots", str(ROBOTS), "--processes", "2",
-                          "--link", "zigbee", "--strategy", "cptp", "--seed", str(SEED),
+                          "--link", link, "--strategy", "cptp", "--seed", str(SEED),
                           "--iterations", str(ROUNDS), "--tolerance", "0",
                           "--time-scale", scale, "--quiet", "--json", str(out),
                           "--logs", str(tmp_path / f"logs{scale}"), "-l", free_endpoint())
         assert proc.returncode == 0, proc.stderr
         data = json.loads(out.read_text())
-        host = data["host"]
-        assert host["late_frames"] >= data["channel"]["late"]  # counted, not hidden
-        if host["late_frames"]:  # a host too loaded for the lag: it must say so
-            assert not host["kept_up"] and "did not keep up" in proc.stderr, proc.stderr
-            continue
+        host, channel = data["host"], data["channel"]
+        assert channel["ticks"] > 0 and channel["clock_stalls"] == 0, channel
+        assert host["late_frames"] == 0 and host["kept_up"], (scale, host)
+        assert host["wait_modelled_s"] == 0.0  # hops take no modelled time
         launched = _medium(data)
-        z = _agree(one, launched)
+        z = _agree(one, launched) | {"collisions": _collisions_z(one_data, data)}
         assert max(z.values()) < Z_LIMIT, (scale, z, one, launched)

@@ -25,7 +25,9 @@ from qswarm_net.links import (
 )
 from qswarm_net.transport import (
     ChannelInfo,
+    decode_grant_batch,
     decode_grants,
+    decode_job_batch,
     decode_jobs,
     encode_grants,
     encode_jobs,
@@ -196,8 +198,66 @@ def test_wire_round_trip() -> None:
     on_air, done = [(3, 0, 0, 1.5)], [(3, 0, None, 0.04), (4, 9, "collision", 0.1)]
     got = decode_grants(encode_grants(on_air, done))
     assert [tuple(g) for g in got[0]] == on_air and [tuple(d) for d in got[1]] == done
-    info = ChannelInfo("lora-sf7", 20.0, 3, 1_700_000_000_000_000_000, 0.02)
+    info = ChannelInfo("lora-sf7", 20.0, 3, 1_700_000_000_000_000_000, 0.02, lockstep=True)
     assert ChannelInfo.decode(info.encode()) == info
+
+
+def test_wire_carries_the_lockstep_clock_and_still_reads_version_1() -> None:
+    import msgpack
+
+    clock = (7, 1.5, 12, 30, False)
+    assert decode_job_batch(encode_jobs([(3, 0, 1.25, [40])], clock), mtu=84)[1] == clock
+    assert decode_job_batch(encode_jobs([], (7, None, 1, 0, True)), mtu=84) == (
+        [], (7, None, 1, 0, True))
+    assert decode_job_batch(msgpack.packb([1, [[3, 0, 1.25, [40]]]]), mtu=84)[1] is None
+    assert decode_grant_batch(encode_grants([], [], (8, 2.0)))[2] == (8, 2.0)
+    assert decode_grant_batch(msgpack.packb([1, [[3, 0, 0, 1.5]], []]))[2] is None
+
+
+@pytest.mark.parametrize("batch", [
+    [2, [], [1, 1.0, 1, 1]], [2, [], [1, -1.0, 1, 1, False]], [2, [], [-1, 1.0, 1, 1, False]],
+    [2, [], [1, 1.0, 1, 1, 0]], [2, [], [1, math.inf, 1, 1, False]], [1, [], None],
+])
+def test_malformed_clock_reports_are_refused(batch) -> None:
+    import msgpack
+
+    with pytest.raises(ProtocolError):
+        decode_job_batch(msgpack.packb(batch), mtu=84)
+
+
+@pytest.mark.parametrize("tick", [[1], [1, -1.0], [-1, 1.0], [1, math.nan], "x"])
+def test_malformed_ticks_are_refused(tick) -> None:
+    import msgpack
+
+    with pytest.raises(ProtocolError):
+        decode_grant_batch(msgpack.packb([2, [], [], tick]))
+
+
+def test_a_permit_holds_the_clock_and_the_idle_hook_hears_the_next_timer() -> None:
+    origin = time.monotonic()
+    loop = HorizonClockLoop(origin, 0.0)
+    heard: list[float] = []
+    ran: list[float] = []
+
+    def on_idle(next_due: float) -> None:
+        heard.append(next_due)
+        if len(heard) == 3:  # held for a while: let it go on to the timer
+            loop.permit = math.inf
+
+    async def main() -> None:
+        start = loop.time()
+        loop.permit = start + 0.001
+        loop.idle_hook = on_idle
+        loop.call_at(start + 0.002, lambda: ran.append(loop.time()))
+        await asyncio.sleep(0.003)
+        return start
+
+    try:
+        start = loop.run_until_complete(main())
+    finally:
+        loop.close()
+    assert heard[0] == pytest.approx(start + 0.002)  # its next timer, told before it waits
+    assert len(heard) >= 3 and ran == [pytest.approx(start + 0.002, abs=1e-12)]
 
 
 @pytest.mark.parametrize("batch", [
