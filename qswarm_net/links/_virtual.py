@@ -7,7 +7,8 @@ clock some fixed time behind; a shared channel's service runs on it (`ChannelMod
 that every timer runs exactly on its due time, in order, and work that arrives from the
 network in time is scheduled before the clock gets there. `model_clock_loop()` is a horizon
 loop without lag: the loop of a swarm in one process, whose host work takes no modelled
-time (docs/links.md, "Modelled time and wall time").
+time (docs/links.md, "Modelled time and wall time"). A horizon loop's `permit` holds its
+clock for the lockstep clock of a swarm over processes ("One clock across processes").
 
 The clock of either moves only while the loop is idle, and never while frames that this
 process put for its own subscribers are still on their way through Zenoh's threads
@@ -85,7 +86,7 @@ class _JumpSelector(selectors.BaseSelector):
 class _HorizonSelector(_JumpSelector):
     """Jumps to the next timer when the horizon has passed it; else waits for the horizon
     to get there (or for I/O) in real time, and moves the clock as far as it may. Before
-    it waits it tells the loop's `idle` hook when its next timer is due (a lockstep
+    it waits it tells the loop's `idle_hook` when its next timer is due (a lockstep
     clock's participants report it)."""
 
     _loop: HorizonClockLoop
