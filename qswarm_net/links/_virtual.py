@@ -224,6 +224,11 @@ class HorizonClockLoop(VirtualClockLoop):
         """How far the clock may go now: the real clock's horizon, held at `permit`."""
         return min(self.wall_horizon(), self.permit)
 
+    def next_due(self) -> float:
+        """When the earliest timer is due (inf for none; a cancelled one counts)."""
+        scheduled = self._scheduled  # type: ignore[attr-defined]
+        return scheduled[0].when() if scheduled else math.inf
+
     def behind(self, seconds: float) -> None:
         if seconds > self.behind_max_s:
             self.behind_max_s = seconds

@@ -175,10 +175,10 @@ class LockstepClock:
         """A job batch from `client` came in, with its clock report or none."""
         part = self.parts.get(client)
         if part is not None and clock is not None and clock[2] < part.sent:
-            part = None  # its counts went back: a new process of that name (a restart)
+            del self.parts[client]  # its counts went back: a new process of that name
+            part = None
         if part is None:
             if clock is None or clock[4]:
-                self.parts.pop(client, None)
                 return
             if not self.parts:  # the first participant: the clock is held from here (a
                 # service that has just started is still before the swarm's t = 0)
@@ -205,11 +205,10 @@ class LockstepClock:
             part.batches_out += 1
         self.activity += 1
 
-    def _stalled(self, part: _Participant, now: float) -> None:
+    def _stalled(self, client: str, part: _Participant, now: float) -> None:
         """`part` did not answer in CLOCK_STALL_S: one heard of lately may have lost a
         batch on the way (a router restarted), so take its counts as they are and tick it
         again; one silent for twice as long is not waited for until it reports."""
-        client = next(c for c, p in self.parts.items() if p is part)
         if now - part.heard < 2 * CLOCK_STALL_S:
             log.warning("the lockstep clock takes %s's counts (batches %d of %d in, %d of "
                         "%d out): a batch was lost", client, part.batches_in, part.sent,
@@ -236,14 +235,14 @@ class LockstepClock:
         if not parts:
             self.loop.permit = math.inf
             return
-        waiting = [p for p in parts if not self._fresh(p)]
+        waiting = [(c, p) for c, p in self.parts.items() if not p.absent and not self._fresh(p)]
         if waiting:
             now = time.monotonic()
             if self._waiting_since is None:
                 self._waiting_since = now
             elif now - self._waiting_since > CLOCK_STALL_S:
-                for part in waiting:
-                    self._stalled(part, now)
+                for client, part in waiting:
+                    self._stalled(client, part, now)
                 self.stalls += len(waiting)
                 self._waiting_since = None
                 if all(p.absent for p in self.parts.values()):

@@ -254,12 +254,6 @@ def decode_grant_batch(payload: bytes) -> tuple[list[OnAirGrant], list[DoneGrant
     return batch[1], batch[2], None if tick is None else (tick[0], tick[1])
 
 
-def _next_timer(loop: asyncio.AbstractEventLoop) -> float:
-    """When the loop's earliest timer is due (inf for none; a cancelled one counts)."""
-    scheduled = getattr(loop, "_scheduled", None)
-    return scheduled[0].when() if scheduled else math.inf
-
-
 class _Job:
     """One frame in the service's hands: its answers, in the order they came."""
 
@@ -411,7 +405,7 @@ class ChannelClient:
         if tick is not None and self.lockstep and tick[0] > self._seq:
             loop = self._loop
             permit = self.epoch + tick[1]
-            if loop.time() < permit and (self._seq == 0 or _next_timer(loop) >= permit):
+            if loop.time() < permit and (self._seq == 0 or loop.next_due() >= permit):
                 # the swarm's clock is there, and nothing of ours comes before: go there now,
                 # so that what this turn of the loop still hands over (a fragment another
                 # process put at the permit) is handled at its instant
@@ -543,7 +537,7 @@ async def connect_channel(session: ChannelHost, profile: LinkProfile, *, client:
                     raise ChannelTimeoutError(
                         f"the channel service of swarm {session.swarm!r} did not bring this "
                         f"process onto its clock within {timeout:g} s")
-                channel._on_idle(_next_timer(loop), again=True)
+                channel._on_idle(loop.next_due(), again=True)  # type: ignore[attr-defined]
             return channel
         if loop.time() >= deadline:
             raise ChannelTimeoutError(f"no channel service of swarm {session.swarm!r} answered on "
