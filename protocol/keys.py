@@ -295,21 +295,22 @@ _ROUTES: dict[type, str | None] = {cls: _route(cls) for cls in MESSAGE_CLASSES.v
 
 
 def key_for(msg: Message, swarm: str, sender: int, to: int | None = None) -> str:
-    """The key `msg` travels on.
+    """The key `msg` (a message, or a message class) travels on.
 
     MixingUpdate and TargetCloud: update_key(swarm, to) (None = all). Mission messages and
     GlobalAlert: global_key(swarm). Everything else: robot_key(swarm, msg.FAMILY, sender).
     Raises ProtocolError for a non-message, a bad swarm or id, or `to` given for a message
     that is not an update.
     """
+    cls = msg if isinstance(msg, type) else type(msg)
     try:
-        route = _ROUTES[type(msg)]
+        route = _ROUTES[cls]
     except KeyError:
-        raise ProtocolError("message", f"{type(msg).__name__} is not a protocol message") from None
+        raise ProtocolError("message", f"{cls.__name__} is not a protocol message") from None
     if route is None:
         return update_key(swarm, to)
     if to is not None:
-        raise ProtocolError("to", f"{type(msg).__name__} is not addressed; only updates take `to`")
+        raise ProtocolError("to", f"{cls.__name__} is not addressed; only updates take `to`")
     if route == "global":
         return global_key(swarm)
     if type(sender) is not int or not 0 <= sender <= U32_MAX:

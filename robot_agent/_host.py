@@ -26,7 +26,6 @@ process would be one receiver. Missions on other links run one `RobotAgent` per 
 from __future__ import annotations
 
 import asyncio
-import functools
 import logging
 import math
 from collections import Counter
@@ -62,6 +61,7 @@ from qswarm_net.errors import InvalidStateError, ProtocolError, TransportError
 from qswarm_net.links import ON_TIME_S
 from qswarm_net.quantum import fidelities, mix_states, state_from_position
 from qswarm_net.strategies import local_gamma
+from qswarm_net.transport import put_frames
 from robot_agent._handlers import COORDINATOR
 from robot_agent._host_clock import ModelledClocks
 from robot_agent._host_control import ACTIVE, DONE, IDLE, PAUSED, RETURNING, HostControl
@@ -88,6 +88,10 @@ message early, so that the robots whose StatusUpdate or PositionUpdate falls due
 that span share one wake-up: their phases spread them over the period, and a wake-up per
 robot would cost the O(N) look at every robot's clock N times a period. Each robot still
 sends one message a period, on its own grid (`run_periodic`)."""
+_PER_ROUND = (StateReport, MoveIntent)
+"""What each hosted robot sends every round: their senders are made before the mission
+(in a client session, Zenoh publishers, whose declarations would otherwise fall in the
+first rounds)."""
 _HOT = ("applied", "clocked", "reports", "moves")
 """The counters every robot counts every round: kept in arrays, not in N Counters."""
 
@@ -238,26 +242,29 @@ class RobotsHost(HostControl):
         Not from a thread of the host's own: zenoh-python lets go of the GIL in each put,
         and a thread that puts while the loop computes waits for the GIL again at every
         put (measured: rounds 1.8x slower at 1 000 robots, docs/performance.md)."""
-        if not self.alive[r]:
-            return
-        try:
-            self.buses[r].send(message)
-        except TransportError:
-            self.rare[r]["bus_closed"] += 1
-            self._leave(r)
-        except ProtocolError:
-            self.rare[r]["unsendable"] += 1
-            log.exception("node %d could not send a %s", self.ids[r], type(message).__name__)
+        self.send_batch([(r, message)])
 
     def send_all(self, r: int, messages: list[Any]) -> None:
-        for message in messages:
-            self.send(r, message)
+        self.send_batch([(r, m) for m in messages])
 
     def send_batch(self, batch: list[tuple[int, Any]]) -> None:
-        """(row, message) pairs, in order."""
-        send = self.send
+        """(row, message) pairs, in order: encoded first, then put back to back
+        (`put_frames`: Zenoh batches them)."""
+        frames = []
+        alive, buses = self.alive, self.buses
         for r, message in batch:
-            send(r, message)
+            if not alive[r]:
+                continue
+            try:
+                frames.append(buses[r].outgoing(message))
+            except TransportError:
+                self.rare[r]["bus_closed"] += 1
+                self._leave(r)
+            except ProtocolError:
+                self.rare[r]["unsendable"] += 1
+                log.exception("node %d could not send a %s", self.ids[r],
+                              type(message).__name__)
+        put_frames(frames)
 
     def status(self, r: int) -> StatusUpdate:
         return StatusUpdate(float(self.level[r]), RobotMode(int(self.mode[r])),
@@ -277,6 +284,8 @@ class RobotsHost(HostControl):
         now = loop.time()
         self.t_battery[:] = self.clocks.now(now)
         self._subscribe()
+        for bus in self.buses:
+            bus.prepare(*_PER_ROUND)
         for r, bus in enumerate(self.buses):
             bus.announce()
             if bus.authenticated:
@@ -326,24 +335,30 @@ class RobotsHost(HostControl):
                           self._guard(self.on_role, fan=Family.ROLES), kinds=(RoleAssignment,)),
         ]
         # an update for one robot (per-robot updates) is on that robot's key
-        for r, i in enumerate(self.ids.tolist()):
-            subs.append(bus.subscribe(keys.update_key(swarm, i),
-                                      self._guard(functools.partial(self.on_update, only=r)),
-                                      kinds=updates))
+        row_of = {keys.update_key(swarm, i): r for r, i in enumerate(self.ids.tolist())}
+        on_update = self.on_update
+
+        def on_own_update(env: Envelope, key: str) -> None:
+            on_update(env, only=row_of[key])
+
+        subs.append(bus.subscribe_keys(list(row_of), self._guard(on_own_update, keyed=True),
+                                       kinds=updates))
         # the neighbours' sightings, only where the model reads them: positions feed
         # hybrid's consensus, intents that too and the separation push (a reference robot
-        # has no hook that would read them otherwise)
+        # has no hook that would read them otherwise). On the neighbours' own keys, not on
+        # the family's wildcard: a process hears its robots' neighbours, not the swarm.
         cfg = self.config
         hybrid = cfg.strategy == Strategy.HYBRID
         loop = asyncio.get_running_loop()
-        if self.nbr.shape[1] and hybrid:
-            subs.append(bus.subscribe(keys.family_pattern(swarm, Family.LOCALIZATION),
-                                      self._sighting(loop, intent=False),
-                                      kinds=(PositionUpdate,), threadsafe=True))
-        if self.nbr.shape[1] and (hybrid or cfg.min_separation > 0.0):
-            subs.append(bus.subscribe(keys.family_pattern(swarm, Family.MOTION),
-                                      self._sighting(loop, intent=True),
-                                      kinds=(MoveIntent,), threadsafe=True))
+        heard = list(self._col)
+        if heard and hybrid:
+            subs.append(bus.subscribe_keys(
+                [keys.robot_key(swarm, Family.LOCALIZATION, j) for j in heard],
+                self._sighting(loop, intent=False), kinds=(PositionUpdate,), threadsafe=True))
+        if heard and (hybrid or cfg.min_separation > 0.0):
+            subs.append(bus.subscribe_keys(
+                [keys.robot_key(swarm, Family.MOTION, j) for j in heard],
+                self._sighting(loop, intent=True), kinds=(MoveIntent,), threadsafe=True))
         self._subs = subs
 
     def _unsubscribe(self) -> None:
@@ -351,11 +366,12 @@ class RobotsHost(HostControl):
         for sub in subs:
             sub.close()
 
-    def _guard(self, handler: Callable[[Envelope], None], *, fan: Family | None = None
-               ) -> Callable[[Envelope, str], None]:
-        """`handler`, its failures counted and logged; with `fan`, one delivery of that
-        family is counted once per robot here that heard it, as N agents' subscriptions
-        counted it (the delivery ratios of experiments read these counts)."""
+    def _guard(self, handler: Callable[..., None], *, fan: Family | None = None,
+               keyed: bool = False) -> Callable[[Envelope, str], None]:
+        """`handler(envelope)` (`handler(envelope, key)` if `keyed`), its failures counted
+        and logged; with `fan`, one delivery of that family is counted once per robot here
+        that heard it, as N agents' subscriptions counted it (the delivery ratios of
+        experiments read these counts)."""
         delivered = self.listen.stats.delivered
 
         def guarded(env: Envelope, key: str) -> None:
@@ -364,7 +380,10 @@ class RobotsHost(HostControl):
                 if hearing > 1:
                     delivered[fan.value] += hearing - 1
             try:
-                handler(env)
+                if keyed:
+                    handler(env, key)
+                else:
+                    handler(env)
             except Exception:
                 self.rare[0]["internal_error"] += 1
                 log.exception("the robots host failed on a %s", type(env.message).__name__)
@@ -375,15 +394,22 @@ class RobotsHost(HostControl):
     def _sighting(self, loop: asyncio.AbstractEventLoop, *, intent: bool
                   ) -> Callable[[Envelope, str], None]:
         """A neighbour's PositionUpdate or MoveIntent, kept as its last sighting (thread
-        safe: stores into arrays; `loop.time` is the monotonic clock)."""
+        safe: stores into arrays; `loop.time` is the monotonic clock). One delivery is
+        counted once per hosted robot that has the sender for a neighbour, as their own
+        subscriptions counted it."""
         col, clock = self._col, loop.time
         heard_xy, heard_t, intent_xy, intent_t = (self.heard_xy, self.heard_t,
                                                   self.intent_xy, self.intent_t)
+        more = (np.bincount(self.nbr.ravel(), minlength=len(col) + 1) - 1).tolist()
+        family = (Family.MOTION if intent else Family.LOCALIZATION).value
+        count = self.listen.count_delivered
 
         def on_sighting(env: Envelope, key: str) -> None:
             c = col.get(env.sender)
             if c is None:
                 return
+            if more[c] > 0:
+                count(family, more[c])
             m, t = env.message, clock()
             heard_xy[c, 0], heard_xy[c, 1] = m.x, m.y
             heard_t[c] = t

@@ -34,19 +34,28 @@ class DelayHistogram:
     """Delays in modelled seconds: log-spaced bins over 1 us .. 100 s (20 per decade).
 
     Bin 0 holds delays below 1 us (zero included), the last bin those of 100 s or more.
-    `keep_samples` > 0 also keeps the first that many raw values in `samples`.
+    `keep_samples` > 0 also keeps the first that many raw values in `samples`. The bins
+    are made at the first delay: every node has two of these, and on the `ideal` link they
+    stay empty (1.3 KB each saved a node).
     """
 
-    __slots__ = ("_keep", "count", "counts", "max", "min", "samples", "sum")
+    __slots__ = ("_counts", "_keep", "count", "max", "min", "samples", "sum")
 
     def __init__(self, *, keep_samples: int = 0) -> None:
-        self.counts: list[int] = [0] * (_N_LOG_BINS + 2)
+        self._counts: list[int] | None = None
         self.count = 0
         self.sum = 0.0
         self.min = math.inf
         self.max = -math.inf
         self._keep = keep_samples
         self.samples: list[float] = []
+
+    @property
+    def counts(self) -> list[int]:
+        """The count of each bin (bin 0 below 1 us, the last 100 s or more)."""
+        if self._counts is None:
+            self._counts = [0] * (_N_LOG_BINS + 2)
+        return self._counts
 
     def add(self, delay_s: float) -> None:
         """Count one delay (seconds, >= 0)."""
@@ -106,8 +115,10 @@ class DelayHistogram:
 
     def merge(self, other: DelayHistogram) -> None:
         """Add another histogram's counts into this one."""
-        for i, c in enumerate(other.counts):
-            self.counts[i] += c
+        if other._counts is not None:
+            counts = self.counts
+            for i, c in enumerate(other._counts):
+                counts[i] += c
         self.count += other.count
         self.sum += other.sum
         self.min = min(self.min, other.min)

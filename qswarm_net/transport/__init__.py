@@ -12,7 +12,7 @@ from qswarm_net.transport._auth import (
     require_room,
 )
 from qswarm_net.transport._bridge import ThreadBridge
-from qswarm_net.transport._bus import Bus, Listener, Subscription
+from qswarm_net.transport._bus import Bus, Listener, Subscription, put_frames
 from qswarm_net.transport._channel import (
     CLOCK_STALL_S,
     ChannelClient,
@@ -123,6 +123,7 @@ __all__ = [
     "new_event_loop",
     "open_bus",
     "open_session",
+    "put_frames",
     "query_live_swarms",
     "query_live_tokens",
     "require_room",

@@ -8,7 +8,7 @@ import itertools
 import logging
 import threading
 import time
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 from protocol import Envelope, ProtocolError, encode, keys
@@ -38,7 +38,8 @@ def _short_tags(link: LinkProfile) -> bool:
 
 
 class Subscription:
-    """One handler on one key expression of one node; `close()` stops it.
+    """One handler on one key expression of one node (or on several exact keys:
+    `Bus.subscribe_keys`); `close()` stops it.
 
     Each subscription is its own receiver on the link: loss, latency and reassembly are
     decided for it alone, and it rejects malformed and stale frames on its own. Stale
@@ -54,7 +55,8 @@ class Subscription:
     """
 
     __slots__ = ("_commons", "_guard", "_handler", "_lag_ns", "_lock", "_ms_per_ns", "_order",
-                 "_release", "_rx", "_spawn", "_stats", "active", "keyexpr", "kinds", "off_loop")
+                 "_release", "_rx", "_spawn", "_stats", "active", "keyexpr", "keys", "kinds",
+                 "off_loop")
 
     def __init__(
         self,
@@ -70,8 +72,10 @@ class Subscription:
         spawn: Callable[[Awaitable[Any]], None],
         release: Callable[[Subscription], None],
         off_loop: bool,
+        keys: tuple[str, ...] | None = None,
     ) -> None:
         self.keyexpr = keyexpr
+        self.keys = (keyexpr,) if keys is None else keys  # what it is a receiver of
         self.kinds = kinds
         self.off_loop = off_loop and rx is None  # a shaped link needs the loop's timers
         self.active = True
@@ -329,6 +333,12 @@ class Bus:
         with self._lock:
             self.stats.dropped[cause] += 1
 
+    def count_delivered(self, family: str, count: int) -> None:
+        """Count `count` more deliveries of `family` (thread safe): a receiver that
+        serves several nodes counts one delivery a node, as their own subscriptions would."""
+        with self._lock:
+            self.stats.delivered[family] += count
+
     def _new_rx(self) -> RxShaper | None:
         if not self._shaped:
             return None
@@ -360,16 +370,30 @@ class Bus:
         swarm: docs/security.md)."""
         return self._auth is not None
 
+    def prepare(self, *kinds: type) -> None:
+        """Make this node's senders of the message classes `kinds` now (on their family's
+        key, to nobody in particular), so that the first of each costs no declaration: a
+        host of many robots declares them before its mission, not in its first rounds."""
+        for kind in kinds:
+            self._route(kind, None)
+
+    def _route(self, kind: type, to: int | None) -> tuple[Any, str, str]:
+        """(the Zenoh sender, family name, key) of messages of `kind` to `to` (cached)."""
+        route = self._routes.get((kind, to))
+        if route is None:
+            if self._closed:
+                raise TransportError(f"the bus of node {self.node_id} is closed")
+            family = kind.FAMILY
+            key = keys.key_for(kind, self.swarm, self.node_id, to)
+            route = self._routes[(kind, to)] = (
+                self._session.publisher(key, family), family.value, key)
+        return route
+
     def _frame(self, message: Any, to: int | None) -> tuple[Any, str, bytes]:
         """Encode `message` for this node: its Zenoh publisher, key and the frame."""
         if self._closed:
             raise TransportError(f"the bus of node {self.node_id} is closed")
-        route = self._routes.get((type(message), to))
-        if route is None:
-            family = message.FAMILY
-            key = keys.key_for(message, self.swarm, self.node_id, to)
-            route = self._routes[(type(message), to)] = (
-                self._session.publisher(key, family), family.value, key)
+        route = self._routes.get((type(message), to)) or self._route(type(message), to)
         seq = next(self._seq) & 0xFFFFFFFF  # the wire carries seq as uint32
         frame = encode(message, self.node_id, seq, time.time_ns())
         with self._lock:
@@ -419,6 +443,19 @@ class Bus:
         auth = self._auth
         return 0 if auth is None else auth.block_bytes(key, short=self._short)
 
+    def outgoing(self, message: Any) -> tuple[Any, bytes, bytes | None]:
+        """`message` encoded (and tagged) for `put_frames`: (sender, frame, attachment),
+        counted as sent. Only on the `ideal` link, where a frame goes straight to Zenoh.
+
+        Raises TransportError if the bus is closed, ProtocolError if the message is invalid.
+        """
+        if self._tx is not None:
+            raise TransportError("a shaped link sends through its radio: use send")
+        pub, key, frame = self._frame(message, None)
+        auth = self._auth
+        return pub, frame, (None if auth is None else
+                            auth.seal(self.node_id, key, frame, None, short=self._short))
+
     def _put_now(self, pub: Any, key: str, frame: bytes) -> None:
         auth = self._auth
         if auth is None:
@@ -459,6 +496,34 @@ class Bus:
         but must not touch asyncio objects or close subscriptions (use
         `loop.call_soon_threadsafe`).
         """
+        sub = self._subscription(keyexpr, handler, kinds, threadsafe, None)
+        self._session.add_receiver(keyexpr, sub, batched=batched)
+        return sub
+
+    def subscribe_keys(
+        self,
+        keyexprs: Sequence[str],
+        handler: Handler,
+        *,
+        kinds: tuple[type, ...] | None = None,
+        threadsafe: bool = False,
+    ) -> Subscription:
+        """`subscribe` on each of `keyexprs` (exact keys, e.g. the neighbours' keys of one
+        family), with one subscription: one receiver on the link, one handler, one
+        `close()`. A process then hears exactly those keys, where the family's wildcard
+        would bring it the whole swarm's traffic of that family.
+        """
+        keyexprs = tuple(dict.fromkeys(keyexprs))
+        if not keyexprs:
+            raise TransportError("subscribe_keys needs at least one key")
+        label = keyexprs[0] if len(keyexprs) == 1 else f"{keyexprs[0]} (+{len(keyexprs) - 1})"
+        sub = self._subscription(label, handler, kinds, threadsafe, keyexprs)
+        for key in keyexprs:
+            self._session.add_receiver(key, sub)
+        return sub
+
+    def _subscription(self, keyexpr: str, handler: Handler, kinds: tuple[type, ...] | None,
+                      threadsafe: bool, keyexprs: tuple[str, ...] | None) -> Subscription:
         self._check_open()
         if threadsafe and inspect.iscoroutinefunction(handler):
             raise TransportError("a threadsafe handler runs off the event loop: it cannot be "
@@ -467,10 +532,9 @@ class Bus:
         sub = Subscription(
             keyexpr, handler, codes, stats=self.stats, lock=self._lock, commons=self._commons,
             ms_per_ns=self._ms_per_ns, rx=self._new_rx(), spawn=self._track,
-            release=self._remove, off_loop=threadsafe,
+            release=self._remove, off_loop=threadsafe, keys=keyexprs,
         )
         self._subs.append(sub)
-        self._session.add_receiver(keyexpr, sub, batched=batched)
         return sub
 
     def listen(
@@ -482,7 +546,8 @@ class Bus:
     def _remove(self, sub: Subscription) -> None:
         if sub in self._subs:
             self._subs.remove(sub)
-            self._session.remove_receiver(sub.keyexpr, sub)
+            for key in sub.keys:
+                self._session.remove_receiver(key, sub)
             sub.detach()
 
     # -- presence and queries --------------------------------------------------------------
@@ -562,3 +627,17 @@ class Bus:
         if tasks:
             await asyncio.gather(*tasks, return_exceptions=True)
         self._session.forget_bus(self)
+
+
+def put_frames(frames: Sequence[tuple[Any, bytes, bytes | None]]) -> None:
+    """Put the frames of `Bus.outgoing` on Zenoh back to back, then hand them to their
+    session's own receivers. One frame at a time, each put wakes Zenoh's sending thread
+    and leaves in a TCP write of its own; back to back, Zenoh batches them, and the router
+    and the receivers read a batch where they would read every frame."""
+    for pub, frame, attachment in frames:
+        put = getattr(pub, "put_zenoh", None) or pub.put
+        put(frame, attachment=attachment)
+    for pub, frame, attachment in frames:
+        here = getattr(pub, "put_here", None)
+        if here is not None:
+            here(frame, attachment=attachment)

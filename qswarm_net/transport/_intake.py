@@ -23,6 +23,7 @@ Zenoh subscribers bring only other sessions' frames.
 from __future__ import annotations
 
 import logging
+import sys
 import threading
 from collections.abc import Callable
 from typing import Any
@@ -356,6 +357,14 @@ class LocalPut:
 
     def put(self, payload: bytes, *, attachment: bytes | None = None) -> None:
         self._inner.put(payload, attachment=attachment)
+        self.put_here(payload, attachment=attachment)
+
+    def put_zenoh(self, payload: bytes, *, attachment: bytes | None = None) -> None:
+        """The Zenoh half of `put` (`put_frames` puts a batch's frames back to back)."""
+        self._inner.put(payload, attachment=attachment)
+
+    def put_here(self, payload: bytes, *, attachment: bytes | None = None) -> None:
+        """The other half: to this session's own receivers of the key."""
         group = self._groups.get(self._wildcard)
         if group is not None:
             group.put_here(self._key, payload, attachment)
@@ -378,4 +387,4 @@ def group_of(keyexpr: str) -> str | None:
         return None
     if parsed.broadcast or parsed.node is None or parsed.family in ("alive", "coordinator"):
         return None
-    return keyexpr.rsplit("/", 1)[0] + "/*"
+    return sys.intern(keyexpr.rsplit("/", 1)[0] + "/*")  # one string a family, not a key

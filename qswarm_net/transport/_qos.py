@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 from protocol import Family
@@ -18,18 +19,27 @@ class FamilyQos:
     priority: str  # a zenoh.Priority member name
     block: bool
     express: bool
+    per_round: bool = False
+    """Sent by every robot every round (reports, intents): a client session declares a
+    Zenoh publisher for each such key (`CLIENT_PUBLISHER_LIMIT`)."""
 
     def publisher_options(self) -> dict:
-        """Keyword arguments for `Session.declare_publisher`."""
-        import zenoh
+        """Keyword arguments for `Session.declare_publisher` (one dict for each QoS, shared
+        by the senders of its keys: do not change it)."""
+        return _options(self)
 
-        return {
-            "priority": getattr(zenoh.Priority, self.priority),
-            "congestion_control": (
-                zenoh.CongestionControl.BLOCK if self.block else zenoh.CongestionControl.DROP
-            ),
-            "express": self.express,
-        }
+
+@functools.cache
+def _options(qos: FamilyQos) -> dict:
+    import zenoh
+
+    return {
+        "priority": getattr(zenoh.Priority, qos.priority),
+        "congestion_control": (
+            zenoh.CongestionControl.BLOCK if qos.block else zenoh.CongestionControl.DROP
+        ),
+        "express": qos.express,
+    }
 
 
 # Highest first. Global coordination is the most urgent and never dropped; the algorithm's
@@ -38,8 +48,8 @@ class FamilyQos:
 FAMILY_QOS: dict[Family, FamilyQos] = {
     Family.GLOBAL: FamilyQos("REAL_TIME", block=True, express=True),
     Family.UPDATE: FamilyQos("INTERACTIVE_HIGH", block=True, express=True),
-    Family.MOTION: FamilyQos("INTERACTIVE_HIGH", block=False, express=True),
-    Family.QUANTUM: FamilyQos("INTERACTIVE_LOW", block=True, express=False),
+    Family.MOTION: FamilyQos("INTERACTIVE_HIGH", block=False, express=True, per_round=True),
+    Family.QUANTUM: FamilyQos("INTERACTIVE_LOW", block=True, express=False, per_round=True),
     Family.TASK: FamilyQos("DATA_HIGH", block=True, express=False),
     Family.ROLES: FamilyQos("DATA_HIGH", block=True, express=False),
     Family.INFO: FamilyQos("DATA", block=False, express=False),

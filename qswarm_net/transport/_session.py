@@ -28,23 +28,32 @@ if TYPE_CHECKING:
 log = logging.getLogger("qswarm_net.transport")
 
 PUBLISHER_LIMIT = 256
-"""Most Zenoh publishers one session declares; later keys are sent with `Session.put`.
+"""Most Zenoh publishers a peer session declares; later keys are sent with `Session.put`.
 With zenoh 1.x each declaration costs more the more publishers there are (20 000
 publishers took 26 s to declare, 2.8 ms for the last ones), while a put on a prepared
-`zenoh.KeyExpr` costs a few microseconds more than a publisher's put, whatever the count."""
+`zenoh.KeyExpr` costs a few microseconds more than a publisher's put, whatever the count.
+A peer knows its peers' subscribers, so its puts go only where someone listens either way."""
+CLIENT_PUBLISHER_LIMIT = 8192
+"""Most Zenoh publishers a client session (an agents process of `launch`) declares for the
+keys of the families every robot sends every round (`FamilyQos.per_round`: reports and
+intents). A client's `Session.put` always crosses to the router, which finds the route of
+each one anew (about 40 us of the router's CPU a frame here, against 5 us for a declared
+publisher's) and drops it there when nobody subscribes, as nobody beyond its process does
+for most intents; a declared publisher's route is kept, and its put reaches the router
+only when someone subscribes (bench/bench_swarm.py, docs/performance.md). Declaring is the
+price: 2 500 publishers took 0.4 s on this machine, 5 000 took 1.8 s."""
 
 
 class KeyPut:
-    """Sends on one key without a declared Zenoh publisher: `Session.put` on a prepared
-    key expression with the family's QoS (the `put`/`undeclare` of a publisher)."""
+    """Sends on one key without a declared Zenoh publisher: `Session.put` on the key with
+    the family's QoS (the `put`/`undeclare` of a publisher). The key stays a `str`: a
+    `zenoh.KeyExpr` kept for it would save 0.2 us a put and cost about 500 bytes a key."""
 
     __slots__ = ("_key", "_options", "_z")
 
     def __init__(self, zsession: Any, key: str, options: dict) -> None:
-        import zenoh
-
         self._z = zsession
-        self._key = zenoh.KeyExpr(key)
+        self._key = key
         self._options = options
 
     def put(self, payload: bytes, *, attachment: bytes | None = None) -> None:
@@ -72,6 +81,7 @@ class SwarmSession:
         self._groups: dict[str, KeyGroup] = {}  # family wildcard -> its exact keys' fan-outs
         self._hosted: dict[int, int] = {}  # node id -> open buses of it on this session
         self._publishers: dict[str, Any] = {}
+        self._declared = 0  # of `_publishers`, the Zenoh publishers (the others: KeyPut)
         self._buses: set[Bus] = set()
         self._queryables: list[Any] = []
         self._commons = SessionCommons(Freshness(config.stamp_ahead_s, config.stamp_max_age_s,
@@ -293,13 +303,17 @@ class SwarmSession:
 
     def publisher(self, key: str, family: Family | None) -> Any:
         """The (cached) sender of frames on `key`, with its family's QoS: a Zenoh publisher
-        for the first `PUBLISHER_LIMIT` keys of this session, then a `KeyPut`."""
+        while fewer than `PUBLISHER_LIMIT` are declared (`CLIENT_PUBLISHER_LIMIT` for a
+        family sent every round, in a client session), then a `KeyPut`."""
         pub = self._publishers.get(key)
         if pub is None:
             self._check_open()
             qos: FamilyQos = FAMILY_QOS.get(family, RAW_QOS) if family is not None else RAW_QOS
-            if len(self._publishers) < PUBLISHER_LIMIT:
+            limit = (CLIENT_PUBLISHER_LIMIT if qos.per_round and self.config.mode == "client"
+                     else PUBLISHER_LIMIT)
+            if self._declared < limit:
                 pub = self._z.declare_publisher(key, **qos.publisher_options())
+                self._declared += 1
             else:
                 pub = KeyPut(self._z, key, qos.publisher_options())
             if self._local is not None:

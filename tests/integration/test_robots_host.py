@@ -114,3 +114,19 @@ async def test_a_lossy_link_keeps_one_agent_per_robot():
     async with SwarmHandle(3, link="zigbee", strategy="cptp", seed=1) as swarm:
         await swarm.run_rounds(2)
         assert all(type(a) is RobotAgent for a in swarm.swarm.agents.values())
+
+
+@pytest.mark.parametrize("host", [False, True])
+async def test_the_neighbours_intents_are_heard_on_their_own_keys(host):
+    """Each MoveIntent reaches the six robots that have its sender for a ring neighbour,
+    from the put (one session: no Zenoh subscriber on the family), and is counted once per
+    robot that heard it, by the host as by one agent per robot."""
+    async with SwarmHandle(10, strategy="cptp", seed=5, host=host) as swarm:
+        await swarm.run_rounds(3)
+        messages = swarm.stats()["messages"]
+        sent = messages["sent_by_family"]["motion"]
+        assert sent >= 10 * 2
+        assert messages["delivered_by_family"]["motion"] == 6 * sent
+        counts = swarm.swarm.hub.intake_counts()
+        assert counts["local"] >= sent
+        assert (counts["remote"], counts["unheard"]) == (0, 0)
