@@ -125,6 +125,11 @@ def test_key_for(msg: p.Message, key: str) -> None:
     assert keys.key_for(msg, "s", 9) == key
 
 
+@pytest.mark.parametrize(("msg", "key"), ROUTED, ids=[type(m).__name__ for m, _ in ROUTED])
+def test_key_for_a_message_class_is_the_key_of_its_messages(msg: p.Message, key: str) -> None:
+    assert keys.key_for(type(msg), "s", 9) == key
+
+
 def test_key_for_every_family_of_robot_traffic() -> None:
     for cls in p.MESSAGE_CLASSES.values():
         if cls.FAMILY not in (p.Family.GLOBAL, p.Family.UPDATE):
