@@ -452,17 +452,16 @@ class Bus:
         if self._tx is not None:
             raise TransportError("a shaped link sends through its radio: use send")
         pub, key, frame = self._frame(message, None)
+        return pub, frame, self._tag(key, frame)
+
+    def _tag(self, key: str, frame: bytes) -> bytes | None:
+        """The attachment of a whole frame on `key`: its tag in a secure swarm, else None."""
         auth = self._auth
-        return pub, frame, (None if auth is None else
-                            auth.seal(self.node_id, key, frame, None, short=self._short))
+        return None if auth is None else auth.seal(self.node_id, key, frame, None,
+                                                   short=self._short)
 
     def _put_now(self, pub: Any, key: str, frame: bytes) -> None:
-        auth = self._auth
-        if auth is None:
-            pub.put(frame)
-        else:
-            pub.put(frame, attachment=auth.seal(self.node_id, key, frame, None,
-                                                short=self._short))
+        pub.put(frame, attachment=self._tag(key, frame))
 
     def _put(self, pub: Any, key: str, payload: bytes, attachment: bytes | None) -> None:
         if self._closed or self._session.closed:
