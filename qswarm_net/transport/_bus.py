@@ -15,6 +15,7 @@ from protocol import Envelope, ProtocolError, encode, keys
 from protocol.registry import FAMILY_OF_KIND
 from qswarm_net.errors import TransportError
 from qswarm_net.transport._bus_host import BusHost, SessionCommons
+from qswarm_net.transport._intake import LocalPut
 from qswarm_net.transport._membership import MembershipEvent
 from qswarm_net.transport._stats import BusStats
 
@@ -634,9 +635,7 @@ def put_frames(frames: Sequence[tuple[Any, bytes, bytes | None]]) -> None:
     and leaves in a TCP write of its own; back to back, Zenoh batches them, and the router
     and the receivers read a batch where they would read every frame."""
     for pub, frame, attachment in frames:
-        put = getattr(pub, "put_zenoh", None) or pub.put
-        put(frame, attachment=attachment)
+        (pub.put_zenoh if type(pub) is LocalPut else pub.put)(frame, attachment=attachment)
     for pub, frame, attachment in frames:
-        here = getattr(pub, "put_here", None)
-        if here is not None:
-            here(frame, attachment=attachment)
+        if type(pub) is LocalPut:
+            pub.put_here(frame, attachment=attachment)

@@ -30,8 +30,8 @@ log = logging.getLogger("qswarm_net.transport")
 PUBLISHER_LIMIT = 256
 """Most Zenoh publishers a peer session declares; later keys are sent with `Session.put`.
 With zenoh 1.x each declaration costs more the more publishers there are (20 000
-publishers took 26 s to declare, 2.8 ms for the last ones), while a put on a prepared
-`zenoh.KeyExpr` costs a few microseconds more than a publisher's put, whatever the count.
+publishers took 26 s to declare, 2.8 ms for the last ones), while a `Session.put` on the
+key (`KeyPut`) costs a few microseconds more than a publisher's put, whatever the count.
 A peer knows its peers' subscribers, so its puts go only where someone listens either way."""
 CLIENT_PUBLISHER_LIMIT = 8192
 """Most Zenoh publishers a client session (an agents process of `launch`) declares for the
